@@ -1,0 +1,183 @@
+"""Known answers for the vessel model and the integrators."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from usv_envs import cybership2, integrate, scaled, vessel_derivative
+from usv_envs.dynamics import INTEGRATORS
+from usv_envs.vessel import DAMPING_SETS, coriolis_matrix, damping_matrix, mass_matrix
+
+
+def test_cybership2_mass_matrix_matches_skjetne():
+    M = mass_matrix(cybership2())
+    np.testing.assert_allclose(M, [[25.8, 0, 0], [0, 33.8, 1.0948], [0, 1.0948, 2.76]], rtol=1e-12)
+    np.testing.assert_allclose(mass_matrix(cybership2(mass_scale=1.2)), 1.2 * M)
+
+
+def test_coriolis_is_skew_symmetric_and_matches_method():
+    p = cybership2()
+    nu = [0.4, -0.2, 0.3]
+    C = coriolis_matrix(p, nu)
+    np.testing.assert_allclose(C, -C.T)
+    assert C[0, 2] == pytest.approx(-33.8 * -0.2 - 1.0948 * 0.3)
+    assert C[1, 2] == pytest.approx(25.8 * 0.4)
+
+
+def test_damping_sets_and_scaling():
+    nu = [0.5, -0.1, 0.2]
+    D = damping_matrix(cybership2("skjetne2004"), nu)
+    assert D[0, 0] == pytest.approx(0.72253 + 1.32742 * 0.5 + 5.86643 * 0.25)
+    assert D[1, 1] == pytest.approx(0.88965 + 36.47287 * 0.1 + 0.805 * 0.2)
+    assert D[2, 1] == pytest.approx(-0.0313 - 3.95645 * 0.1 - 0.130 * 0.2)
+    Dp = damping_matrix(cybership2("paper"), nu)
+    assert Dp[1, 2] == pytest.approx(-0.11 + 0.832 * 0.1 + 3.27 * 0.2)
+    np.testing.assert_allclose(damping_matrix(cybership2("paper", damping_scale=0.8), nu), 0.8 * Dp)
+    np.testing.assert_allclose(damping_matrix(cybership2("none"), nu), np.zeros((3, 3)))
+    assert set(DAMPING_SETS) == {"skjetne2004", "paper", "none"}
+    s = scaled(cybership2(), mass=1.1, damping=0.9)
+    assert (s.mass_scale, s.damping_scale) == (1.1, 0.9)
+
+
+def test_derivative_equals_matrix_form():
+    p = cybership2("skjetne2004")
+    state = [1.0, -2.0, 0.7, 0.4, -0.15, 0.25]
+    tau = [3.0, -1.0, 0.5]
+    d = vessel_derivative(0.0, state, tau, p)
+    nu = np.array(state[3:])
+    nudot = np.linalg.solve(mass_matrix(p), tau - coriolis_matrix(p, nu) @ nu - damping_matrix(p, nu) @ nu)
+    c, s = math.cos(0.7), math.sin(0.7)
+    J = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    np.testing.assert_allclose(d[:3], J @ nu, rtol=1e-13)
+    np.testing.assert_allclose(d[3:], nudot, rtol=1e-12)
+
+
+def test_derivative_batch_equals_single_bitwise():
+    p = cybership2("paper")
+    rng = np.random.default_rng(0)
+    S = rng.normal(size=(6, 50))
+    T = rng.normal(size=(3, 50))
+    batch = vessel_derivative(0.0, S, T, p, current=(0.1, -0.05))
+    for i in range(50):
+        single = vessel_derivative(0.0, [float(x) for x in S[:, i]], [float(x) for x in T[:, i]], p, (0.1, -0.05))
+        assert [float(b[i]) for b in batch] == list(single)
+
+
+def test_kinetic_energy_is_conserved_without_damping():
+    # M symmetric, C(nu) skew-symmetric: d/dt (nu' M nu / 2) = nu' (tau - D nu) = 0 for tau = 0, D = 0.
+    p = cybership2("none")
+    M = mass_matrix(p)
+    s = [0.0, 0.0, 0.0, 0.6, -0.3, 0.4]
+    e0 = 0.5 * np.array(s[3:]) @ M @ np.array(s[3:])
+    f = lambda t, x: vessel_derivative(t, x, (0.0, 0.0, 0.0), p)  # noqa: E731
+    for k in range(2000):
+        s = integrate("rk4", f, k * 0.01, s, 0.01)
+    nu = np.array(s[3:])
+    assert 0.5 * nu @ M @ nu == pytest.approx(e0, rel=1e-9)
+
+
+def test_surge_only_linear_damping_matches_exact_solution():
+    # d11 = a0 only: m11 u' = X - a0 u  =>  u(t) = X/a0 + (u0 - X/a0) exp(-a0 t / m11)
+    p = dataclasses.replace(cybership2("none"), damping_surge=(2.0, 0.0, 0.0), damping_name="custom")
+    m11, a0, X, u0 = 25.8, 2.0, 4.0, 0.3
+    s = [0.0, 0.0, 0.0, u0, 0.0, 0.0]
+    f = lambda t, x: vessel_derivative(t, x, (X, 0.0, 0.0), p)  # noqa: E731
+    T, dt = 10.0, 0.05
+    for k in range(int(T / dt)):
+        s = integrate("rk4", f, k * dt, s, dt)
+    us = X / a0
+    u_exact = us + (u0 - us) * math.exp(-a0 * T / m11)
+    x_exact = us * T + (u0 - us) * m11 / a0 * (1 - math.exp(-a0 * T / m11))
+    assert s[3] == pytest.approx(u_exact, abs=1e-10)
+    assert s[0] == pytest.approx(x_exact, abs=1e-9)
+    assert s[1] == 0.0 and s[5] == 0.0
+
+
+@pytest.mark.parametrize("damping", ["skjetne2004", "paper"])
+def test_steady_surge_speed_is_root_of_damping_balance(damping):
+    p = cybership2(damping)
+    X = 2.0
+    a0, a1, a2 = p.damping_surge
+    u_star = brentq(lambda u: (a0 + a1 * abs(u) + a2 * u * u) * u - X, 0.0, 5.0)
+    s = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    f = lambda t, x: vessel_derivative(t, x, (X, 0.0, 0.0), p)  # noqa: E731
+    for k in range(6000):
+        s = integrate("rk4", f, k * 0.01, s, 0.01)
+    assert s[3] == pytest.approx(u_star, rel=1e-6)
+    assert abs(s[4]) < 1e-12 and abs(s[5]) < 1e-12
+
+
+def test_current_enters_as_relative_velocity():
+    p = cybership2("skjetne2004")
+    a0, a1, a2 = p.damping_surge
+    Vc, X = 0.15, 1.0
+    # no thrust: moving with a current along the heading is an equilibrium ...
+    d = vessel_derivative(0.0, [0.0, 0.0, 0.0, Vc, 0.0, 0.0], (0.0, 0.0, 0.0), p, (Vc, 0.0))
+    assert d[3:] == (0.0, 0.0, 0.0)
+    # ... and at rest the current pushes with the damping force of the relative velocity
+    d = vessel_derivative(0.0, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (0.0, 0.0, 0.0), p, (Vc, 0.0))
+    assert d[3] == pytest.approx((a0 + a1 * Vc + a2 * Vc * Vc) * Vc / 25.8, rel=1e-12)
+    # a beam current seen from a vessel heading north (psi = pi/2): current along earth x
+    d = vessel_derivative(0.0, [0.0, 0.0, math.pi / 2, 0.0, -Vc, 0.0], (0.0, 0.0, 0.0), p, (Vc, 0.0))
+    assert max(abs(x) for x in d[3:]) < 1e-15
+    # thrust into a head current: d11(u_r) u_r = X with u_r = u + Vc
+    ur = brentq(lambda u: (a0 + a1 * abs(u) + a2 * u * u) * u - X, 0.0, 5.0)
+    s = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    f = lambda t, x: vessel_derivative(t, x, (X, 0.0, 0.0), p, (-Vc, 0.0))  # noqa: E731
+    for k in range(4000):
+        s = integrate("rk4", f, k * 0.05, s, 0.05)
+    assert s[3] == pytest.approx(ur - Vc, rel=1e-6)
+
+
+def _final_error(method, dt, T=4.0):
+    # linear damping only (the |u|, |v|, |r| terms make the right-hand side non-smooth where a
+    # velocity crosses zero, which caps any method's observed order); Coriolis and the
+    # rotation keep it nonlinear
+    p = dataclasses.replace(
+        cybership2("skjetne2004"),
+        damping_surge=(0.72253, 0.0, 0.0),
+        damping_sway_yaw=((0.88965, 0, 0), (7.25, 0, 0), (-0.0313, 0, 0), (1.9, 0, 0)),
+    )
+    s0 = [0.0, 0.0, 0.2, 0.5, 0.1, 0.2]
+    tau = (2.0, 1.0, 0.3)
+    f = lambda t, x: vessel_derivative(t, x, tau, p)  # noqa: E731
+    ref = solve_ivp(lambda t, x: np.array(f(t, x)), (0, T), s0, rtol=1e-12, atol=1e-13, method="DOP853").y[:, -1]
+    s = list(s0)
+    for k in range(int(round(T / dt))):
+        s = integrate(method, f, k * dt, s, dt)
+    return np.linalg.norm(np.array(s) - ref)
+
+
+@pytest.mark.parametrize("method", sorted(INTEGRATORS))
+def test_integrator_order_of_convergence(method):
+    dt = 0.1 if method == "rk4" else 0.01
+    e1, e2 = _final_error(method, dt), _final_error(method, dt / 2)
+    order = math.log2(e1 / e2)
+    assert order == pytest.approx(INTEGRATORS[method].order, abs=0.3)
+
+
+def test_substeps_equal_smaller_steps():
+    p = cybership2()
+    f = lambda t, x: vessel_derivative(t, x, (1.0, 0.0, 0.0), p)  # noqa: E731
+    s0 = [0.0, 0.0, 0.0, 0.1, 0.0, 0.0]
+    a = integrate("rk4", f, 0.0, s0, 0.1, substeps=4)
+    b = s0
+    for k in range(4):
+        b = integrate("rk4", f, k * 0.025, b, 0.025)
+    assert a == b
+
+
+def test_unknown_integrator_is_an_error():
+    with pytest.raises(ValueError, match="integrator.method"):
+        integrate("rk45", lambda t, x: x, 0.0, [0.0], 0.1)
+
+
+def test_invalid_vessel_parameters_are_rejected():
+    with pytest.raises(ValueError, match="mass"):
+        cybership2(mass_scale=-1.0)
+    with pytest.raises(ValueError, match="vessel.damping"):
+        cybership2("linear")

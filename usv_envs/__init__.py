@@ -1,0 +1,68 @@
+"""usv_envs: a 3-DOF surface-vessel simulator and the USVStackelberg environments.
+
+- :func:`parallel_env`: the PettingZoo parallel env with agents ``leader`` and ``follower``;
+- ``gym.make("USVStackelberg-v0", scenario=..., follower=...)``: one player's view;
+- ``gym.make_vec("USVStackelberg-v0", num_envs=N, vectorization_mode="vector_entry_point")``:
+  N vessels in one batched numpy core;
+- :class:`usv_envs.sb3.USVStackelbergSB3VecEnv`: that core for Stable-Baselines3.
+
+The physics lives in :mod:`usv_envs.vessel` (parameters), :mod:`usv_envs.dynamics`
+(equations and integrators), :mod:`usv_envs.references`, :mod:`usv_envs.disturbances`
+and :mod:`usv_envs.scenario`.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from .core import OBS_NAMES, USVCore, running_costs, tracking_errors, virtual_control_derivative
+from .dynamics import INTEGRATORS, integrate, vessel_derivative
+from .env import USVStackelbergEnv
+from .parallel import USVStackelbergParallelEnv, parallel_env
+from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
+from .vector import USVStackelbergVectorEnv
+from .vessel import VesselParams, cybership2, scaled
+
+from usv_envs_gym_plugin import ENV_ID, register  # noqa: E402  (the one registration)
+
+__all__ = [
+    "BUILTIN_SCENARIOS",
+    "ENV_ID",
+    "INTEGRATORS",
+    "OBS_NAMES",
+    "Scenario",
+    "USVCore",
+    "USVStackelbergEnv",
+    "USVStackelbergParallelEnv",
+    "USVStackelbergVectorEnv",
+    "VesselParams",
+    "cybership2",
+    "integrate",
+    "load_scenario",
+    "make",
+    "parallel_env",
+    "register_envs",
+    "running_costs",
+    "scaled",
+    "tracking_errors",
+    "vessel_derivative",
+    "virtual_control_derivative",
+]
+
+__version__ = "0.1.0"
+
+
+
+def register_envs() -> None:
+    """Register ``USVStackelberg-v0`` with Gymnasium (idempotent)."""
+    register(gym)
+
+
+def make(scenario="paper", **kwargs) -> gym.Env:
+    """``gym.make(ENV_ID)`` with the time limit set to the scenario's horizon."""
+    sc = load_scenario(scenario)
+    kwargs.setdefault("max_episode_steps", sc.horizon_steps)
+    return gym.make(ENV_ID, scenario=sc, **kwargs)
+
+
+register_envs()

@@ -1,0 +1,447 @@
+"""Environmental disturbances: body-frame forces (sinusoid, waves, gusts) and a current.
+
+Each disturbance is a small stateful object built from a config dict by
+:func:`make_disturbance` (unknown keys are errors). It runs for one vessel
+(``batch=None``: floats in, floats out) or for a batch of ``n`` vessels (arrays of
+shape ``(n,)``), with the same code. Interface:
+
+- ``reset(rng, index=None)``: draw this run's randomness (wave phases, the seed of
+  a Gauss-Markov noise stream) from the environment's generator ``rng``; ``index``
+  picks the batch row.
+- ``force(t, eta, nu) -> (X, Y, N)`` (N, N, N m, body frame) or ``None`` for a
+  disturbance that is not a force (the current).
+- ``current() -> (V_x, V_y)`` earth-frame current velocity (m/s) or ``None``.
+- ``advance()``: move internal processes on by one environment step ``dt``.
+
+Forces are evaluated at the start of each step and held over it, like the control
+forces, so the force reported in ``info["tau_env"]`` is exactly what entered the
+dynamics. The current acts through the relative velocity in the damping (see
+:mod:`usv_envs.dynamics`).
+
+Gauss-Markov processes use the exact discretization of the Ornstein-Uhlenbeck
+equation ``dx = -(x - mean)/T dt + sigma sqrt(2/T) dW``:
+``x_{k+1} = mean + a (x_k - mean) + sigma sqrt(1 - a^2) w_k``, ``a = exp(-dt/T)``,
+started from the stationary distribution. Each run's noise comes from its own
+generator, seeded from ``rng`` at reset and drawn in blocks, so a batch of runs
+draws exactly the numbers the same runs draw one at a time.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from typing import Any, Mapping
+
+import numpy as np
+from scipy import integrate as _integrate
+
+from ._ops import ops_for
+from .vessel import VesselParams
+
+__all__ = [
+    "DISTURBANCES",
+    "Current",
+    "Disturbance",
+    "Gusts",
+    "SinusoidForce",
+    "Waves",
+    "make_disturbance",
+    "spectrum_density",
+]
+
+GRAVITY = 9.81  # m/s^2
+WATER_DENSITY = 1025.0  # kg/m^3
+
+
+def _vec3(name: str, value: Any, owner: str, nonneg: bool = False) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(3, float(arr))
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"disturbances[{owner}].{name} must be a number or a list of 3 finite numbers, got {value!r}")
+    if nonneg and np.any(arr < 0):
+        raise ValueError(f"disturbances[{owner}].{name} must be >= 0, got {value!r}")
+    return arr
+
+
+def _scalar(name: str, value: Any, owner: str, positive: bool = False, nonneg: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"disturbances[{owner}].{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x) or (positive and x <= 0) or (nonneg and x < 0):
+        cond = "> 0" if positive else (">= 0" if nonneg else "finite")
+        raise ValueError(f"disturbances[{owner}].{name} must be {cond}, got {value!r}")
+    return x
+
+
+class Disturbance:
+    """Base class (see the module docstring for the interface)."""
+
+    type_name = "base"
+    provides_force = False
+    time_only = False  # True: the force depends on t alone (tabulated by the core)
+
+    def __init__(self, batch: int | None, dt: float) -> None:
+        self.batch = batch
+        self.dt = dt
+
+    def reset(self, rng: np.random.Generator, index: int | None = None) -> None:
+        """Draw this run's randomness from ``rng`` (deterministic disturbances draw nothing)."""
+
+    def force(self, t, eta, nu):
+        """Body-frame force ``(X, Y, N)`` at the start of the step, or ``None``."""
+        return None
+
+    def current(self):
+        """Earth-frame current velocity ``(V_x, V_y)``, or ``None``."""
+        return None
+
+    def advance(self) -> None:
+        """Advance internal state by one step ``dt``."""
+
+
+class SinusoidForce(Disturbance):
+    """Per axis ``bias + amplitude * sin(omega * t + phase)`` (N, N, N m; rad/s; rad).
+
+    The paper's disturbance is three of these: ``d1 = -7.5 sin t``, ``d3 = -3 sin t``
+    (reconstructed; the OCR reads ``-3t``) and ``d2 = 5.2 sin t cos 0.1t``, written
+    as ``2.6 sin(1.1 t) + 2.6 sin(0.9 t)``.
+    """
+
+    type_name = "sinusoid"
+    provides_force = True
+    time_only = True
+
+    def __init__(self, batch, dt, *, amplitude=0.0, omega=1.0, phase=0.0, bias=0.0, vessel=None):
+        super().__init__(batch, dt)
+        o = self.type_name
+        self.amplitude = _vec3("amplitude", amplitude, o)
+        self.omega = _vec3("omega", omega, o)
+        self.phase = _vec3("phase", phase, o)
+        self.bias = _vec3("bias", bias, o)
+        self._bias = tuple(float(b) for b in self.bias)
+        self._terms = [
+            (i, float(self.amplitude[i]), float(self.omega[i]), float(self.phase[i]))
+            for i in range(3)
+            if self.amplitude[i] != 0.0
+        ]
+
+    def force(self, t, eta, nu):
+        sin = ops_for(t).sin
+        z = 0.0 * t
+        out = [self._bias[0] + z, self._bias[1] + z, self._bias[2] + z]
+        for i, a, w, p in self._terms:
+            out[i] = out[i] + a * sin(w * t + p)
+        return out
+
+
+def spectrum_density(omega, spectrum: str, hs: float, tp: float, gamma: float = 3.3) -> np.ndarray:
+    """One-sided wave spectrum ``S(omega)`` (m^2 s/rad), normalized so ``m0 = hs^2 / 16``.
+
+    ``pm``: Pierson-Moskowitz (Bretschneider form, modal frequency ``2 pi / tp``);
+    ``jonswap``: the same times the peak enhancement ``gamma^exp(-(w - wp)^2 / (2 s^2 wp^2))``,
+    ``s = 0.07`` below the peak and ``0.09`` above, renormalized numerically to ``m0``.
+    """
+    return _spectrum_shape(np.asarray(omega, dtype=float), spectrum, tp, gamma) * (hs**2 / 16.0) / _shape_m0(
+        spectrum, tp, gamma
+    )
+
+
+def _spectrum_shape(w, spectrum, tp, gamma):
+    wp = 2.0 * math.pi / tp
+    w = np.maximum(w, 1e-12)
+    base = w**-5 * np.exp(-1.25 * (wp / w) ** 4)
+    if spectrum == "pm":
+        return base
+    sigma = np.where(w <= wp, 0.07, 0.09)
+    return base * gamma ** np.exp(-((w - wp) ** 2) / (2.0 * sigma**2 * wp**2))
+
+
+def _shape_m0(spectrum, tp, gamma):
+    wp = 2.0 * math.pi / tp
+    if spectrum == "pm":  # closed form: integral of w^-5 exp(-1.25 wp^4 w^-4) = 1 / (5 wp^4)
+        return 1.0 / (5.0 * wp**4)
+    f = lambda w: float(_spectrum_shape(np.array(w), spectrum, tp, gamma))  # noqa: E731
+    lo, _ = _integrate.quad(f, 1e-3 * wp, wp, limit=200)
+    hi, _ = _integrate.quad(f, wp, np.inf, limit=200)
+    return lo + hi
+
+
+def _h(z):
+    """``(sin z - z cos z) / z^2``, smooth at 0 (``~ z/3``)."""
+    z = np.asarray(z)
+    small = np.abs(z) < 1e-4
+    zs = np.where(small, 1.0, z)
+    return np.where(small, z / 3.0, (np.sin(zs) - zs * np.cos(zs)) / (zs * zs))
+
+
+def _sinc(z):
+    """``sin z / z``."""
+    return np.sinc(np.asarray(z) / math.pi)
+
+
+class Waves(Disturbance):
+    """First-order wave forces from a sea spectrum, long-crested, deep water.
+
+    Elevation at earth point ``(x, y)``: ``zeta = sum_i a_i cos(Phi_i)``,
+    ``Phi_i = w_i t - k_i (x cos beta + y sin beta) + phi_i``, ``a_i = sqrt(2 S(w_i) dw)``,
+    ``k_i = w_i^2 / g``. Frequencies: ``components`` equal bins over
+    ``[omega_range[0], omega_range[1]] * 2 pi / tp``, one frequency drawn uniformly in
+    each bin and one phase uniformly in ``[0, 2 pi)``, all from the seed.
+
+    Force model (documented, scaled to the vessel): the Froude-Krylov force of the
+    undisturbed wave pressure ``p = rho g a e^{kz} cos(...)`` on a box hull of the
+    vessel's length ``L``, beam ``B`` and draft ``T`` (diffraction and radiation
+    neglected). With the wave direction relative to the bow ``chi = beta - psi``,
+    ``kx = k cos chi``, ``ky = k sin chi``, ``Dk = (1 - e^{-kT}) / k``::
+
+        X = -2 rho g a Dk B sinc(ky B/2) sin(kx L/2) sin(Phi)
+        Y = -2 rho g a Dk L sinc(kx L/2) sin(ky B/2) sin(Phi)
+        N =  2 rho g a Dk [sin(ky B/2) I(kx, L/2) - sin(kx L/2) I(ky, B/2)] cos(Phi)
+
+    with ``I(k, l) = 2 l^2 (sin z - z cos z) / z^2``, ``z = k l``, and ``Phi`` taken at
+    the vessel's origin. ``direction`` ``beta`` is where the waves travel to (rad,
+    earth frame).
+    """
+
+    type_name = "waves"
+    provides_force = True
+
+    def __init__(
+        self,
+        batch,
+        dt,
+        *,
+        vessel: VesselParams,
+        spectrum="jonswap",
+        hs=0.04,
+        tp=1.2,
+        direction=0.0,
+        components=50,
+        gamma=3.3,
+        omega_range=(0.5, 5.0),
+    ):
+        super().__init__(batch, dt)
+        o = self.type_name
+        if spectrum not in ("jonswap", "pm"):
+            raise ValueError(f"disturbances[waves].spectrum must be 'jonswap' or 'pm', got {spectrum!r}")
+        self.spectrum = spectrum
+        self.hs = _scalar("hs", hs, o, nonneg=True)
+        self.tp = _scalar("tp", tp, o, positive=True)
+        self.direction = _scalar("direction", direction, o)
+        self.gamma = _scalar("gamma", gamma, o, positive=True)
+        if not isinstance(components, int) or isinstance(components, bool) or components < 1:
+            raise ValueError(f"disturbances[waves].components must be a positive integer, got {components!r}")
+        self.components = components
+        lo, hi = (_scalar("omega_range", v, o, positive=True) for v in omega_range)
+        if hi <= lo:
+            raise ValueError(f"disturbances[waves].omega_range must be increasing, got {omega_range!r}")
+        wp = 2.0 * math.pi / self.tp
+        self.omega_lo, self.d_omega = lo * wp, (hi - lo) * wp / components
+        self.L, self.B, self.T = vessel.length, vessel.beam, vessel.draft
+        shape = (components,) if batch is None else (batch, components)
+        self.omega = np.zeros(shape)
+        self.phase = np.zeros(shape)
+        self._set_coefficients()
+        self._cb, self._sb = math.cos(self.direction), math.sin(self.direction)
+
+    def _set_coefficients(self) -> None:
+        w = self.omega
+        self.amp = np.sqrt(2.0 * spectrum_density(w, self.spectrum, self.hs, self.tp, self.gamma) * self.d_omega)
+        self.k = w * w / GRAVITY
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.depth_factor = np.where(self.k > 0, -np.expm1(-self.k * self.T) / np.where(self.k > 0, self.k, 1), self.T)
+        self.rho_g_a_D = 2.0 * WATER_DENSITY * GRAVITY * self.amp * self.depth_factor
+
+    def reset(self, rng, index=None):
+        n = self.components
+        phase = rng.uniform(0.0, 2.0 * math.pi, size=n)
+        jitter = rng.uniform(0.0, 1.0, size=n)
+        omega = self.omega_lo + (np.arange(n) + jitter) * self.d_omega
+        if self.batch is None:
+            self.omega, self.phase = omega, phase
+        else:
+            self.omega[index], self.phase[index] = omega, phase
+        self._set_coefficients()
+
+    def _phase(self, t, x, y):
+        t, x, y = (np.asarray(a, dtype=float)[..., None] for a in (t, x, y))
+        return self.omega * t - self.k * (x * self._cb + y * self._sb) + self.phase
+
+    def elevation(self, t, x=0.0, y=0.0):
+        """Wave elevation ``zeta`` (m) at time ``t`` and earth point ``(x, y)``."""
+        return np.sum(self.amp * np.cos(self._phase(t, x, y)), axis=-1)
+
+    def force(self, t, eta, nu):
+        x, y, psi = eta
+        phi = self._phase(t, x, y)
+        chi = self.direction - np.asarray(psi, dtype=float)[..., None]
+        kx, ky = self.k * np.cos(chi), self.k * np.sin(chi)
+        hl, hb = 0.5 * self.L, 0.5 * self.B
+        sx, sy = np.sin(kx * hl), np.sin(ky * hb)
+        s_phi, c_phi = np.sin(phi), np.cos(phi)
+        c = self.rho_g_a_D
+        X = -np.sum(c * self.B * _sinc(ky * hb) * sx * s_phi, axis=-1)
+        Y = -np.sum(c * self.L * _sinc(kx * hl) * sy * s_phi, axis=-1)
+        Iy = 2.0 * hl * hl * _h(kx * hl)
+        Ix = 2.0 * hb * hb * _h(ky * hb)
+        N = np.sum(c * (sy * Iy - sx * Ix) * c_phi, axis=-1)
+        if self.batch is None:
+            return float(X), float(Y), float(N)
+        return X, Y, N
+
+
+class _GaussMarkov:
+    """Vector Ornstein-Uhlenbeck process, batched, with per-run block-drawn noise."""
+
+    BLOCK = 128
+
+    def __init__(self, mean, sigma, time_constant, dt, batch):
+        self.mean = np.asarray(mean, dtype=float)
+        self.sigma = np.asarray(sigma, dtype=float)
+        self.dim = self.mean.shape[0]
+        self.a = math.exp(-dt / time_constant)
+        self.b = self.sigma * math.sqrt(1.0 - self.a * self.a)
+        self.batch = batch
+        if batch is None:
+            self.x = self.mean.copy()
+            self._buf = np.zeros((self.BLOCK, self.dim))
+            self._pos = self.BLOCK
+            self._gen = None
+        else:
+            self.x = np.tile(self.mean, (batch, 1))
+            self._buf = np.zeros((batch, self.BLOCK, self.dim))
+            self._pos = np.full(batch, self.BLOCK)
+            self._gen = [None] * batch
+
+    def reset(self, rng, index):
+        gen = np.random.Generator(np.random.PCG64(int(rng.integers(0, 2**63))))
+        x0 = self.mean + self.sigma * gen.standard_normal(self.dim)
+        if self.batch is None:
+            self._gen, self.x, self._pos = gen, x0, self.BLOCK
+        else:
+            self._gen[index], self.x[index], self._pos[index] = gen, x0, self.BLOCK
+
+    def advance(self):
+        if self.batch is None:
+            if self._gen is None:
+                raise RuntimeError("Gauss-Markov process used before reset(rng)")
+            if self._pos == self.BLOCK:
+                self._buf = self._gen.standard_normal((self.BLOCK, self.dim))
+                self._pos = 0
+            w = self._buf[self._pos]
+            self._pos += 1
+        else:
+            for i in np.flatnonzero(self._pos == self.BLOCK):
+                if self._gen[i] is None:
+                    raise RuntimeError("Gauss-Markov process used before reset(rng)")
+                self._buf[i] = self._gen[i].standard_normal((self.BLOCK, self.dim))
+                self._pos[i] = 0
+            w = self._buf[np.arange(self.batch), self._pos]
+            self._pos += 1
+        self.x = self.mean + self.a * (self.x - self.mean) + self.b * w
+
+
+class Gusts(Disturbance):
+    """Gauss-Markov wind force and moment (body frame): ``mean`` (N, N, N m), ``intensity``
+    (standard deviation, same units) and correlation ``time_constant`` (s)."""
+
+    type_name = "gusts"
+    provides_force = True
+
+    def __init__(self, batch, dt, *, mean=0.0, intensity=1.0, time_constant=5.0, vessel=None):
+        super().__init__(batch, dt)
+        o = self.type_name
+        self.mean = _vec3("mean", mean, o)
+        self.intensity = _vec3("intensity", intensity, o, nonneg=True)
+        self.time_constant = _scalar("time_constant", time_constant, o, positive=True)
+        self.process = _GaussMarkov(self.mean, self.intensity, self.time_constant, dt, batch)
+
+    def reset(self, rng, index=None):
+        self.process.reset(rng, index)
+
+    def force(self, t, eta, nu):
+        x = self.process.x
+        if self.batch is None:
+            return float(x[0]), float(x[1]), float(x[2])
+        return x[:, 0], x[:, 1], x[:, 2]
+
+    def advance(self):
+        self.process.advance()
+
+
+class Current(Disturbance):
+    """Earth-fixed ocean current of ``speed`` (m/s) toward ``direction`` (rad), with optional
+    Gauss-Markov variation of speed and direction (``speed_sigma``, ``direction_sigma``,
+    ``time_constant``). It is not a force: it enters the damping as relative velocity."""
+
+    type_name = "current"
+
+    def __init__(
+        self, batch, dt, *, speed=0.1, direction=0.0, speed_sigma=0.0, direction_sigma=0.0,
+        time_constant=30.0, vessel=None,
+    ):  # fmt: skip
+        super().__init__(batch, dt)
+        o = self.type_name
+        self.speed = _scalar("speed", speed, o)
+        self.direction = _scalar("direction", direction, o)
+        self.speed_sigma = _scalar("speed_sigma", speed_sigma, o, nonneg=True)
+        self.direction_sigma = _scalar("direction_sigma", direction_sigma, o, nonneg=True)
+        self.time_constant = _scalar("time_constant", time_constant, o, positive=True)
+        self.varying = self.speed_sigma > 0 or self.direction_sigma > 0
+        self.process = _GaussMarkov(
+            [self.speed, self.direction], [self.speed_sigma, self.direction_sigma], self.time_constant, dt, batch
+        )
+        self._update()
+
+    def _update(self):
+        x = self.process.x
+        if self.batch is None:
+            s, d = float(x[0]), float(x[1])
+            self._vel = (s * math.cos(d), s * math.sin(d))
+        else:
+            s, d = x[:, 0], x[:, 1]
+            self._vel = (s * np.cos(d), s * np.sin(d))
+
+    def reset(self, rng, index=None):
+        if self.varying:
+            self.process.reset(rng, index)
+            self._update()
+
+    def current(self):
+        return self._vel
+
+    def advance(self):
+        if self.varying:
+            self.process.advance()
+            self._update()
+
+
+DISTURBANCES: dict[str, type[Disturbance]] = {
+    cls.type_name: cls for cls in (SinusoidForce, Waves, Gusts, Current)
+}
+
+
+def disturbance_keys(kind: str) -> set[str]:
+    """The config keys a disturbance type accepts (besides ``type``)."""
+    sig = inspect.signature(DISTURBANCES[kind].__init__)
+    return {p.name for p in sig.parameters.values() if p.kind is p.KEYWORD_ONLY and p.name != "vessel"}
+
+
+def make_disturbance(
+    config: Mapping[str, Any], vessel: VesselParams, batch: int | None = None, dt: float = 0.01
+) -> Disturbance:
+    """Build one disturbance from ``{type: ..., **params}``; unknown types or keys are errors."""
+    if not isinstance(config, Mapping) or "type" not in config:
+        raise ValueError(f"each entry of disturbances must be a mapping with a 'type' key, got {config!r}")
+    cfg = dict(config)
+    kind = cfg.pop("type")
+    if kind not in DISTURBANCES:
+        raise ValueError(f"disturbances[].type must be one of {sorted(DISTURBANCES)}, got {kind!r}")
+    unknown = set(cfg) - disturbance_keys(kind)
+    if unknown:
+        raise ValueError(
+            f"disturbances[{kind}]: unknown keys {sorted(unknown)}; expected some of {sorted(disturbance_keys(kind))}"
+        )
+    return DISTURBANCES[kind](batch, dt, vessel=vessel, **cfg)

@@ -1,0 +1,136 @@
+"""PettingZoo parallel environment: the leader and the follower act simultaneously."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from .core import OBS_DIM, USVCore, validate_action
+from .scenario import Scenario, load_scenario
+
+__all__ = ["USVStackelbergParallelEnv", "parallel_env"]
+
+STATE_NAMES = ("t", "x", "y", "psi", "u", "v", "r", "x_d", "y_d", "psi_d", "x_d_dot", "y_d_dot", "psi_d_dot")
+
+
+class USVStackelbergParallelEnv(ParallelEnv):
+    """The two-player tracking game (agents ``leader`` = pi_rc, ``follower`` = pi_rd).
+
+    Both agents' forces enter the dynamics through the input gain ``g = M^-1``, on top
+    of the scenario's disturbances: ``M nu_dot + C nu + D nu = pi_rc + pi_rd + tau_env``.
+    Observations, action units, saturation and info keys are those of
+    :class:`usv_envs.env.USVStackelbergEnv` (see its docstring). Rewards: leader
+    ``-r2 dt``, follower ``-r1 dt`` (the paper's eqs. 6-7; the ``Pi`` term is off unless
+    ``pi_term`` is given). The env is simultaneous-move; the leader-first order of a
+    Stackelberg game lives in the learner, which computes the leader's action first
+    and the follower's response to it within the same step.
+
+    An episode is truncated for both agents after ``scenario.horizon_steps`` steps and
+    terminated for both on divergence (``info["diverged"]``). ``state()`` returns
+    ``[t, eta, nu, eta_d, eta_d_dot]`` (13 values, see ``STATE_NAMES``).
+    """
+
+    metadata = {"name": "usv_stackelberg_v0", "render_modes": ["human", "rgb_array"], "is_parallelizable": True}
+
+    def __init__(self, scenario: str | Scenario | dict | None = "paper", render_mode: str | None = None, pi_term=None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.scenario = load_scenario(scenario)
+        self.possible_agents = ["leader", "follower"]
+        self.agents: list[str] = []
+        self.render_mode = render_mode
+        self.core = USVCore(self.scenario, None, pi_term)
+        self._limits = {"leader": self.scenario.actuator_limits, "follower": self.scenario.follower_limits}
+        self.state_space = spaces.Box(-np.inf, np.inf, shape=(len(STATE_NAMES),), dtype=np.float64)
+        self._renderer = None
+        self._steps = 0
+        self.np_random, _ = seeding.np_random(None)
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019 - spaces must be the same objects so seeding them sticks
+    def observation_space(self, agent: str) -> spaces.Box:
+        self._check_agent(agent)
+        return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Box:
+        self._check_agent(agent)
+        lim = np.asarray(self._limits[agent], dtype=np.float64)
+        return spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
+
+    def _check_agent(self, agent: str) -> None:
+        if agent not in self.possible_agents:
+            raise ValueError(f"agent must be one of {self.possible_agents}, got {agent!r}")
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or not hasattr(self, "_seeded"):
+            self.np_random, _ = seeding.np_random(seed)
+            self._seeded = True
+        # ``options`` is part of the PettingZoo signature (its API test passes a dummy
+        # one); this env defines none, so it has no effect.
+        self.agents = list(self.possible_agents)
+        self._steps = 0
+        self.core.reset(self.np_random)
+        if self._renderer is not None:
+            self._renderer.reset()
+        obs, info = self.core.observation_and_info()
+        if self.render_mode == "human":
+            self.render()
+        return {a: obs.copy() for a in self.agents}, {a: dict(info) for a in self.agents}
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("the episode is over; call reset() before step()")
+        if not isinstance(actions, dict) or set(actions) != set(self.agents):
+            got = sorted(actions) if isinstance(actions, dict) else type(actions).__name__
+            raise ValueError(f"actions must be a dict with one action per agent {self.agents}, got {got}")
+        leader = validate_action("leader", actions["leader"], None)
+        follower = validate_action("follower", actions["follower"], None)
+        core = self.core
+        core.step(leader, follower)
+        self._steps += 1
+        obs, info = core.observation_and_info()
+        rewards = {"leader": float(-core.r2 * core.dt), "follower": float(-core.r1 * core.dt)}
+        term = bool(core.diverged)
+        trunc = self._steps >= self.scenario.horizon_steps and not term
+        agents = self.agents
+        if term or trunc:
+            self.agents = []
+        if self._renderer is not None:
+            self._renderer.record(core)
+        if self.render_mode == "human":
+            self.render()
+        return (
+            {a: obs.copy() for a in agents},
+            rewards,
+            {a: term for a in agents},
+            {a: trunc for a in agents},
+            {a: dict(info) for a in agents},
+        )
+
+    def state(self) -> np.ndarray:
+        c = self.core
+        return np.array([c.t, *c.state, *c.ref[:6]], dtype=np.float64)
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from .render import Renderer
+
+            self._renderer = Renderer(self.scenario, self.render_mode)
+            self._renderer.record(self.core)
+        return self._renderer.render(self.core)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def parallel_env(scenario: str | Scenario | dict | None = "paper", render_mode: str | None = None, pi_term=None):
+    """The PettingZoo parallel env (``scenario``: built-in name, YAML path, dict or Scenario)."""
+    return USVStackelbergParallelEnv(scenario=scenario, render_mode=render_mode, pi_term=pi_term)

@@ -1,0 +1,101 @@
+"""Stable-Baselines3 adapter: the batched core behind SB3's ``VecEnv`` interface.
+
+Kept apart from :mod:`usv_envs.vector` so that importing the environments does not
+import Stable-Baselines3 (and torch).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
+
+from .core import USVCore, info_dict
+from .scenario import Scenario
+from .vector import _Batch
+
+__all__ = ["USVStackelbergSB3VecEnv"]
+
+
+class USVStackelbergSB3VecEnv(VecEnv):
+    """The batched core behind Stable-Baselines3's ``VecEnv`` (same-step autoreset).
+
+    Per-env infos hold ``diverged`` and, for runs that ended, ``terminal_observation``
+    and ``TimeLimit.truncated``; the full physical info of the last step is in
+    :attr:`last_info` (dict of arrays) to keep the per-step cost independent of it.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | Scenario | dict | None = "paper",
+        agent: str = "leader",
+        follower: Any = None,
+        leader: Any = None,
+        max_episode_steps: int | None = None,
+        pi_term=None,
+    ) -> None:
+        self._b = _Batch(num_envs, scenario, agent, follower, leader, max_episode_steps, pi_term)
+        self.scenario = self._b.scenario
+        self.render_mode = None
+        super().__init__(num_envs, self._b.single_observation_space, self._b.single_action_space)
+        self._actions = None
+        self._obs = None
+        self.last_info: dict = {}
+
+    @property
+    def core(self) -> USVCore:
+        return self._b.core
+
+    def reset(self):
+        idx = list(range(self.num_envs))
+        if all(s is None for s in self._seeds):
+            self._b.seed_runs(None, idx)
+        else:
+            for i, s in enumerate(self._seeds):
+                self._b.seed_runs(s if s is None else [s], [i])
+        self._reset_seeds()
+        self._reset_options()
+        self._b.reset_runs(idx)
+        self._obs = self._b.core.observation()
+        self.last_info = info_dict(self._b.core)
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        with np.errstate(invalid="ignore", over="ignore"):
+            reward, terminated, truncated = self._b.step(self._actions, self._obs, self.last_info)
+        self.last_info = info_dict(self._b.core)
+        obs = self._b.core.observation()
+        done = terminated | truncated
+        infos: list[dict] = [{"diverged": bool(d)} for d in terminated]
+        ended = np.flatnonzero(done)
+        if ended.size:
+            for i in ended:
+                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i])
+            self._b.reset_runs(ended)
+            obs = self._b.core.observation()
+        self._obs = obs
+        return obs, reward.astype(np.float32), done, infos
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        raise AttributeError(f"{type(self).__name__} does not support setting per-env attributes ({attr_name})")
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list:
+        raise AttributeError(f"{type(self).__name__} has no per-env methods ({method_name})")
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
