@@ -12,9 +12,19 @@ from .core import OBS_DIM, USVCore, validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
 
-__all__ = ["USVStackelbergEnv", "AGENTS"]
+__all__ = ["USVStackelbergEnv", "AGENTS", "warn_time_limit"]
 
 AGENTS = ("leader", "follower")
+
+
+def warn_time_limit(limit: int | None, scenario: Scenario) -> None:
+    """Warn when a time limit from the registration differs from the scenario's horizon."""
+    if limit is not None and limit != scenario.horizon_steps:
+        gym.logger.warn(
+            f"USVStackelberg: the time limit is {limit} steps but scenario {scenario.name!r} lasts "
+            f"{scenario.horizon_steps} steps ({scenario.horizon} s at dt = {scenario.dt} s); pass "
+            f"max_episode_steps={scenario.horizon_steps} or use usv_envs.make(scenario)"
+        )
 
 
 class USVStackelbergEnv(gym.Env):
@@ -135,9 +145,14 @@ class USVStackelbergEnv(gym.Env):
         self._obs = None
         self._info: dict = {}
         self._zero = (0.0, 0.0, 0.0)
+        self._limit_checked = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if not self._limit_checked:
+            self._limit_checked = True
+            limit = None if self.spec is None else self.spec.max_episode_steps
+            warn_time_limit(limit, self.scenario)
         if options:
             raise ValueError(f"reset options are not supported, got {sorted(options)}")
         self.core.reset(self.np_random)

@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .core import OBS_DIM, USVCore, info_dict, validate_action
-from .env import AGENTS
+from .env import AGENTS, warn_time_limit
 from .scenario import Scenario, load_scenario
 
 __all__ = ["USVStackelbergVectorEnv"]
@@ -54,6 +54,7 @@ class _Batch:
             raise ValueError(f"with agent={agent!r} the {agent} is the learner; pass only {self.other}=...")
         self.other_policy = _batched_policy(follower if agent == "leader" else leader, self.other)
         self.max_steps = self.scenario.horizon_steps if max_episode_steps is None else int(max_episode_steps)
+        warn_time_limit(max_episode_steps, self.scenario)
         if self.max_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps!r}")
         self.n = num_envs

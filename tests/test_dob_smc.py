@@ -1,0 +1,88 @@
+"""DOB-SMC on the paper scenario: the behaviour method.md section 6 reports, through the env."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from baselines import DOBSMC, DOBSMCGains
+from usv_envs import load_scenario
+from usv_envs.rollout import rollout, tracking_metrics
+from usv_envs.vessel import damping_matrix
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return rollout(DOBSMC("paper"), "paper", seed=0)
+
+
+def test_dob_smc_settles_and_tracks_the_paper_reference(paper_run):
+    t, e = paper_run["t"], paper_run["e"]
+    pos = np.hypot(e[:, 0], e[:, 1])
+    assert pos[0] == pytest.approx(np.hypot(-1.41, -1.98), rel=1e-3)  # the 2.4 m initial error
+    late = t >= 30.0
+    assert pos[late].max() < 0.06  # "a few centimetres"
+    assert np.abs(e[late, 2]).max() < 0.12  # "about 0.08 rad"
+    assert pos[t >= 25.0][0] < 0.1  # settled in about 25 s
+    assert not paper_run["diverged"]
+
+
+def test_observer_estimates_the_lumped_disturbance():
+    # calm water on a straight line: the only unknown is the damping the nominal model leaves
+    # out, constant once the vessel settles, so d_hat -> d = -D(nu) nu
+    cfg = yaml.safe_load(load_scenario("calm").to_yaml())
+    cfg["reference"] = {"type": "line", "speed": 0.3, "course": 0.4}
+    sc = load_scenario(cfg)
+    ctrl = DOBSMC(sc)
+    traj = rollout(ctrl, sc, seed=0, max_steps=6000)
+    nu = traj["nu"][-1]
+    d_true = -damping_matrix(sc.vessel, nu) @ nu
+    assert np.abs(d_true).max() > 0.4
+    np.testing.assert_allclose(ctrl.d_hat, d_true, atol=1e-3)
+
+
+def test_observer_starts_at_zero_estimate():
+    ctrl = DOBSMC("paper")
+    traj = rollout(ctrl, "paper", seed=0, max_steps=1)
+    assert np.all(np.abs(traj["tau"][1]) <= np.array([20.0, 20.0, 10.0]))
+    ctrl.reset()
+    info = {
+        "eta": np.array([0.0, 0.0, 0.0]), "nu": np.array([0.5, 0.0, 0.0]),
+        "eta_ref": np.zeros(3), "eta_ref_dot": np.zeros(3), "eta_ref_ddot": np.zeros(3),
+    }  # fmt: skip
+    ctrl.act(None, info)
+    np.testing.assert_allclose(ctrl.d_hat, 0.0, atol=1e-12)
+
+
+def test_the_observer_matters(paper_run):
+    # without it (K0 -> 0) the error is several times larger (method.md section 6)
+    no_dob = rollout(DOBSMC("paper", DOBSMCGains(K0=1e-9)), "paper", seed=0)
+    with_dob = tracking_metrics(paper_run, after=30.0)["rmse_position"]
+    assert tracking_metrics(no_dob, after=30.0)["rmse_position"] > 3 * with_dob
+
+
+def test_save_load_round_trip_and_bad_files(tmp_path):
+    ctrl = DOBSMC("waves", DOBSMCGains(K=(3.0, 3.0, 1.5)))
+    path = tmp_path / "dob.json"
+    ctrl.save(path)
+    again = DOBSMC.load(path)
+    assert again.gains == ctrl.gains and again.scenario.name == "waves"
+    (tmp_path / "junk.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a DOB-SMC controller file"):
+        DOBSMC.load(tmp_path / "junk.json")
+    (tmp_path / "other.json").write_text(json.dumps({"format": "something-else"}))
+    with pytest.raises(ValueError, match="not a DOB-SMC controller file"):
+        DOBSMC.load(tmp_path / "other.json")
+    payload = json.loads(path.read_text())
+    payload["version"] = 99
+    (tmp_path / "future.json").write_text(json.dumps(payload))
+    with pytest.raises(ValueError, match="version 99"):
+        DOBSMC.load(tmp_path / "future.json")
+
+
+def test_invalid_gains_are_rejected():
+    with pytest.raises(ValueError, match="DOBSMCGains.K "):
+        DOBSMCGains(K=(1.0, -1.0, 1.0))
+    with pytest.raises(ValueError, match="phi"):
+        DOBSMCGains(phi=0.0)
