@@ -1,0 +1,140 @@
+"""Environment speed benchmark: steps per second and peak memory, written as JSON.
+
+Measures, in one process and one run: Gymnasium's Pendulum-v1 (the reference, timed
+before and after the others because this machine's speed drifts), USVStackelberg-v0
+as one env (``gym.make``), the PettingZoo parallel env, and the batched vector env at
+several sizes (float64). Each figure is reported with its ratio to the Pendulum-v1
+rate of the same run. Peak memory of the vector env is measured separately with
+tracemalloc (numpy reports its buffers to it), so it does not slow the timings.
+
+    python scripts/bench_env.py --out results/bench_env.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import time
+import tracemalloc
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import usv_envs
+
+
+def _timed(step, n_steps: int, min_time: float) -> float:
+    """Best of three timings of ``n_steps`` calls (seconds per call)."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            step()
+        best = min(best, (time.perf_counter() - t0) / n_steps)
+        if best * n_steps > min_time:
+            break
+    return best
+
+
+def gym_rate(env_id: str, action, n: int, **kwargs) -> float:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+
+    def step():
+        _, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            env.reset()
+
+    step()
+    return 1.0 / _timed(step, n, 0.5)
+
+
+def pettingzoo_rate(scenario: str, n: int) -> float:
+    env = usv_envs.parallel_env(scenario)
+    env.reset(seed=0)
+    acts = {"leader": np.array([1.0, 0.5, 0.1]), "follower": np.array([0.2, 0.0, 0.0])}
+
+    def step():
+        env.step(acts)
+        if not env.agents:
+            env.reset()
+
+    return 1.0 / _timed(step, n, 0.5)
+
+
+def vector_rate(scenario: str, num_envs: int, n: int) -> float:
+    env = gym.make_vec("USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario)
+    env.reset(seed=0)
+    a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
+    env.step(a)
+    return num_envs / _timed(lambda: env.step(a), n, 0.5)
+
+
+def vector_peak_memory(scenario: str, num_envs: int, steps: int = 20) -> float:
+    tracemalloc.start()
+    env = gym.make_vec("USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario)
+    env.reset(seed=0)
+    a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
+    for _ in range(steps):
+        env.step(a)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    del env
+    return peak / 2**20
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", default="paper")
+    p.add_argument("--sizes", default="1,64,1024,8192")
+    p.add_argument("--steps", type=int, default=20000, help="steps for the single envs")
+    p.add_argument("--out", default="results/bench_env.json")
+    args = p.parse_args()
+    sizes = [int(s) for s in args.sizes.split(",")]
+
+    pend = np.array([0.5], dtype=np.float32)
+    usv = np.array([1.0, 0.5, 0.1])
+    pend_before = gym_rate("Pendulum-v1", pend, args.steps)
+    single = gym_rate("USVStackelberg-v0", usv, args.steps, scenario=args.scenario)
+    pz = pettingzoo_rate(args.scenario, args.steps)
+    vec = {}
+    for n in sizes:
+        steps = max(20, min(args.steps, 2_000_000 // n // 10))
+        vec[n] = {"vessel_steps_per_s": vector_rate(args.scenario, n, steps)}
+    pend_after = gym_rate("Pendulum-v1", pend, args.steps)
+    for n in sizes:
+        vec[n]["peak_traced_memory_mb"] = vector_peak_memory(args.scenario, n)
+    ref = 0.5 * (pend_before + pend_after)
+
+    result = {
+        "scenario": args.scenario,
+        "dtype": "float64",
+        "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+                    "numpy": np.__version__, "gymnasium": gym.__version__},
+        "pendulum_v1_steps_per_s": {"before": pend_before, "after": pend_after, "mean": ref},
+        "usv_single_env": {"steps_per_s": single, "ratio_to_pendulum": single / ref},
+        "usv_pettingzoo_env": {"steps_per_s": pz, "ratio_to_pendulum": pz / ref},
+        "usv_vector_env": {
+            str(n): {**v, "ratio_to_pendulum": v["vessel_steps_per_s"] / ref} for n, v in vec.items()
+        },
+        "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "targets": {"single_env_ratio_to_pendulum": 0.5, "vector_8192_vessel_steps_per_s": 2_000_000,
+                    "vector_8192_memory_mb": 500},
+    }  # fmt: skip
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"Pendulum-v1            {ref:12,.0f} steps/s (before {pend_before:,.0f}, after {pend_after:,.0f})")
+    print(f"USVStackelberg-v0      {single:12,.0f} steps/s   {single / ref:5.2f}x Pendulum")
+    print(f"PettingZoo parallel    {pz:12,.0f} steps/s   {pz / ref:5.2f}x Pendulum")
+    for n, v in vec.items():
+        print(f"vector N={n:<6d}        {v['vessel_steps_per_s']:12,.0f} vessel-steps/s   "
+              f"{v['vessel_steps_per_s'] / ref:7.1f}x Pendulum   peak {v['peak_traced_memory_mb']:.1f} MB")  # fmt: skip
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
