@@ -66,7 +66,9 @@ def pettingzoo_rate(scenario: str, n: int) -> float:
 
 
 def vector_rate(scenario: str, num_envs: int, n: int) -> float:
-    env = gym.make_vec("USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario)
+    env = gym.make_vec(
+        "USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario
+    )
     env.reset(seed=0)
     a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
     env.step(a)
@@ -75,7 +77,9 @@ def vector_rate(scenario: str, num_envs: int, n: int) -> float:
 
 def vector_peak_memory(scenario: str, num_envs: int, steps: int = 20) -> float:
     tracemalloc.start()
-    env = gym.make_vec("USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario)
+    env = gym.make_vec(
+        "USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario
+    )
     env.reset(seed=0)
     a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
     for _ in range(steps):

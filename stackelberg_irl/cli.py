@@ -97,7 +97,9 @@ def _plot(traj, sc, label, path: Path) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("scenarios", help="list built-in scenarios or print one as YAML")
     s.add_argument("name", nargs="?", help="built-in name or YAML path")

@@ -23,7 +23,11 @@ RANDOM = {
     "nominal": {"damping": "none"},
     "integrator": {"method": "rk4", "dt": 0.05},
     "horizon": 3.0,
-    "initial": {"eta": [-1.0, -1.0, 0.0], "nu": [0.3, 0.0, 0.0], "spread": {"eta": [0.5, 0.5, 0.2], "nu": [0.1, 0.0, 0.0]}},
+    "initial": {
+        "eta": [-1.0, -1.0, 0.0],
+        "nu": [0.3, 0.0, 0.0],
+        "spread": {"eta": [0.5, 0.5, 0.2], "nu": [0.1, 0.0, 0.0]},
+    },
     "reference": {"type": "circle", "radius": 4.0, "speed": 0.3},
     "disturbances": [
         {"type": "sinusoid", "amplitude": [-2.0, 1.0, -0.5], "omega": 1.0},
@@ -295,7 +299,7 @@ def test_time_limit_follows_the_scenario_with_make():
     env = usv_envs.make(RANDOM)
     assert env.spec.max_episode_steps == 60
     env.reset(seed=0)
-    for k in range(60):
+    for _ in range(60):
         _, _, term, trunc, info = env.step(np.zeros(3))
     assert trunc and not term and info["t"] == pytest.approx(3.0)
 

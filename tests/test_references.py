@@ -33,7 +33,9 @@ def test_analytic_derivatives_match_finite_differences(name):
         pos = lambda s: ref(float(s))[0:3]  # noqa: E731
         vel = lambda s: ref(float(s))[3:6]  # noqa: E731
         np.testing.assert_allclose(_unwrap_fd(pos, t, h), ref(float(t))[3:6], atol=1e-7)
-        np.testing.assert_allclose((np.array(vel(t + h)) - np.array(vel(t - h))) / (2 * h), ref(float(t))[6:9], atol=1e-7)
+        np.testing.assert_allclose(
+            (np.array(vel(t + h)) - np.array(vel(t - h))) / (2 * h), ref(float(t))[6:9], atol=1e-7
+        )
 
 
 @pytest.mark.parametrize("name", sorted(REFS))

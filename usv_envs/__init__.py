@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from usv_envs_gym_plugin import ENV_ID, register  # noqa: E402  (the one registration)
+
 from .core import OBS_NAMES, USVCore, running_costs, tracking_errors, virtual_control_derivative
 from .dynamics import INTEGRATORS, integrate, vessel_derivative
 from .env import USVStackelbergEnv
@@ -22,8 +24,6 @@ from .parallel import USVStackelbergParallelEnv, parallel_env
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .vector import USVStackelbergVectorEnv
 from .vessel import VesselParams, cybership2, scaled
-
-from usv_envs_gym_plugin import ENV_ID, register  # noqa: E402  (the one registration)
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -50,7 +50,6 @@ __all__ = [
 ]
 
 __version__ = "0.1.0"
-
 
 
 def register_envs() -> None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -457,7 +457,9 @@ def info_dict(core: USVCore, obs_components: list | None = None):
     n = core.batch
     z = core._zeros
     flat = np.empty((32, n))
-    for i, c in enumerate((*s, *ref, *core.e, *core.theta, *core.tau, *core.tau_follower, *core.tau_env, *core.current)):
+    for i, c in enumerate(
+        (*s, *ref, *core.e, *core.theta, *core.tau, *core.tau_follower, *core.tau_env, *core.current)
+    ):
         flat[i] = c  # broadcasts floats (e.g. a constant reference heading)
     flat = flat.T
     return {

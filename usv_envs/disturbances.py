@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from scipy import integrate as _integrate
@@ -143,8 +144,10 @@ def spectrum_density(omega, spectrum: str, hs: float, tp: float, gamma: float = 
     ``jonswap``: the same times the peak enhancement ``gamma^exp(-(w - wp)^2 / (2 s^2 wp^2))``,
     ``s = 0.07`` below the peak and ``0.09`` above, renormalized numerically to ``m0``.
     """
-    return _spectrum_shape(np.asarray(omega, dtype=float), spectrum, tp, gamma) * (hs**2 / 16.0) / _shape_m0(
-        spectrum, tp, gamma
+    return (
+        _spectrum_shape(np.asarray(omega, dtype=float), spectrum, tp, gamma)
+        * (hs**2 / 16.0)
+        / _shape_m0(spectrum, tp, gamma)
     )
 
 
@@ -251,7 +254,9 @@ class Waves(Disturbance):
         self.amp = np.sqrt(2.0 * spectrum_density(w, self.spectrum, self.hs, self.tp, self.gamma) * self.d_omega)
         self.k = w * w / GRAVITY
         with np.errstate(divide="ignore", invalid="ignore"):
-            self.depth_factor = np.where(self.k > 0, -np.expm1(-self.k * self.T) / np.where(self.k > 0, self.k, 1), self.T)
+            self.depth_factor = np.where(
+                self.k > 0, -np.expm1(-self.k * self.T) / np.where(self.k > 0, self.k, 1), self.T
+            )
         self.rho_g_a_D = 2.0 * WATER_DENSITY * GRAVITY * self.amp * self.depth_factor
 
     def reset(self, rng, index=None):
@@ -418,9 +423,7 @@ class Current(Disturbance):
             self._update()
 
 
-DISTURBANCES: dict[str, type[Disturbance]] = {
-    cls.type_name: cls for cls in (SinusoidForce, Waves, Gusts, Current)
-}
+DISTURBANCES: dict[str, type[Disturbance]] = {cls.type_name: cls for cls in (SinusoidForce, Waves, Gusts, Current)}
 
 
 def disturbance_keys(kind: str) -> set[str]:

@@ -15,9 +15,8 @@ approximation that is exact for a current of zero).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
-
 from math import cos as _cos
 from math import sin as _sin
 

@@ -62,7 +62,7 @@ class USVStackelbergEnv(gym.Env):
     | index | name | meaning | unit |
     |---|---|---|---|
     | 0-2 | e_x, e_y, e_psi | ``eta - eta_d``, heading wrapped to (-pi, pi] | m, m, rad |
-    | 3-5 | theta_u, theta_v, theta_r | velocity error ``nu - nu_d``, ``nu_d = J' (-Gamma1 e + eta_d_dot)`` | m/s, m/s, rad/s |
+    | 3-5 | theta_u, theta_v, theta_r | ``nu - nu_d``, ``nu_d = J' (-Gamma1 e + eta_d_dot)`` | m/s, m/s, rad/s |
     | 6-8 | u, v, r | body velocity ``nu`` | m/s, m/s, rad/s |
     | 9-11 | u_ref, v_ref, r_ref | ``J(psi)' eta_d_dot``, the reference velocity in the body frame | m/s, m/s, rad/s |
     | 12-13 | cos_psi, sin_psi | heading | - |

@@ -50,12 +50,12 @@ class USVStackelbergParallelEnv(ParallelEnv):
         self._steps = 0
         self.np_random, _ = seeding.np_random(None)
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - spaces must be the same objects so seeding them sticks
+    @functools.cache  # noqa: B019 - spaces must be the same objects so seeding them sticks
     def observation_space(self, agent: str) -> spaces.Box:
         self._check_agent(agent)
         return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
         self._check_agent(agent)
         lim = np.asarray(self._limits[agent], dtype=np.float64)

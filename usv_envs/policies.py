@@ -9,7 +9,8 @@ An object's ``reset()`` is called at every environment reset, if it has one.
 from __future__ import annotations
 
 import inspect
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 

@@ -14,8 +14,9 @@ Types (config ``type`` key): ``paper``, ``sinusoid``, ``circle``, ``figure8``,
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -262,9 +263,7 @@ def make_reference(config: Mapping[str, Any] | Reference) -> Reference:
             refs.append(make_reference(seg["reference"]))
         return Piecewise(starts=tuple(starts), segments=tuple(refs))
     if kind not in REFERENCES:
-        raise ValueError(
-            f"reference.type must be one of {sorted([*REFERENCES, 'paper', 'piecewise'])}, got {kind!r}"
-        )
+        raise ValueError(f"reference.type must be one of {sorted([*REFERENCES, 'paper', 'piecewise'])}, got {kind!r}")
     cls = REFERENCES[kind]
     known = {f.name for f in fields(cls)}
     unknown = set(cfg) - known

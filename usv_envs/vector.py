@@ -14,7 +14,8 @@ Seeding follows Gymnasium: ``reset(seed=s)`` seeds run ``i`` with ``s + i``, so 
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
