@@ -1,0 +1,302 @@
+"""The integral-RL Stackelberg learner for control-affine systems ``x_dot = f(x) + g(x) (u + w)``.
+
+Four linear-in-the-weights networks on the quadratic basis of :mod:`stackelberg_irl.laws`:
+the follower's critic ``W1c`` and actor ``W1a`` (cost r1, eq. 6) and the leader's critic
+``W2c`` and actor ``W2a`` (cost r2, eq. 7, optionally on top of a known value part,
+eq. 31). ``f`` is never used: the learner sees sampled states, the input gain ``g``
+and the inputs that were applied. All tensors carry a leading batch axis, so ``B``
+independent runs (seeds, scenarios) learn in one process.
+
+Per step the caller asks :meth:`StackelbergIRL.act` for the inputs (the leader acts,
+then the follower responds to the leader's input), applies what it likes (with
+probing noise, saturation, or without the follower at all), and reports the step
+with :meth:`StackelbergIRL.observe`. Every ``interval_steps`` steps an interval
+``[t - Delta, t]`` closes and the networks update: first the follower's (leader
+fixed), then the leader's (follower fixed).
+
+Interval integrals use the trapezoidal rule on the simulator's steps (inputs held
+over each step). Excitation and off-policy data are handled by one correction
+(method.md section 4): the Bellman equation of the *target* policies ``pi`` is
+evaluated with the regressor ``phi(t) - phi(t - Delta) - int dphi g (tau - pi) dt`` and
+the reward ``r(x, pi(x))``, where ``tau`` is what was applied; this removes the bias
+of probing noise and also covers saturated inputs and a follower that is not applied.
+
+Critic updates (``IRLConfig.critic``):
+
+- ``"gradient"``: the paper's normalized-gradient laws (eqs. 29, 37) and the actor law
+  of :func:`~stackelberg_irl.laws.actor_law`, integrated once per interval (online, as
+  in the paper);
+- ``"least_squares"``: policy iteration (Vrabie and Lewis 2009): the critics solve the
+  interval Bellman equations of ``ls_intervals`` intervals by least squares, then the
+  actors take the critics' weights (the ``k_a -> infinity`` limit of the actor law).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+
+from .laws import (
+    actor_law,
+    bellman_error,
+    critic_law,
+    follower_policy,
+    leader_policy,
+    quadratic_features,
+    quadratic_features_gradient,
+    weights_to_matrix,
+)
+
+__all__ = ["IRLConfig", "StackelbergIRL"]
+
+DTYPE = torch.float64
+LEADER_MODES = ("stackelberg", "nash")
+CRITIC_MODES = ("gradient", "least_squares")
+
+
+@dataclass(frozen=True)
+class IRLConfig:
+    """Learner settings; the gains default to the paper's (section 4)."""
+
+    leader: str = "stackelberg"  # "stackelberg" (anticipates the follower) or "nash" (eq. 15)
+    critic: str = "gradient"  # "gradient" (eqs. 29, 37) or "least_squares" (policy iteration)
+    interval_steps: int = 10  # Delta = interval_steps * dt
+    k1c: float = 0.94  # follower critic gain
+    k1a: float = 0.53  # follower actor gain
+    k2c: float = 0.81  # leader critic gain
+    k2a: float = 0.62  # leader actor gain
+    actor_leak: float = 0.0  # k_a2 in the actor law
+    ls_intervals: int = 40  # intervals per least-squares policy evaluation
+
+    def __post_init__(self) -> None:
+        if self.leader not in LEADER_MODES:
+            raise ValueError(f"IRLConfig.leader must be one of {LEADER_MODES}, got {self.leader!r}")
+        if self.critic not in CRITIC_MODES:
+            raise ValueError(f"IRLConfig.critic must be one of {CRITIC_MODES}, got {self.critic!r}")
+        if not isinstance(self.interval_steps, int) or self.interval_steps < 1:
+            raise ValueError(f"IRLConfig.interval_steps must be a positive integer, got {self.interval_steps!r}")
+        for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v >= 0):
+                raise ValueError(f"IRLConfig.{name} must be a number >= 0, got {v!r}")
+        if not isinstance(self.ls_intervals, int) or self.ls_intervals < 1:
+            raise ValueError(f"IRLConfig.ls_intervals must be a positive integer, got {self.ls_intervals!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _matrix(name: str, M, m: int) -> torch.Tensor:
+    t = torch.as_tensor(M, dtype=DTYPE)
+    if t.ndim == 0:
+        t = t * torch.eye(m, dtype=DTYPE)
+    if t.shape != (m, m) or not torch.isfinite(t).all():
+        raise ValueError(f"{name} must be a scalar or a finite {m}x{m} matrix, got shape {tuple(t.shape)}")
+    return t
+
+
+class StackelbergIRL:
+    """Critics and actors of both players for ``batch`` independent runs.
+
+    Args:
+        n, m: state and input dimensions.
+        Q, R, G: the paper's weights (scalars mean multiples of I); ``cross`` the
+            follower's cross weight (default ``R``).
+        config: :class:`IRLConfig`.
+        batch: number of independent runs.
+        leader_weights, follower_weights: initial actor (and critic) weights ``(batch, k)``
+            or ``(k,)``; a stabilizing initial policy is the caller's responsibility
+            (zero is stabilizing when ``f`` is).
+    """
+
+    def __init__(
+        self,
+        n: int,
+        m: int,
+        Q,
+        R,
+        G,
+        cross=None,
+        config: IRLConfig | None = None,
+        batch: int = 1,
+        leader_weights=None,
+        follower_weights=None,
+    ) -> None:
+        self.n, self.m, self.batch = n, m, batch
+        self.k = n * (n + 1) // 2
+        self.config = config or IRLConfig()
+        self.Q = _matrix("Q", Q, n)
+        self.R = _matrix("R", R, m)
+        self.G = _matrix("G", G, m)
+        self.C = self.R.clone() if cross is None else _matrix("cross", cross, m)
+        for name, M in (("R", self.R), ("G", self.G), ("Q", self.Q)):
+            if torch.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
+                raise ValueError(f"{name} must be positive definite")
+        self.R_inv = torch.linalg.inv(self.R)
+        self.G_inv = torch.linalg.inv(self.G)
+        self.T = -0.5 * self.G_inv @ self.C.T  # follower's reaction slope dw/du
+        self.anticipation = torch.eye(m, dtype=DTYPE) + self.T if self.config.leader == "stackelberg" else None
+        self.W1c = self._init(follower_weights)
+        self.W1a = self.W1c.clone()
+        self.W2c = self._init(leader_weights)
+        self.W2a = self.W2c.clone()
+        self.intervals = 0  # intervals closed so far
+        self.iterations = 0  # least-squares policy evaluations done
+        self._reset_interval()
+        self._ls_rows: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
+
+    def _init(self, W) -> torch.Tensor:
+        if W is None:
+            return torch.zeros(self.batch, self.k, dtype=DTYPE)
+        t = torch.as_tensor(W, dtype=DTYPE)
+        if t.shape == (self.k,):
+            t = t.expand(self.batch, self.k)
+        if t.shape != (self.batch, self.k):
+            raise ValueError(
+                f"initial weights must have shape ({self.k},) or ({self.batch}, {self.k}), got {tuple(t.shape)}"
+            )
+        return t.clone()
+
+    # ------------------------------------------------------------------ policies
+    def act(self, x: torch.Tensor, g: torch.Tensor, known_grad: torch.Tensor | None = None):
+        """``(u, w)``: the leader acts on its actor, then the follower responds to ``u``.
+
+        ``x`` (B, n), ``g`` (B, n, m) or (n, m), ``known_grad`` the gradient of the leader's
+        known value part (B, n) or None.
+        """
+        gp = quadratic_features_gradient(x)
+        return self._policies(gp, g, known_grad)
+
+    def _policies(self, gp, g, known_grad):
+        u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad)
+        w = follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
+        return u, w
+
+    def _costs(self, x, u, w):
+        xq = torch.einsum("bi,ij,bj->b", x, self.Q, x)
+        r1 = torch.einsum("bi,ij,bj->b", w, self.G, w) + torch.einsum("bi,ij,bj->b", u, self.C, w) - xq
+        r2 = xq + torch.einsum("bi,ij,bj->b", u, self.R, u)
+        return r1, r2
+
+    def _sample(self, x, g, known_value, known_grad):
+        gp = quadratic_features_gradient(x)
+        u, w = self._policies(gp, g, known_grad)
+        r1, r2 = self._costs(x, u, w)
+        gpg = torch.einsum("bkn,...nm->bkm", gp, g)  # dphi g  (B, k, m)
+        kg = None if known_grad is None else torch.einsum("bn,...nm->bm", known_grad, g)
+        kv = None if known_value is None else known_value
+        return {"x": x, "phi": quadratic_features(x), "gpg": gpg, "pi": u + w, "r1": r1, "r2": r2, "kv": kv, "kg": kg}
+
+    # ------------------------------------------------------------------ data
+    def _reset_interval(self) -> None:
+        z = torch.zeros(self.batch, dtype=DTYPE)
+        self._corr = torch.zeros(self.batch, self.k, dtype=DTYPE)
+        self._r1 = z.clone()
+        self._r2 = z.clone()
+        self._kcorr = z.clone()
+        self._start = None
+        self._last = None
+        self._steps = 0
+
+    def observe(self, x0, tau, x1, g0, g1=None, dt: float = 0.01, known0=None, known1=None) -> bool:
+        """Record one simulator step ``x0 -> x1`` under the applied input ``tau`` (held over it).
+
+        ``known0``/``known1``: ``(value, grad)`` of the leader's known value part at both
+        ends, or None. Returns True when the step closed an interval (the weights updated).
+        """
+        g1 = g0 if g1 is None else g1
+        kv0, kg0 = (None, None) if known0 is None else known0
+        kv1, kg1 = (None, None) if known1 is None else known1
+        a = self._last if self._last is not None and torch.equal(self._last["x"], x0) else None
+        if a is None:
+            a = self._sample(x0, g0, kv0, kg0)
+        b = self._sample(x1, g1, kv1, kg1)
+        if self._start is None:
+            self._start = a
+        h = 0.5 * dt
+        da, db = tau - a["pi"], tau - b["pi"]
+        self._corr += h * (torch.einsum("bkm,bm->bk", a["gpg"], da) + torch.einsum("bkm,bm->bk", b["gpg"], db))
+        self._r1 += h * (a["r1"] + b["r1"])
+        self._r2 += h * (a["r2"] + b["r2"])
+        if a["kg"] is not None:
+            self._kcorr += h * ((a["kg"] * da).sum(-1) + (b["kg"] * db).sum(-1))
+        self._last = b
+        self._steps += 1
+        if self._steps < self.config.interval_steps:
+            return False
+        self._close_interval(dt)
+        return True
+
+    def _close_interval(self, dt: float) -> None:
+        s, e = self._start, self._last
+        reg = e["phi"] - s["phi"] - self._corr
+        known = None if s["kv"] is None else (e["kv"] - s["kv"] - self._kcorr)
+        r1, r2 = self._r1, self._r2
+        delta = dt * self._steps
+        self.last_errors = (
+            bellman_error(self.W1c, reg, r1),
+            bellman_error(self.W2c, reg, r2, known),
+        )
+        if self.config.critic == "gradient":
+            c = self.config
+            # follower's networks first, with the leader fixed ...
+            self.W1c = self.W1c + delta * critic_law(self.W1c, reg, self.last_errors[0], c.k1c)
+            self.W1a = self.W1a + delta * actor_law(self.W1a, self.W1c, c.k1a, c.actor_leak)
+            # ... then the leader's, with the follower fixed
+            self.W2c = self.W2c + delta * critic_law(self.W2c, reg, self.last_errors[1], c.k2c)
+            self.W2a = self.W2a + delta * actor_law(self.W2a, self.W2c, c.k2a, c.actor_leak)
+        else:
+            self._ls_rows.append((reg, r1, r2 if known is None else r2 + known))
+            if len(self._ls_rows) >= self.config.ls_intervals:
+                self._least_squares_update()
+        self.intervals += 1
+        self._reset_interval()  # the actors changed: the next interval re-evaluates its first sample
+
+    def _least_squares_update(self) -> None:
+        reg = torch.stack([r[0] for r in self._ls_rows], dim=1)  # (B, N, k)
+        b1 = -torch.stack([r[1] for r in self._ls_rows], dim=1)[..., None]
+        b2 = -torch.stack([r[2] for r in self._ls_rows], dim=1)[..., None]
+        self.W1c = torch.linalg.lstsq(reg, b1).solution[..., 0]
+        self.W1a = self.W1c.clone()  # follower improves first, against the current leader ...
+        self.W2c = torch.linalg.lstsq(reg, b2).solution[..., 0]
+        self.W2a = self.W2c.clone()  # ... then the leader, anticipating the follower
+        self._ls_rows.clear()
+        self.iterations += 1
+
+    def discard_interval(self) -> None:
+        """Drop the open interval (e.g. after a reset of the simulated state)."""
+        self._reset_interval()
+
+    # ------------------------------------------------------------------ views
+    def value_matrices(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(P_leader, P_follower)`` of the critics, (B, n, n)."""
+        return weights_to_matrix(self.W2c, self.n), weights_to_matrix(self.W1c, self.n)
+
+    def linear_gains(self, g: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """For a constant ``g`` (n, m): ``u = Ku x``, ``w = Kw x`` of the actors (B, m, n)."""
+        P2a = weights_to_matrix(self.W2a, self.n)
+        P1a = weights_to_matrix(self.W1a, self.n)
+        gP2 = g.T @ P2a  # (B, m, n)
+        if self.anticipation is not None:
+            gP2 = self.anticipation.T @ gP2
+        Ku = -self.R_inv @ gP2
+        Kw = self.T @ Ku - self.G_inv @ (g.T @ P1a)
+        return Ku, Kw
+
+    def state_dict(self) -> dict:
+        return {
+            "W1c": self.W1c.clone(), "W1a": self.W1a.clone(), "W2c": self.W2c.clone(), "W2a": self.W2a.clone(),
+            "intervals": self.intervals, "iterations": self.iterations,
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in ("W1c", "W1a", "W2c", "W2a"):
+            t = state[name]
+            if not isinstance(t, torch.Tensor) or t.shape != (self.batch, self.k) or t.dtype != DTYPE:
+                raise ValueError(f"weights {name}: expected a float64 tensor of shape ({self.batch}, {self.k})")
+            setattr(self, name, t.clone())
+        self.intervals = int(state["intervals"])
+        self.iterations = int(state["iterations"])
+        self._reset_interval()
+        self._ls_rows.clear()

@@ -1,0 +1,325 @@
+"""Ground truth for the learner: the linear-quadratic leader-follower game (method.md section 5).
+
+System ``x_dot = A x + B (u + w)`` with leader input ``u`` and follower input ``w``
+entering through the same gain. Each player ``i`` pays
+``r_i = x' Q_i x + u' R_i u + w' G_i w + 2 u' N_i w``; with linear feedbacks the values
+are quadratic, ``V_i = x' P_i x``. The paper's costs (eqs. 6-7, Pi off) are
+
+    follower: r1 = w' G w + u' C w - x' Q x      (Q_1 = -Q, R_1 = 0, G_1 = G, N_1 = C / 2)
+    leader:   r2 = x' Q x + u' R u               (Q_2 = Q, R_2 = R, G_2 = 0, N_2 = 0)
+
+with the cross weight ``C`` (default ``R``, as in the paper).
+
+Follower best response (stationarity of its Hamiltonian in ``w``):
+``w = T u + Kwx x``, ``T = -G_1^-1 N_1'``, ``Kwx = -G_1^-1 B' P_1``.
+Leader: ``stackelberg`` minimizes its Hamiltonian with ``w`` replaced by that reaction,
+``u = -H^-1 [(T' G_2 + N_2) Kwx + (I + T)' B' P_2] x``, ``H = R_2 + T' G_2 T + N_2 T + T' N_2'``
+(for the paper's costs ``u = -R^-1 (B + B T)' P_2 x``); ``nash`` takes ``w`` as given,
+``(R_2 + N_2 T) u = -(N_2 Kwx + B' P_2) x`` (the paper's eq. 15: ``u = -R^-1 B' P_2 x``).
+With ``Ku``, ``Kw = T Ku + Kwx`` and ``Ac = A + B (Ku + Kw)``, each ``P_i`` solves
+``Ac' P_i + P_i Ac + Q_i + Ku' R_i Ku + Kw' G_i Kw + Ku' N_i Kw + Kw' N_i' Ku = 0``.
+
+The coupled equations are solved by a damped fixed-point iteration (Lyapunov solves)
+from the leader's LQR solution, polished by Newton's method (``scipy.optimize.root``);
+the result is checked for small residuals and a Hurwitz ``Ac``, and a clear error is
+raised when no stabilizing solution is found.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+from scipy.optimize import root
+
+__all__ = [
+    "LQGameSolution",
+    "NoStabilizingSolution",
+    "PlayerCost",
+    "game_gains",
+    "learn_lq_game",
+    "learn_lq_games",
+    "paper_costs",
+    "solve_lq_game",
+    "solve_lq_game_general",
+]
+
+LEADER_MODES = ("stackelberg", "nash")
+
+
+class NoStabilizingSolution(ValueError):
+    """The coupled game equations have no stabilizing solution from the tried starts."""
+
+
+@dataclass(frozen=True)
+class PlayerCost:
+    """``r = x' Q x + u' R u + w' G w + 2 u' N w`` (``u``: leader input, ``w``: follower input)."""
+
+    Q: np.ndarray
+    R: np.ndarray
+    G: np.ndarray
+    N: np.ndarray
+
+
+@dataclass(frozen=True)
+class LQGameSolution:
+    """Equilibrium values ``V = x' P x`` and gains ``u = K_leader x``, ``w = K_follower x``."""
+
+    P_leader: np.ndarray
+    P_follower: np.ndarray
+    K_leader: np.ndarray
+    K_follower: np.ndarray
+    closed_loop_eigenvalues: np.ndarray
+    leader: str
+
+
+def _as_matrix(name: str, M, n: int) -> np.ndarray:
+    arr = np.asarray(M, dtype=float)
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be a scalar or a finite {n}x{n} matrix, got shape {arr.shape}")
+    return arr
+
+
+def paper_costs(Q, R, G, cross=None, m: int | None = None, n: int | None = None) -> tuple[PlayerCost, PlayerCost]:
+    """(follower, leader) costs of the paper's eqs. 6-7 with the Pi term off."""
+    Qm = _as_matrix("Q", Q, n if n is not None else np.atleast_2d(Q).shape[0])
+    m = m if m is not None else np.atleast_2d(R).shape[0]
+    Rm = _as_matrix("R", R, m)
+    Gm = _as_matrix("G", G, m)
+    Cm = Rm if cross is None else _as_matrix("cross", cross, m)
+    z = np.zeros((m, m))
+    return PlayerCost(-Qm, z, Gm, 0.5 * Cm), PlayerCost(Qm, Rm, z, z)
+
+
+def game_gains(B, P_follower, P_leader, follower: PlayerCost, leader: PlayerCost, mode: str = "stackelberg"):
+    """``(Ku, Kw, T, Kwx)`` of the players' stationarity conditions for given values."""
+    if mode not in LEADER_MODES:
+        raise ValueError(f"leader must be one of {LEADER_MODES}, got {mode!r}")
+    m = B.shape[1]
+    G1inv = np.linalg.inv(follower.G)
+    T = -G1inv @ follower.N.T
+    Kwx = -G1inv @ B.T @ P_follower
+    G2, N2, R2 = leader.G, leader.N, leader.R
+    if mode == "stackelberg":
+        H = R2 + T.T @ G2 @ T + N2 @ T + T.T @ N2.T
+        Ku = -np.linalg.solve(H, (T.T @ G2 + N2) @ Kwx + (np.eye(m) + T).T @ B.T @ P_leader)
+    else:
+        Ku = -np.linalg.solve(R2 + N2 @ T, N2 @ Kwx + B.T @ P_leader)
+    Kw = T @ Ku + Kwx
+    return Ku, Kw, T, Kwx
+
+
+def _value_rhs(c: PlayerCost, Ku, Kw):
+    X = c.N @ Kw
+    return c.Q + Ku.T @ c.R @ Ku + Kw.T @ c.G @ Kw + Ku.T @ X + X.T @ Ku
+
+
+def _residuals(A, B, P1, P2, follower, leader, mode):
+    Ku, Kw, _, _ = game_gains(B, P1, P2, follower, leader, mode)
+    Ac = A + B @ (Ku + Kw)
+    r1 = Ac.T @ P1 + P1 @ Ac + _value_rhs(follower, Ku, Kw)
+    r2 = Ac.T @ P2 + P2 @ Ac + _value_rhs(leader, Ku, Kw)
+    return r1, r2, Ac
+
+
+def _sym_to_vec(P):
+    return P[np.triu_indices(P.shape[0])]
+
+
+def _vec_to_sym(v, n):
+    P = np.zeros((n, n))
+    P[np.triu_indices(n)] = v
+    return P + np.triu(P, 1).T
+
+
+def solve_lq_game_general(
+    A, B, follower: PlayerCost, leader: PlayerCost, mode: str = "stackelberg", tol: float = 1e-10
+) -> LQGameSolution:
+    """The equilibrium for general quadratic costs (see the module docstring)."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, m = B.shape
+    if A.shape != (n, n):
+        raise ValueError(f"A must be {n}x{n} to match B ({n}x{m}), got {A.shape}")
+    if mode not in LEADER_MODES:
+        raise ValueError(f"leader must be one of {LEADER_MODES}, got {mode!r}")
+    if np.min(np.linalg.eigvalsh(0.5 * (follower.G + follower.G.T))) <= 0:
+        raise ValueError("the follower's input weight G must be positive definite (its best response is a minimum)")
+
+    # start: the leader's LQR value against no follower, then a damped fixed point
+    try:
+        P2 = solve_continuous_are(A, B, leader.Q, leader.R) if np.all(np.linalg.eigvalsh(leader.R) > 0) else np.eye(n)
+    except (np.linalg.LinAlgError, ValueError):
+        P2 = np.eye(n)
+    P1 = np.zeros((n, n))
+    for alpha in (0.5, 0.2, 0.05):
+        Q1, Q2 = P1.copy(), P2.copy()
+        ok = True
+        for _ in range(2000):
+            Ku, Kw, _, _ = game_gains(B, Q1, Q2, follower, leader, mode)
+            Ac = A + B @ (Ku + Kw)
+            if np.max(np.linalg.eigvals(Ac).real) >= 0:
+                ok = False
+                break
+            N1 = solve_continuous_lyapunov(Ac.T, -_value_rhs(follower, Ku, Kw))
+            N2 = solve_continuous_lyapunov(Ac.T, -_value_rhs(leader, Ku, Kw))
+            step = max(np.abs(N1 - Q1).max(), np.abs(N2 - Q2).max())
+            Q1 = Q1 + alpha * (N1 - Q1)
+            Q2 = Q2 + alpha * (N2 - Q2)
+            if step < 1e-9:
+                break
+        if ok:
+            P1, P2 = Q1, Q2
+            break
+
+    k = n * (n + 1) // 2
+
+    def F(v):
+        r1, r2, _ = _residuals(A, B, _vec_to_sym(v[:k], n), _vec_to_sym(v[k:], n), follower, leader, mode)
+        return np.concatenate([_sym_to_vec(r1), _sym_to_vec(r2)])
+
+    sol = root(F, np.concatenate([_sym_to_vec(P1), _sym_to_vec(P2)]), method="hybr", tol=1e-14)
+    P1, P2 = _vec_to_sym(sol.x[:k], n), _vec_to_sym(sol.x[k:], n)
+    r1, r2, Ac = _residuals(A, B, P1, P2, follower, leader, mode)
+    eig = np.linalg.eigvals(Ac)
+    scale = 1.0 + max(np.abs(P1).max(), np.abs(P2).max())
+    if not (np.all(np.isfinite(sol.x)) and max(np.abs(r1).max(), np.abs(r2).max()) < tol * scale * 1e3):
+        raise NoStabilizingSolution(f"the {mode} game equations did not converge (residual too large)")
+    if np.max(eig.real) >= 0:
+        raise NoStabilizingSolution(f"no stabilizing {mode} solution found: closed-loop eigenvalues {eig}")
+    Ku, Kw, _, _ = game_gains(B, P1, P2, follower, leader, mode)
+    return LQGameSolution(P2, P1, Ku, Kw, eig, mode)
+
+
+def solve_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg") -> LQGameSolution:
+    """The model-based equilibrium of the paper's game (method.md section 5).
+
+    Args:
+        A: drift matrix of ``x_dot = A x + B (u + w)``.
+        B: input matrix, shared by both players.
+        Q: state weight (a scalar means a multiple of I).
+        R: leader-input weight.
+        G: follower-input weight.
+        cross: the follower's cross weight on ``u' C w`` (default ``R``, as in the paper).
+        leader: ``"stackelberg"`` (anticipates the follower's reaction) or ``"nash"`` (eq. 15).
+
+    Raises:
+        NoStabilizingSolution: (a ``ValueError``) when no stabilizing solution is found.
+    """
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    n, m = B.shape
+    follower, leader_cost = paper_costs(Q, R, G, cross, m=m, n=n)
+    return solve_lq_game_general(A, B, follower, leader_cost, leader)
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretization ``x+ = Phi x + Gam tau`` for an input held over ``dt``."""
+    from scipy.linalg import expm
+
+    n, m = B.shape
+    blk = np.zeros((n + m, n + m))
+    blk[:n, :n] = A
+    blk[:n, n:] = B
+    E = expm(blk * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+def learn_lq_games(
+    A,
+    B,
+    Q,
+    R,
+    G,
+    cross=None,
+    leader: str = "stackelberg",
+    seeds=(0,),
+    dt: float = 0.01,
+    critic: str = "least_squares",
+    interval_steps: int = 5,
+    ls_intervals: int = 40,
+    iterations: int = 15,
+    noise: float = 1.0,
+    restart_intervals: int = 5,
+    tol: float = 1e-9,
+    **config,
+) -> list[LQGameSolution]:
+    """Learn the game model-free, one run per seed, all runs as one batch.
+
+    The harness simulates ``x_dot = A x + B (u + w)`` exactly for inputs held over each
+    ``dt`` (``A`` is used here alone); the learner sees the sampled states, ``B`` (the
+    input gain of integral RL) and the applied inputs. Every ``restart_intervals``
+    intervals the state restarts from a random ``N(0, I)`` and the runs apply ``u + w`` plus probing noise
+    (a sum of five sinusoids per input with random frequencies in [0.5, 10] rad/s and
+    amplitude ``noise``). The initial policy is zero (stabilizing for a Hurwitz ``A``;
+    pass ``leader_weights`` otherwise). With ``critic="gradient"`` the paper's online
+    laws run for ``iterations * ls_intervals`` intervals instead.
+
+    Returns one :class:`LQGameSolution` per seed; ``closed_loop_eigenvalues`` are
+    computed by the harness from ``A`` for reporting.
+    """
+    import torch
+
+    from .learner import IRLConfig, StackelbergIRL
+
+    A = np.asarray(A, dtype=float)
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    n, m = B.shape
+    seeds = list(seeds)
+    nb = len(seeds)
+    cfg = IRLConfig(leader=leader, critic=critic, interval_steps=interval_steps, ls_intervals=ls_intervals, **{
+        k: v for k, v in config.items() if k in ("k1c", "k1a", "k2c", "k2a", "actor_leak")
+    })  # fmt: skip
+    extra = set(config) - {"k1c", "k1a", "k2c", "k2a", "actor_leak", "leader_weights", "follower_weights"}
+    if extra:
+        raise ValueError(f"learn_lq_game: unknown options {sorted(extra)}")
+    learner = StackelbergIRL(
+        n, m, Q, R, G, cross, cfg, batch=nb,
+        leader_weights=config.get("leader_weights"), follower_weights=config.get("follower_weights"),
+    )  # fmt: skip
+    Phi, Gam = (torch.as_tensor(M, dtype=torch.float64) for M in _zoh(A, B, dt))
+    g = torch.as_tensor(B, dtype=torch.float64)
+    gens = [torch.Generator().manual_seed(int(s)) for s in seeds]
+
+    def draw(shape):
+        return torch.stack([torch.randn(shape, generator=gen, dtype=torch.float64) for gen in gens])
+
+    def draw_uniform(shape, lo, hi):
+        return torch.stack([lo + (hi - lo) * torch.rand(shape, generator=gen, dtype=torch.float64) for gen in gens])
+
+    steps_per_round = interval_steps * ls_intervals
+    restart = interval_steps * restart_intervals
+    prev = None
+    for _ in range(iterations):
+        for k in range(steps_per_round):
+            if k % restart == 0:  # a fresh random state every few intervals keeps the data well spread
+                x = draw((n,))
+                freqs = draw_uniform((5, m), 0.5, 10.0)
+                phases = draw_uniform((5, m), 0.0, 2 * np.pi)
+                learner.discard_interval()
+            u, w = learner.act(x, g)
+            probe = noise * torch.sin(freqs * (k * dt) + phases).sum(1)
+            tau = u + w + probe
+            x1 = x @ Phi.T + tau @ Gam.T
+            learner.observe(x, tau, x1, g, dt=dt)
+            x = x1
+        P2, P1 = learner.value_matrices()
+        cur = torch.cat([P2.flatten(1), P1.flatten(1)], dim=1)
+        if prev is not None and critic == "least_squares":
+            if ((cur - prev).abs().max() / (1.0 + cur.abs().max())) < tol:
+                break
+        prev = cur
+    P2, P1 = (p.numpy() for p in learner.value_matrices())
+    Ku, Kw = (k.numpy() for k in learner.linear_gains(g))
+    out = []
+    for i in range(nb):
+        eig = np.linalg.eigvals(A + B @ (Ku[i] + Kw[i]))
+        out.append(LQGameSolution(P2[i], P1[i], Ku[i], Kw[i], eig, leader))
+    return out
+
+
+def learn_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg", seed: int = 0, **options) -> LQGameSolution:
+    """The game's equilibrium learned model-free by the IRL learner (see :func:`learn_lq_games`)."""
+    return learn_lq_games(A, B, Q, R, G, cross, leader, seeds=(seed,), **options)[0]
