@@ -12,8 +12,9 @@ absorb. With ``w = -C(nu) nu - D_nom(nu) nu + tau + K0 M nu``:
 (everything the nominal model misses). The observer is discretized exactly for
 inputs held over a step (``xi+ = Phi xi + (Phi - I) w``, ``Phi = expm(-K0 dt)``) and
 started at ``xi(0) = -K0 M nu(0)`` so ``d_hat(0) = 0`` (otherwise the first command
-is a spike of about 130 N on the paper scenario). The command saturates at the
-scenario's actuator limits, and the observer is fed the saturated force.
+is a spike of about 130 N on the paper scenario). The observer is fed the force the
+actuators deliver (the command saturated at the scenario's limits); the command itself
+goes to the environment, which saturates it and reports the saturation.
 
 References:
     W.-H. Chen, D. J. Ballance, P. J. Gawthrop, J. O'Reilly, "A nonlinear disturbance
@@ -100,7 +101,7 @@ class DOBSMC:
         self.d_hat = np.zeros(3)
 
     def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
-        """The saturated force for the state in ``info`` (keys ``eta``, ``nu``, ``eta_ref*``)."""
+        """The commanded force for the state in ``info`` (keys ``eta``, ``nu``, ``eta_ref*``)."""
         eta = np.asarray(info["eta"], dtype=float)
         nu = np.asarray(info["nu"], dtype=float)
         ref = (*info["eta_ref"], *info["eta_ref_dot"], *info["eta_ref_ddot"])
@@ -121,9 +122,9 @@ class DOBSMC:
             C @ nu + D @ nu + self.M @ nu_d_dot - self.d_hat - J.T @ e - self.K * s
             - self.eps * np.clip(s / self.gains.phi, -1.0, 1.0)
         )  # fmt: skip
-        tau = np.clip(tau, -self.limits, self.limits)
-        self._w = -C @ nu - D @ nu + tau + self._K0M @ nu
-        return tau
+        applied = np.clip(tau, -self.limits, self.limits)  # what the actuators will deliver
+        self._w = -C @ nu - D @ nu + applied + self._K0M @ nu
+        return tau  # the command; the env saturates it and reports the saturation
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:
@@ -142,8 +143,9 @@ class DOBSMC:
             raise
 
     @classmethod
-    def load(cls, path: str | Path) -> DOBSMC:
-        """Read a file written by :meth:`save`; a foreign or corrupt file is a clear error."""
+    def load(cls, path: str | Path, scenario=None) -> DOBSMC:
+        """Read a file written by :meth:`save`; a foreign or corrupt file is a clear error.
+        ``scenario`` runs the gains on another scenario (its nominal model and limits)."""
         try:
             payload = json.loads(Path(path).read_text())
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
@@ -156,4 +158,4 @@ class DOBSMC:
         known = {f.name for f in fields(DOBSMCGains)}
         if not isinstance(gains, dict) or set(gains) - known:
             raise ValueError(f"{path}: gains must be a mapping with keys among {sorted(known)}")
-        return cls(payload["scenario"], DOBSMCGains(**gains))
+        return cls(payload["scenario"] if scenario is None else scenario, DOBSMCGains(**gains))

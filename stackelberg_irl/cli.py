@@ -1,8 +1,13 @@
 """The ``usv-stackelberg`` command line.
 
 Commands:
-    scenarios [NAME]          list the built-in scenarios, or print one as YAML
-    simulate                  run one controller for one episode; write CSV, JSON and a plot
+    reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
+    train irl         online IRL over several episodes, with CSV/TensorBoard logs and checkpoints
+    evaluate          any controller on any scenario and seeds, metrics as JSON
+    simulate          one controller for one episode: CSV, JSON and a plot
+    scenarios [NAME]  list the built-in scenarios, or print one as YAML
+
+Errors in the input are one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -11,23 +16,23 @@ import argparse
 import csv
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-CONTROLLERS = ("dob-smc", "zero")
+from .evaluation import CONTROLLERS, evaluate, make_controller, parse_seeds, run_metrics
+
+SIMULATE_CONTROLLERS = (*CONTROLLERS, "zero")
 
 
-def _controller(name: str, scenario):
-    if name == "dob-smc":
-        from baselines import DOBSMC
+def _bar(total: int, desc: str):
+    from tqdm import tqdm
 
-        return DOBSMC(scenario)
-    if name == "zero":
-        return lambda obs: np.zeros(3)
-    raise ValueError(f"--controller must be one of {list(CONTROLLERS)}, got {name!r}")
+    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, mininterval=0.5, file=sys.stderr)
 
 
+# ---------------------------------------------------------------------- scenarios
 def cmd_scenarios(args: argparse.Namespace) -> int:
     from usv_envs import BUILTIN_SCENARIOS, load_scenario
 
@@ -41,35 +46,38 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- simulate
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from usv_envs import load_scenario
-    from usv_envs.rollout import rollout, tracking_metrics
+    from usv_envs.rollout import rollout
 
     sc = load_scenario(args.scenario)
-    controller = _controller(args.controller, sc)
+    if args.controller == "zero":
+        controller = lambda obs: np.zeros(3)  # noqa: E731
+    else:
+        controller = make_controller(args.controller, sc, args.model)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with tqdm(total=1, desc=f"{sc.name} / {args.controller} / seed {args.seed}", unit="episode") as bar:
-        traj = rollout(controller, sc, seed=args.seed)
-        bar.update(1)
-    metrics = tracking_metrics(traj)
-    metrics["rmse_position_after_10s"] = tracking_metrics(traj, after=10.0)["rmse_position"]
-    summary = {"controller": args.controller, "scenario": sc.name, "seed": args.seed, **metrics}
+    with _bar(sc.horizon_steps, f"{sc.name} / {args.controller} / seed {args.seed}") as bar:
+        traj = rollout(controller, sc, seed=args.seed, on_step=lambda: bar.update(1))
+    summary = {"controller": args.controller, "scenario": sc.name, "seed": args.seed, **run_metrics(traj)}
     (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-    with open(out / "trajectory.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        cols = ["eta", "eta_ref", "nu", "e", "theta", "tau", "tau_env"]
-        w.writerow(["t"] + [f"{c}_{i}" for c in cols for i in range(3)])
-        for k in range(len(traj["t"])):
-            w.writerow([f"{traj['t'][k]:.4f}"] + [f"{traj[c][k, i]:.6g}" for c in cols for i in range(3)])
-    _plot(traj, sc, args.controller, out / "trajectory.png")
+    _write_trajectory_csv(traj, out / "trajectory.csv")
+    _plot_single(traj, sc, args.controller, out / "trajectory.png")
     print(json.dumps(summary, indent=2))
     return 0
 
 
-def _plot(traj, sc, label, path: Path) -> None:
+def _write_trajectory_csv(traj, path: Path) -> None:
+    cols = ["eta", "eta_ref", "nu", "e", "theta", "tau", "tau_env"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["t"] + [f"{c}_{i}" for c in cols for i in range(3)])
+        for k in range(len(traj["t"])):
+            w.writerow([f"{traj['t'][k]:.4f}"] + [f"{traj[c][k, i]:.6g}" for c in cols for i in range(3)])
+
+
+def _plot_single(traj, sc, label, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -85,9 +93,8 @@ def _plot(traj, sc, label, path: Path) -> None:
     ax.legend()
     ax.set_title(f"scenario {sc.name}")
     ax = axes[1]
-    t = traj["t"]
     for i, name in enumerate(("e_x (m)", "e_y (m)", "e_psi (rad)")):
-        ax.plot(t, traj["e"][:, i], label=name)
+        ax.plot(traj["t"], traj["e"][:, i], label=name)
     ax.set_xlabel("t (s)")
     ax.legend()
     ax.grid(True, alpha=0.3)
@@ -96,20 +103,214 @@ def _plot(traj, sc, label, path: Path) -> None:
     plt.close(fig)
 
 
+# ---------------------------------------------------------------------- reproduce-paper
+_MD_ROWS = (
+    ("rmse_position", "position RMSE (m)"),
+    ("rmse_position_after_10s", "position RMSE after 10 s (m)"),
+    ("rmse_heading", "heading RMSE (rad)"),
+    ("iae", "IAE of the position error (m s)"),
+    ("max_position_error", "maximum position error (m)"),
+    ("control_energy", "control energy, integral of |tau|^2 (N^2 s)"),
+    ("saturation_fraction", "fraction of steps saturated"),
+    ("diverged", "diverged"),
+)
+
+
+def metrics_markdown(metrics: dict, notes: list[str]) -> str:
+    names = list(metrics)
+    lines = ["| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for key, label in _MD_ROWS:
+        cells = []
+        for n in names:
+            v = metrics[n][key]
+            cells.append("n/a" if v is None else str(v).lower() if isinstance(v, bool) else f"{v:.4g}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
+
+
+def cmd_reproduce_paper(args: argparse.Namespace) -> int:
+    from baselines import DOBSMC
+    from usv_envs import load_scenario
+    from usv_envs.rollout import rollout
+
+    from .plots import paper_figures
+    from .usv import IRLController
+
+    sc = load_scenario("paper")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    irl = IRLController(sc, record=True)
+    dob = DOBSMC(sc)
+    trajs, metrics, wall = {}, {}, {}
+    for name, ctrl in (("irl", irl), ("dob-smc", dob)):
+        ctrl.reset()
+        t0 = time.perf_counter()
+        with _bar(sc.horizon_steps, f"paper / {name}") as bar:
+            trajs[name] = rollout(ctrl, sc, seed=args.seed, on_step=lambda: bar.update(1))
+        wall[name] = time.perf_counter() - t0
+        metrics[name] = run_metrics(trajs[name])
+    figures = paper_figures(trajs, irl.history, out)
+    result = {
+        "scenario": "paper",
+        "seed": args.seed,
+        **metrics,
+        "settings": {
+            "irl": {"config": irl.config.__dict__, "wall_time_s": wall["irl"]},
+            "dob-smc": {"gains": dob.gains.__dict__, "wall_time_s": wall["dob-smc"]},
+        },
+    }
+    (out / "metrics.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+    notes = [
+        "Paper scenario as reconstructed in method.md section 7 (plant damping = the paper's Delta, "
+        "nominal model M and C only, actuator limits 20 N, 20 N, 10 N m), seed "
+        f"{args.seed}; command: usv-stackelberg reproduce-paper --out {args.out}.",
+        "IRL: online from zero weights, leader mode "
+        f"{irl.config.leader}, paper gains k1c=0.94, k1a=0.53, k2c=0.81, k2a=0.62, Gamma1=2.9, "
+        f"Gamma_theta=2.2; identifier gain {irl.config.identifier_gain} (reconstructed).",
+        "DOB-SMC: method.md section 6 gains (Gamma1=0.5, K=(2,2,1), eps=(0.3,0.3,0.1), phi=0.05, K0=10).",
+    ]
+    md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
+    (out / "metrics.md").write_text(md)
+    print(md)
+    print("wrote " + ", ".join(str(p) for p in [*figures, out / "metrics.json", out / "metrics.md"]))
+    return 0
+
+
+# ---------------------------------------------------------------------- train
+def cmd_train(args: argparse.Namespace) -> int:
+    if args.algo != "irl":
+        raise ValueError(f"train: only 'irl' is available, got {args.algo!r}")
+    from usv_envs import load_scenario
+    from usv_envs.rollout import rollout
+
+    from .usv import IRLController, USVIRLConfig
+
+    sc = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    start = 0
+    if args.resume:
+        ctrl = IRLController.load(args.resume, learning=True, scenario=sc)
+        meta = _checkpoint_meta(args.resume)
+        if meta.get("seed") != args.seed:
+            raise ValueError(f"--resume {args.resume} was trained with --seed {meta.get('seed')}, not {args.seed}")
+        start = int(meta["episode"]) + 1
+    else:
+        ctrl = IRLController(sc, USVIRLConfig(leader=args.leader))
+    run_name = f"{sc.name}__irl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
+    (out / "config.json").write_text(
+        json.dumps({"scenario": sc.config, "irl": ctrl.config.__dict__, "seed": args.seed}, indent=2) + "\n"
+    )
+    csv_path = out / "progress.csv"
+    new_csv = not csv_path.exists() or start == 0
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(log_dir=str(out / "tensorboard" / run_name))
+    with open(csv_path, "w" if new_csv else "a", newline="") as f:
+        w = csv.writer(f)
+        if new_csv:
+            w.writerow(["episode", "env_seed", *_TRAIN_COLS])
+        total = (args.episodes - start) * sc.horizon_steps
+        with _bar(max(total, 0), f"train irl on {sc.name}") as bar:
+            for ep in range(start, args.episodes):
+                ctrl.reset()
+                traj = rollout(ctrl, sc, seed=args.seed + ep, on_step=lambda: bar.update(1))
+                ctrl.end_episode()
+                m = run_metrics(traj)
+                norms = {k: float(getattr(ctrl.learner, k).norm()) for k in ("W1c", "W1a", "W2c", "W2a")}
+                row = {**m, **{f"norm_{k}": v for k, v in norms.items()}}
+                w.writerow([ep, args.seed + ep, *("" if row[c] is None else row[c] for c in _TRAIN_COLS)])
+                f.flush()
+                for k, v in row.items():
+                    if v is not None:
+                        writer.add_scalar(f"train/{k}", float(v), ep)
+                ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra={"episode": ep, "seed": args.seed})
+                ctrl.save(out / "last.pt", extra={"episode": ep, "seed": args.seed})
+    writer.close()
+    ctrl.save(out / "model.pt", extra={"episode": args.episodes - 1, "seed": args.seed})
+    print(f"wrote {out / 'model.pt'}, {csv_path}, checkpoints in {out / 'checkpoints'}")
+    return 0
+
+
+_TRAIN_COLS = (
+    "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
+    "saturation_fraction", "diverged", "norm_W1c", "norm_W1a", "norm_W2c", "norm_W2a",
+)  # fmt: skip
+
+
+def _checkpoint_meta(path) -> dict:
+    from .usv import FORMAT, FORMAT_VERSION, safe_torch_load
+
+    extra = safe_torch_load(path, FORMAT, FORMAT_VERSION).get("extra")
+    if not isinstance(extra, dict) or "episode" not in extra:
+        raise ValueError(f"{path}: not a training checkpoint (no episode number)")
+    return extra
+
+
+# ---------------------------------------------------------------------- evaluate
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from usv_envs import load_scenario
+
+    sc = load_scenario(args.scenario)
+    seeds = parse_seeds(args.seeds)
+    if args.model is not None and not Path(args.model).is_file():
+        raise ValueError(f"--model {args.model}: no such file")
+    controller = make_controller(args.controller, sc, args.model)
+    with _bar(len(seeds) * sc.horizon_steps, f"evaluate {args.controller} on {sc.name}") as bar:
+        result = evaluate(controller, sc, seeds, on_step=lambda: bar.update(1))
+    result["controller"] = args.controller
+    result["model"] = args.model
+    text = json.dumps(result, indent=2)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(text + "\n")
+    print(text)
+    return 0
+
+
+# ---------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("scenarios", help="list built-in scenarios or print one as YAML")
-    s.add_argument("name", nargs="?", help="built-in name or YAML path")
-    s.set_defaults(func=cmd_scenarios)
+
+    s = sub.add_parser("reproduce-paper", help="the paper's simulation: IRL vs DOB-SMC, figures 2-6, metrics")
+    s.add_argument("--out", default="results/paper", help="output folder (default: results/paper)")
+    s.add_argument("--seed", type=int, default=0, help="environment seed (default: 0)")
+    s.set_defaults(func=cmd_reproduce_paper)
+
+    s = sub.add_parser("train", help="train a controller (irl) over episodes")
+    s.add_argument("algo", help="irl")
+    s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
+    s.add_argument("--seed", type=int, default=0, help="base seed; episode i runs env seed SEED+i (default: 0)")
+    s.add_argument("--episodes", type=int, default=5, help="number of episodes (default: 5)")
+    s.add_argument("--leader", choices=("stackelberg", "nash"), default="stackelberg", help="leader mode")
+    s.add_argument("--resume", help="continue from a checkpoint written by an earlier run")
+    s.add_argument("--out", default="runs/irl", help="output folder (default: runs/irl)")
+    s.set_defaults(func=cmd_train)
+
+    s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
+    s.add_argument("--controller", required=True, choices=CONTROLLERS, help="irl or dob-smc")
+    s.add_argument("--model", help="a saved controller (without it IRL learns online from scratch)")
+    s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
+    s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
+    s.add_argument("--json", help="write the result to this file")
+    s.set_defaults(func=cmd_evaluate)
+
     s = sub.add_parser("simulate", help="run one controller for one episode")
     s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
-    s.add_argument("--controller", default="dob-smc", choices=CONTROLLERS, help="controller (default: dob-smc)")
+    s.add_argument("--controller", default="dob-smc", choices=SIMULATE_CONTROLLERS, help="(default: dob-smc)")
+    s.add_argument("--model", help="a saved controller")
     s.add_argument("--seed", type=int, default=0, help="environment seed (default: 0)")
     s.add_argument("--out", default="results/simulate", help="output folder (default: results/simulate)")
     s.set_defaults(func=cmd_simulate)
+
+    s = sub.add_parser("scenarios", help="list built-in scenarios or print one as YAML")
+    s.add_argument("name", nargs="?", help="built-in name or YAML path")
+    s.set_defaults(func=cmd_scenarios)
     return p
 
 

@@ -124,10 +124,13 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) ->
 
 
 def identifier_law(sigma, residual, Wf, gain, leak) -> torch.Tensor:
-    """Identifier weights ``Wf_dot = Gamma_f sigma(z) (theta - theta_hat)' - kappa Gamma_f Wf``.
+    """Identifier weights ``Wf_dot = Gamma_f [sigma (theta - theta_hat)' / (1 + sigma' sigma) - kappa Wf]``.
 
     The paper plots this network's weight norm (Fig. 5) but its law is illegible; this
-    is the standard sigma-modification law (Ioannou and Sun). ``sigma`` (B, p), residual
-    (B, n), ``Wf`` (B, p, n).
+    is the standard sigma-modification law (Ioannou and Sun 1996) with the normalized
+    gradient (as in the critic laws), which keeps the adaptation rate bounded when the
+    features are large (the paper's initial velocity error is about 8 m/s).
+    ``sigma`` (B, p), residual (B, n), ``Wf`` (B, p, n).
     """
-    return gain * (sigma[..., :, None] * residual[..., None, :] - leak * Wf)
+    norm = 1.0 + (sigma * sigma).sum(-1)[..., None, None]
+    return gain * (sigma[..., :, None] * residual[..., None, :] / norm - leak * Wf)

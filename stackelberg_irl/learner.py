@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 
 from .laws import (
@@ -68,6 +69,7 @@ class IRLConfig:
     k2a: float = 0.62  # leader actor gain
     actor_leak: float = 0.0  # k_a2 in the actor law
     ls_intervals: int = 40  # intervals per least-squares policy evaluation
+    pi_coupling: float = 0.0  # lambda of the paper's Pi term in r2, lambda * x' dV1 (0: off, see below)
 
     def __post_init__(self) -> None:
         if self.leader not in LEADER_MODES:
@@ -76,6 +78,8 @@ class IRLConfig:
             raise ValueError(f"IRLConfig.critic must be one of {CRITIC_MODES}, got {self.critic!r}")
         if not isinstance(self.interval_steps, int) or self.interval_steps < 1:
             raise ValueError(f"IRLConfig.interval_steps must be a positive integer, got {self.interval_steps!r}")
+        if not isinstance(self.pi_coupling, (int, float)):
+            raise ValueError(f"IRLConfig.pi_coupling must be a number, got {self.pi_coupling!r}")
         for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
@@ -88,7 +92,7 @@ class IRLConfig:
 
 
 def _matrix(name: str, M, m: int) -> torch.Tensor:
-    t = torch.as_tensor(M, dtype=DTYPE)
+    t = torch.as_tensor(np.array(M, dtype=float), dtype=DTYPE)
     if t.ndim == 0:
         t = t * torch.eye(m, dtype=DTYPE)
     if t.shape != (m, m) or not torch.isfinite(t).all():
@@ -168,21 +172,30 @@ class StackelbergIRL:
         gp = quadratic_features_gradient(x)
         return self._policies(gp, g, known_grad)
 
+    def follower_response(self, x: torch.Tensor, g: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The follower's actor response (eq. 11) to a given leader input ``u`` (B, m)."""
+        return follower_policy(quadratic_features_gradient(x), g, self.W1a, self.G_inv, self.C, u)
+
     def _policies(self, gp, g, known_grad):
         u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad)
         w = follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
         return u, w
 
-    def _costs(self, x, u, w):
+    def _costs(self, x, u, w, gp):
         xq = torch.einsum("bi,ij,bj->b", x, self.Q, x)
         r1 = torch.einsum("bi,ij,bj->b", w, self.G, w) + torch.einsum("bi,ij,bj->b", u, self.C, w) - xq
         r2 = xq + torch.einsum("bi,ij,bj->b", u, self.R, u)
+        if self.config.pi_coupling:
+            # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
+            # method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
+            # leader's state weight, and no stabilizing solution exists for the paper's weights.
+            r2 = r2 + self.config.pi_coupling * (x * torch.einsum("bkn,bk->bn", gp, self.W1c)).sum(-1)
         return r1, r2
 
     def _sample(self, x, g, known_value, known_grad):
         gp = quadratic_features_gradient(x)
         u, w = self._policies(gp, g, known_grad)
-        r1, r2 = self._costs(x, u, w)
+        r1, r2 = self._costs(x, u, w, gp)
         gpg = torch.einsum("bkn,...nm->bkm", gp, g)  # dphi g  (B, k, m)
         kg = None if known_grad is None else torch.einsum("bn,...nm->bm", known_grad, g)
         kv = None if known_value is None else known_value

@@ -227,6 +227,9 @@ def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
+_LAW_OPTIONS = ("k1c", "k1a", "k2c", "k2a", "actor_leak", "pi_coupling")
+
+
 def learn_lq_games(
     A,
     B,
@@ -270,9 +273,9 @@ def learn_lq_games(
     seeds = list(seeds)
     nb = len(seeds)
     cfg = IRLConfig(leader=leader, critic=critic, interval_steps=interval_steps, ls_intervals=ls_intervals, **{
-        k: v for k, v in config.items() if k in ("k1c", "k1a", "k2c", "k2a", "actor_leak")
+        k: v for k, v in config.items() if k in _LAW_OPTIONS
     })  # fmt: skip
-    extra = set(config) - {"k1c", "k1a", "k2c", "k2a", "actor_leak", "leader_weights", "follower_weights"}
+    extra = set(config) - set(_LAW_OPTIONS) - {"leader_weights", "follower_weights"}
     if extra:
         raise ValueError(f"learn_lq_game: unknown options {sorted(extra)}")
     learner = StackelbergIRL(

@@ -93,7 +93,7 @@ def test_identifier_law_is_sigma_modification():
     res = torch.tensor([[0.5, -1.0, 0.0]], dtype=D)
     Wf = torch.ones(1, 2, 3, dtype=D)
     out = identifier_law(sigma, res, Wf, 10.0, 0.01)
-    expected = 10.0 * (np.outer([1.0, 2.0], [0.5, -1.0, 0.0]) - 0.01)
+    expected = 10.0 * (np.outer([1.0, 2.0], [0.5, -1.0, 0.0]) / (1 + 5.0) - 0.01)
     np.testing.assert_allclose(out[0], expected)
 
 

@@ -59,3 +59,84 @@ def test_cli_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert err.startswith("usv-stackelberg: error:") and "\n" not in err
     with pytest.raises(SystemExit):
         main(["simulate", "--controller", "pid"])
+
+
+def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
+    out = tmp_path / "paper"
+    assert main(["reproduce-paper", "--out", str(out)]) == 0
+    for i, name in enumerate(("trajectories", "errors", "weights", "identifier", "inputs"), start=2):
+        assert (out / f"fig{i}_{name}.png").stat().st_size > 20_000
+    metrics = json.loads((out / "metrics.json").read_text())
+    keys = {"rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
+            "saturation_fraction", "diverged", "rmse_position_after_10s"}  # fmt: skip
+    for ctrl in ("irl", "dob-smc"):
+        assert keys <= set(metrics[ctrl]) and metrics[ctrl]["diverged"] is False
+    assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc"]["rmse_position_after_10s"]
+    md = (out / "metrics.md").read_text()
+    assert "| position RMSE after 10 s (m) |" in md and "dob-smc" in md
+
+
+def _short_yaml(tmp_path, horizon=4.0):
+    import yaml
+
+    from usv_envs import load_scenario
+
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"] = horizon
+    path = tmp_path / "short.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return str(path)
+
+
+def test_train_resume_is_bit_identical_to_an_uninterrupted_run(tmp_path):
+    import torch
+
+    sc = _short_yaml(tmp_path)
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(["train", "irl", "--scenario", sc, "--seed", "3", "--episodes", "3", "--out", str(full)]) == 0
+    assert main(["train", "irl", "--scenario", sc, "--seed", "3", "--episodes", "2", "--out", str(part)]) == 0
+    args = ["train", "irl", "--scenario", sc, "--seed", "3", "--episodes", "3", "--out", str(part)]
+    assert main([*args, "--resume", str(part / "last.pt")]) == 0
+    a = torch.load(full / "model.pt", weights_only=True)
+    b = torch.load(part / "model.pt", weights_only=True)
+    for k in ("W1c", "W1a", "W2c", "W2a"):
+        assert torch.equal(a["weights"][k], b["weights"][k])
+    assert torch.equal(a["identifier"], b["identifier"])
+    rows = (part / "progress.csv").read_text().splitlines()
+    assert len(rows) == 4 and rows[0].startswith("episode,env_seed")
+    assert (full / "checkpoints" / "episode_0002.pt").is_file()
+    assert any((full / "tensorboard").rglob("events.out.tfevents.*"))
+    # resuming with another seed is refused
+    assert main([*args[:5], "4", *args[6:], "--resume", str(part / "last.pt")]) == 2
+
+
+def test_evaluate_writes_the_documented_json(tmp_path, capsys):
+    sc = _short_yaml(tmp_path)
+    out = tmp_path / "eval.json"
+    assert main(["evaluate", "--controller", "dob-smc", "--scenario", sc, "--seeds", "0-2", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["controller"] == "dob-smc" and [r["seed"] for r in res["runs"]] == [0, 1, 2]
+    run_keys = {"seed", "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
+                "saturation_fraction", "diverged"}  # fmt: skip
+    assert run_keys <= set(res["runs"][0])
+    assert res["summary"]["rmse_position"]["mean"] == pytest.approx(np.mean([r["rmse_position"] for r in res["runs"]]))
+    model = tmp_path / "m"
+    assert main(["train", "irl", "--scenario", sc, "--episodes", "1", "--out", str(model)]) == 0
+    assert main(["evaluate", "--controller", "irl", "--model", str(model / "model.pt"), "--scenario", sc,
+                 "--seeds", "0,1", "--json", str(out)]) == 0  # fmt: skip
+    assert len(json.loads(out.read_text())["runs"]) == 2
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "--controller", "irl", "--seeds", "0-x"], "--seeds"),
+        (["evaluate", "--controller", "irl", "--model", "/nonexistent.pt"], "no such file"),
+        (["evaluate", "--controller", "dob-smc", "--scenario", "stormy"], "built-in name"),
+        (["train", "ppo", "--episodes", "1"], "only 'irl'"),
+    ],
+)
+def test_bad_cli_input_is_a_one_line_error_with_status_2(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("usv-stackelberg: error:") and message in err and "\n" not in err

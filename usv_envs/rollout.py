@@ -26,9 +26,11 @@ def rollout(
     seed: int = 0,
     follower: Any = None,
     max_steps: int | None = None,
+    on_step=None,
 ) -> dict[str, np.ndarray]:
     """One episode; returns arrays ``t`` (T+1,), ``eta``, ``nu``, ... (T+1, 3), ``r1``, ``r2``,
-    ``leader_saturated`` (T+1, 3) and the scalar flag ``diverged``. Row 0 is the initial state."""
+    ``leader_saturated`` (T+1, 3) and the scalar flag ``diverged``. Row 0 is the initial state.
+    ``on_step()`` is called after every step (a progress bar)."""
     sc = load_scenario(scenario)
     env = USVStackelbergEnv(sc, follower=follower)
     policy, reset = as_policy(controller, "controller")
@@ -44,6 +46,8 @@ def rollout(
         obs, _, terminated, _, info = env.step(policy(obs, info))
         for k in rec:
             rec[k].append(info[k])
+        if on_step is not None:
+            on_step()
         if terminated:
             diverged = bool(info["diverged"])
             break
@@ -59,6 +63,8 @@ def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[st
     t = traj["t"]
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     sel = t >= after
+    if not sel.any():
+        raise ValueError(f"tracking_metrics: no samples at or after t = {after} s (the run ends at {t[-1]:.2f} s)")
     pos = np.hypot(traj["e"][sel, 0], traj["e"][sel, 1])
     head = traj["e"][sel, 2]
     tau = traj["tau"][1:][sel[1:]]  # the force applied over each step, reported after it
