@@ -134,22 +134,25 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
     from usv_envs.rollout import rollout
 
     from .plots import paper_figures
-    from .usv import IRLController
+    from .usv import IRLController, USVIRLConfig
 
     sc = load_scenario("paper")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     irl = IRLController(sc, record=True)
     dob = DOBSMC(sc)
+    # ablation: the same controller with its actor-critic learning off (zero weights): what the
+    # known value part and the identifier do alone
+    frozen = IRLController(sc, USVIRLConfig(learning=False))
     trajs, metrics, wall = {}, {}, {}
-    for name, ctrl in (("irl", irl), ("dob-smc", dob)):
+    for name, ctrl in (("irl", irl), ("dob-smc", dob), ("irl-no-learning", frozen)):
         ctrl.reset()
         t0 = time.perf_counter()
         with _bar(sc.horizon_steps, f"paper / {name}") as bar:
             trajs[name] = rollout(ctrl, sc, seed=args.seed, on_step=lambda: bar.update(1))
         wall[name] = time.perf_counter() - t0
         metrics[name] = run_metrics(trajs[name])
-    figures = paper_figures(trajs, irl.history, out)
+    figures = paper_figures({k: trajs[k] for k in ("irl", "dob-smc")}, irl.history, out)
     result = {
         "scenario": "paper",
         "seed": args.seed,
@@ -168,6 +171,9 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
         f"{irl.config.leader}, paper gains k1c=0.94, k1a=0.53, k2c=0.81, k2a=0.62, Gamma1=2.9, "
         f"Gamma_theta=2.2; identifier gain {irl.config.identifier_gain} (reconstructed).",
         "DOB-SMC: method.md section 6 gains (Gamma1=0.5, K=(2,2,1), eps=(0.3,0.3,0.1), phi=0.05, K0=10).",
+        "irl-no-learning: the IRL controller with its actor-critic learning off (zero weights), i.e. the "
+        "known value part (backstepping on the identified dynamics) and the identifier alone. Compare it "
+        "with irl to see what the learned residual contributes on this scenario.",
     ]
     md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
     (out / "metrics.md").write_text(md)

@@ -27,8 +27,10 @@ Per environment step (:meth:`IRLController.act`):
    ``interval_steps`` steps, leader-first alternating updates.
 
 The controller implements the project's interface: ``reset()``, ``act(obs, info)``,
-``save(path)``, ``load(path)``; ``learning=False`` freezes the weights (a pre-trained
-controller), ``True`` keeps adapting (warm start after :meth:`load`).
+``save(path)``, ``load(path)``; ``learning=False`` freezes the actor and critic weights
+(a pre-trained controller), ``True`` keeps learning (warm start after :meth:`load`). The
+identifier adapts in both cases: it is an estimator of time-varying disturbances, not a
+policy (``identifier_gain=0`` freezes it too).
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ class USVIRLConfig:
     probing: float = 0.0  # amplitude (N) of a sum of sinusoids added to the leader's force
     probing_seed: int = 0
     pi_coupling: float = 0.0  # the paper's Pi term (off by default, method.md section 3)
-    learning: bool = True  # False: weights frozen
+    learning: bool = True  # False: actor and critic weights frozen (the identifier keeps adapting)
 
     def __post_init__(self) -> None:
         self.irl_config()  # validates the shared fields
@@ -164,7 +166,7 @@ class IRLController:
             self.theta_hat = self.theta_hat + self.dt * (
                 p["known_drift"] + p["sigma"] @ self.Wf + self.Minv @ p["tau"] + cfg.observer_gain * resid
             )
-            if cfg.learning:
+            if cfg.identifier_gain:
                 dW = identifier_law(
                     torch.as_tensor(p["sigma"][None]), torch.as_tensor(resid[None]), torch.as_tensor(self.Wf[None]),
                     cfg.identifier_gain, cfg.identifier_leak,
