@@ -397,6 +397,23 @@ def test_rgb_array_rendering_draws_the_vessel():
     assert v.render().ndim == 3
 
 
+def test_human_rendering_draws_without_a_display():
+    env = USVStackelbergEnv("paper", render_mode="human")  # matplotlib's Agg backend in the tests
+    env.reset(seed=0)
+    env.step(np.zeros(3))
+    assert env.render() is None and env._renderer is not None
+    env.close()
+    assert env._renderer is None
+
+
+def test_pettingzoo_spaces_are_cached_objects():
+    env = parallel_env("paper")
+    assert env.action_space("leader") is env.action_space("leader")
+    assert env.action_space("follower").high.tolist() == [10.0, 10.0, 5.0]
+    with pytest.raises(ValueError, match="agent must be one of"):
+        env.observation_space("referee")
+
+
 def test_pettingzoo_state_is_the_full_state():
     env = parallel_env("paper")
     env.reset(seed=0)

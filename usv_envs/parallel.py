@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -44,22 +42,27 @@ class USVStackelbergParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self.render_mode = render_mode
         self.core = USVCore(self.scenario, None, pi_term)
-        self._limits = {"leader": self.scenario.actuator_limits, "follower": self.scenario.follower_limits}
+        limits = {"leader": self.scenario.actuator_limits, "follower": self.scenario.follower_limits}
+        # built once: the same space objects on every call, so seeding them sticks
+        self._observation_spaces = {
+            a: spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64) for a in self.possible_agents
+        }
+        self._action_spaces = {
+            a: spaces.Box(-np.asarray(lim, np.float64), np.asarray(lim, np.float64), dtype=np.float64)
+            for a, lim in limits.items()
+        }
         self.state_space = spaces.Box(-np.inf, np.inf, shape=(len(STATE_NAMES),), dtype=np.float64)
         self._renderer = None
         self._steps = 0
         self.np_random, _ = seeding.np_random(None)
 
-    @functools.cache  # noqa: B019 - spaces must be the same objects so seeding them sticks
     def observation_space(self, agent: str) -> spaces.Box:
         self._check_agent(agent)
-        return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        return self._observation_spaces[agent]
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
         self._check_agent(agent)
-        lim = np.asarray(self._limits[agent], dtype=np.float64)
-        return spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
+        return self._action_spaces[agent]
 
     def _check_agent(self, agent: str) -> None:
         if agent not in self.possible_agents:
