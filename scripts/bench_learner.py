@@ -17,17 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from stackelberg_irl.lq import learn_lq_game, solve_lq_game
+from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
 from usv_envs import cybership2
-
-
-def cs2():
-    p = cybership2("skjetne2004")
-    M = p.mass_matrix
-    (a0, _, _), rows = p.damping_surge, p.damping_sway_yaw
-    D0 = np.array([[a0, 0, 0], [0, rows[0][0], rows[1][0]], [0, rows[2][0], rows[3][0]]])
-    return -np.linalg.solve(M, D0), np.linalg.inv(M)
-
 
 SYSTEMS = {
     "test_vector": (
@@ -35,7 +26,7 @@ SYSTEMS = {
         np.array([[0.0], [1.0]]),
         dict(Q=np.eye(2), R=1.0, G=4.0, cross=0.6),
     ),
-    "cybership2": (*cs2(), dict(Q=20.3, R=0.38, G=0.89)),
+    "cybership2": (*velocity_error_linearization(cybership2("skjetne2004")), dict(Q=20.3, R=0.38, G=0.89)),
 }
 CRITICS = {
     "least_squares": {},

@@ -43,6 +43,7 @@ __all__ = [
     "paper_costs",
     "solve_lq_game",
     "solve_lq_game_general",
+    "velocity_error_linearization",
 ]
 
 LEADER_MODES = ("stackelberg", "nash")
@@ -213,6 +214,16 @@ def solve_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg") -> LQG
     n, m = B.shape
     follower, leader_cost = paper_costs(Q, R, G, cross, m=m, n=n)
     return solve_lq_game_general(A, B, follower, leader_cost, leader)
+
+
+def velocity_error_linearization(params) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of a vessel's velocity dynamics linearized at rest: ``A = -M^-1 D0``, ``B = M^-1``,
+    with ``D0`` the constant part of the damping (``C(0) = 0``); method.md section 5."""
+    M = params.mass_matrix
+    c = params.coefficients
+    b = c[11:]
+    D0 = np.array([[c[8], 0.0, 0.0], [0.0, b[0], b[3]], [0.0, b[6], b[9]]])
+    return -np.linalg.solve(M, D0), np.linalg.inv(M)
 
 
 def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@ from stackelberg_irl.lq import (
     paper_costs,
     solve_lq_game,
     solve_lq_game_general,
+    velocity_error_linearization,
 )
 from usv_envs import cybership2
 
@@ -21,12 +22,15 @@ TV = dict(Q=np.eye(2), R=1.0, G=4.0, cross=0.6)
 
 
 def cs2_linearization():
-    """A = -M^-1 D0 (constant part of Skjetne's damping), B = M^-1 (method.md section 5)."""
-    p = cybership2("skjetne2004")
-    M = p.mass_matrix
-    (a0, _, _), rows = p.damping_surge, p.damping_sway_yaw
-    D0 = np.array([[a0, 0, 0], [0, rows[0][0], rows[1][0]], [0, rows[2][0], rows[3][0]]])
-    return -np.linalg.solve(M, D0), np.linalg.inv(M)
+    return velocity_error_linearization(cybership2("skjetne2004"))
+
+
+def test_linearization_is_minus_m_inverse_times_constant_damping():
+    A, B = cs2_linearization()
+    M = cybership2().mass_matrix
+    D0 = np.array([[0.72253, 0, 0], [0, 0.88965, 7.25], [0, -0.0313, 1.9]])
+    np.testing.assert_allclose(A, -np.linalg.solve(M, D0), rtol=1e-12)
+    np.testing.assert_allclose(B @ M, np.eye(3), atol=1e-12)
 
 
 CS2 = dict(Q=20.3, R=0.38, G=0.89)
