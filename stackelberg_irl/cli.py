@@ -2,7 +2,7 @@
 
 Commands:
     reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
-    train irl         online IRL over several episodes, with CSV/TensorBoard logs and checkpoints
+    train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
     evaluate          any controller on any scenario and seeds, metrics as JSON
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
@@ -184,8 +184,12 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- train
 def cmd_train(args: argparse.Namespace) -> int:
+    if args.algo in ("ppo", "sac"):
+        return _train_sb3(args)
     if args.algo != "irl":
-        raise ValueError(f"train: only 'irl' is available, got {args.algo!r}")
+        raise ValueError(f"train: algorithm must be one of irl, ppo, sac, got {args.algo!r}")
+    if args.steps is not None or args.follower != "none" or args.hyperparams is not None:
+        raise ValueError("train irl: --steps, --follower and --hyperparams are for ppo and sac; use --episodes")
     from usv_envs import load_scenario
     from usv_envs.rollout import rollout
 
@@ -240,6 +244,20 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_sb3(args: argparse.Namespace) -> int:
+    from baselines.sb3_leaders import load_hyperparams, train_sb3
+
+    if args.resume:
+        raise ValueError(f"train {args.algo}: --resume is for irl (SB3 checkpoints are in OUT/checkpoints)")
+    hp = load_hyperparams(args.algo, args.hyperparams)
+    steps = int(args.steps if args.steps is not None else hp.get("n_timesteps", 100_000))
+    with _bar(steps, f"train {args.algo} on {args.scenario} ({args.follower} follower)") as bar:
+        train_sb3(args.algo, args.scenario, seed=args.seed, steps=steps, out=args.out, follower=args.follower,
+                  hyperparams=hp, on_steps=bar.update)  # fmt: skip
+    print(f"wrote {Path(args.out) / 'model'} (policy.pt, normalization.npz, config.json)")
+    return 0
+
+
 _TRAIN_COLS = (
     "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
     "saturation_fraction", "diverged", "norm_W1c", "norm_W1a", "norm_W2c", "norm_W2a",
@@ -261,7 +279,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     seeds = parse_seeds(args.seeds)
-    if args.model is not None and not Path(args.model).is_file():
+    if args.model is not None and not Path(args.model).exists():
         raise ValueError(f"--model {args.model}: no such file")
     controller = make_controller(args.controller, sc, args.model)
     with _bar(len(seeds) * sc.horizon_steps, f"evaluate {args.controller} on {sc.name}") as bar:
@@ -288,19 +306,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="environment seed (default: 0)")
     s.set_defaults(func=cmd_reproduce_paper)
 
-    s = sub.add_parser("train", help="train a controller (irl) over episodes")
-    s.add_argument("algo", help="irl")
+    s = sub.add_parser("train", help="train a controller: irl (episodes of online learning), ppo or sac")
+    s.add_argument("algo", help="irl, ppo or sac")
     s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
-    s.add_argument("--seed", type=int, default=0, help="base seed; episode i runs env seed SEED+i (default: 0)")
-    s.add_argument("--episodes", type=int, default=5, help="number of episodes (default: 5)")
-    s.add_argument("--leader", choices=("stackelberg", "nash"), default="stackelberg", help="leader mode")
-    s.add_argument("--resume", help="continue from a checkpoint written by an earlier run")
-    s.add_argument("--out", default="runs/irl", help="output folder (default: runs/irl)")
+    s.add_argument("--seed", type=int, default=0, help="seed; irl episode i runs env seed SEED+i (default: 0)")
+    s.add_argument("--episodes", type=int, default=5, help="irl: number of episodes (default: 5)")
+    s.add_argument("--leader", choices=("stackelberg", "nash"), default="stackelberg", help="irl: leader mode")
+    s.add_argument("--resume", help="irl: continue from a checkpoint written by an earlier run")
+    s.add_argument("--steps", type=int, help="ppo/sac: env steps (default: the hyperparameter file's n_timesteps)")
+    s.add_argument("--follower", choices=("none", "fixed", "adversarial"), default="none",
+                   help="ppo/sac: the follower during training (default: none)")  # fmt: skip
+    s.add_argument("--hyperparams", help="ppo/sac: an rl-zoo3 style YAML file (default: the shipped one)")
+    s.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
     s.set_defaults(func=cmd_train)
 
     s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
-    s.add_argument("--controller", required=True, choices=CONTROLLERS, help="irl or dob-smc")
-    s.add_argument("--model", help="a saved controller (without it IRL learns online from scratch)")
+    s.add_argument("--controller", required=True, choices=CONTROLLERS, help=", ".join(CONTROLLERS))
+    s.add_argument("--model", help="a saved controller (without it IRL learns online from scratch; ppo/sac need one)")
     s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
     s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
     s.add_argument("--json", help="write the result to this file")

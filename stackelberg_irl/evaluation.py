@@ -21,7 +21,7 @@ __all__ = ["CONTROLLERS", "METRICS", "evaluate", "make_controller", "parse_seeds
 METRICS = (
     "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy", "saturation_fraction", "diverged",
 )  # fmt: skip
-CONTROLLERS = ("irl", "dob-smc")
+CONTROLLERS = ("irl", "dob-smc", "ppo", "sac")
 
 
 def make_controller(name: str, scenario, model: str | None = None, record: bool = False):
@@ -35,6 +35,15 @@ def make_controller(name: str, scenario, model: str | None = None, record: bool 
         from baselines import DOBSMC
 
         return DOBSMC.load(model, scenario=sc) if model else DOBSMC(sc)
+    if name in ("ppo", "sac"):
+        if not model:
+            raise ValueError(f"controller {name} needs --model (a folder written by 'usv-stackelberg train {name}')")
+        from baselines.sb3_leaders import SB3Leader
+
+        leader = SB3Leader.load(model, scenario=sc)
+        if leader.name != name:
+            raise ValueError(f"{model} holds a {leader.name} leader, not {name}")
+        return leader
     raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
 
 

@@ -133,7 +133,9 @@ def test_evaluate_writes_the_documented_json(tmp_path, capsys):
         (["evaluate", "--controller", "irl", "--seeds", "0-x"], "--seeds"),
         (["evaluate", "--controller", "irl", "--model", "/nonexistent.pt"], "no such file"),
         (["evaluate", "--controller", "dob-smc", "--scenario", "stormy"], "built-in name"),
-        (["train", "ppo", "--episodes", "1"], "only 'irl'"),
+        (["train", "dqn", "--episodes", "1"], "algorithm must be one of irl, ppo, sac"),
+        (["train", "irl", "--steps", "100"], "are for ppo and sac"),
+        (["train", "ppo", "--resume", "x.pt"], "--resume is for irl"),
     ],
 )
 def test_bad_cli_input_is_a_one_line_error_with_status_2(argv, message, capsys):

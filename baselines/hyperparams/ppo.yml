@@ -1,0 +1,17 @@
+# rl-zoo3 format (keyed by env id); policy_kwargs is a YAML mapping here, not a Python
+# string, so nothing is eval'ed. Budget: SB3 PPO runs at about 2,000 env steps/s on a
+# 2-core CPU, so the default 300k steps take a few minutes.
+USVStackelberg-v0:
+  n_envs: 8
+  n_timesteps: !!float 3e5
+  policy: MlpPolicy
+  normalize: true            # VecNormalize: observations and rewards
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}

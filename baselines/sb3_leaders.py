@@ -1,0 +1,391 @@
+"""Model-free leaders: Stable-Baselines3 PPO and SAC trained on ``USVStackelberg-v0``.
+
+Training runs on the batched core (:class:`usv_envs.sb3.USVStackelbergSB3VecEnv`), with
+SB3's own tools for normalization: actions are rescaled from ``[-1, 1]`` to the
+physical limits by :class:`VecRescaleAction` (an SB3 ``VecEnvWrapper``; the env itself
+keeps physical units) and observations and rewards by ``VecNormalize``.
+Hyperparameters are YAML files in the rl-zoo3 format (``baselines/hyperparams/``).
+
+Followers during training (``follower=``):
+
+- ``"none"``: only the scenario's disturbances;
+- ``"fixed"``: the worst-case follower of the linear-quadratic game on the nominal
+  model's velocity-error linearization (:func:`lq_worst_case_follower`), within the
+  follower's limits;
+- ``"adversarial"``: a PPO follower trained in alternation with the leader (robust
+  adversarial RL, Pinto et al. 2017), so the model-free side plays the game too.
+
+A trained leader is saved as a folder: ``policy.pt`` (the policy's ``state_dict``, read
+back with ``weights_only=True``), ``normalization.npz`` (the observation statistics,
+read with ``allow_pickle=False``) and ``config.json`` (algorithm, hyperparameters,
+scenario, seed, library versions). No pickle is ever loaded. :class:`SB3Leader`
+implements the project's controller interface.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Callable
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from usv_envs.sb3 import USVStackelbergSB3VecEnv
+from usv_envs.scenario import Scenario, load_scenario
+
+__all__ = [
+    "ALGORITHMS",
+    "FOLLOWERS",
+    "NormalizedPolicy",
+    "ObsStats",
+    "SB3Leader",
+    "VecRescaleAction",
+    "load_hyperparams",
+    "lq_worst_case_follower",
+    "train_sb3",
+]
+
+ENV_ID = "USVStackelberg-v0"
+ALGORITHMS = ("ppo", "sac")
+FOLLOWERS = ("none", "fixed", "adversarial")
+FORMAT = "usv-stackelberg/sb3-leader"
+FORMAT_VERSION = 1
+_OWN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds"}
+
+
+def _algo(name: str):
+    from stable_baselines3 import PPO, SAC
+
+    table = {"ppo": PPO, "sac": SAC}
+    if name not in table:
+        raise ValueError(f"algorithm must be one of {list(ALGORITHMS)}, got {name!r}")
+    return table[name]
+
+
+def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
+    """The ``USVStackelberg-v0`` entry of an rl-zoo3 style YAML file (default: the shipped one)."""
+    _algo(algo)
+    if path is None:
+        text = resources.files("baselines").joinpath("hyperparams", f"{algo}.yml").read_text()
+        source = f"baselines/hyperparams/{algo}.yml"
+    else:
+        text, source = Path(path).read_text(), str(path)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(f"{source}: not valid YAML ({err})") from None
+    if not isinstance(data, dict) or ENV_ID not in data or not isinstance(data[ENV_ID], dict):
+        raise ValueError(f"{source}: expected a mapping with a {ENV_ID!r} entry (rl-zoo3 format)")
+    hp = dict(data[ENV_ID])
+    if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
+        raise ValueError(f"{source}: policy_kwargs must be a YAML mapping (strings are not eval'ed)")
+    return hp
+
+
+class VecRescaleAction(VecEnvWrapper):
+    """Expose ``Box(-1, 1)`` actions and rescale them to the wrapped env's physical box."""
+
+    def __init__(self, venv) -> None:
+        self.low = np.asarray(venv.action_space.low, dtype=np.float64)
+        self.high = np.asarray(venv.action_space.high, dtype=np.float64)
+        box = spaces.Box(-1.0, 1.0, shape=venv.action_space.shape, dtype=np.float32)
+        super().__init__(venv, action_space=box)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.asarray(actions, dtype=np.float64)
+        self.venv.step_async(self.low + 0.5 * (a + 1.0) * (self.high - self.low))
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+
+class ObsStats:
+    """Saved observation statistics, applied like ``VecNormalize.normalize_obs``."""
+
+    def __init__(self, mean, var, clip_obs: float, epsilon: float) -> None:
+        self.mean = np.asarray(mean, dtype=np.float64)
+        self.var = np.asarray(var, dtype=np.float64)
+        self.clip_obs, self.epsilon = float(clip_obs), float(epsilon)
+
+    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
+        z = (obs - self.mean) / np.sqrt(self.var + self.epsilon)
+        return np.clip(z, -self.clip_obs, self.clip_obs)
+
+    @classmethod
+    def of(cls, venv) -> ObsStats | None:
+        """A frozen copy of a ``VecNormalize``'s statistics (None without normalization)."""
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        if not isinstance(venv, VecNormalize):
+            return None
+        return cls(venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
+
+
+class NormalizedPolicy:
+    """A trained SB3 policy as a map from physical observations to physical forces (batched or not).
+
+    ``normalizer`` is an :class:`ObsStats`, a live ``VecNormalize`` (while training) or None.
+    """
+
+    def __init__(self, policy, low, high, normalizer=None) -> None:
+        self.policy = policy
+        self.low, self.high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        self.normalizer = normalizer
+
+    @classmethod
+    def from_training(cls, model, venv) -> NormalizedPolicy:
+        """Bind ``model.policy`` to a training env (its live ``VecNormalize``, if any)."""
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        return cls(model.policy, *_physical_box(venv), venv if isinstance(venv, VecNormalize) else None)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        if self.normalizer is not None:
+            batch = self.normalizer.normalize_obs(batch)
+        a, _ = self.policy.predict(batch.astype(np.float32), deterministic=True)
+        a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+        phys = self.low + 0.5 * (a + 1.0) * (self.high - self.low)
+        return phys[0] if single else phys
+
+
+def _physical_box(venv):
+    v = venv
+    while not isinstance(v, VecRescaleAction):
+        v = v.venv
+    return v.low, v.high
+
+
+class _Slot:
+    """A callable whose target can be swapped while an env holds it (alternating training)."""
+
+    def __init__(self, fn: Callable | None = None) -> None:
+        self.fn = fn
+
+    def __call__(self, obs):
+        return np.zeros((len(obs), 3)) if self.fn is None else self.fn(obs)
+
+
+def lq_worst_case_follower(scenario: Scenario | str) -> Callable[[np.ndarray], np.ndarray]:
+    """``w = clip(Kw theta)``: the follower of the LQ game (:func:`stackelberg_irl.lq.solve_lq_game`,
+    Stackelberg leader) on the nominal model's velocity-error linearization, within the
+    follower's limits. Works on one observation or a batch."""
+    from stackelberg_irl.lq import solve_lq_game, velocity_error_linearization
+
+    sc = load_scenario(scenario)
+    A, B = velocity_error_linearization(sc.nominal)
+    Kw = solve_lq_game(A, B, sc.Q, sc.R, sc.G).K_follower
+    lim = np.asarray(sc.follower_limits)
+
+    def follower(obs):
+        theta = np.asarray(obs)[..., 3:6]
+        return np.clip(theta @ Kw.T, -lim, lim)
+
+    return follower
+
+
+def _versions() -> dict:
+    import gymnasium
+    import stable_baselines3
+
+    import usv_envs
+
+    return {
+        "python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__,
+        "stable_baselines3": stable_baselines3.__version__, "gymnasium": gymnasium.__version__,
+        "usv_stackelberg": usv_envs.__version__,
+    }  # fmt: skip
+
+
+def _build_policy(algo: str, policy_name: str, policy_kwargs: dict):
+    cls = _algo(algo)
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
+    act_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+    policy_cls = cls.policy_aliases[policy_name]
+    return policy_cls(obs_space, act_space, lambda _: 0.0, **policy_kwargs)
+
+
+class SB3Leader:
+    """A trained PPO or SAC leader behind the project's controller interface.
+
+    ``act(obs, info)`` maps the env's physical observation to a physical force with the
+    saved normalization; ``reset()`` does nothing (the policy is stateless).
+    """
+
+    def __init__(self, algo: str, policy, config: dict, scenario: Scenario) -> None:
+        self.name = algo
+        self.config = config
+        self.scenario = scenario
+        self.policy = policy
+
+    def reset(self) -> None:
+        """Stateless policy: nothing to reset."""
+
+    def act(self, obs, info=None) -> np.ndarray:
+        return self.policy(obs)
+
+    def __call__(self, obs):  # batched use as "the other player" of a vector env
+        return self.policy(obs)
+
+    def save(self, path: str | Path) -> None:
+        """Write the folder ``path`` atomically (a temporary folder renamed into place)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp"))
+        try:
+            torch.save(self.policy.policy.state_dict(), tmp / "policy.pt")
+            p = self.policy
+            stats = p.normalizer if isinstance(p.normalizer, ObsStats) else ObsStats.of(p.normalizer)
+            norm = {} if stats is None else {
+                "mean": stats.mean, "var": stats.var, "clip_obs": stats.clip_obs, "epsilon": stats.epsilon,
+            }  # fmt: skip
+            np.savez(tmp / "normalization.npz", low=p.low, high=p.high, **norm)
+            meta = {"format": FORMAT, "version": FORMAT_VERSION, **self.config, "versions": _versions()}
+            (tmp / "config.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
+            if path.exists():
+                old = path.with_name(path.name + ".old")
+                shutil.rmtree(old, ignore_errors=True)
+                os.replace(path, old)
+                os.replace(tmp, path)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, path)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+
+    @classmethod
+    def load(cls, path: str | Path, scenario=None) -> SB3Leader:
+        """Read a folder written by :meth:`save`; missing, corrupt or foreign folders are clear errors."""
+        path = Path(path)
+        if path.is_file() and path.name == "config.json":
+            path = path.parent
+        if not (path / "config.json").is_file():
+            raise ValueError(f"{path}: not an SB3 leader folder (no config.json)")
+        try:
+            meta = json.loads((path / "config.json").read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise ValueError(f"{path}/config.json: unreadable ({err})") from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a {FORMAT} folder")
+        if meta.get("version") != FORMAT_VERSION:
+            raise ValueError(f"{path}: {FORMAT} version {meta.get('version')!r}, this code reads {FORMAT_VERSION}")
+        try:
+            policy = _build_policy(meta["algo"], meta["hyperparams"].get("policy", "MlpPolicy"),
+                                   dict(meta["hyperparams"].get("policy_kwargs", {})))  # fmt: skip
+            state = torch.load(path / "policy.pt", map_location="cpu", weights_only=True)
+            policy.load_state_dict(state)
+            with np.load(path / "normalization.npz", allow_pickle=False) as z:
+                norm = {k: z[k] for k in z.files}
+        except (KeyError, RuntimeError, OSError, ValueError, TypeError) as err:
+            raise ValueError(f"{path}: invalid SB3 leader ({type(err).__name__}: {str(err)[:200]})") from None
+        policy.set_training_mode(False)
+        stats = None
+        if "mean" in norm:
+            stats = ObsStats(norm["mean"], norm["var"], float(norm["clip_obs"]), float(norm["epsilon"]))
+        np_policy = NormalizedPolicy(policy, norm["low"], norm["high"], stats)
+        sc = load_scenario(meta["scenario"] if scenario is None else scenario)
+        return cls(meta["algo"], np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
+
+
+def train_sb3(
+    algo: str,
+    scenario: str | Scenario | dict = "paper",
+    seed: int = 0,
+    steps: int | None = None,
+    out: str | Path = "runs/sb3",
+    follower: str = "none",
+    hyperparams: dict | None = None,
+    checkpoint_every: int = 50_000,
+    on_steps: Callable[[int], Any] | None = None,
+) -> SB3Leader:
+    """Train a PPO or SAC leader; writes ``out/model/``, checkpoints and TensorBoard logs.
+
+    ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar).
+    """
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    cls = _algo(algo)
+    if follower not in FOLLOWERS:
+        raise ValueError(f"follower must be one of {list(FOLLOWERS)}, got {follower!r}")
+    sc = load_scenario(scenario)
+    hp = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
+    n_envs = int(hp.get("n_envs", 1))
+    total = int(steps if steps is not None else hp.get("n_timesteps", 100_000))
+    if total < 1:
+        raise ValueError(f"steps must be >= 1, got {total}")
+    kwargs = {k: v for k, v in hp.items() if k not in _OWN_KEYS}
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def make_env(agent: str, other: Callable | None):
+        base = USVStackelbergSB3VecEnv(
+            n_envs, sc, agent=agent, max_episode_steps=hp.get("max_episode_steps"),
+            **({"follower": other} if agent == "leader" else {"leader": other}),
+        )  # fmt: skip
+        base.seed(seed if agent == "leader" else seed + 10_000)
+        env = VecRescaleAction(base)
+        if hp.get("normalize", True):
+            env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=float(kwargs.get("gamma", 0.99)))
+        return env
+
+    follower_slot = _Slot(lq_worst_case_follower(sc) if follower == "fixed" else None)
+    env = make_env("leader", follower_slot)
+    try:
+        model = cls(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu",
+                    tensorboard_log=str(out / "tensorboard"), verbose=0, **kwargs)  # fmt: skip
+    except TypeError as err:
+        raise ValueError(f"hyperparameters for {algo}: {err}") from None
+
+    class Progress(BaseCallback):
+        def _on_step(self) -> bool:
+            if on_steps is not None:
+                on_steps(self.training_env.num_envs)
+            return True
+
+    ckpt = CheckpointCallback(
+        max(1, checkpoint_every // n_envs), str(out / "checkpoints"), name_prefix=f"{algo}_leader"
+    )
+    run_name = f"{sc.name}__{algo}__{seed}"
+    if follower != "adversarial":
+        model.learn(total, callback=CallbackList([ckpt, Progress()]), tb_log_name=run_name)
+    else:
+        from stable_baselines3 import PPO
+
+        rounds = int(hp.get("adversarial_rounds", 4))
+        leader_slot = _Slot()
+        adv_env = make_env("follower", leader_slot)
+        adversary = PPO("MlpPolicy", adv_env, seed=seed + 1, device="cpu", n_steps=256, batch_size=256,
+                        tensorboard_log=str(out / "tensorboard"), verbose=0)  # fmt: skip
+        per_round = max(1, total // rounds)
+        for r in range(rounds):
+            follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env) if r else None
+            model.learn(per_round, callback=CallbackList([ckpt, Progress()]), tb_log_name=run_name,
+                        reset_num_timesteps=False)  # fmt: skip
+            leader_slot.fn = NormalizedPolicy.from_training(model, env)
+            adversary.learn(per_round, tb_log_name=run_name + "__adversary", reset_num_timesteps=False)
+        follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env)
+    policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
+    config = {
+        "algo": algo, "scenario": sc.config, "seed": seed, "steps": total, "follower": follower,
+        "hyperparams": hp,
+    }  # fmt: skip
+    leader = SB3Leader(algo, policy, config, sc)
+    leader.save(out / "model")
+    return SB3Leader.load(out / "model")

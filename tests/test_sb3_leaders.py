@@ -1,0 +1,118 @@
+"""PPO and SAC leaders: tiny training runs, safe persistence, the followers, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.sb3_leaders import (
+    SB3Leader,
+    VecRescaleAction,
+    load_hyperparams,
+    lq_worst_case_follower,
+    train_sb3,
+)
+from stackelberg_irl.cli import main
+from stackelberg_irl.evaluation import make_controller
+from stackelberg_irl.lq import solve_lq_game, velocity_error_linearization
+from usv_envs import load_scenario
+from usv_envs.rollout import rollout, tracking_metrics
+from usv_envs.sb3 import USVStackelbergSB3VecEnv
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
+
+
+def tiny(algo):
+    hp = load_hyperparams(algo)
+    if algo == "ppo":
+        hp.update(n_envs=2, n_steps=64, batch_size=64, n_epochs=1)
+    else:
+        hp.update(learning_starts=50, batch_size=32, buffer_size=1000)
+    return hp
+
+
+@pytest.mark.parametrize("algo, steps", [("ppo", 256), ("sac", 120)])
+def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo, steps):
+    leader = train_sb3(algo, "paper", seed=0, steps=steps, out=tmp_path / algo, hyperparams=tiny(algo))
+    again = SB3Leader.load(tmp_path / algo / "model")
+    obs = np.random.default_rng(0).normal(size=(5, 14))
+    np.testing.assert_array_equal(leader.policy(obs), again.policy(obs))
+    a = again.act(obs[0], {})
+    assert a.shape == (3,) and np.all(np.abs(a) <= np.array([20.0, 20.0, 10.0]))
+    meta = json.loads((tmp_path / algo / "model" / "config.json").read_text())
+    assert meta["algo"] == algo and meta["steps"] == steps and "stable_baselines3" in meta["versions"]
+    traj = rollout(again, "paper", seed=0, max_steps=200)
+    m = tracking_metrics(traj)
+    assert np.isfinite(m["rmse_position"])
+    assert list((tmp_path / algo / "tensorboard").rglob("events.out.tfevents.*"))
+
+
+def test_same_seed_same_policy(tmp_path):
+    a = train_sb3("ppo", "paper", seed=3, steps=128, out=tmp_path / "a", hyperparams=tiny("ppo"))
+    b = train_sb3("ppo", "paper", seed=3, steps=128, out=tmp_path / "b", hyperparams=tiny("ppo"))
+    obs = np.random.default_rng(1).normal(size=(4, 14))
+    np.testing.assert_array_equal(a.policy(obs), b.policy(obs))
+
+
+@pytest.mark.parametrize("follower", ["fixed", "adversarial"])
+def test_training_followers_run(tmp_path, follower):
+    hp = dict(tiny("ppo"), adversarial_rounds=2)
+    leader = train_sb3("ppo", "paper", seed=0, steps=256, out=tmp_path, follower=follower, hyperparams=hp)
+    assert json.loads((tmp_path / "model" / "config.json").read_text())["follower"] == follower
+    assert leader.act(np.zeros(14)).shape == (3,)
+
+
+def test_rescale_wrapper_maps_the_unit_box_to_physical_limits():
+    venv = VecRescaleAction(USVStackelbergSB3VecEnv(2, "paper"))
+    venv.seed(0)
+    venv.reset()
+    venv.step(np.array([[-1.0, 1.0, 0.0], [1.0, -1.0, 0.5]]))
+    np.testing.assert_allclose(venv.venv.core.tau[0], [-20.0, 20.0])
+    np.testing.assert_allclose(venv.venv.core.tau[2], [0.0, 5.0])
+    assert venv.action_space.low.tolist() == [-1.0] * 3
+
+
+def test_fixed_follower_is_the_lq_worst_case_within_its_limits():
+    sc = load_scenario("paper")
+    A, B = velocity_error_linearization(sc.nominal)
+    Kw = solve_lq_game(A, B, sc.Q, sc.R, sc.G).K_follower
+    f = lq_worst_case_follower(sc)
+    obs = np.zeros(14)
+    obs[3:6] = [0.01, -0.02, 0.005]
+    np.testing.assert_allclose(f(obs), Kw @ obs[3:6])
+    obs[3:6] = [10.0, 10.0, 10.0]
+    assert np.all(np.abs(f(obs)) <= np.array(sc.follower_limits))
+
+
+def test_bad_hyperparameters_and_folders_are_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="hyperparameters for ppo"):
+        train_sb3("ppo", "paper", steps=64, out=tmp_path / "x", hyperparams=dict(tiny("ppo"), learnig_rate=1e-3))
+    with pytest.raises(ValueError, match="algorithm must be one of"):
+        load_hyperparams("dqn")
+    bad = tmp_path / "hp.yml"
+    bad.write_text("CartPole-v1: {n_envs: 1}\n")
+    with pytest.raises(ValueError, match="USVStackelberg-v0"):
+        load_hyperparams("ppo", bad)
+    with pytest.raises(ValueError, match="no config.json"):
+        SB3Leader.load(tmp_path)
+    (tmp_path / "f").mkdir()
+    (tmp_path / "f" / "config.json").write_text(json.dumps({"format": "other"}))
+    with pytest.raises(ValueError, match="not a usv-stackelberg/sb3-leader folder"):
+        SB3Leader.load(tmp_path / "f")
+    with pytest.raises(ValueError, match="needs --model"):
+        make_controller("ppo", "paper")
+
+
+def test_cli_train_and_evaluate_ppo(tmp_path, capsys):
+    hp = tmp_path / "ppo.yml"
+    import yaml
+
+    hp.write_text(yaml.safe_dump({"USVStackelberg-v0": tiny("ppo")}))
+    out = tmp_path / "run"
+    assert main(["train", "ppo", "--steps", "128", "--hyperparams", str(hp), "--out", str(out)]) == 0
+    res = tmp_path / "eval.json"
+    argv = ["evaluate", "--controller", "ppo", "--model", str(out / "model"), "--seeds", "0", "--json", str(res)]
+    assert main(argv) == 0
+    assert json.loads(res.read_text())["controller"] == "ppo"
+    assert main(["evaluate", "--controller", "sac", "--model", str(out / "model")]) == 2
+    assert "holds a ppo leader" in capsys.readouterr().err
