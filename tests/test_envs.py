@@ -163,6 +163,20 @@ def test_vector_env_equals_single_envs_bitwise_through_autoreset():
     assert not any(done) and np.all(vec.unwrapped._b.steps == steps - 61)  # every run was reset once
 
 
+def test_time_grid_beyond_its_cache_gives_the_same_numbers(monkeypatch):
+    from usv_envs.core import TimeGrid
+
+    sc = load_scenario("paper")
+    full = TimeGrid(sc.reference, [], sc.dt, scalar_rows=True)
+    monkeypatch.setattr(TimeGrid, "MAX_CACHED", 100)
+    small = TimeGrid(sc.reference, [], sc.dt, scalar_rows=True)
+    assert len(small.rows) == 100
+    for k in (5, 99, 100, 3000):
+        assert small.row(k) == full.row(k)
+    ks = np.array([3, 150, 99, 4000])
+    np.testing.assert_array_equal(small.batch(ks), full.batch(ks))
+
+
 def test_sb3_adapter_matches_vector_env():
     vec = USVStackelbergVectorEnv(3, RANDOM)
     sb3 = USVStackelbergSB3VecEnv(3, RANDOM)
