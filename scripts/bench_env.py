@@ -106,7 +106,7 @@ def main() -> None:
     pz = pettingzoo_rate(args.scenario, args.steps)
     vec = {}
     for n in sizes:
-        steps = max(20, min(args.steps, 2_000_000 // n // 10))
+        steps = max(50, min(args.steps, 2_000_000 // n))  # about a second per timing
         vec[n] = {"vessel_steps_per_s": vector_rate(args.scenario, n, steps)}
     pend_after = gym_rate("Pendulum-v1", pend, args.steps)
     for n in sizes:

@@ -194,8 +194,10 @@ class TimeGrid:
         return self.rows[k]
 
     def batch(self, k: np.ndarray) -> np.ndarray:
-        """Rows ``k`` as a (13, n) array."""
+        """Rows ``k`` as a (13, n) array (a broadcast view when all runs are at the same step)."""
         kmax = int(k.max())
+        if kmax == int(k.min()) and kmax < self.columns.shape[1]:
+            return np.broadcast_to(self.columns[:, kmax : kmax + 1], (13, k.shape[0]))
         if kmax >= self.columns.shape[1]:
             self._extend(kmax)
             if kmax >= self.columns.shape[1]:
@@ -248,6 +250,8 @@ class USVCore:
         self.r1 = self.r2 = z
         self.leader_saturated = self.follower_saturated = (False,) * 3 if batch is None else np.zeros((n, 3), bool)
         self.diverged = False if batch is None else np.zeros(n, bool)
+        self._no_force = (z, z, z)
+        self._no_saturation = self.follower_saturated
         self._update_tracking()
 
     # ------------------------------------------------------------------ reset
@@ -317,11 +321,15 @@ class USVCore:
             X, Y, N = X + fx, Y + fy, N + fn
         return X, Y, N
 
-    def step(self, leader: Sequence, follower: Sequence) -> None:
-        """Advance one ``dt`` with the players' forces (3 floats, or (n, 3) arrays); both saturate."""
+    def step(self, leader: Sequence, follower: Sequence | None) -> None:
+        """Advance one ``dt`` with the players' forces (3 floats, or (n, 3) arrays); both saturate.
+        ``follower=None`` means no follower force."""
         clip = _clip3 if self.batch is None else _clip_batch
         pi_rc, self.leader_saturated = clip(leader, self.act_limits)
-        pi_rd, self.follower_saturated = clip(follower, self.fol_limits)
+        if follower is None:  # no follower: skip clipping zeros (the batch's hot path)
+            pi_rd, self.follower_saturated = self._no_force, self._no_saturation
+        else:
+            pi_rd, self.follower_saturated = clip(follower, self.fol_limits)
         tau_env = self._env_force()
         r1, r2 = running_costs(self.theta, pi_rc, pi_rd, self.Q, self.R, self.G)
         if self.pi_term is not None:

@@ -62,7 +62,6 @@ class _Batch:
         self.core = USVCore(self.scenario, num_envs, pi_term)
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self.steps = np.zeros(num_envs, dtype=np.int64)
-        self._zeros = np.zeros((num_envs, 3))
         lim = self.scenario.actuator_limits if agent == "leader" else self.scenario.follower_limits
         lim = np.asarray(lim, dtype=np.float64)
         self.single_action_space = spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
@@ -86,7 +85,7 @@ class _Batch:
     def step(self, actions, obs, info):
         mine = validate_action(self.agent, actions, self.n)
         if self.other_policy is None:
-            theirs = self._zeros
+            theirs = None
         else:
             theirs = validate_action(self.other, self.other_policy(obs, info), self.n)
         core = self.core
