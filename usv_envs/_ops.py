@@ -7,7 +7,7 @@ from the type of an argument, never by the caller.
 
 ``math.sin``/``math.cos`` agree bit for bit with ``numpy.sin``/``numpy.cos`` on
 float64 for the builds we test on (the vector-equals-single test checks it);
-``math.atan2`` and ``math.exp`` do not, so the scalar namespace uses numpy for those.
+``math.atan2`` does not, so the scalar namespace uses numpy's.
 """
 
 from __future__ import annotations
@@ -24,33 +24,8 @@ def _scalar_atan2(y: float, x: float) -> float:
     return float(np.arctan2(y, x))
 
 
-def _scalar_exp(x: float) -> float:
-    return float(np.exp(x))
-
-
-def _scalar_clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
-
-
-SCALAR = SimpleNamespace(
-    sin=math.sin,
-    cos=math.cos,
-    sqrt=math.sqrt,
-    atan2=_scalar_atan2,
-    exp=_scalar_exp,
-    clip=_scalar_clip,
-    where=lambda c, a, b: a if c else b,
-)
-
-ARRAY = SimpleNamespace(
-    sin=np.sin,
-    cos=np.cos,
-    sqrt=np.sqrt,
-    atan2=np.arctan2,
-    exp=np.exp,
-    clip=np.clip,
-    where=np.where,
-)
+SCALAR = SimpleNamespace(sin=math.sin, cos=math.cos, atan2=_scalar_atan2)
+ARRAY = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2)
 
 
 def ops_for(x: object) -> SimpleNamespace:
