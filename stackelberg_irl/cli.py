@@ -4,6 +4,7 @@ Commands:
     reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
     train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
     evaluate          any controller on any scenario and seeds, metrics as JSON
+    benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
 
@@ -294,6 +295,41 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- benchmark
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from .benchmark import make_cells, run_benchmark, write_benchmark
+
+    models = {}
+    for item in args.model or []:
+        name, sep, path = item.partition("=")
+        if not sep or not path:
+            raise ValueError(f"--model must look like ppo=PATH, got {item!r}")
+        if not Path(path).exists():
+            raise ValueError(f"--model {item}: no such file or folder")
+        models[name] = path
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+    cells = make_cells(controllers, scenarios, parse_seeds(args.seeds), models, args.mismatch)
+    t0 = time.perf_counter()
+    from tqdm import tqdm
+
+    with tqdm(total=len(cells), desc=f"benchmark ({args.executor})", unit="run", file=sys.stderr) as bar:
+        results = run_benchmark(cells, args.executor, args.workers, args.address, on_result=lambda: bar.update(1))
+    wall = time.perf_counter() - t0
+    command = "usv-stackelberg " + " ".join(sys.argv[1:]) if sys.argv[0].endswith("usv-stackelberg") else ""
+    command = (
+        command
+        or f"usv-stackelberg benchmark --controllers {args.controllers} --scenarios {args.scenarios} "
+        f"--seeds {args.seeds}"
+        + (" --mismatch" if args.mismatch else "")
+    )
+    settings = {"executor": args.executor, "workers": args.workers, "cells": len(cells), "wall_time_s": wall}
+    paths = write_benchmark(results, args.out, command, settings)
+    print((Path(args.out) / "report.md").read_text())
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
 # ---------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -327,6 +363,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
     s.add_argument("--json", help="write the result to this file")
     s.set_defaults(func=cmd_evaluate)
+
+    s = sub.add_parser("benchmark", help="controllers x scenarios x seeds: results.json, report.md, plots")
+    s.add_argument("--controllers", default="irl,dob-smc", help="comma list of " + ", ".join(CONTROLLERS))
+    s.add_argument("--scenarios", default="paper,waves,current,gusts", help="comma list of names or YAML paths")
+    s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")
+    s.add_argument("--model", action="append", help="NAME=PATH of a trained model (ppo and sac need one)")
+    s.add_argument("--mismatch", action="store_true", help="also run the plant with mass and damping +-20 %%")
+    s.add_argument("--executor", choices=("local", "ray"), default="local", help="process pool or Ray tasks")
+    s.add_argument("--address", help="Ray cluster address (default: start a local one)")
+    s.add_argument("--workers", type=int, help="parallel runs (default: the number of CPUs)")
+    s.add_argument("--out", default="results/benchmark", help="output folder (default: results/benchmark)")
+    s.set_defaults(func=cmd_benchmark)
 
     s = sub.add_parser("simulate", help="run one controller for one episode")
     s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")

@@ -1,0 +1,48 @@
+"""Wall time of the benchmark grid on this machine, local process pool vs Ray, as JSON.
+
+The default grid is the controllers with no training needed (irl, dob-smc) on the four
+disturbed scenarios with seeds 0-9 (80 full episodes); both executors must return the
+same numbers, which this script checks too.
+
+    python scripts/bench_benchmark.py --out results/bench_benchmark.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+from stackelberg_irl.benchmark import make_cells, run_benchmark
+from stackelberg_irl.evaluation import parse_seeds
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--controllers", default="irl,dob-smc")
+    p.add_argument("--scenarios", default="paper,waves,current,gusts")
+    p.add_argument("--seeds", default="0-9")
+    p.add_argument("--executors", default="local,ray")
+    p.add_argument("--out", default="results/bench_benchmark.json")
+    args = p.parse_args()
+    cells = make_cells(args.controllers.split(","), args.scenarios.split(","), parse_seeds(args.seeds))
+    timings, results = {}, {}
+    for ex in args.executors.split(","):
+        t0 = time.perf_counter()
+        results[ex] = run_benchmark(cells, ex)
+        timings[ex] = time.perf_counter() - t0
+        print(f"{ex:6s} {len(cells)} runs in {timings[ex]:.1f} s on {os.cpu_count()} CPUs")
+    same = len({json.dumps(r, sort_keys=True) for r in results.values()}) == 1
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
+        "grid": {"controllers": args.controllers, "scenarios": args.scenarios, "seeds": args.seeds, "runs": len(cells)},
+        "cpus": os.cpu_count(), "wall_time_s": timings, "executors_agree": same,
+    }, indent=2) + "\n")  # fmt: skip
+    print(f"executors agree: {same}; wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,277 @@
+"""The robustness benchmark: every controller x scenario x seed (x model mismatch), one cell a run.
+
+A cell is independent and deterministic (the controller is built fresh, the env is
+seeded), so the cells can run anywhere: in a local process pool (``executor="local"``,
+the default, no Ray needed) or as Ray tasks (``executor="ray"``, on a running cluster
+given by ``address`` or a local one) with the same numbers either way.
+
+Model mismatch (``mismatch=True``) scales the *plant's* mass and damping by +-20 %
+while the controllers keep the scenario's nominal model.
+
+Outputs of :func:`write_benchmark`: ``results.json`` (every run's metrics),
+``report.md`` (a table per scenario and variant: mean, std and worst case over seeds
+of each metric, the best mean in bold) and plots (distributions of the position
+error after 10 s, and the trajectories of the first seed).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from usv_envs.rollout import rollout
+from usv_envs.scenario import load_scenario
+
+from .evaluation import CONTROLLERS, make_controller, run_metrics
+
+__all__ = ["Cell", "VARIANTS", "make_cells", "run_benchmark", "run_cell", "write_benchmark"]
+
+VARIANTS = {
+    "nominal": (1.0, 1.0),
+    "mass+20%": (1.2, 1.0),
+    "mass-20%": (0.8, 1.0),
+    "damping+20%": (1.0, 1.2),
+    "damping-20%": (1.0, 0.8),
+}
+LOWER_IS_BETTER = (
+    "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
+    "saturation_fraction",
+)  # fmt: skip
+EXECUTORS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of the benchmark grid."""
+
+    controller: str
+    scenario: str  # built-in name or YAML path
+    seed: int
+    variant: str = "nominal"
+    model: str | None = None
+    keep_path: bool = False  # return the x-y path too (for the plots)
+
+
+def _variant_scenario(name: str, variant: str):
+    sc = load_scenario(name)
+    if variant == "nominal":
+        return sc
+    mass, damping = VARIANTS[variant]
+    cfg = copy.deepcopy(sc.config)
+    vessel = dict(cfg.get("vessel", {}))
+    # the controllers keep the nominal model: pin it before the plant changes
+    cfg["nominal"] = {**vessel, **cfg.get("nominal", {})}
+    vessel["mass_scale"] = float(vessel.get("mass_scale", 1.0)) * mass
+    vessel["damping_scale"] = float(vessel.get("damping_scale", 1.0)) * damping
+    cfg["vessel"] = vessel
+    cfg["name"] = f"{sc.name} ({variant})"
+    return load_scenario(cfg)
+
+
+def run_cell(cell: Cell) -> dict:
+    """Run one cell; returns the cell's fields and the run's metrics."""
+    import torch
+
+    torch.set_num_threads(1)  # one core per cell: the pool provides the parallelism
+    sc = _variant_scenario(cell.scenario, cell.variant)
+    controller = make_controller(cell.controller, sc, cell.model)
+    traj = rollout(controller, sc, seed=cell.seed)
+    out = {k: v for k, v in asdict(cell).items() if k != "keep_path"}
+    out["scenario_name"] = load_scenario(cell.scenario).name
+    out.update(run_metrics(traj))
+    if cell.keep_path:
+        step = max(1, len(traj["t"]) // 500)
+        out["path"] = {"xy": traj["eta"][::step, :2].tolist(), "ref": traj["eta_ref"][::step, :2].tolist()}
+    return out
+
+
+def make_cells(controllers, scenarios, seeds, models=None, mismatch=False) -> list[Cell]:
+    """The grid in a fixed order (controller, scenario, variant, seed)."""
+    models = dict(models or {})
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise ValueError(f"--controllers: {c!r} is not one of {list(CONTROLLERS)}")
+        if c in ("ppo", "sac") and c not in models:
+            raise ValueError(f"--controllers {c} needs a trained model: --model {c}=PATH")
+    for s in scenarios:
+        load_scenario(s)  # fail early on a bad name or file
+    variants = list(VARIANTS) if mismatch else ["nominal"]
+    first = min(seeds)
+    return [
+        Cell(c, s, int(seed), v, models.get(c), keep_path=(v == "nominal" and seed == first))
+        for c in controllers
+        for s in scenarios
+        for v in variants
+        for seed in seeds
+    ]
+
+
+def _worker_init() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def run_benchmark(
+    cells: list[Cell],
+    executor: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    on_result: Callable[[], None] | None = None,
+) -> list[dict]:
+    """Run the cells; results come back in the order of ``cells`` whatever the executor."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
+    if executor == "ray":
+        try:
+            import ray
+        except ImportError:
+            raise ValueError("--executor ray needs Ray: pip install 'usv-stackelberg[ray]'") from None
+        started = not ray.is_initialized()
+        if started:
+            kw = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
+            ray.init(include_dashboard=False, log_to_driver=False, **kw)
+        try:
+            task = ray.remote(num_cpus=1)(run_cell)
+            refs = [task.remote(c) for c in cells]
+            results = []
+            for ref in refs:
+                results.append(ray.get(ref))
+                if on_result:
+                    on_result()
+            return results
+        finally:
+            if started:
+                ray.shutdown()
+    if address:
+        raise ValueError("--address is for --executor ray")
+    n = workers or os.cpu_count() or 1
+    if n == 1:
+        results = []
+        for c in cells:
+            results.append(run_cell(c))
+            if on_result:
+                on_result()
+        return results
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # no forked torch state
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
+        results = []
+        for r in pool.map(run_cell, cells):
+            results.append(r)
+            if on_result:
+                on_result()
+        return results
+
+
+def _summary(results: list[dict]) -> dict:
+    groups: dict[tuple, list[dict]] = {}
+    for r in results:
+        groups.setdefault((r["scenario_name"], r["variant"], r["controller"]), []).append(r)
+    out = {}
+    for (sc, var, ctrl), runs in groups.items():
+        stats = {}
+        for key in (*LOWER_IS_BETTER, "diverged"):
+            v = np.array([r[key] for r in runs if r[key] is not None], dtype=float)
+            if v.size:
+                stats[key] = {"mean": float(v.mean()), "std": float(v.std()), "worst": float(v.max())}
+        out.setdefault(sc, {}).setdefault(var, {})[ctrl] = {"runs": len(runs), **stats}
+    return out
+
+
+def report_markdown(summary: dict, command: str) -> str:
+    """A table per scenario and variant; the best mean of each metric in bold."""
+    lines = ["# Benchmark report", "", f"Command: `{command}`", "",
+             "Each cell: mean +- std over seeds (worst case). Lower is better; the best mean is bold.", ""]  # fmt: skip
+    for sc, variants in summary.items():
+        for var, ctrls in variants.items():
+            names = list(ctrls)
+            lines += [f"## {sc} / {var}", "", "| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+            for key in (*LOWER_IS_BETTER, "diverged"):
+                means = {n: ctrls[n][key]["mean"] for n in names if key in ctrls[n]}
+                if not means:
+                    continue
+                best = min(means.values()) if key != "diverged" else None
+                cells = []
+                for n in names:
+                    if key not in ctrls[n]:
+                        cells.append("n/a")
+                        continue
+                    s = ctrls[n][key]
+                    text = f"{s['mean']:.4g} +- {s['std']:.2g} ({s['worst']:.4g})"
+                    if key == "diverged":
+                        text = f"{int(round(s['mean'] * ctrls[n]['runs']))} of {ctrls[n]['runs']}"
+                    cells.append(f"**{text}**" if best is not None and s["mean"] == best and len(names) > 1 else text)
+                lines.append(f"| {key} | " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def _late_error(r: dict) -> float:
+    """Position RMSE after 10 s, or over the whole run when it is shorter."""
+    return r["rmse_position"] if r["rmse_position_after_10s"] is None else r["rmse_position_after_10s"]
+
+
+def _plots(results: list[dict], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    scenarios = list(dict.fromkeys(r["scenario_name"] for r in results))
+    controllers = list(dict.fromkeys(r["controller"] for r in results))
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
+    for ax, sc in zip(axes[0], scenarios):
+        sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
+        data = [[_late_error(r) for r in sel if r["controller"] == c] for c in controllers]
+        ax.boxplot(data, tick_labels=controllers)
+        ax.set_yscale("log")
+        ax.set_title(sc)
+        ax.set_ylabel("position RMSE after 10 s (m)")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "error_distributions.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.6 * len(scenarios)), squeeze=False)
+    for ax, sc in zip(axes[:, 0], scenarios):
+        drawn_ref = False
+        for r in results:
+            if r["scenario_name"] != sc or "path" not in r:
+                continue
+            if not drawn_ref:
+                ref = np.asarray(r["path"]["ref"])
+                ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
+                drawn_ref = True
+            xy = np.asarray(r["path"]["xy"])
+            ax.plot(xy[:, 0], xy[:, 1], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")
+        ax.set_title(sc)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "trajectories.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    return paths
+
+
+def write_benchmark(results: list[dict], out: str | Path, command: str, settings: dict) -> list[Path]:
+    """Write ``results.json``, ``report.md`` and the plots into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [{k: v for k, v in r.items() if k != "path"} for r in results]
+    summary = _summary(results)
+    (out / "results.json").write_text(
+        json.dumps({"command": command, "settings": settings, "runs": runs, "summary": summary}, indent=2) + "\n"
+    )
+    (out / "report.md").write_text(report_markdown(summary, command))
+    return [out / "results.json", out / "report.md", *_plots(results, out)]

@@ -1,0 +1,85 @@
+"""The benchmark grid end to end, its report, model mismatch, and the Ray executor."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from stackelberg_irl.benchmark import Cell, _variant_scenario, make_cells, report_markdown, run_benchmark
+from stackelberg_irl.cli import main
+from usv_envs import load_scenario
+
+
+@pytest.fixture(scope="module")
+def scenarios(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sc")
+    paths = []
+    for name in ("paper", "gusts"):
+        cfg = yaml.safe_load(load_scenario(name).to_yaml())
+        cfg["horizon"] = 3.0
+        path = d / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        paths.append(str(path))
+    return paths
+
+
+def test_benchmark_2x2x2_end_to_end(tmp_path, scenarios, capsys):
+    out = tmp_path / "bench"
+    argv = ["benchmark", "--controllers", "irl,dob-smc", "--scenarios", ",".join(scenarios), "--seeds", "0,1",
+            "--workers", "2", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert len(res["runs"]) == 8
+    assert {(r["controller"], r["scenario_name"], r["seed"]) for r in res["runs"]} == {
+        (c, s, k) for c in ("irl", "dob-smc") for s in ("paper", "gusts") for k in (0, 1)
+    }
+    gusts = [r for r in res["runs"] if r["scenario_name"] == "gusts" and r["controller"] == "dob-smc"]
+    assert gusts[0]["rmse_position"] != gusts[1]["rmse_position"]  # the seeds differ
+    s = res["summary"]["paper"]["nominal"]["dob-smc"]["rmse_position"]
+    vals = [r["rmse_position"] for r in res["runs"] if r["scenario_name"] == "paper" and r["controller"] == "dob-smc"]
+    assert s["mean"] == pytest.approx(np.mean(vals)) and s["worst"] == max(vals)
+    md = (out / "report.md").read_text()
+    assert "## paper / nominal" in md and "## gusts / nominal" in md and "**" in md
+    for png in ("error_distributions.png", "trajectories.png"):
+        assert (out / png).stat().st_size > 10_000
+
+
+def test_report_marks_the_best_mean():
+    summary = {"s": {"nominal": {
+        "a": {"runs": 2, "rmse_position": {"mean": 1.0, "std": 0.1, "worst": 1.1}},
+        "b": {"runs": 2, "rmse_position": {"mean": 2.0, "std": 0.2, "worst": 2.2}},
+    }}}  # fmt: skip
+    md = report_markdown(summary, "cmd")
+    assert "| rmse_position | **1 +- 0.1 (1.1)** | 2 +- 0.2 (2.2) |" in md
+
+
+def test_mismatch_scales_the_plant_not_the_nominal_model():
+    base = load_scenario("paper")
+    heavy = _variant_scenario("paper", "mass+20%")
+    np.testing.assert_allclose(heavy.vessel.mass_matrix, 1.2 * base.vessel.mass_matrix)
+    np.testing.assert_allclose(heavy.nominal.mass_matrix, base.nominal.mass_matrix)
+    assert heavy.nominal.damping_name == "none"
+    soft = _variant_scenario("paper", "damping-20%")
+    assert soft.vessel.damping_scale == pytest.approx(0.8) and soft.nominal.damping_scale == 1.0
+    cells = make_cells(["dob-smc"], ["paper"], [0, 1], mismatch=True)
+    assert len(cells) == 10 and sum(c.keep_path for c in cells) == 1
+
+
+def test_bad_grids_are_clear_errors():
+    with pytest.raises(ValueError, match="needs a trained model"):
+        make_cells(["ppo"], ["paper"], [0])
+    with pytest.raises(ValueError, match="is not one of"):
+        make_cells(["pid"], ["paper"], [0])
+    with pytest.raises(ValueError, match="built-in name"):
+        make_cells(["irl"], ["stormy"], [0])
+    with pytest.raises(ValueError, match="executor"):
+        run_benchmark([], executor="dask")
+
+
+def test_ray_executor_gives_the_same_numbers_as_the_local_one(scenarios):
+    pytest.importorskip("ray")
+    cells = [Cell(c, s, k) for c in ("irl", "dob-smc") for s in scenarios for k in (0, 1)]
+    local = run_benchmark(cells, "local", workers=1)
+    ray_results = run_benchmark(cells, "ray", workers=2)
+    assert ray_results == local
