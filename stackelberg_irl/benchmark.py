@@ -8,6 +8,10 @@ given by ``address`` or a local one) with the same numbers either way.
 Model mismatch (``mismatch=True``) scales the *plant's* mass and damping by +-20 %
 while the controllers keep the scenario's nominal model.
 
+Adversarial robustness (``adversary_steps > 0``): for each controller and scenario a
+PPO follower within the follower's limits is trained against the leader and the
+leader's cost with and without it is compared (:mod:`stackelberg_irl.adversarial`).
+
 Outputs of :func:`write_benchmark`: ``results.json`` (every run's metrics),
 ``report.md`` (a table per scenario and variant: mean, std and worst case over seeds
 of each metric, the best mean in bold) and plots (distributions of the position
@@ -31,7 +35,7 @@ from usv_envs.scenario import load_scenario
 
 from .evaluation import CONTROLLERS, make_controller, run_metrics
 
-__all__ = ["Cell", "VARIANTS", "make_cells", "run_benchmark", "run_cell", "write_benchmark"]
+__all__ = ["Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell", "write_benchmark"]
 
 VARIANTS = {
     "nominal": (1.0, 1.0),
@@ -57,6 +61,7 @@ class Cell:
     variant: str = "nominal"
     model: str | None = None
     keep_path: bool = False  # return the x-y path too (for the plots)
+    adversary_steps: int = 0  # > 0: an adversarial-robustness cell (a PPO follower trained this long)
 
 
 def _variant_scenario(name: str, variant: str):
@@ -81,10 +86,16 @@ def run_cell(cell: Cell) -> dict:
 
     torch.set_num_threads(1)  # one core per cell: the pool provides the parallelism
     sc = _variant_scenario(cell.scenario, cell.variant)
+    out = {k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps")}
+    out["scenario_name"] = load_scenario(cell.scenario).name
+    if cell.adversary_steps:
+        from .adversarial import adversarial_robustness
+
+        make = lambda: make_controller(cell.controller, sc, cell.model)  # noqa: E731
+        out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps)
+        return out
     controller = make_controller(cell.controller, sc, cell.model)
     traj = rollout(controller, sc, seed=cell.seed)
-    out = {k: v for k, v in asdict(cell).items() if k != "keep_path"}
-    out["scenario_name"] = load_scenario(cell.scenario).name
     out.update(run_metrics(traj))
     if cell.keep_path:
         step = max(1, len(traj["t"]) // 500)
@@ -92,8 +103,9 @@ def run_cell(cell: Cell) -> dict:
     return out
 
 
-def make_cells(controllers, scenarios, seeds, models=None, mismatch=False) -> list[Cell]:
-    """The grid in a fixed order (controller, scenario, variant, seed)."""
+def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adversary_steps=0) -> list[Cell]:
+    """The grid in a fixed order (controller, scenario, variant, seed), then with ``adversary_steps``
+    one adversarial-robustness cell per controller and scenario (first seed)."""
     models = dict(models or {})
     for c in controllers:
         if c not in CONTROLLERS:
@@ -104,13 +116,17 @@ def make_cells(controllers, scenarios, seeds, models=None, mismatch=False) -> li
         load_scenario(s)  # fail early on a bad name or file
     variants = list(VARIANTS) if mismatch else ["nominal"]
     first = min(seeds)
-    return [
+    cells = [
         Cell(c, s, int(seed), v, models.get(c), keep_path=(v == "nominal" and seed == first))
         for c in controllers
         for s in scenarios
         for v in variants
         for seed in seeds
     ]
+    if adversary_steps:
+        cells += [Cell(c, s, int(first), model=models.get(c), adversary_steps=int(adversary_steps))
+                  for c in controllers for s in scenarios]  # fmt: skip
+    return cells
 
 
 def _worker_init() -> None:
@@ -173,6 +189,8 @@ def run_benchmark(
 def _summary(results: list[dict]) -> dict:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
+        if "adversarial" in r:
+            continue
         groups.setdefault((r["scenario_name"], r["variant"], r["controller"]), []).append(r)
     out = {}
     for (sc, var, ctrl), runs in groups.items():
@@ -273,5 +291,29 @@ def write_benchmark(results: list[dict], out: str | Path, command: str, settings
     (out / "results.json").write_text(
         json.dumps({"command": command, "settings": settings, "runs": runs, "summary": summary}, indent=2) + "\n"
     )
-    (out / "report.md").write_text(report_markdown(summary, command))
-    return [out / "results.json", out / "report.md", *_plots(results, out)]
+    adversarial = [r for r in results if "adversarial" in r]
+    tracking = [r for r in results if "adversarial" not in r]
+    md = report_markdown(summary, command)
+    if adversarial:
+        md += "\n" + adversarial_markdown(adversarial)
+    (out / "report.md").write_text(md)
+    return [out / "results.json", out / "report.md", *_plots(tracking, out)]
+
+
+def adversarial_markdown(rows: list[dict]) -> str:
+    """The adversarial-robustness table: the leader's cost with and without a trained worst-case follower."""
+    lines = [
+        "## Adversarial robustness", "",
+        "A PPO follower within the scenario's follower_limits is trained against each leader, which is then "
+        "evaluated with and without it (same seed). cost ratio = J2 with the adversary / J2 without.", "",
+        "| scenario | controller | adversary steps | J2 | J2 attacked | cost ratio | position RMSE | attacked |",
+        "|---|---|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for r in rows:
+        a = r["adversarial"]
+        lines.append(
+            f"| {r['scenario_name']} | {r['controller']} | {a['adversary_steps']} | {a['leader_cost']:.4g} | "
+            f"{a['leader_cost_adversarial']:.4g} | {a['cost_ratio']:.3g} | {a['rmse_position']:.4g} | "
+            f"{a['rmse_position_adversarial']:.4g} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -309,7 +309,9 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         models[name] = path
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
-    cells = make_cells(controllers, scenarios, parse_seeds(args.seeds), models, args.mismatch)
+    if args.adversary_steps < 0:
+        raise ValueError(f"--adversary-steps must be >= 0, got {args.adversary_steps}")
+    cells = make_cells(controllers, scenarios, parse_seeds(args.seeds), models, args.mismatch, args.adversary_steps)
     t0 = time.perf_counter()
     from tqdm import tqdm
 
@@ -370,6 +372,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")
     s.add_argument("--model", action="append", help="NAME=PATH of a trained model (ppo and sac need one)")
     s.add_argument("--mismatch", action="store_true", help="also run the plant with mass and damping +-20 %%")
+    s.add_argument("--adversary-steps", type=int, default=0,
+                   help="train a PPO worst-case follower this long against each leader (default: 0, off)")  # fmt: skip
     s.add_argument("--executor", choices=("local", "ray"), default="local", help="process pool or Ray tasks")
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
     s.add_argument("--workers", type=int, help="parallel runs (default: the number of CPUs)")

@@ -83,3 +83,25 @@ def test_ray_executor_gives_the_same_numbers_as_the_local_one(scenarios):
     local = run_benchmark(cells, "local", workers=1)
     ray_results = run_benchmark(cells, "ray", workers=2)
     assert ray_results == local
+
+
+def test_adversarial_robustness_cells(tmp_path, scenarios):
+    from stackelberg_irl.adversarial import leader_cost
+    from usv_envs.rollout import rollout
+
+    out = tmp_path / "adv"
+    argv = ["benchmark", "--controllers", "dob-smc", "--scenarios", scenarios[0], "--seeds", "0",
+            "--adversary-steps", "600", "--workers", "1", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    res = json.loads((out / "results.json").read_text())
+    adv = [r for r in res["runs"] if "adversarial" in r]
+    assert len(adv) == 1 and len(res["runs"]) == 2
+    a = adv[0]["adversarial"]
+    assert a["cost_ratio"] == pytest.approx(a["leader_cost_adversarial"] / a["leader_cost"])
+    assert a["follower_energy"] > 0  # the adversary pushed
+    # the unattacked cost is the tracking run's J2
+    from baselines import DOBSMC
+
+    traj = rollout(DOBSMC(scenarios[0]), scenarios[0], seed=0)
+    assert a["leader_cost"] == pytest.approx(leader_cost(traj), rel=1e-12)
+    assert "## Adversarial robustness" in (out / "report.md").read_text()

@@ -1,0 +1,76 @@
+"""Adversarial robustness: a bounded worst-case follower trained against a fixed leader.
+
+For a leader (any controller with ``reset``/``act``), a PPO follower is trained on the
+follower's view of ``USVStackelberg-v0`` (its forces bounded by the scenario's
+``follower_limits``, its reward ``-r1 dt``: it gains from tracking error and pays for
+effort, the paper's eq. 6) while the leader plays as it would in deployment (an online
+learner keeps learning, from its starting weights each episode). The leader is then
+evaluated with and without the trained adversary on the same seed; the ratio of its
+cost ``J2 = int r2 dt`` is the game-theoretic measure of how exploitable it is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from usv_envs.env import USVStackelbergEnv
+from usv_envs.rollout import rollout
+from usv_envs.scenario import load_scenario
+
+from .evaluation import run_metrics
+
+__all__ = ["adversarial_robustness", "leader_cost"]
+
+
+def leader_cost(traj: dict) -> float:
+    """``J2 = int r2 dt`` of a rollout (the rewards are evaluated at each step's start)."""
+    t = traj["t"]
+    dt = float(t[1] - t[0])
+    return float(np.sum(traj["r2"][1:]) * dt)
+
+
+def adversarial_robustness(
+    make_leader: Callable[[], object], scenario, seed: int = 0, steps: int = 20_000, on_steps=None
+) -> dict:
+    """Train a PPO adversary for ``steps`` env steps against ``make_leader()``; compare the leader's cost."""
+    from gymnasium.wrappers import TimeLimit
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from baselines.sb3_leaders import NormalizedPolicy, ObsStats, VecRescaleAction, _physical_box
+
+    sc = load_scenario(scenario)
+    if steps < 1:
+        raise ValueError(f"adversary steps must be >= 1, got {steps}")
+    leader = make_leader()
+    venv = DummyVecEnv([lambda: TimeLimit(USVStackelbergEnv(sc, agent="follower", leader=leader), sc.horizon_steps)])
+    venv.seed(seed)
+    env = VecNormalize(VecRescaleAction(venv), norm_obs=True, norm_reward=True)
+    adversary = PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=5, seed=seed, device="cpu", verbose=0)
+
+    class Progress(BaseCallback):
+        def _on_step(self) -> bool:
+            if on_steps is not None:
+                on_steps(1)
+            return True
+
+    adversary.learn(steps, callback=Progress())
+    follower = NormalizedPolicy(adversary.policy, *_physical_box(env), ObsStats.of(env))
+    nominal = rollout(make_leader(), sc, seed=seed)
+    attacked = rollout(make_leader(), sc, seed=seed, follower=follower)
+    j_nom, j_adv = leader_cost(nominal), leader_cost(attacked)
+    m_nom, m_adv = run_metrics(nominal), run_metrics(attacked)
+    return {
+        "seed": seed,
+        "adversary_steps": steps,
+        "leader_cost": j_nom,
+        "leader_cost_adversarial": j_adv,
+        "cost_ratio": j_adv / j_nom if j_nom > 0 else float("inf"),
+        "rmse_position": m_nom["rmse_position"],
+        "rmse_position_adversarial": m_adv["rmse_position"],
+        "diverged_adversarial": m_adv["diverged"],
+        "follower_energy": float(np.sum(attacked["tau_follower"][1:] ** 2) * float(sc.dt)),
+    }
