@@ -303,6 +303,16 @@ class SB3Leader:
         return cls(meta["algo"], np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
 
 
+def _eval_rmse(model, env, sc, seed: int) -> float:
+    """Position RMSE after 10 s (over the run if shorter) of one deterministic episode of the policy."""
+    from stackelberg_irl.evaluation import run_metrics
+    from usv_envs.rollout import rollout
+
+    policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
+    m = run_metrics(rollout(policy, sc, seed=seed))
+    return float(m["rmse_position"] if m["rmse_position_after_10s"] is None else m["rmse_position_after_10s"])
+
+
 def train_sb3(
     algo: str,
     scenario: str | Scenario | dict = "paper",
@@ -313,8 +323,14 @@ def train_sb3(
     hyperparams: dict | None = None,
     checkpoint_every: int = 50_000,
     on_steps: Callable[[int], Any] | None = None,
+    eval_every: int = 0,
 ) -> SB3Leader:
     """Train a PPO or SAC leader; writes ``out/model/``, checkpoints and TensorBoard logs.
+
+    ``eval_every > 0``: every that many env steps the current policy runs one deterministic
+    episode of the training scenario (seed ``seed``); the learning curve ``[(steps, position
+    RMSE after 10 s or over the run)]`` is saved in the model's ``config.json`` as
+    ``eval_curve`` (the sample-efficiency measure of the benchmark).
 
     ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar).
     """
@@ -353,10 +369,14 @@ def train_sb3(
     except TypeError as err:
         raise ValueError(f"hyperparameters for {algo}: {err}") from None
 
+    curve: list[tuple[int, float]] = []
+
     class Progress(BaseCallback):
         def _on_step(self) -> bool:
             if on_steps is not None:
                 on_steps(self.training_env.num_envs)
+            if eval_every and self.num_timesteps // eval_every > len(curve):
+                curve.append((int(self.num_timesteps), _eval_rmse(model, env, sc, seed)))
             return True
 
     ckpt = CheckpointCallback(
@@ -386,6 +406,8 @@ def train_sb3(
         "algo": algo, "scenario": sc.config, "seed": seed, "steps": total, "follower": follower,
         "hyperparams": hp,
     }  # fmt: skip
+    if eval_every:
+        config["eval_curve"] = curve
     leader = SB3Leader(algo, policy, config, sc)
     leader.save(out / "model")
     return SB3Leader.load(out / "model")

@@ -35,7 +35,10 @@ from usv_envs.scenario import load_scenario
 
 from .evaluation import CONTROLLERS, make_controller, run_metrics
 
-__all__ = ["Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell", "write_benchmark"]
+__all__ = [
+    "Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell", "sample_efficiency",
+    "steps_to_target", "write_benchmark",
+]  # fmt: skip
 
 VARIANTS = {
     "nominal": (1.0, 1.0),
@@ -186,6 +189,59 @@ def run_benchmark(
         return results
 
 
+def steps_to_target(traj: dict, target: float, window: float = 10.0) -> int | None:
+    """The first step at which the position RMSE over the trailing ``window`` seconds is at most
+    ``target`` (None if never): how long an online learner needs within one episode."""
+    t, e = traj["t"], traj["e"]
+    dt = float(t[1] - t[0])
+    w = max(1, int(round(window / dt)))
+    e2 = e[:, 0] ** 2 + e[:, 1] ** 2
+    c = np.concatenate([[0.0], np.cumsum(e2)])
+    rolling = np.sqrt((c[w:] - c[:-w]) / w)  # rolling[i] covers steps i .. i + w - 1
+    hit = np.flatnonzero(rolling <= target)
+    return None if hit.size == 0 else int(hit[0] + w - 1)
+
+
+def sample_efficiency(controllers, models, target: float = 0.1, seed: int = 0, scenario="paper") -> list[dict]:
+    """Environment steps each controller needs to reach a position-RMSE target on ``scenario``.
+
+    Online controllers (irl, and dob-smc as the no-learning reference) are measured within
+    one episode (:func:`steps_to_target`); ppo and sac from the learning curve saved by
+    ``train ... --eval-every N`` (training steps at the first evaluation at or under the
+    target, the RMSE after 10 s of a deterministic episode).
+    """
+    rows = []
+    sc = load_scenario(scenario)
+    for c in controllers:
+        row = {"controller": c, "scenario": sc.name, "target_rmse_m": target}
+        if c in ("ppo", "sac"):
+            leader = make_controller(c, sc, models.get(c))
+            curve = leader.config.get("eval_curve")
+            if not curve:
+                row.update(steps=None, note="no learning curve: train with --eval-every N")
+            else:
+                hit = [int(k) for k, r in curve if r <= target]
+                budget = int(curve[-1][0])
+                note = "training steps" if hit else f"not reached in {budget} training steps"
+                row.update(steps=hit[0] if hit else None, budget=budget, best_rmse=min(r for _, r in curve), note=note)
+        else:
+            traj = rollout(make_controller(c, sc, models.get(c)), sc, seed=seed)
+            k = steps_to_target(traj, target)
+            note = "steps within one online episode" if k is not None else "not reached in the episode"
+            row.update(steps=k, note=note)
+        rows.append(row)
+    return rows
+
+
+def sample_efficiency_markdown(rows: list[dict]) -> str:
+    lines = ["## Sample efficiency", "", "Environment steps to reach the position-RMSE target (10 s window).", "",
+             "| controller | scenario | target (m) | steps | note |", "|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        steps = "-" if r["steps"] is None else f"{r['steps']:,}"
+        lines.append(f"| {r['controller']} | {r['scenario']} | {r['target_rmse_m']} | {steps} | {r['note']} |")
+    return "\n".join(lines) + "\n"
+
+
 def _summary(results: list[dict]) -> dict:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
@@ -282,20 +338,25 @@ def _plots(results: list[dict], out: Path) -> list[Path]:
     return paths
 
 
-def write_benchmark(results: list[dict], out: str | Path, command: str, settings: dict) -> list[Path]:
+def write_benchmark(
+    results: list[dict], out: str | Path, command: str, settings: dict, efficiency: list[dict] | None = None
+) -> list[Path]:
     """Write ``results.json``, ``report.md`` and the plots into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = [{k: v for k, v in r.items() if k != "path"} for r in results]
     summary = _summary(results)
-    (out / "results.json").write_text(
-        json.dumps({"command": command, "settings": settings, "runs": runs, "summary": summary}, indent=2) + "\n"
-    )
+    payload = {"command": command, "settings": settings, "runs": runs, "summary": summary}
+    if efficiency is not None:
+        payload["sample_efficiency"] = efficiency
+    (out / "results.json").write_text(json.dumps(payload, indent=2) + "\n")
     adversarial = [r for r in results if "adversarial" in r]
     tracking = [r for r in results if "adversarial" not in r]
     md = report_markdown(summary, command)
     if adversarial:
         md += "\n" + adversarial_markdown(adversarial)
+    if efficiency:
+        md += "\n" + sample_efficiency_markdown(efficiency)
     (out / "report.md").write_text(md)
     return [out / "results.json", out / "report.md", *_plots(tracking, out)]
 

@@ -254,7 +254,7 @@ def _train_sb3(args: argparse.Namespace) -> int:
     steps = int(args.steps if args.steps is not None else hp.get("n_timesteps", 100_000))
     with _bar(steps, f"train {args.algo} on {args.scenario} ({args.follower} follower)") as bar:
         train_sb3(args.algo, args.scenario, seed=args.seed, steps=steps, out=args.out, follower=args.follower,
-                  hyperparams=hp, on_steps=bar.update)  # fmt: skip
+                  hyperparams=hp, on_steps=bar.update, eval_every=args.eval_every)  # fmt: skip
     print(f"wrote {Path(args.out) / 'model'} (policy.pt, normalization.npz, config.json)")
     return 0
 
@@ -299,6 +299,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_benchmark(args: argparse.Namespace) -> int:
     from .benchmark import make_cells, run_benchmark, write_benchmark
 
+    if not args.target > 0:
+        raise ValueError(f"--target must be > 0, got {args.target}")
+
     models = {}
     for item in args.model or []:
         name, sep, path = item.partition("=")
@@ -326,7 +329,12 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         + (" --mismatch" if args.mismatch else "")
     )
     settings = {"executor": args.executor, "workers": args.workers, "cells": len(cells), "wall_time_s": wall}
-    paths = write_benchmark(results, args.out, command, settings)
+    efficiency = None
+    if args.sample_efficiency:
+        from .benchmark import sample_efficiency
+
+        efficiency = sample_efficiency(controllers, models, args.target, seed=min(parse_seeds(args.seeds)))
+    paths = write_benchmark(results, args.out, command, settings, efficiency)
     print((Path(args.out) / "report.md").read_text())
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
@@ -355,6 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--follower", choices=("none", "fixed", "adversarial"), default="none",
                    help="ppo/sac: the follower during training (default: none)")  # fmt: skip
     s.add_argument("--hyperparams", help="ppo/sac: an rl-zoo3 style YAML file (default: the shipped one)")
+    s.add_argument("--eval-every", type=int, default=0,
+                   help="ppo/sac: evaluate every N steps and save the learning curve (default: 0, off)")  # fmt: skip
     s.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
     s.set_defaults(func=cmd_train)
 
@@ -374,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mismatch", action="store_true", help="also run the plant with mass and damping +-20 %%")
     s.add_argument("--adversary-steps", type=int, default=0,
                    help="train a PPO worst-case follower this long against each leader (default: 0, off)")  # fmt: skip
+    s.add_argument("--sample-efficiency", action="store_true",
+                   help="also report the env steps each controller needs to reach --target on paper")  # fmt: skip
+    s.add_argument("--target", type=float, default=0.1, help="position-RMSE target in m (default: 0.1)")
     s.add_argument("--executor", choices=("local", "ray"), default="local", help="process pool or Ray tasks")
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
     s.add_argument("--workers", type=int, help="parallel runs (default: the number of CPUs)")

@@ -105,3 +105,30 @@ def test_adversarial_robustness_cells(tmp_path, scenarios):
     traj = rollout(DOBSMC(scenarios[0]), scenarios[0], seed=0)
     assert a["leader_cost"] == pytest.approx(leader_cost(traj), rel=1e-12)
     assert "## Adversarial robustness" in (out / "report.md").read_text()
+
+
+def test_steps_to_target_on_a_known_signal():
+    from stackelberg_irl.benchmark import steps_to_target
+
+    t = np.arange(3001) * 0.01
+    e = np.zeros((3001, 3))
+    e[t < 5.0, 0] = 1.0  # 1 m for the first 500 steps, then 0
+    # the trailing 1000-step window is at most 0.1 m RMS once it holds at most 10 of those steps:
+    # the window [490, 1489] is the first, so the target is reached at step 1489
+    assert steps_to_target({"t": t, "e": e}, target=0.1, window=10.0) == 1489
+    assert steps_to_target({"t": t, "e": np.ones((3001, 3))}, target=0.1) is None
+
+
+def test_sample_efficiency_reads_the_learning_curve(tmp_path):
+    from baselines.sb3_leaders import load_hyperparams, train_sb3
+    from stackelberg_irl.benchmark import sample_efficiency
+
+    hp = load_hyperparams("ppo")
+    hp.update(n_envs=2, n_steps=64, batch_size=64, n_epochs=1)
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"] = 11.0  # the measure's window is 10 s
+    train_sb3("ppo", cfg, steps=256, out=tmp_path, hyperparams=hp, eval_every=128)
+    rows = sample_efficiency(["ppo", "dob-smc"], {"ppo": str(tmp_path / "model")}, target=100.0, scenario=cfg)
+    ppo, dob = rows
+    assert ppo["budget"] >= 256 and ppo["steps"] == 128  # any RMSE is under 100 m: the first evaluation hits
+    assert dob["steps"] == 999 and dob["note"] == "steps within one online episode"  # the first full window
