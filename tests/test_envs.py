@@ -177,6 +177,15 @@ def test_time_grid_beyond_its_cache_gives_the_same_numbers(monkeypatch):
     np.testing.assert_array_equal(small.batch(ks), full.batch(ks))
 
 
+def test_follower_view_of_the_vector_env_without_a_leader():
+    vec = USVStackelbergVectorEnv(3, "paper", agent="follower")
+    vec.reset(seed=0)
+    obs, rew, *_, info = vec.step(np.tile([1.0, 0.0, 0.0], (3, 1)))
+    np.testing.assert_array_equal(info["tau"], 0.0)
+    np.testing.assert_array_equal(info["tau_follower"][:, 0], 1.0)
+    assert np.all(rew != 0)
+
+
 def test_sb3_adapter_matches_vector_env():
     vec = USVStackelbergVectorEnv(3, RANDOM)
     sb3 = USVStackelbergSB3VecEnv(3, RANDOM)

@@ -323,9 +323,12 @@ class USVCore:
 
     def step(self, leader: Sequence, follower: Sequence | None) -> None:
         """Advance one ``dt`` with the players' forces (3 floats, or (n, 3) arrays); both saturate.
-        ``follower=None`` means no follower force."""
+        ``None`` for either player means no force from it."""
         clip = _clip3 if self.batch is None else _clip_batch
-        pi_rc, self.leader_saturated = clip(leader, self.act_limits)
+        if leader is None:
+            pi_rc, self.leader_saturated = self._no_force, self._no_saturation
+        else:
+            pi_rc, self.leader_saturated = clip(leader, self.act_limits)
         if follower is None:  # no follower: skip clipping zeros (the batch's hot path)
             pi_rd, self.follower_saturated = self._no_force, self._no_saturation
         else:
