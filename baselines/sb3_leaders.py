@@ -24,6 +24,7 @@ implements the project's controller interface.
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import platform
@@ -60,7 +61,31 @@ ALGORITHMS = ("ppo", "sac")
 FOLLOWERS = ("none", "fixed", "adversarial")
 FORMAT = "usv-stackelberg/sb3-leader"
 FORMAT_VERSION = 1
-_OWN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds"}
+_OWN_KEYS = {
+    "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "control_period",
+}  # fmt: skip
+
+
+def training_scenario(scenario: Scenario, control_period: float | None) -> Scenario:
+    """The scenario with the agent acting every ``control_period`` seconds (frame skip).
+
+    The integration step stays the scenario's (``dt / substeps``): the control period
+    becomes the env step and the integrator takes as many substeps. At ``dt = 0.01`` s and
+    ``gamma = 0.99`` the effective horizon would be 1 s, far shorter than the tens of
+    seconds in which the vessel's position answers a force; at 0.1 s it is 10 s.
+    The trained policy is a state feedback and runs at any rate at evaluation.
+    """
+    if control_period is None:
+        return scenario
+    h = scenario.dt / scenario.substeps
+    ratio = float(control_period) / h
+    if control_period <= 0 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(
+            f"control_period must be a positive multiple of the integration step {h} s, got {control_period!r}"
+        )
+    cfg = copy.deepcopy(scenario.config)
+    cfg["integrator"] = {**cfg.get("integrator", {}), "dt": float(control_period), "substeps": int(round(ratio))}
+    return load_scenario(cfg)
 
 
 def _algo(name: str):
@@ -333,6 +358,8 @@ def train_sb3(
     ``eval_curve`` (the sample-efficiency measure of the benchmark).
 
     ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar).
+    The hyperparameter ``control_period`` (s) trains with a frame skip (:func:`training_scenario`);
+    evaluations run on ``scenario`` itself.
     """
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -340,8 +367,9 @@ def train_sb3(
     cls = _algo(algo)
     if follower not in FOLLOWERS:
         raise ValueError(f"follower must be one of {list(FOLLOWERS)}, got {follower!r}")
-    sc = load_scenario(scenario)
+    target = load_scenario(scenario)
     hp = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
+    sc = training_scenario(target, hp.get("control_period"))
     n_envs = int(hp.get("n_envs", 1))
     total = int(steps if steps is not None else hp.get("n_timesteps", 100_000))
     if total < 1:
@@ -376,7 +404,7 @@ def train_sb3(
             if on_steps is not None:
                 on_steps(self.training_env.num_envs)
             if eval_every and self.num_timesteps // eval_every > len(curve):
-                curve.append((int(self.num_timesteps), _eval_rmse(model, env, sc, seed)))
+                curve.append((int(self.num_timesteps), _eval_rmse(model, env, target, seed)))
             return True
 
     ckpt = CheckpointCallback(
@@ -403,8 +431,8 @@ def train_sb3(
         follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env)
     policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
     config = {
-        "algo": algo, "scenario": sc.config, "seed": seed, "steps": total, "follower": follower,
-        "hyperparams": hp,
+        "algo": algo, "scenario": target.config, "training_scenario": sc.config, "seed": seed, "steps": total,
+        "follower": follower, "hyperparams": hp,
     }  # fmt: skip
     if eval_every:
         config["eval_curve"] = curve

@@ -116,3 +116,24 @@ def test_cli_train_and_evaluate_ppo(tmp_path, capsys):
     assert json.loads(res.read_text())["controller"] == "ppo"
     assert main(["evaluate", "--controller", "sac", "--model", str(out / "model")]) == 2
     assert "holds a ppo leader" in capsys.readouterr().err
+
+
+def test_control_period_is_a_frame_skip_with_the_same_integration_step():
+    from baselines.sb3_leaders import training_scenario
+    from usv_envs import USVStackelbergEnv
+
+    calm = load_scenario("calm")
+    coarse_sc = training_scenario(calm, 0.1)
+    assert (coarse_sc.dt, coarse_sc.substeps, coarse_sc.horizon_steps) == (0.1, 10, 1000)
+    coarse, fine = USVStackelbergEnv(coarse_sc), USVStackelbergEnv(calm)
+    coarse.reset(seed=0)
+    fine.reset(seed=0)
+    a = np.array([3.0, -1.0, 0.5])
+    _, _, _, _, ic = coarse.step(a)
+    for _ in range(10):
+        _, _, _, _, fi = fine.step(a)
+    np.testing.assert_array_equal(ic["eta"], fi["eta"])
+    np.testing.assert_array_equal(ic["nu"], fi["nu"])
+    assert training_scenario(calm, None) is calm
+    with pytest.raises(ValueError, match="multiple of the integration step"):
+        training_scenario(calm, 0.015)

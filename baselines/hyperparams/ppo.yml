@@ -6,6 +6,7 @@ USVStackelberg-v0:
   n_timesteps: !!float 3e5
   policy: MlpPolicy
   normalize: true            # VecNormalize: observations and rewards
+  control_period: 0.1         # act every 0.1 s (10 rk4 substeps): a 10 s horizon at gamma 0.99
   n_steps: 512
   batch_size: 256
   n_epochs: 10

@@ -6,6 +6,7 @@ USVStackelberg-v0:
   n_timesteps: !!float 3e4
   policy: MlpPolicy
   normalize: true            # VecNormalize: observations and rewards
+  control_period: 0.1         # act every 0.1 s (10 rk4 substeps): a 10 s horizon at gamma 0.99
   learning_rate: !!float 3e-4
   buffer_size: 100000
   batch_size: 256
