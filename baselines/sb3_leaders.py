@@ -53,6 +53,7 @@ __all__ = [
     "VecRescaleAction",
     "load_hyperparams",
     "lq_worst_case_follower",
+    "pretrained_path",
     "train_sb3",
 ]
 
@@ -189,6 +190,26 @@ class NormalizedPolicy:
         return phys[0] if single else phys
 
 
+def pretrained_path(algo: str, scenario) -> Path | None:
+    """The shipped pre-trained leader for a built-in scenario (``baselines/pretrained/ALGO_SCENARIO``), or None.
+
+    ``scenario`` must be a built-in one exactly (a name, or a scenario whose config equals
+    the built-in's): a file that merely reuses a built-in's name gets no model. Each model
+    was made by ``usv-stackelberg train ALGO --scenario SCENARIO --seed 0`` with the shipped
+    hyperparameters; its ``config.json`` records the command and library versions.
+    """
+    from usv_envs.scenario import BUILTIN_SCENARIOS
+
+    _algo(algo)
+    name = scenario if isinstance(scenario, str) else scenario.name
+    if name not in BUILTIN_SCENARIOS:
+        return None
+    if not isinstance(scenario, str) and scenario.config != load_scenario(name).config:
+        return None
+    path = Path(str(resources.files("baselines").joinpath("pretrained", f"{algo}_{name}")))
+    return path if (path / "config.json").is_file() else None
+
+
 def _physical_box(venv):
     v = venv
     while not isinstance(v, VecRescaleAction):
@@ -273,6 +294,7 @@ class SB3Leader:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp"))
         try:
+            tmp.chmod(0o755)  # mkdtemp makes it private; a model folder is an ordinary folder
             torch.save(self.policy.policy.state_dict(), tmp / "policy.pt")
             p = self.policy
             stats = p.normalizer if isinstance(p.normalizer, ObsStats) else ObsStats.of(p.normalizer)

@@ -113,21 +113,32 @@ def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adver
     for c in controllers:
         if c not in CONTROLLERS:
             raise ValueError(f"--controllers: {c!r} is not one of {list(CONTROLLERS)}")
-        if c in ("ppo", "sac") and c not in models:
-            raise ValueError(f"--controllers {c} needs a trained model: --model {c}=PATH")
+    chosen: dict[tuple[str, str], str | None] = {}  # (controller, scenario) -> model
     for s in scenarios:
-        load_scenario(s)  # fail early on a bad name or file
+        sc = load_scenario(s)  # fail early on a bad name or file
+        for c in controllers:
+            chosen[c, s] = models.get(c)
+            if c in ("ppo", "sac") and chosen[c, s] is None:
+                from baselines.sb3_leaders import pretrained_path
+
+                path = pretrained_path(c, sc)  # trained on the nominal scenario, also for its variants
+                if path is None:
+                    raise ValueError(
+                        f"--controllers {c} needs a trained model for scenario {sc.name!r}: --model {c}=PATH "
+                        "(no pre-trained one ships for it)"
+                    )
+                chosen[c, s] = str(path)
     variants = list(VARIANTS) if mismatch else ["nominal"]
     first = min(seeds)
     cells = [
-        Cell(c, s, int(seed), v, models.get(c), keep_path=(v == "nominal" and seed == first))
+        Cell(c, s, int(seed), v, chosen[c, s], keep_path=(v == "nominal" and seed == first))
         for c in controllers
         for s in scenarios
         for v in variants
         for seed in seeds
     ]
     if adversary_steps:
-        cells += [Cell(c, s, int(first), model=models.get(c), adversary_steps=int(adversary_steps))
+        cells += [Cell(c, s, int(first), model=chosen[c, s], adversary_steps=int(adversary_steps))
                   for c in controllers for s in scenarios]  # fmt: skip
     return cells
 

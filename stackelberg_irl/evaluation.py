@@ -25,7 +25,8 @@ CONTROLLERS = ("irl", "dob-smc", "ppo", "sac")
 
 
 def make_controller(name: str, scenario, model: str | None = None, record: bool = False):
-    """A controller by name for ``scenario``; with ``model``, loaded from that file."""
+    """A controller by name for ``scenario``; with ``model``, loaded from that file (ppo and sac
+    without one use the pre-trained leader shipped for a built-in scenario, if any)."""
     sc = load_scenario(scenario)
     if name == "irl":
         from .usv import IRLController
@@ -36,9 +37,15 @@ def make_controller(name: str, scenario, model: str | None = None, record: bool 
 
         return DOBSMC.load(model, scenario=sc) if model else DOBSMC(sc)
     if name in ("ppo", "sac"):
+        from baselines.sb3_leaders import SB3Leader, pretrained_path
+
         if not model:
-            raise ValueError(f"controller {name} needs --model (a folder written by 'usv-stackelberg train {name}')")
-        from baselines.sb3_leaders import SB3Leader
+            model = pretrained_path(name, sc)
+        if not model:
+            raise ValueError(
+                f"controller {name} needs --model (a folder written by 'usv-stackelberg train {name}'); "
+                f"no pre-trained {name} leader ships for scenario {sc.name!r}"
+            )
 
         leader = SB3Leader.load(model, scenario=sc)
         if leader.name != name:

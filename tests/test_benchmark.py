@@ -66,9 +66,9 @@ def test_mismatch_scales_the_plant_not_the_nominal_model():
     assert len(cells) == 10 and sum(c.keep_path for c in cells) == 1
 
 
-def test_bad_grids_are_clear_errors():
+def test_bad_grids_are_clear_errors(scenarios):
     with pytest.raises(ValueError, match="needs a trained model"):
-        make_cells(["ppo"], ["paper"], [0])
+        make_cells(["ppo"], [scenarios[0]], [0])  # a file reusing the name 'paper' gets no shipped model
     with pytest.raises(ValueError, match="is not one of"):
         make_cells(["pid"], ["paper"], [0])
     with pytest.raises(ValueError, match="built-in name"):

@@ -100,7 +100,7 @@ def test_bad_hyperparameters_and_folders_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="not a usv-stackelberg/sb3-leader folder"):
         SB3Leader.load(tmp_path / "f")
     with pytest.raises(ValueError, match="needs --model"):
-        make_controller("ppo", "paper")
+        make_controller("sac", "waves")  # nothing ships for it
 
 
 def test_cli_train_and_evaluate_ppo(tmp_path, capsys):
