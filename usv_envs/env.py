@@ -144,7 +144,6 @@ class USVStackelbergEnv(gym.Env):
         self._renderer = None
         self._obs = None
         self._info: dict = {}
-        self._zero = (0.0, 0.0, 0.0)
         self._limit_checked = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -170,7 +169,7 @@ class USVStackelbergEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         mine = validate_action(self.agent, action, None)
         if self._other_policy is None:
-            theirs = self._zero
+            theirs = None  # no force from the other player
         else:
             theirs = validate_action(self.other, self._other_policy(self._obs, self._info), None)
         core = self.core
