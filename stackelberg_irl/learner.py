@@ -198,8 +198,8 @@ class StackelbergIRL:
         r1, r2 = self._costs(x, u, w, gp)
         gpg = torch.einsum("bkn,...nm->bkm", gp, g)  # dphi g  (B, k, m)
         kg = None if known_grad is None else torch.einsum("bn,...nm->bm", known_grad, g)
-        kv = None if known_value is None else known_value
-        return {"x": x, "phi": quadratic_features(x), "gpg": gpg, "pi": u + w, "r1": r1, "r2": r2, "kv": kv, "kg": kg}
+        phi = quadratic_features(x)
+        return {"x": x, "phi": phi, "gpg": gpg, "pi": u + w, "r1": r1, "r2": r2, "kv": known_value, "kg": kg}
 
     # ------------------------------------------------------------------ data
     def _reset_interval(self) -> None:

@@ -251,7 +251,10 @@ class USVCore:
         self.leader_saturated = self.follower_saturated = (False,) * 3 if batch is None else np.zeros((n, 3), bool)
         self.diverged = False if batch is None else np.zeros(n, bool)
         self._no_force = (z, z, z)
-        self._no_saturation = self.follower_saturated
+        self._no_saturation = self.follower_saturated  # all false; shared, so read-only for a batch
+        if batch is not None:
+            self._no_saturation = self._no_saturation.copy()
+            self._no_saturation.setflags(write=False)
         self._update_tracking()
 
     # ------------------------------------------------------------------ reset

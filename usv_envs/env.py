@@ -133,12 +133,8 @@ class USVStackelbergEnv(gym.Env):
         self._other_policy, self._other_reset = as_policy(other_policy, self.other)
         self.core = USVCore(self.scenario, None, pi_term)
         limits = self.scenario.actuator_limits if agent == "leader" else self.scenario.follower_limits
-        other_limits = self.scenario.follower_limits if agent == "leader" else self.scenario.actuator_limits
         lim = np.asarray(limits, dtype=np.float64)
         self.action_space = spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
-        self.other_action_space = spaces.Box(
-            -np.asarray(other_limits, dtype=np.float64), np.asarray(other_limits, dtype=np.float64), dtype=np.float64
-        )
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
         self.render_mode = render_mode
         self._renderer = None

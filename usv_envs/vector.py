@@ -136,6 +136,7 @@ class USVStackelbergVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._mask = np.ones(num_envs, dtype=bool)
+        self._mask.setflags(write=False)  # the same "_key" mask object in every info
         self._obs = None
         self._info: dict = {}
         self._renderer = None
