@@ -371,6 +371,7 @@ def train_sb3(
     checkpoint_every: int = 50_000,
     on_steps: Callable[[int], Any] | None = None,
     eval_every: int = 0,
+    on_eval: Callable[[int, float], Any] | None = None,
 ) -> SB3Leader:
     """Train a PPO or SAC leader; writes ``out/model/``, checkpoints and TensorBoard logs.
 
@@ -379,7 +380,8 @@ def train_sb3(
     RMSE after 10 s or over the run)]`` is saved in the model's ``config.json`` as
     ``eval_curve`` (the sample-efficiency measure of the benchmark).
 
-    ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar).
+    ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar), and
+    ``on_eval(steps, rmse)`` after each evaluation (a sweep's intermediate report).
     The hyperparameter ``control_period`` (s) trains with a frame skip (:func:`training_scenario`);
     evaluations run on ``scenario`` itself.
     """
@@ -427,6 +429,8 @@ def train_sb3(
                 on_steps(self.training_env.num_envs)
             if eval_every and self.num_timesteps // eval_every > len(curve):
                 curve.append((int(self.num_timesteps), _eval_rmse(model, env, target, seed)))
+                if on_eval is not None:
+                    on_eval(*curve[-1])
             return True
 
     ckpt = CheckpointCallback(

@@ -5,6 +5,7 @@ Commands:
     train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
     evaluate          any controller on any scenario and seeds, metrics as JSON
     benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
+    sweep ppo|sac     hyperparameter / seed sweep of an SB3 leader (local pool or Ray Tune)
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
 
@@ -340,6 +341,33 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- sweep
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from baselines.sb3_leaders import load_hyperparams
+    from baselines.sweep import execute_sweep, plan_sweep, write_sweep
+
+    if args.space is not None and not Path(args.space).exists():
+        raise ValueError(f"--space {args.space}: no such file")
+    hp = load_hyperparams(args.algo, args.hyperparams)
+    plan = plan_sweep(
+        args.algo, args.scenario, args.space, args.samples, args.steps, args.sample_seed, parse_seeds(args.seeds),
+        parse_seeds(args.eval_seeds), args.eval_every, hp, args.executor, args.scheduler, args.address, args.out,
+        args.keep_models,
+    )  # fmt: skip
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    desc = f"sweep {args.algo} ({args.executor})"
+    with tqdm(total=len(plan.trials), desc=desc, unit="trial", file=sys.stderr) as bar:
+        sweep = execute_sweep(plan, args.workers, on_result=lambda: bar.update(1))
+    sweep["settings"]["wall_time_s"] = time.perf_counter() - t0
+    command = "usv-stackelberg " + " ".join(sys.argv[1:]) if sys.argv[0].endswith("usv-stackelberg") else ""
+    paths = write_sweep(sweep, args.out, command)
+    print((Path(args.out) / "report.md").read_text())
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
 # ---------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -392,6 +420,28 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, help="parallel runs (default: the number of CPUs)")
     s.add_argument("--out", default="results/benchmark", help="output folder (default: results/benchmark)")
     s.set_defaults(func=cmd_benchmark)
+
+    s = sub.add_parser("sweep", help="hyperparameter / seed sweep of a PPO or SAC leader (local or Ray Tune)")
+    s.add_argument("algo", choices=("ppo", "sac"), help="ppo or sac")
+    s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
+    s.add_argument("--space", help="search space YAML (default: baselines/hyperparams/ALGO_space.yml)")
+    s.add_argument("--samples", type=int, default=8,
+                   help="configurations drawn from the space; 0: base hyperparameters only (default: 8)")  # fmt: skip
+    s.add_argument("--sample-seed", type=int, default=0, help="seed of the configuration draw (default: 0)")
+    s.add_argument("--hyperparams", help="base rl-zoo3 style YAML file (default: the shipped one)")
+    s.add_argument("--steps", type=int, help="env steps per trial (default: the base file's n_timesteps)")
+    s.add_argument("--seeds", default="0", help="training seeds of every configuration (default: 0)")
+    s.add_argument("--eval-seeds", default="1000-1002", help="evaluation seeds (default: 1000-1002)")
+    s.add_argument("--eval-every", type=int, default=0,
+                   help="intermediate evaluation every N steps (needed by --scheduler asha; default: 0)")  # fmt: skip
+    s.add_argument("--executor", choices=("local", "ray"), default="local", help="process pool or Ray Tune")
+    s.add_argument("--scheduler", choices=("fifo", "asha"), default="fifo",
+                   help="Ray Tune trial scheduler; asha stops poor trials early (default: fifo)")  # fmt: skip
+    s.add_argument("--address", help="Ray cluster address (default: start a local one)")
+    s.add_argument("--workers", type=int, help="parallel trials (default: the number of CPUs)")
+    s.add_argument("--keep-models", action="store_true", help="keep every trial's model in OUT/trials/")
+    s.add_argument("--out", default="results/sweep", help="output folder (default: results/sweep)")
+    s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("simulate", help="run one controller for one episode")
     s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")

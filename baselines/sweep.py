@@ -1,0 +1,435 @@
+"""Hyperparameter and seed sweeps for the SB3 leaders, in a local process pool or on Ray Tune.
+
+A search space is a YAML mapping from a hyperparameter to a distribution (a dotted key
+reaches into ``policy_kwargs``)::
+
+    learning_rate: {loguniform: [1.0e-4, 1.0e-3]}
+    gamma: {uniform: [0.98, 0.995]}
+    n_steps: {choice: [256, 512, 1024]}
+    batch_size: {randint: [64, 257]}        # integers in [low, high)
+    policy_kwargs.net_arch: {choice: [[64, 64], [128, 128]]}
+
+``samples`` configurations are drawn from it by a NumPy generator seeded with ``seed``
+(so every executor tries the same ones); ``samples=0`` runs the base hyperparameters
+only (a seed sweep). Each configuration is trained once per training seed, and each
+trained leader is scored by the mean position RMSE after 10 s (over the run if the
+horizon is shorter) of deterministic episodes on the evaluation seeds, which are kept
+apart from the training seeds. A configuration's objective is the mean over its training
+seeds; a diverged evaluation makes it ``None`` (ranked last).
+
+``executor="local"`` runs the trials in a process pool (no Ray needed);
+``executor="ray"`` runs them as Ray Tune trials (one CPU each) on a running cluster
+(``address``) or a local one, and with ``scheduler="asha"`` Tune's asynchronous
+successive halving stops poor trials early on the intermediate evaluations
+(``eval_every``). With the FIFO scheduler both executors give the same numbers.
+
+Outputs of :func:`write_sweep`: ``sweep.json`` (every trial), ``report.md`` (the
+configurations ranked) and ``best.yml`` (the best configuration as an rl-zoo3 file for
+``usv-stackelberg train ALGO --hyperparams best.yml``).
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from usv_envs.scenario import load_scenario
+
+from .sb3_leaders import _OWN_KEYS, ENV_ID, _algo, load_hyperparams, train_sb3
+
+__all__ = [
+    "DISTRIBUTIONS", "SweepPlan", "Trial", "apply_overrides", "execute_sweep", "load_space", "plan_sweep",
+    "run_sweep", "run_trial", "sample_configs", "write_sweep",
+]  # fmt: skip
+
+DISTRIBUTIONS = ("choice", "uniform", "loguniform", "randint")
+EXECUTORS = ("local", "ray")
+SCHEDULERS = ("fifo", "asha")
+
+
+def _allowed_keys(algo: str) -> set[str]:
+    params = inspect.signature(_algo(algo).__init__).parameters
+    return {k for k in params if k not in ("self", "env", "policy", "seed", "device", "tensorboard_log")} | _OWN_KEYS
+
+
+def load_space(algo: str, source: str | Path | dict | None = None) -> dict[str, tuple[str, list]]:
+    """The search space from a YAML file or mapping (default: ``baselines/hyperparams/ALGO_space.yml``),
+    validated: each key a hyperparameter of ``algo`` (or ``policy_kwargs.NAME``), each value one
+    distribution with valid bounds."""
+    if source is None:
+        text = resources.files("baselines").joinpath("hyperparams", f"{algo}_space.yml").read_text()
+        data, where = yaml.safe_load(text), f"baselines/hyperparams/{algo}_space.yml"
+    elif isinstance(source, dict):
+        data, where = source, "search space"
+    else:
+        where = str(source)
+        try:
+            data = yaml.safe_load(Path(source).read_text())
+        except OSError as err:
+            raise ValueError(f"--space {source}: cannot read it ({err.strerror})") from None
+        except yaml.YAMLError as err:
+            raise ValueError(f"--space {source}: not valid YAML ({err})") from None
+    if not isinstance(data, dict) or not data:
+        raise ValueError(f"{where}: expected a non-empty mapping of hyperparameter -> distribution")
+    allowed = _allowed_keys(algo)
+    space: dict[str, tuple[str, list]] = {}
+    for key, spec in data.items():
+        if not isinstance(key, str) or not (key in allowed or key.startswith("policy_kwargs.")):
+            raise ValueError(f"{where}: {key!r} is not a hyperparameter of {algo} (expected one of {sorted(allowed)})")
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in DISTRIBUTIONS:
+            raise ValueError(f"{where}: {key}: expected one of {{choice: [...]}}, {{uniform: [lo, hi]}}, "
+                             f"{{loguniform: [lo, hi]}}, {{randint: [lo, hi]}}, got {spec!r}")  # fmt: skip
+        kind, args = next(iter(spec.items()))
+        if not isinstance(args, list) or not args:
+            raise ValueError(f"{where}: {key}: {kind} needs a non-empty list, got {args!r}")
+        if kind != "choice":
+            ok = len(args) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)
+            if not ok or not args[0] < args[1]:
+                raise ValueError(f"{where}: {key}: {kind} needs [low, high] numbers with low < high, got {args!r}")
+            if kind == "loguniform" and args[0] <= 0:
+                raise ValueError(f"{where}: {key}: loguniform needs low > 0, got {args[0]!r}")
+            if kind == "randint" and not all(isinstance(a, int) for a in args):
+                raise ValueError(f"{where}: {key}: randint needs integer bounds, got {args!r}")
+        space[key] = (kind, list(args))
+    return space
+
+
+def sample_configs(space: dict[str, tuple[str, list]], n: int, seed: int) -> list[dict]:
+    """``n`` configurations drawn from ``space`` (keys in sorted order, one generator)."""
+    if n < 0:
+        raise ValueError(f"samples must be >= 0, got {n}")
+    rng = np.random.default_rng(seed)
+    configs = []
+    for _ in range(n):
+        cfg = {}
+        for key in sorted(space):
+            kind, args = space[key]
+            if kind == "choice":
+                cfg[key] = copy.deepcopy(args[int(rng.integers(len(args)))])
+            elif kind == "uniform":
+                cfg[key] = float(rng.uniform(args[0], args[1]))
+            elif kind == "loguniform":
+                cfg[key] = float(math.exp(rng.uniform(math.log(args[0]), math.log(args[1]))))
+            else:
+                cfg[key] = int(rng.integers(args[0], args[1]))
+        configs.append(cfg)
+    return configs
+
+
+def apply_overrides(hyperparams: dict, overrides: dict) -> dict:
+    """A copy of ``hyperparams`` with ``overrides`` set (``policy_kwargs.NAME`` sets a policy kwarg)."""
+    hp = copy.deepcopy(hyperparams)
+    for key, value in overrides.items():
+        if key.startswith("policy_kwargs."):
+            hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), key.split(".", 1)[1]: copy.deepcopy(value)}
+        else:
+            hp[key] = copy.deepcopy(value)
+    return hp
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One training run of a sweep: configuration ``config`` (index into the sampled list) at ``seed``."""
+
+    index: int
+    config: int
+    algo: str
+    scenario: dict  # the scenario's config (so a worker anywhere rebuilds it)
+    hyperparams: dict  # the full hyperparameters (base with the overrides applied)
+    overrides: dict
+    seed: int
+    steps: int
+    eval_seeds: tuple[int, ...]
+    eval_every: int = 0
+    out: str | None = None  # where the trained leader goes (None: a temporary folder, not kept)
+
+
+def _objective(runs: list[dict]) -> float | None:
+    if any(r["diverged"] for r in runs):
+        return None
+    key = "rmse_position_after_10s" if runs[0]["rmse_position_after_10s"] is not None else "rmse_position"
+    return float(np.mean([r[key] for r in runs]))
+
+
+def run_trial(trial: Trial, on_eval: Callable[[int, float], object] | None = None) -> dict:
+    """Train one leader and score it on the evaluation seeds; the trial's JSON-ready record."""
+    import torch
+
+    from stackelberg_irl.evaluation import evaluate
+
+    torch.set_num_threads(1)
+    with tempfile.TemporaryDirectory(prefix="usv-sweep-") as tmp:
+        out = Path(trial.out) if trial.out else Path(tmp)
+        leader = train_sb3(trial.algo, trial.scenario, seed=trial.seed, steps=trial.steps, out=out,
+                           hyperparams=trial.hyperparams, eval_every=trial.eval_every, on_eval=on_eval)  # fmt: skip
+        result = evaluate(leader, load_scenario(trial.scenario), trial.eval_seeds)
+    runs = [{k: r[k] for k in ("seed", "rmse_position", "rmse_position_after_10s", "diverged")} for r in result["runs"]]
+    return {
+        "trial": trial.index, "config": trial.config, "seed": trial.seed, "overrides": trial.overrides,
+        "steps": trial.steps, "objective": _objective(runs), "eval_runs": runs,
+        "eval_curve": leader.config.get("eval_curve"), "model": str(out / "model") if trial.out else None,
+        "stopped_early": False,
+    }  # fmt: skip
+
+
+def _worker_init() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _tune_trainable(config: dict, trials: list[Trial]) -> None:
+    from ray import tune
+
+    trial = trials[config["trial"]]
+
+    def intermediate(steps: int, rmse: float) -> None:
+        if steps < trial.steps:  # the last rung is the final result below (ASHA stops a trial at max_t)
+            tune.report({"rmse": rmse, "env_steps": steps})
+
+    record = run_trial(trial, on_eval=intermediate)
+    final = record["objective"]
+    tune.report({"rmse": math.inf if final is None else final, "env_steps": trial.steps,
+                 "record": json.dumps(record)})  # fmt: skip
+
+
+def _run_tune(trials: list[Trial], workers, address, scheduler: str, storage: Path, on_result) -> list[dict]:
+    try:
+        import ray
+        from ray import tune
+        from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
+    except ImportError:
+        raise ValueError("--executor ray needs Ray Tune: pip install 'usv-stackelberg[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        kw = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
+        ray.init(include_dashboard=False, log_to_driver=False, **kw)
+    try:
+        if scheduler == "asha":
+            steps = max(t.steps for t in trials)
+            grace = min(t.eval_every for t in trials)
+            sched = ASHAScheduler(time_attr="env_steps", max_t=steps, grace_period=grace, reduction_factor=2)
+        else:
+            sched = FIFOScheduler()
+        tuner = tune.Tuner(
+            tune.with_resources(tune.with_parameters(_tune_trainable, trials=trials), {"cpu": 1}),
+            param_space={"trial": tune.grid_search(list(range(len(trials))))},
+            tune_config=tune.TuneConfig(
+                metric="rmse", mode="min", scheduler=sched, max_concurrent_trials=workers or None
+            ),  # fmt: skip
+            run_config=tune.RunConfig(name="sweep", storage_path=str(storage.resolve()), verbose=0),
+        )
+        grid = tuner.fit()
+        records: dict[int, dict] = {}
+        for res in grid:
+            if res.error is not None:
+                raise RuntimeError(f"sweep trial {res.config.get('trial')} failed: {res.error}")
+            i = int(res.config["trial"])
+            m = res.metrics or {}
+            if "record" in m:
+                records[i] = json.loads(m["record"])
+            else:  # stopped by the scheduler after an intermediate evaluation
+                t = trials[i]
+                records[i] = {
+                    "trial": i, "config": t.config, "seed": t.seed, "overrides": t.overrides, "steps": t.steps,
+                    "objective": None, "eval_runs": [], "eval_curve": None, "model": None, "stopped_early": True,
+                    "stopped_at_steps": m.get("env_steps"), "last_eval_rmse": m.get("rmse"),
+                }  # fmt: skip
+            if on_result:
+                on_result()
+        return [records[i] for i in range(len(trials))]
+    finally:
+        if started:
+            ray.shutdown()
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated sweep: the drawn configurations, the trials and where and how they run."""
+
+    settings: dict
+    configs: list
+    trials: list
+    out: Path
+    address: str | None = None
+
+
+def plan_sweep(
+    algo: str,
+    scenario="paper",
+    space=None,
+    samples: int = 8,
+    steps: int | None = None,
+    seed: int = 0,
+    train_seeds=(0,),
+    eval_seeds=(1000, 1001, 1002),
+    eval_every: int = 0,
+    hyperparams: dict | None = None,
+    executor: str = "local",
+    scheduler: str = "fifo",
+    address: str | None = None,
+    out: str | Path = "runs/sweep",
+    keep_models: bool = False,
+) -> SweepPlan:
+    """Check every argument and draw the configurations; nothing runs yet (see :func:`execute_sweep`)."""
+    _algo(algo)
+    if executor not in EXECUTORS:
+        raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
+    if scheduler not in SCHEDULERS:
+        raise ValueError(f"--scheduler must be one of {list(SCHEDULERS)}, got {scheduler!r}")
+    if scheduler == "asha" and (executor != "ray" or eval_every <= 0):
+        raise ValueError("--scheduler asha needs --executor ray and --eval-every N > 0 (its intermediate results)")
+    if address and executor != "ray":
+        raise ValueError("--address is for --executor ray")
+    if eval_every < 0:
+        raise ValueError(f"--eval-every must be >= 0, got {eval_every}")
+    train_seeds, eval_seeds = [int(s) for s in train_seeds], [int(s) for s in eval_seeds]
+    if not train_seeds or not eval_seeds:
+        raise ValueError("a sweep needs at least one training seed and one evaluation seed")
+    if set(train_seeds) & set(eval_seeds):
+        raise ValueError(f"evaluation seeds {sorted(set(train_seeds) & set(eval_seeds))} are also training seeds")
+    sc = load_scenario(scenario)
+    base = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
+    configs = [{}] if samples == 0 else sample_configs(load_space(algo, space), samples, seed)
+    total = int(steps if steps is not None else base.get("n_timesteps", 100_000))
+    if total < 1:
+        raise ValueError(f"--steps must be >= 1, got {total}")
+    out = Path(out)
+    trials = [
+        Trial(
+            c * len(train_seeds) + j,
+            c,
+            algo,
+            sc.config,
+            apply_overrides(base, cfg),
+            cfg,
+            s,
+            total,
+            tuple(eval_seeds),
+            eval_every,
+            str((out / "trials" / f"{c:03d}_seed{s}").resolve()) if keep_models else None,
+        )  # fmt: skip
+        for c, cfg in enumerate(configs)
+        for j, s in enumerate(train_seeds)
+    ]
+    settings = {
+        "algo": algo, "scenario": sc.name, "samples": samples, "steps": total, "seed": seed,
+        "train_seeds": train_seeds, "eval_seeds": eval_seeds, "eval_every": eval_every, "executor": executor,
+        "scheduler": scheduler, "base_hyperparams": base,
+        "objective": "mean over training seeds of the mean position RMSE after 10 s (m) on the evaluation seeds",
+    }  # fmt: skip
+    return SweepPlan(settings, configs, trials, out, address)
+
+
+def execute_sweep(plan: SweepPlan, workers: int | None = None, on_result: Callable[[], None] | None = None) -> dict:
+    """Run a plan's trials; returns ``{"settings", "configs", "trials", "ranking"}``."""
+    trials = plan.trials
+    plan.out.mkdir(parents=True, exist_ok=True)
+    if plan.settings["executor"] == "ray":
+        records = _run_tune(trials, workers, plan.address, plan.settings["scheduler"], plan.out / "tune", on_result)
+    else:
+        n = workers or os.cpu_count() or 1
+        records = []
+        if n == 1:
+            for t in trials:
+                records.append(run_trial(t))
+                if on_result:
+                    on_result()
+        else:
+            import multiprocessing
+
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
+                for r in pool.map(run_trial, trials):
+                    records.append(r)
+                    if on_result:
+                        on_result()
+    ranking = []
+    for c, cfg in enumerate(plan.configs):
+        objs = [r["objective"] for r in records if r["config"] == c]
+        ok = all(o is not None for o in objs)
+        ranking.append({"config": c, "overrides": cfg, "objective": float(np.mean(objs)) if ok else None,
+                        "per_seed": objs})  # fmt: skip
+    ranking.sort(key=lambda r: (r["objective"] is None, r["objective"] or 0.0, r["config"]))
+    return {"settings": dict(plan.settings), "configs": plan.configs, "trials": records, "ranking": ranking}
+
+
+def run_sweep(
+    algo: str,
+    scenario="paper",
+    space=None,
+    samples: int = 8,
+    steps: int | None = None,
+    seed: int = 0,
+    train_seeds=(0,),
+    eval_seeds=(1000, 1001, 1002),
+    eval_every: int = 0,
+    hyperparams: dict | None = None,
+    executor: str = "local",
+    scheduler: str = "fifo",
+    workers: int | None = None,
+    address: str | None = None,
+    out: str | Path = "runs/sweep",
+    keep_models: bool = False,
+    on_result: Callable[[], None] | None = None,
+) -> dict:
+    """:func:`plan_sweep` then :func:`execute_sweep` (see the module docstring)."""
+    plan = plan_sweep(algo, scenario, space, samples, steps, seed, train_seeds, eval_seeds, eval_every,
+                      hyperparams, executor, scheduler, address, out, keep_models)  # fmt: skip
+    return execute_sweep(plan, workers, on_result)
+
+
+def report_markdown(sweep: dict) -> str:
+    s = sweep["settings"]
+    lines = [
+        f"# {s['algo'].upper()} sweep on {s['scenario']}",
+        "",
+        f"{len(sweep['configs'])} configuration(s) x training seeds {s['train_seeds']}, {s['steps']:,} env steps "
+        f"each, scored on evaluation seeds {s['eval_seeds']} ({s['executor']} executor, {s['scheduler']} scheduler).",
+        f"Objective: {s['objective']}; lower is better; '-' is a diverged or early-stopped run.",
+        "",
+        "| rank | config | objective (m) | per training seed | overrides |",
+        "|---|---|---|---|---|",
+    ]
+    for rank, r in enumerate(sweep["ranking"], 1):
+        obj = "-" if r["objective"] is None else f"{r['objective']:.4g}"
+        per = ", ".join("-" if o is None else f"{o:.4g}" for o in r["per_seed"])
+        over = ", ".join(f"{k}={v}" for k, v in r["overrides"].items()) or "(base hyperparameters)"
+        lines.append(f"| {rank} | {r['config']} | {obj} | {per} | {over} |")
+    return "\n".join(lines) + "\n"
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def write_sweep(sweep: dict, out: str | Path, command: str = "") -> list[Path]:
+    """Write ``sweep.json``, ``report.md`` and ``best.yml`` (if any configuration has an objective)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    data = {**sweep, "command": command}
+    paths = [out / "sweep.json", out / "report.md"]
+    _atomic_write(paths[0], json.dumps(data, indent=2) + "\n")
+    _atomic_write(paths[1], report_markdown(sweep) + (f"\nCommand: `{command}`\n" if command else ""))
+    best = sweep["ranking"][0]
+    if best["objective"] is not None:
+        hp = apply_overrides(sweep["settings"]["base_hyperparams"], best["overrides"])
+        header = (f"# best of the sweep: config {best['config']}, objective {best['objective']:.4g} m after "
+                  f"{sweep['settings']['steps']:,} training steps (n_timesteps below is the base file's)\n"
+                  + (f"# {command}\n" if command else ""))  # fmt: skip
+        _atomic_write(out / "best.yml", header + yaml.safe_dump({ENV_ID: hp}, sort_keys=False))
+        paths.append(out / "best.yml")
+    return paths

@@ -1,0 +1,153 @@
+"""Hyperparameter and seed sweeps: the sampler, the space's validation, local vs Ray Tune, ASHA, the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from baselines.sb3_leaders import load_hyperparams
+from baselines.sweep import apply_overrides, load_space, run_sweep, sample_configs, write_sweep
+from stackelberg_irl.cli import main
+from usv_envs import load_scenario
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"] = 2.0
+    path = tmp_path_factory.mktemp("sc") / "short.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return str(path)
+
+
+def tiny_ppo():
+    hp = load_hyperparams("ppo")
+    hp.update(n_envs=2, n_steps=32, batch_size=64, n_epochs=1)
+    return hp
+
+
+def test_sampler_draws_each_distribution_correctly():
+    space = load_space("ppo", {
+        "learning_rate": {"loguniform": [1e-4, 1e-2]},
+        "gamma": {"uniform": [0.9, 0.99]},
+        "n_steps": {"randint": [16, 20]},
+        "policy_kwargs.net_arch": {"choice": [[8], [16, 16]]},
+    })  # fmt: skip
+    configs = sample_configs(space, 4000, seed=7)
+    assert configs == sample_configs(space, 4000, seed=7) and configs != sample_configs(space, 4000, seed=8)
+    lr = np.log10([c["learning_rate"] for c in configs])
+    gamma = np.array([c["gamma"] for c in configs])
+    # log10(lr) ~ U(-4, -2): mean -3, variance 4/12; gamma ~ U(0.9, 0.99): mean 0.945
+    assert lr.min() >= -4 and lr.max() <= -2 and abs(lr.mean() + 3) < 0.03 and abs(lr.var() - 1 / 3) < 0.02
+    assert gamma.min() >= 0.9 and gamma.max() <= 0.99 and abs(gamma.mean() - 0.945) < 0.002
+    counts = np.bincount([c["n_steps"] for c in configs])[16:]
+    assert len(counts) == 4 and counts.min() > 900  # 16..19, high excluded, about 1000 each
+    assert {tuple(c["policy_kwargs.net_arch"]) for c in configs} == {(8,), (16, 16)}
+
+
+def test_overrides_reach_into_policy_kwargs_without_touching_the_base():
+    base = tiny_ppo()
+    hp = apply_overrides(base, {"gamma": 0.9, "policy_kwargs.net_arch": [8]})
+    assert hp["gamma"] == 0.9 and hp["policy_kwargs"] == {"net_arch": [8], "log_std_init": -1.0}
+    assert base["gamma"] == 0.99 and base["policy_kwargs"]["net_arch"] == [64, 64]
+
+
+@pytest.mark.parametrize(
+    "space, match",
+    [
+        ({"learnin_rate": {"uniform": [0, 1]}}, "'learnin_rate' is not a hyperparameter of ppo"),
+        ({"gamma": [0.9, 0.99]}, "gamma: expected one of"),
+        ({"gamma": {"normal": [0.9, 0.99]}}, "gamma: expected one of"),
+        ({"gamma": {"uniform": [0.99, 0.9]}}, "low < high"),
+        ({"learning_rate": {"loguniform": [0.0, 1e-3]}}, "loguniform needs low > 0"),
+        ({"n_steps": {"randint": [16.5, 20]}}, "randint needs integer bounds"),
+        ({"ent_coef": {"choice": []}}, "non-empty list"),
+        ({}, "non-empty mapping"),
+    ],
+)
+def test_bad_search_spaces_are_named(space, match):
+    with pytest.raises(ValueError, match=match):
+        load_space("ppo", space)
+
+
+def test_the_shipped_spaces_are_valid():
+    for algo in ("ppo", "sac"):
+        configs = sample_configs(load_space(algo), 3, seed=0)
+        for cfg in configs:  # every drawn configuration builds the algorithm
+            assert set(apply_overrides(load_hyperparams(algo), cfg)) >= set(load_hyperparams(algo))
+
+
+def test_ray_tune_gives_the_same_trials_as_the_local_pool(tmp_path, short):
+    pytest.importorskip("ray.tune")
+    kw = dict(samples=2, steps=128, train_seeds=[0], eval_seeds=[5], hyperparams=tiny_ppo(), workers=2)
+    space = {"learning_rate": {"loguniform": [1e-4, 1e-2]}, "gamma": {"uniform": [0.95, 0.99]}}
+    local = run_sweep("ppo", short, space, executor="local", out=tmp_path / "local", **kw)
+    ray = run_sweep("ppo", short, space, executor="ray", out=tmp_path / "ray", **kw)
+    assert ray["trials"] == local["trials"] and ray["ranking"] == local["ranking"]
+    objs = [t["objective"] for t in local["trials"]]
+    assert all(math.isfinite(o) for o in objs) and objs[0] != objs[1]  # the configurations differ
+    assert [r["objective"] for r in local["ranking"]] == sorted(objs)
+    paths = write_sweep(local, tmp_path / "out", "cmd")
+    assert [p.name for p in paths] == ["sweep.json", "report.md", "best.yml"]
+    best = load_hyperparams("ppo", tmp_path / "out" / "best.yml")  # a valid rl-zoo3 file for train --hyperparams
+    assert best == apply_overrides(tiny_ppo(), local["ranking"][0]["overrides"])
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text())["trials"] == local["trials"]
+    assert "| 1 | " in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_asha_stops_poor_trials_and_ranks_them_last(tmp_path, short):
+    pytest.importorskip("ray.tune")
+    # lr 3e-2 is worse than 1e-4 at the 128-step rung here; serial trials (workers=1) so the scheduler sees
+    # them in a fixed order, and a draw whose first two trials are the good ones and which has bad ones later
+    space = {"learning_rate": {"choice": [1e-4, 3e-2]}}
+    seed = next(k for k in range(100) if [c["learning_rate"] for c in sample_configs(load_space("ppo", space), 5, k)]
+                in ([1e-4, 1e-4, 1e-4, 3e-2, 3e-2], [1e-4, 1e-4, 3e-2, 1e-4, 3e-2]))  # fmt: skip
+    sweep = run_sweep("ppo", short, space, samples=5, steps=256, seed=seed, train_seeds=[0], eval_seeds=[5],
+                      eval_every=64, hyperparams=tiny_ppo(), executor="ray", scheduler="asha", workers=1,
+                      out=tmp_path)  # fmt: skip
+    assert {t["overrides"]["learning_rate"] for t in sweep["trials"] if t["stopped_early"]} == {3e-2}
+    stopped = [t for t in sweep["trials"] if t["stopped_early"]]
+    done = [t for t in sweep["trials"] if not t["stopped_early"]]
+    assert stopped and done
+    for t in stopped:
+        assert t["objective"] is None and t["stopped_at_steps"] < 256 and math.isfinite(t["last_eval_rmse"])
+    assert all(math.isfinite(t["objective"]) for t in done)
+    n = len(done)
+    assert all(r["objective"] is not None for r in sweep["ranking"][:n])
+    assert all(r["objective"] is None for r in sweep["ranking"][n:])
+
+
+def test_cli_seed_sweep_of_the_base_hyperparameters(tmp_path, short, capsys):
+    hp = tmp_path / "hp.yml"
+    hp.write_text(yaml.safe_dump({"USVStackelberg-v0": tiny_ppo()}))
+    argv = ["sweep", "ppo", "--scenario", short, "--samples", "0", "--seeds", "0,1", "--eval-seeds", "7",
+            "--hyperparams", str(hp), "--steps", "64", "--workers", "1", "--keep-models",
+            "--out", str(tmp_path / "o")]  # fmt: skip
+    assert main(argv) == 0
+    res = json.loads((tmp_path / "o" / "sweep.json").read_text())
+    assert [(t["config"], t["seed"]) for t in res["trials"]] == [(0, 0), (0, 1)]
+    assert res["configs"] == [{}] and res["ranking"][0]["objective"] == pytest.approx(
+        np.mean([t["objective"] for t in res["trials"]])
+    )
+    for t in res["trials"]:
+        assert (tmp_path / "o" / "trials" / f"000_seed{t['seed']}" / "model" / "policy.pt").exists()
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        (["--scheduler", "asha"], "--scheduler asha needs --executor ray"),
+        (["--space", "/nonexistent.yml"], "no such file"),
+        (["--seeds", "0", "--eval-seeds", "0"], "also training seeds"),
+        (["--seeds", "x"], "--seeds must look like"),
+        (["--address", "ray://h:1"], "--address is for --executor ray"),
+    ],
+)
+def test_cli_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, match):
+    assert main(["sweep", "ppo", "--out", str(tmp_path), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and "\n" not in err
