@@ -155,7 +155,7 @@ class ObsStats:
         """A frozen copy of a ``VecNormalize``'s statistics (None without normalization)."""
         from stable_baselines3.common.vec_env import VecNormalize
 
-        if not isinstance(venv, VecNormalize):
+        if not isinstance(venv, VecNormalize) or not venv.norm_obs:
             return None
         return cls(venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
 
@@ -350,6 +350,21 @@ class SB3Leader:
         return cls(meta["algo"], np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
 
 
+def _normalize_options(value) -> dict:
+    """The hyperparameter ``normalize``: true/false (observations and rewards), or a mapping
+    ``{norm_obs: bool, norm_reward: bool}`` (rl-zoo3's form, as YAML rather than a Python string)."""
+    if isinstance(value, bool):
+        return {"norm_obs": value, "norm_reward": value}
+    if (
+        isinstance(value, dict)
+        and set(value) <= {"norm_obs", "norm_reward"}
+        and all(isinstance(v, bool) for v in value.values())
+    ):
+        return {"norm_obs": value.get("norm_obs", True), "norm_reward": value.get("norm_reward", True)}
+    raise ValueError(f"hyperparameter normalize must be true, false or {{norm_obs: bool, norm_reward: bool}}, "
+                     f"got {value!r}")  # fmt: skip
+
+
 def _eval_rmse(model, env, sc, seed: int) -> float:
     """Position RMSE after 10 s (over the run if shorter) of one deterministic episode of the policy."""
     from stackelberg_irl.evaluation import run_metrics
@@ -386,7 +401,7 @@ def train_sb3(
     evaluations run on ``scenario`` itself.
     """
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     cls = _algo(algo)
     if follower not in FOLLOWERS:
@@ -408,9 +423,10 @@ def train_sb3(
             **({"follower": other} if agent == "leader" else {"leader": other}),
         )  # fmt: skip
         base.seed(seed if agent == "leader" else seed + 10_000)
-        env = VecRescaleAction(base)
-        if hp.get("normalize", True):
-            env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=float(kwargs.get("gamma", 0.99)))
+        env = VecMonitor(VecRescaleAction(base))  # episode return and length (physical) in TensorBoard
+        norm = _normalize_options(hp.get("normalize", True))
+        if norm["norm_obs"] or norm["norm_reward"]:
+            env = VecNormalize(env, gamma=float(kwargs.get("gamma", 0.99)), **norm)
         return env
 
     follower_slot = _Slot(lq_worst_case_follower(sc) if follower == "fixed" else None)
@@ -458,7 +474,7 @@ def train_sb3(
     policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
     config = {
         "algo": algo, "scenario": target.config, "training_scenario": sc.config, "seed": seed, "steps": total,
-        "follower": follower, "hyperparams": hp,
+        "follower": follower, "hyperparams": hp, "torch_threads": torch.get_num_threads(),
     }  # fmt: skip
     if eval_every:
         config["eval_curve"] = curve

@@ -99,8 +99,33 @@ def test_bad_hyperparameters_and_folders_are_clear_errors(tmp_path):
     (tmp_path / "f" / "config.json").write_text(json.dumps({"format": "other"}))
     with pytest.raises(ValueError, match="not a usv-stackelberg/sb3-leader folder"):
         SB3Leader.load(tmp_path / "f")
+    with pytest.raises(ValueError, match="hyperparameter normalize must be"):
+        train_sb3("ppo", "paper", steps=64, out=tmp_path / "y", hyperparams=dict(tiny("ppo"), normalize="yes"))
+    own = dict(load_scenario("paper").config, horizon=5.0)  # not a built-in: nothing ships for it
     with pytest.raises(ValueError, match="needs --model"):
-        make_controller("sac", "waves")  # nothing ships for it
+        make_controller("sac", own)
+
+
+@pytest.mark.parametrize(
+    "normalize, saved_stats",
+    [
+        (False, False),
+        ({"norm_obs": True, "norm_reward": False}, True),
+        ({"norm_obs": False, "norm_reward": True}, False),
+    ],
+)
+def test_normalize_options_and_episode_logs(tmp_path, normalize, saved_stats):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    short = dict(load_scenario("paper").config, horizon=1.0)  # 10 agent steps an episode at 0.1 s
+    train_sb3("ppo", short, steps=64, out=tmp_path, hyperparams=dict(tiny("ppo"), normalize=normalize))
+    with np.load(tmp_path / "model" / "normalization.npz") as z:
+        assert ("mean" in z.files) == saved_stats  # observation statistics only where observations were scaled
+    run = next((tmp_path / "tensorboard").iterdir())
+    ea = EventAccumulator(str(run))
+    ea.Reload()
+    lengths = [e.value for e in ea.Scalars("rollout/ep_len_mean")]  # VecMonitor's episode statistics
+    assert lengths and all(v == 10 for v in lengths)
 
 
 def test_cli_train_and_evaluate_ppo(tmp_path, capsys):

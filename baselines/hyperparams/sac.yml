@@ -1,12 +1,17 @@
 # rl-zoo3 format (keyed by env id); policy_kwargs is a YAML mapping, not a Python string.
 # Budget: SB3 SAC runs at about 100 env steps/s on a 2-core CPU (one gradient step per
 # env step), so the default 30k steps take about 5 minutes.
+# Chosen by hand at 10k steps on paper (seed 0): with reward normalization (VecNormalize)
+# or a 0.1 s control period SAC did not learn at this budget (the vessel drifted off the
+# reference): the per-step advantage of an action is tiny beside returns of order 1e6, and
+# a moving reward scale does not help an off-policy critic. A 0.5 s control period with
+# raw rewards learned; seed-to-seed variance at this budget is large.
 USVStackelberg-v0:
   n_envs: 1
   n_timesteps: !!float 3e4
   policy: MlpPolicy
-  normalize: true            # VecNormalize: observations and rewards
-  control_period: 0.1         # act every 0.1 s (10 rk4 substeps): a 10 s horizon at gamma 0.99
+  normalize: false           # neither observations nor rewards (see above)
+  control_period: 0.5         # act every 0.5 s (50 rk4 substeps): a 50 s horizon at gamma 0.99
   learning_rate: !!float 3e-4
   buffer_size: 100000
   batch_size: 256
