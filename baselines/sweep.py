@@ -204,17 +204,12 @@ def _tune_trainable(config: dict, trials: list[Trial]) -> None:
 
 
 def _run_tune(trials: list[Trial], workers, address, scheduler: str, storage: Path, on_result) -> list[dict]:
-    try:
-        import ray
+    from stackelberg_irl.benchmark import ray_session
+
+    with ray_session(workers, address, need="ray[tune]"):
         from ray import tune
         from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
-    except ImportError:
-        raise ValueError("--executor ray needs Ray Tune: pip install 'usv-stackelberg[ray]'") from None
-    started = not ray.is_initialized()
-    if started:
-        kw = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
-        ray.init(include_dashboard=False, log_to_driver=False, **kw)
-    try:
+
         if scheduler == "asha":
             steps = max(t.steps for t in trials)
             grace = min(t.eval_every for t in trials)
@@ -248,9 +243,6 @@ def _run_tune(trials: list[Trial], workers, address, scheduler: str, storage: Pa
             if on_result:
                 on_result()
         return [records[i] for i in range(len(trials))]
-    finally:
-        if started:
-            ray.shutdown()
 
 
 @dataclass(frozen=True)
@@ -364,29 +356,9 @@ def execute_sweep(plan: SweepPlan, workers: int | None = None, on_result: Callab
     return {"settings": dict(plan.settings), "configs": plan.configs, "trials": records, "ranking": ranking}
 
 
-def run_sweep(
-    algo: str,
-    scenario="paper",
-    space=None,
-    samples: int = 8,
-    steps: int | None = None,
-    seed: int = 0,
-    train_seeds=(0,),
-    eval_seeds=(1000, 1001, 1002),
-    eval_every: int = 0,
-    hyperparams: dict | None = None,
-    executor: str = "local",
-    scheduler: str = "fifo",
-    workers: int | None = None,
-    address: str | None = None,
-    out: str | Path = "runs/sweep",
-    keep_models: bool = False,
-    on_result: Callable[[], None] | None = None,
-) -> dict:
-    """:func:`plan_sweep` then :func:`execute_sweep` (see the module docstring)."""
-    plan = plan_sweep(algo, scenario, space, samples, steps, seed, train_seeds, eval_seeds, eval_every,
-                      hyperparams, executor, scheduler, address, out, keep_models)  # fmt: skip
-    return execute_sweep(plan, workers, on_result)
+def run_sweep(algo: str, *args, workers: int | None = None, on_result: Callable[[], None] | None = None, **kwargs):
+    """``plan_sweep(algo, *args, **kwargs)`` then :func:`execute_sweep` (see the module docstring)."""
+    return execute_sweep(plan_sweep(algo, *args, **kwargs), workers, on_result)
 
 
 def report_markdown(sweep: dict) -> str:

@@ -25,6 +25,7 @@ import json
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -147,6 +148,28 @@ def _worker_init() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
+@contextmanager
+def ray_session(workers: int | None = None, address: str | None = None, need: str = "ray"):
+    """Ray, connected to the cluster at ``address`` or to a local one with ``workers`` CPUs
+    (started here and shut down after, unless Ray was already initialized)."""
+    try:
+        import ray
+
+        if need == "ray[tune]":
+            import ray.tune  # noqa: F401
+    except ImportError:
+        raise ValueError(f"--executor ray needs {need}: pip install 'usv-stackelberg[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        kw = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
+        ray.init(include_dashboard=False, log_to_driver=False, **kw)
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+
+
 def run_benchmark(
     cells: list[Cell],
     executor: str = "local",
@@ -158,15 +181,7 @@ def run_benchmark(
     if executor not in EXECUTORS:
         raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
     if executor == "ray":
-        try:
-            import ray
-        except ImportError:
-            raise ValueError("--executor ray needs Ray: pip install 'usv-stackelberg[ray]'") from None
-        started = not ray.is_initialized()
-        if started:
-            kw = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
-            ray.init(include_dashboard=False, log_to_driver=False, **kw)
-        try:
+        with ray_session(workers, address) as ray:
             task = ray.remote(num_cpus=1)(run_cell)
             refs = [task.remote(c) for c in cells]
             results = []
@@ -175,9 +190,6 @@ def run_benchmark(
                 if on_result:
                     on_result()
             return results
-        finally:
-            if started:
-                ray.shutdown()
     if address:
         raise ValueError("--address is for --executor ray")
     n = workers or os.cpu_count() or 1
