@@ -413,7 +413,7 @@ def train_sb3(
     total = int(steps if steps is not None else hp.get("n_timesteps", 100_000))
     if total < 1:
         raise ValueError(f"steps must be >= 1, got {total}")
-    kwargs = {k: v for k, v in hp.items() if k not in _OWN_KEYS}
+    kwargs = copy.deepcopy({k: v for k, v in hp.items() if k not in _OWN_KEYS})  # SB3 edits policy_kwargs in place
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines.sb3_leaders import SB3Leader, pretrained_path
+from baselines.sb3_leaders import SB3Leader, load_hyperparams, pretrained_path
 from stackelberg_irl.evaluation import make_controller, run_metrics
 from usv_envs import load_scenario
 from usv_envs.rollout import rollout
@@ -17,8 +17,15 @@ pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 SHIPPED = sorted(p.name for p in Path(str(resources.files("baselines").joinpath("pretrained"))).iterdir() if p.is_dir())
 
 
-def test_the_paper_scenario_has_a_shipped_ppo_leader():
-    assert "ppo_paper" in SHIPPED
+INDEX = json.loads(resources.files("baselines").joinpath("pretrained", "index.json").read_text())
+KEYS = ("rmse_position", "rmse_position_after_10s", "rmse_heading", "control_energy", "saturation_fraction")
+
+
+def test_every_builtin_scenario_has_shipped_ppo_and_sac_leaders():
+    from usv_envs.scenario import BUILTIN_SCENARIOS
+
+    assert SHIPPED == sorted(f"{a}_{s}" for a in ("ppo", "sac") for s in BUILTIN_SCENARIOS)
+    assert sorted(INDEX) == SHIPPED  # scripts/pretrained_index.py wrote an entry for each
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -29,18 +36,23 @@ def test_shipped_leader_is_documented_and_loads(name):
     meta = json.loads((path / "config.json").read_text())
     assert meta["algo"] == algo and meta["seed"] == 0 and meta["follower"] == "none"
     assert meta["scenario"] == load_scenario(scenario).config  # trained on the built-in itself
-    assert meta["hyperparams"]["control_period"] == 0.1 and "stable_baselines3" in meta["versions"]
+    assert meta["hyperparams"] == load_hyperparams(algo)  # the shipped file, as it is now
+    assert "stable_baselines3" in meta["versions"]
+    assert f"usv-stackelberg train {algo} --scenario {scenario} --seed 0" in INDEX[name]["command"]
     leader = SB3Leader.load(path)
     assert leader.act(np.zeros(14)).shape == (3,)
 
 
-@pytest.mark.parametrize("algo", sorted({n.split("_", 1)[0] for n in SHIPPED if n.endswith("_paper")}))
-def test_shipped_paper_leaders_track(algo):
-    # measured when they were trained: see the README; a regression here means the env or the
-    # loading changed what the policy sees
-    leader = make_controller(algo, "paper")  # no --model: the shipped one
-    m = run_metrics(rollout(leader, "paper", seed=0))
-    assert not m["diverged"] and m["rmse_position_after_10s"] < 1.0
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_leader_reproduces_its_indexed_metrics(name):
+    # the numbers scripts/pretrained_index.py measured when the model was shipped: a difference
+    # means the env, the loading or the normalization changed what the policy sees or does
+    algo, scenario = name.split("_", 1)
+    leader = make_controller(algo, scenario)  # no --model: the shipped one
+    m = run_metrics(rollout(leader, scenario, seed=0))
+    assert not m["diverged"] and m["rmse_position_after_10s"] < 2.0  # tracks (with no force: 22 m on paper)
+    for k in KEYS:
+        assert m[k] == pytest.approx(INDEX[name][k], rel=1e-6, abs=1e-9), k
 
 
 def test_a_file_reusing_a_builtin_name_gets_no_shipped_model(tmp_path):

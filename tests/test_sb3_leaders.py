@@ -41,6 +41,7 @@ def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo
     assert a.shape == (3,) and np.all(np.abs(a) <= np.array([20.0, 20.0, 10.0]))
     meta = json.loads((tmp_path / algo / "model" / "config.json").read_text())
     assert meta["algo"] == algo and meta["steps"] == steps and "stable_baselines3" in meta["versions"]
+    assert meta["hyperparams"] == tiny(algo)  # as given (SB3 adds keys to policy_kwargs in place)
     traj = rollout(again, "paper", seed=0, max_steps=200)
     m = tracking_metrics(traj)
     assert np.isfinite(m["rmse_position"])
