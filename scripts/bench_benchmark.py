@@ -1,8 +1,8 @@
 """Wall time of the benchmark grid on this machine, local process pool vs Ray, as JSON.
 
-The default grid is the controllers with no training needed (irl, dob-smc) on the four
-disturbed scenarios with seeds 0-9 (80 full episodes); both executors must return the
-same numbers, which this script checks too.
+The default grid is the benchmark's: irl, dob-smc and the shipped pre-trained PPO and SAC
+leaders on the four disturbed scenarios with seeds 0-9 (160 full episodes); both
+executors must return the same numbers, which this script checks too.
 
     python scripts/bench_benchmark.py --out results/bench_benchmark.json
 """
@@ -21,7 +21,7 @@ from stackelberg_irl.evaluation import parse_seeds
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--controllers", default="irl,dob-smc")
+    p.add_argument("--controllers", default="irl,dob-smc,ppo,sac")
     p.add_argument("--scenarios", default="paper,waves,current,gusts")
     p.add_argument("--seeds", default="0-9")
     p.add_argument("--executors", default="local,ray")

@@ -398,17 +398,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
     s.add_argument("--controller", required=True, choices=CONTROLLERS, help=", ".join(CONTROLLERS))
-    s.add_argument("--model", help="a saved controller (without it IRL learns online from scratch; ppo/sac need one)")
+    s.add_argument("--model", help="a saved controller (without it: IRL learns online from scratch, ppo/sac use "
+                   "the leader shipped for a built-in scenario)")  # fmt: skip
     s.add_argument("--scenario", default="paper", help="built-in name or YAML path (default: paper)")
     s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
     s.add_argument("--json", help="write the result to this file")
     s.set_defaults(func=cmd_evaluate)
 
     s = sub.add_parser("benchmark", help="controllers x scenarios x seeds: results.json, report.md, plots")
-    s.add_argument("--controllers", default="irl,dob-smc", help="comma list of " + ", ".join(CONTROLLERS))
+    s.add_argument("--controllers", default="irl,dob-smc,ppo,sac",
+                   help="comma list of " + ", ".join(CONTROLLERS) + " (default: all)")  # fmt: skip
     s.add_argument("--scenarios", default="paper,waves,current,gusts", help="comma list of names or YAML paths")
     s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")
-    s.add_argument("--model", action="append", help="NAME=PATH of a trained model (ppo and sac need one)")
+    s.add_argument("--model", action="append",
+                   help="NAME=PATH of a trained model (default for ppo/sac: the leader shipped for a built-in "
+                   "scenario)")  # fmt: skip
     s.add_argument("--mismatch", action="store_true", help="also run the plant with mass and damping +-20 %%")
     s.add_argument("--adversary-steps", type=int, default=0,
                    help="train a PPO worst-case follower this long against each leader (default: 0, off)")  # fmt: skip
