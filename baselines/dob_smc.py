@@ -24,14 +24,13 @@ References:
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 from scipy.linalg import expm
 
+from usv_envs._files import atomic_write_text
 from usv_envs.core import tracking_errors, virtual_control_derivative
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.vessel import coriolis_matrix, damping_matrix
@@ -132,15 +131,7 @@ class DOBSMC:
         payload = {
             "format": FORMAT, "version": FORMAT_VERSION, "scenario": self.scenario.config, "gains": asdict(self.gains)
         }  # fmt: skip
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(payload, f, indent=2)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write_text(path, json.dumps(payload, indent=2))
 
     @classmethod
     def load(cls, path: str | Path, scenario=None) -> DOBSMC:

@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from usv_envs._files import atomic_write_text
 from usv_envs.scenario import load_scenario
 
 from .sb3_leaders import _OWN_KEYS, ENV_ID, _algo, load_hyperparams, train_sb3
@@ -381,27 +382,20 @@ def report_markdown(sweep: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def write_sweep(sweep: dict, out: str | Path, command: str = "") -> list[Path]:
     """Write ``sweep.json``, ``report.md`` and ``best.yml`` (if any configuration has an objective)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = {**sweep, "command": command}
     paths = [out / "sweep.json", out / "report.md"]
-    _atomic_write(paths[0], json.dumps(data, indent=2) + "\n")
-    _atomic_write(paths[1], report_markdown(sweep) + (f"\nCommand: `{command}`\n" if command else ""))
+    atomic_write_text(paths[0], json.dumps(data, indent=2) + "\n")
+    atomic_write_text(paths[1], report_markdown(sweep) + (f"\nCommand: `{command}`\n" if command else ""))
     best = sweep["ranking"][0]
     if best["objective"] is not None:
         hp = apply_overrides(sweep["settings"]["base_hyperparams"], best["overrides"])
         header = (f"# best of the sweep: config {best['config']}, objective {best['objective']:.4g} m after "
                   f"{sweep['settings']['steps']:,} training steps (n_timesteps below is the base file's)\n"
                   + (f"# {command}\n" if command else ""))  # fmt: skip
-        _atomic_write(out / "best.yml", header + yaml.safe_dump({ENV_ID: hp}, sort_keys=False))
+        atomic_write_text(out / "best.yml", header + yaml.safe_dump({ENV_ID: hp}, sort_keys=False))
         paths.append(out / "best.yml")
     return paths

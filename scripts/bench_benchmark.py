@@ -17,6 +17,7 @@ from pathlib import Path
 
 from stackelberg_irl.benchmark import make_cells, run_benchmark
 from stackelberg_irl.evaluation import parse_seeds
+from usv_envs._files import atomic_write_text
 
 
 def main() -> None:
@@ -36,8 +37,7 @@ def main() -> None:
         print(f"{ex:6s} {len(cells)} runs in {timings[ex]:.1f} s on {os.cpu_count()} CPUs")
     same = len({json.dumps(r, sort_keys=True) for r in results.values()}) == 1
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({
+    atomic_write_text(out, json.dumps({
         "grid": {"controllers": args.controllers, "scenarios": args.scenarios, "seeds": args.seeds, "runs": len(cells)},
         "cpus": os.cpu_count(), "wall_time_s": timings, "executors_agree": same,
     }, indent=2) + "\n")  # fmt: skip

@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import usv_envs
+from usv_envs._files import atomic_write_text
 
 
 def _timed(step, n_steps: int, min_time: float) -> float:
@@ -129,8 +130,7 @@ def main() -> None:
                     "vector_8192_memory_mb": 500},
     }  # fmt: skip
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2) + "\n")
+    atomic_write_text(out, json.dumps(result, indent=2) + "\n")
     print(f"Pendulum-v1            {ref:12,.0f} steps/s (before {pend_before:,.0f}, after {pend_after:,.0f})")
     print(f"USVStackelberg-v0      {single:12,.0f} steps/s   {single / ref:5.2f}x Pendulum")
     print(f"PettingZoo parallel    {pz:12,.0f} steps/s   {pz / ref:5.2f}x Pendulum")

@@ -19,6 +19,7 @@ import numpy as np
 
 from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
 from usv_envs import cybership2
+from usv_envs._files import atomic_write_text
 
 SYSTEMS = {
     "test_vector": (
@@ -64,8 +65,7 @@ def main() -> None:
                       f"P_follower {r['rel_error_P_follower']:.2e}  K_leader {r['rel_error_K_leader']:.2e}  "
                       f"{r['wall_time_s']:.1f} s")  # fmt: skip
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"seed": args.seed, "results": rows}, indent=2) + "\n")
+    atomic_write_text(out, json.dumps({"seed": args.seed, "results": rows}, indent=2) + "\n")
     print(f"wrote {out}")
 
 

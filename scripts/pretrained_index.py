@@ -14,14 +14,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from importlib import resources
 from pathlib import Path
 
 from baselines.sb3_leaders import SB3Leader
 from stackelberg_irl.evaluation import run_metrics
+from usv_envs._files import atomic_write_text
 from usv_envs.rollout import rollout
 
 KEYS = ("rmse_position", "rmse_position_after_10s", "rmse_heading", "control_energy", "saturation_fraction")
@@ -63,10 +62,7 @@ def main() -> int:
         ]  # fmt: skip
         print("index matches" if not bad and set(old) == set(index) else f"differences: {bad or set(old) ^ set(index)}")
         return 0 if not bad and set(old) == set(index) else 1
-    fd, tmp = tempfile.mkstemp(dir=root, prefix=".index.json.")
-    with os.fdopen(fd, "w") as f:
-        f.write(json.dumps(index, indent=2) + "\n")
-    os.replace(tmp, target)
+    atomic_write_text(target, json.dumps(index, indent=2) + "\n")
     for name, e in index.items():
         print(f"{name:12s} RMSE after 10 s {e['rmse_position_after_10s']:.4f} m   {e['command']}")
     print(f"wrote {target}")

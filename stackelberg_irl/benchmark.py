@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from usv_envs._files import atomic_write_text
 from usv_envs.rollout import rollout
 from usv_envs.scenario import load_scenario
 
@@ -372,7 +373,7 @@ def write_benchmark(
     payload = {"command": command, "settings": settings, "runs": runs, "summary": summary}
     if efficiency is not None:
         payload["sample_efficiency"] = efficiency
-    (out / "results.json").write_text(json.dumps(payload, indent=2) + "\n")
+    atomic_write_text(out / "results.json", json.dumps(payload, indent=2) + "\n")
     adversarial = [r for r in results if "adversarial" in r]
     tracking = [r for r in results if "adversarial" not in r]
     md = report_markdown(summary, command)
@@ -380,7 +381,7 @@ def write_benchmark(
         md += "\n" + adversarial_markdown(adversarial)
     if efficiency:
         md += "\n" + sample_efficiency_markdown(efficiency)
-    (out / "report.md").write_text(md)
+    atomic_write_text(out / "report.md", md)
     return [out / "results.json", out / "report.md", *_plots(tracking, out)]
 
 

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from usv_envs._files import atomic_write_text
+
 from .evaluation import CONTROLLERS, evaluate, make_controller, parse_seeds, run_metrics
 
 SIMULATE_CONTROLLERS = (*CONTROLLERS, "zero")
@@ -63,7 +65,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with _bar(sc.horizon_steps, f"{sc.name} / {args.controller} / seed {args.seed}") as bar:
         traj = rollout(controller, sc, seed=args.seed, on_step=lambda: bar.update(1))
     summary = {"controller": args.controller, "scenario": sc.name, "seed": args.seed, **run_metrics(traj)}
-    (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(out / "metrics.json", json.dumps(summary, indent=2) + "\n")
     _write_trajectory_csv(traj, out / "trajectory.csv")
     _plot_single(traj, sc, args.controller, out / "trajectory.png")
     print(json.dumps(summary, indent=2))
@@ -164,7 +166,7 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
             "dob-smc": {"gains": dob.gains.__dict__, "wall_time_s": wall["dob-smc"]},
         },
     }
-    (out / "metrics.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+    atomic_write_text(out / "metrics.json", json.dumps(result, indent=2, default=float) + "\n")
     notes = [
         "Paper scenario as reconstructed in method.md section 7 (plant damping = the paper's Delta, "
         "nominal model M and C only, actuator limits 20 N, 20 N, 10 N m), seed "
@@ -178,7 +180,7 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
         "with irl to see what the learned residual contributes on this scenario.",
     ]
     md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
-    (out / "metrics.md").write_text(md)
+    atomic_write_text(out / "metrics.md", md)
     print(md)
     print("wrote " + ", ".join(str(p) for p in [*figures, out / "metrics.json", out / "metrics.md"]))
     return 0
@@ -212,8 +214,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     else:
         ctrl = IRLController(sc, USVIRLConfig(leader=args.leader))
     run_name = f"{sc.name}__irl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
-    (out / "config.json").write_text(
-        json.dumps({"scenario": sc.config, "irl": ctrl.config.__dict__, "seed": args.seed}, indent=2) + "\n"
+    atomic_write_text(
+        out / "config.json",
+        json.dumps({"scenario": sc.config, "irl": ctrl.config.__dict__, "seed": args.seed}, indent=2) + "\n",
     )
     csv_path = out / "progress.csv"
     new_csv = not csv_path.exists() or start == 0
@@ -290,8 +293,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     result["model"] = args.model
     text = json.dumps(result, indent=2)
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(text + "\n")
+        atomic_write_text(args.json, text + "\n")
     print(text)
     return 0
 

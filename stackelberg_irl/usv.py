@@ -35,14 +35,13 @@ policy (``identifier_gain=0`` freezes it too).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from usv_envs._files import atomic_write
 from usv_envs.core import virtual_control_derivative
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.vessel import coriolis_matrix, damping_matrix
@@ -259,16 +258,7 @@ class IRLController:
 
 def atomic_torch_save(payload: dict, path: str | Path) -> None:
     """``torch.save`` to a temporary file in the same folder, then rename over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
-    try:
-        torch.save(payload, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda tmp: torch.save(payload, tmp))
 
 
 def safe_torch_load(path: str | Path, fmt: str, version: int) -> dict:
