@@ -367,12 +367,11 @@ def _normalize_options(value) -> dict:
 
 def _eval_rmse(model, env, sc, seed: int) -> float:
     """Position RMSE after 10 s (over the run if shorter) of one deterministic episode of the policy."""
-    from stackelberg_irl.evaluation import run_metrics
+    from stackelberg_irl.evaluation import late_rmse, run_metrics
     from usv_envs.rollout import rollout
 
     policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
-    m = run_metrics(rollout(policy, sc, seed=seed))
-    return float(m["rmse_position"] if m["rmse_position_after_10s"] is None else m["rmse_position_after_10s"])
+    return late_rmse(run_metrics(rollout(policy, sc, seed=seed)))
 
 
 def train_sb3(

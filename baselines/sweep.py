@@ -34,10 +34,8 @@ import copy
 import inspect
 import json
 import math
-import os
 import tempfile
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -45,6 +43,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from stackelberg_irl.benchmark import map_local, ray_session
+from stackelberg_irl.evaluation import evaluate, late_rmse
 from usv_envs._files import atomic_write_text
 from usv_envs.scenario import load_scenario
 
@@ -160,15 +160,12 @@ class Trial:
 def _objective(runs: list[dict]) -> float | None:
     if any(r["diverged"] for r in runs):
         return None
-    key = "rmse_position_after_10s" if runs[0]["rmse_position_after_10s"] is not None else "rmse_position"
-    return float(np.mean([r[key] for r in runs]))
+    return float(np.mean([late_rmse(r) for r in runs]))
 
 
 def run_trial(trial: Trial, on_eval: Callable[[int, float], object] | None = None) -> dict:
     """Train one leader and score it on the evaluation seeds; the trial's JSON-ready record."""
     import torch
-
-    from stackelberg_irl.evaluation import evaluate
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory(prefix="usv-sweep-") as tmp:
@@ -183,10 +180,6 @@ def run_trial(trial: Trial, on_eval: Callable[[int, float], object] | None = Non
         "eval_curve": leader.config.get("eval_curve"), "model": str(out / "model") if trial.out else None,
         "stopped_early": False,
     }  # fmt: skip
-
-
-def _worker_init() -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def _tune_trainable(config: dict, trials: list[Trial]) -> None:
@@ -205,8 +198,6 @@ def _tune_trainable(config: dict, trials: list[Trial]) -> None:
 
 
 def _run_tune(trials: list[Trial], workers, address, scheduler: str, storage: Path, on_result) -> list[dict]:
-    from stackelberg_irl.benchmark import ray_session
-
     with ray_session(workers, address, need="ray[tune]"):
         from ray import tune
         from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
@@ -331,22 +322,7 @@ def execute_sweep(plan: SweepPlan, workers: int | None = None, on_result: Callab
     if plan.settings["executor"] == "ray":
         records = _run_tune(trials, workers, plan.address, plan.settings["scheduler"], plan.out / "tune", on_result)
     else:
-        n = workers or os.cpu_count() or 1
-        records = []
-        if n == 1:
-            for t in trials:
-                records.append(run_trial(t))
-                if on_result:
-                    on_result()
-        else:
-            import multiprocessing
-
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
-                for r in pool.map(run_trial, trials):
-                    records.append(r)
-                    if on_result:
-                        on_result()
+        records = map_local(run_trial, trials, workers, on_result)
     ranking = []
     for c, cfg in enumerate(plan.configs):
         objs = [r["objective"] for r in records if r["config"] == c]

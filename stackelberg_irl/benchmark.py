@@ -35,7 +35,7 @@ from usv_envs._files import atomic_write_text
 from usv_envs.rollout import rollout
 from usv_envs.scenario import load_scenario
 
-from .evaluation import CONTROLLERS, make_controller, run_metrics
+from .evaluation import CONTROLLERS, late_rmse, make_controller, run_metrics
 
 __all__ = [
     "Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell", "sample_efficiency",
@@ -193,11 +193,17 @@ def run_benchmark(
             return results
     if address:
         raise ValueError("--address is for --executor ray")
+    return map_local(run_cell, cells, workers, on_result)
+
+
+def map_local(fn: Callable, items: list, workers: int | None = None, on_result: Callable[[], None] | None = None):
+    """``[fn(x) for x in items]`` in a pool of ``workers`` spawned processes (default: the CPUs;
+    1: in this process), in order; ``on_result()`` after each result."""
     n = workers or os.cpu_count() or 1
+    results = []
     if n == 1:
-        results = []
-        for c in cells:
-            results.append(run_cell(c))
+        for x in items:
+            results.append(fn(x))
             if on_result:
                 on_result()
         return results
@@ -205,12 +211,11 @@ def run_benchmark(
 
     ctx = multiprocessing.get_context("spawn")  # no forked torch state
     with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
-        results = []
-        for r in pool.map(run_cell, cells):
+        for r in pool.map(fn, items):
             results.append(r)
             if on_result:
                 on_result()
-        return results
+    return results
 
 
 def steps_to_target(traj: dict, target: float, window: float = 10.0) -> int | None:
@@ -311,11 +316,6 @@ def report_markdown(summary: dict, command: str) -> str:
     return "\n".join(lines)
 
 
-def _late_error(r: dict) -> float:
-    """Position RMSE after 10 s, or over the whole run when it is shorter."""
-    return r["rmse_position"] if r["rmse_position_after_10s"] is None else r["rmse_position_after_10s"]
-
-
 def _plots(results: list[dict], out: Path) -> list[Path]:
     import matplotlib
 
@@ -328,7 +328,7 @@ def _plots(results: list[dict], out: Path) -> list[Path]:
     fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
     for ax, sc in zip(axes[0], scenarios):
         sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
-        data = [[_late_error(r) for r in sel if r["controller"] == c] for c in controllers]
+        data = [[late_rmse(r) for r in sel if r["controller"] == c] for c in controllers]
         ax.boxplot(data, tick_labels=controllers)
         ax.set_yscale("log")
         ax.set_title(sc)

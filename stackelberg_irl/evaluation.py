@@ -16,7 +16,7 @@ import numpy as np
 from usv_envs.rollout import rollout, tracking_metrics
 from usv_envs.scenario import load_scenario
 
-__all__ = ["CONTROLLERS", "METRICS", "evaluate", "make_controller", "parse_seeds", "run_metrics"]
+__all__ = ["CONTROLLERS", "METRICS", "evaluate", "late_rmse", "make_controller", "parse_seeds", "run_metrics"]
 
 METRICS = (
     "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy", "saturation_fraction", "diverged",
@@ -61,6 +61,12 @@ def run_metrics(traj: dict) -> dict[str, Any]:
     late = traj["t"][-1] >= 10.0
     m["rmse_position_after_10s"] = tracking_metrics(traj, after=10.0)["rmse_position"] if late else None
     return m
+
+
+def late_rmse(metrics: dict) -> float:
+    """Position RMSE after 10 s of a :func:`run_metrics` result, or over the whole run when it is shorter."""
+    late = metrics["rmse_position_after_10s"]
+    return float(metrics["rmse_position"] if late is None else late)
 
 
 def evaluate(controller, scenario, seeds, on_step=None) -> dict:
