@@ -75,10 +75,18 @@ def test_bad_search_spaces_are_named(space, match):
 
 
 def test_the_shipped_spaces_are_valid():
+    from baselines.sb3_leaders import _OWN_KEYS, VecRescaleAction, _algo
+    from usv_envs.sb3 import USVStackelbergSB3VecEnv
+
+    env = VecRescaleAction(USVStackelbergSB3VecEnv(1, "paper"))
     for algo in ("ppo", "sac"):
-        configs = sample_configs(load_space(algo), 3, seed=0)
-        for cfg in configs:  # every drawn configuration builds the algorithm
-            assert set(apply_overrides(load_hyperparams(algo), cfg)) >= set(load_hyperparams(algo))
+        for cfg in sample_configs(load_space(algo), 3, seed=0):  # every drawn configuration builds the algorithm
+            hp = apply_overrides(load_hyperparams(algo), cfg)
+            kwargs = {k: v for k, v in hp.items() if k not in _OWN_KEYS}
+            model = _algo(algo)(hp["policy"], env, device="cpu", **kwargs)
+            for key, value in cfg.items():
+                if not key.startswith("policy_kwargs."):
+                    assert getattr(model, key) == value, key
 
 
 def test_ray_tune_gives_the_same_trials_as_the_local_pool(tmp_path, short):
