@@ -30,24 +30,17 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import expm
 
-from usv_envs._files import atomic_write_text
-from usv_envs.core import tracking_errors, virtual_control_derivative
+from usv_envs.files import atomic_write_text, check_format, load_json
+from usv_envs.frames import rotation
 from usv_envs.scenario import Scenario, load_scenario
+from usv_envs.tracking import tracking_errors, virtual_control_derivative
+from usv_envs.validation import check_keys, number, vector
 from usv_envs.vessel import coriolis_matrix, damping_matrix
 
 __all__ = ["DOBSMC", "DOBSMCGains"]
 
 FORMAT = "usv-stackelberg/dob-smc"
 FORMAT_VERSION = 1
-
-
-def _diag3(name: str, value) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(3, float(arr))
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"DOBSMCGains.{name} must be a number or 3 finite numbers >= 0, got {value!r}")
-    return tuple(float(x) for x in arr)  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -62,9 +55,9 @@ class DOBSMCGains:
 
     def __post_init__(self) -> None:
         for name in ("gamma1", "K", "eps", "K0"):
-            object.__setattr__(self, name, _diag3(name, getattr(self, name)))
-        if not (np.isfinite(self.phi) and self.phi > 0):
-            raise ValueError(f"DOBSMCGains.phi must be > 0, got {self.phi!r}")
+            value = vector(f"DOBSMCGains.{name}", getattr(self, name), nonneg=True, scalar_ok=True)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "phi", number("DOBSMCGains.phi", self.phi, positive=True))
 
 
 class DOBSMC:
@@ -115,8 +108,7 @@ class DOBSMC:
         e = np.array(e)
         s = np.array(theta)
         nu_d_dot = np.array(virtual_control_derivative(eta, nu, ref, self.gamma1))
-        c, sn = np.cos(eta[2]), np.sin(eta[2])
-        J = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+        J = rotation(float(eta[2]))
         tau = (
             C @ nu + D @ nu + self.M @ nu_d_dot - self.d_hat - J.T @ e - self.K * s
             - self.eps * np.clip(s / self.gains.phi, -1.0, 1.0)
@@ -137,16 +129,11 @@ class DOBSMC:
     def load(cls, path: str | Path, scenario=None) -> DOBSMC:
         """Read a file written by :meth:`save`; a foreign or corrupt file is a clear error.
         ``scenario`` runs the gains on another scenario (its nominal model and limits)."""
+        what = "DOB-SMC controller"
+        payload = check_format(load_json(path, what), path, FORMAT, FORMAT_VERSION, what)
         try:
-            payload = json.loads(Path(path).read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-            raise ValueError(f"{path}: not a DOB-SMC controller file ({err})") from None
-        if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-            raise ValueError(f"{path}: not a DOB-SMC controller file (no format {FORMAT!r})")
-        if payload.get("version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: DOB-SMC file version {payload.get('version')!r}, expected {FORMAT_VERSION}")
-        gains = payload.get("gains")
-        known = {f.name for f in fields(DOBSMCGains)}
-        if not isinstance(gains, dict) or set(gains) - known:
-            raise ValueError(f"{path}: gains must be a mapping with keys among {sorted(known)}")
-        return cls(payload["scenario"] if scenario is None else scenario, DOBSMCGains(**gains))
+            known = {f.name for f in fields(DOBSMCGains)}
+            gains = DOBSMCGains(**check_keys(f"{path}: gains", payload.get("gains"), known))
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{path}: invalid DOB-SMC gains ({err})") from None
+        return cls(payload["scenario"] if scenario is None else scenario, gains)

@@ -9,9 +9,9 @@ Hyperparameters are YAML files in the rl-zoo3 format (``baselines/hyperparams/``
 Followers during training (``follower=``):
 
 - ``"none"``: only the scenario's disturbances;
-- ``"fixed"``: the worst-case follower of the linear-quadratic game on the nominal
-  model's velocity-error linearization (:func:`lq_worst_case_follower`), within the
-  follower's limits;
+- a fixed policy ``f(obs) -> (n, 3)``, e.g. the worst-case follower of the linear-quadratic
+  game (``stackelberg_irl.experiments.model_free.lq_worst_case_follower``, the CLI's
+  ``--follower fixed``);
 - ``"adversarial"``: a PPO follower trained in alternation with the leader (robust
   adversarial RL, Pinto et al. 2017), so the model-free side plays the game too.
 
@@ -26,10 +26,7 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import platform
-import shutil
-import tempfile
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
@@ -41,28 +38,35 @@ import yaml
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
+from usv_envs.files import atomic_folder, check_format, load_json, load_torch
+from usv_envs.rollout import late_rmse, rollout, run_metrics
 from usv_envs.sb3 import USVStackelbergSB3VecEnv
-from usv_envs.scenario import Scenario, load_scenario
+from usv_envs.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 
 __all__ = [
     "ALGORITHMS",
     "FOLLOWERS",
+    "OWN_KEYS",
     "NormalizedPolicy",
     "ObsStats",
     "SB3Leader",
     "VecRescaleAction",
+    "algorithm",
+    "build_model",
+    "load_adversary_hyperparams",
     "load_hyperparams",
-    "lq_worst_case_follower",
+    "physical_box",
     "pretrained_path",
     "train_sb3",
+    "wrap_env",
 ]
 
 ENV_ID = "USVStackelberg-v0"
 ALGORITHMS = ("ppo", "sac")
-FOLLOWERS = ("none", "fixed", "adversarial")
+FOLLOWERS = ("none", "adversarial")  # or a fixed policy object (see train_sb3)
 FORMAT = "usv-stackelberg/sb3-leader"
 FORMAT_VERSION = 1
-_OWN_KEYS = {
+OWN_KEYS = {
     "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "control_period",
 }  # fmt: skip
 
@@ -89,7 +93,8 @@ def training_scenario(scenario: Scenario, control_period: float | None) -> Scena
     return load_scenario(cfg)
 
 
-def _algo(name: str):
+def algorithm(name: str):
+    """The SB3 class of ``ppo`` or ``sac``."""
     from stable_baselines3 import PPO, SAC
 
     table = {"ppo": PPO, "sac": SAC}
@@ -98,14 +103,7 @@ def _algo(name: str):
     return table[name]
 
 
-def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
-    """The ``USVStackelberg-v0`` entry of an rl-zoo3 style YAML file (default: the shipped one)."""
-    _algo(algo)
-    if path is None:
-        text = resources.files("baselines").joinpath("hyperparams", f"{algo}.yml").read_text()
-        source = f"baselines/hyperparams/{algo}.yml"
-    else:
-        text, source = Path(path).read_text(), str(path)
+def _read_hyperparams(text: str, source: str) -> dict:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
@@ -116,6 +114,26 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
     if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
         raise ValueError(f"{source}: policy_kwargs must be a YAML mapping (strings are not eval'ed)")
     return hp
+
+
+def _shipped_hyperparams(name: str) -> dict:
+    text = resources.files("baselines").joinpath("hyperparams", f"{name}.yml").read_text()
+    return _read_hyperparams(text, f"baselines/hyperparams/{name}.yml")
+
+
+def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
+    """The ``USVStackelberg-v0`` entry of an rl-zoo3 style YAML file (default: the shipped one)."""
+    algorithm(algo)
+    if path is None:
+        return _shipped_hyperparams(algo)
+    return _read_hyperparams(Path(path).read_text(), str(path))
+
+
+def load_adversary_hyperparams() -> dict:
+    """The PPO follower's hyperparameters (``baselines/hyperparams/ppo_adversary.yml``): one setting
+    for every adversary, the one trained in alternation (``follower="adversarial"``) and the
+    worst-case follower of the robustness evaluation."""
+    return _shipped_hyperparams("ppo_adversary")
 
 
 class VecRescaleAction(VecEnvWrapper):
@@ -176,7 +194,7 @@ class NormalizedPolicy:
         """Bind ``model.policy`` to a training env (its live ``VecNormalize``, if any)."""
         from stable_baselines3.common.vec_env import VecNormalize
 
-        return cls(model.policy, *_physical_box(venv), venv if isinstance(venv, VecNormalize) else None)
+        return cls(model.policy, *physical_box(venv), venv if isinstance(venv, VecNormalize) else None)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float64)
@@ -198,9 +216,7 @@ def pretrained_path(algo: str, scenario) -> Path | None:
     was made by ``usv-stackelberg train ALGO --scenario SCENARIO --seed 0`` with the shipped
     hyperparameters; its ``config.json`` records the command and library versions.
     """
-    from usv_envs.scenario import BUILTIN_SCENARIOS
-
-    _algo(algo)
+    algorithm(algo)
     name = scenario if isinstance(scenario, str) else scenario.name
     if name not in BUILTIN_SCENARIOS:
         return None
@@ -210,7 +226,8 @@ def pretrained_path(algo: str, scenario) -> Path | None:
     return path if (path / "config.json").is_file() else None
 
 
-def _physical_box(venv):
+def physical_box(venv):
+    """``(low, high)`` of the physical action box behind a :class:`VecRescaleAction` in ``venv``'s wrappers."""
     v = venv
     while not isinstance(v, VecRescaleAction):
         v = v.venv
@@ -227,24 +244,6 @@ class _Slot:
         return np.zeros((len(obs), 3)) if self.fn is None else self.fn(obs)
 
 
-def lq_worst_case_follower(scenario: Scenario | str) -> Callable[[np.ndarray], np.ndarray]:
-    """``w = clip(Kw theta)``: the follower of the LQ game (:func:`stackelberg_irl.lq.solve_lq_game`,
-    Stackelberg leader) on the nominal model's velocity-error linearization, within the
-    follower's limits. Works on one observation or a batch."""
-    from stackelberg_irl.lq import solve_lq_game, velocity_error_linearization
-
-    sc = load_scenario(scenario)
-    A, B = velocity_error_linearization(sc.nominal)
-    Kw = solve_lq_game(A, B, sc.Q, sc.R, sc.G).K_follower
-    lim = np.asarray(sc.follower_limits)
-
-    def follower(obs):
-        theta = np.asarray(obs)[..., 3:6]
-        return np.clip(theta @ Kw.T, -lim, lim)
-
-    return follower
-
-
 def _versions() -> dict:
     import gymnasium
     import stable_baselines3
@@ -259,7 +258,7 @@ def _versions() -> dict:
 
 
 def _build_policy(algo: str, policy_name: str, policy_kwargs: dict):
-    cls = _algo(algo)
+    cls = algorithm(algo)
     obs_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
     act_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
     policy_cls = cls.policy_aliases[policy_name]
@@ -290,11 +289,7 @@ class SB3Leader:
 
     def save(self, path: str | Path) -> None:
         """Write the folder ``path`` atomically (a temporary folder renamed into place)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp"))
-        try:
-            tmp.chmod(0o755)  # mkdtemp makes it private; a model folder is an ordinary folder
+        with atomic_folder(path) as tmp:
             torch.save(self.policy.policy.state_dict(), tmp / "policy.pt")
             p = self.policy
             stats = p.normalizer if isinstance(p.normalizer, ObsStats) else ObsStats.of(p.normalizer)
@@ -304,17 +299,6 @@ class SB3Leader:
             np.savez(tmp / "normalization.npz", low=p.low, high=p.high, **norm)
             meta = {"format": FORMAT, "version": FORMAT_VERSION, **self.config, "versions": _versions()}
             (tmp / "config.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
-            if path.exists():
-                old = path.with_name(path.name + ".old")
-                shutil.rmtree(old, ignore_errors=True)
-                os.replace(path, old)
-                os.replace(tmp, path)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, path)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
 
     @classmethod
     def load(cls, path: str | Path, scenario=None) -> SB3Leader:
@@ -324,19 +308,11 @@ class SB3Leader:
             path = path.parent
         if not (path / "config.json").is_file():
             raise ValueError(f"{path}: not an SB3 leader folder (no config.json)")
-        try:
-            meta = json.loads((path / "config.json").read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ValueError(f"{path}/config.json: unreadable ({err})") from None
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            raise ValueError(f"{path}: not a {FORMAT} folder")
-        if meta.get("version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: {FORMAT} version {meta.get('version')!r}, this code reads {FORMAT_VERSION}")
+        meta = check_format(load_json(path / "config.json", FORMAT), path, FORMAT, FORMAT_VERSION, f"{FORMAT} folder's")
         try:
             policy = _build_policy(meta["algo"], meta["hyperparams"].get("policy", "MlpPolicy"),
                                    dict(meta["hyperparams"].get("policy_kwargs", {})))  # fmt: skip
-            state = torch.load(path / "policy.pt", map_location="cpu", weights_only=True)
-            policy.load_state_dict(state)
+            policy.load_state_dict(load_torch(path / "policy.pt"))
             with np.load(path / "normalization.npz", allow_pickle=False) as z:
                 norm = {k: z[k] for k in z.files}
         except (KeyError, RuntimeError, OSError, ValueError, TypeError) as err:
@@ -367,11 +343,31 @@ def _normalize_options(value) -> dict:
 
 def _eval_rmse(model, env, sc, seed: int) -> float:
     """Position RMSE after 10 s (over the run if shorter) of one deterministic episode of the policy."""
-    from stackelberg_irl.evaluation import late_rmse, run_metrics
-    from usv_envs.rollout import rollout
-
-    policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
+    policy = NormalizedPolicy(model.policy, *physical_box(env), ObsStats.of(env))
     return late_rmse(run_metrics(rollout(policy, sc, seed=seed)))
+
+
+def wrap_env(venv, hp: dict):
+    """The wrappers every SB3 agent here trains in: actions in ``[-1, 1]`` (:class:`VecRescaleAction`),
+    episode statistics (``VecMonitor``) and ``VecNormalize`` as the hyperparameter ``normalize`` says."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    env = VecMonitor(VecRescaleAction(venv))  # episode return and length (physical) in TensorBoard
+    norm = _normalize_options(hp.get("normalize", True))
+    if norm["norm_obs"] or norm["norm_reward"]:
+        env = VecNormalize(env, gamma=float(hp.get("gamma", 0.99)), **norm)
+    return env
+
+
+def build_model(algo: str, env, hp: dict, seed: int, tensorboard_log: str | None = None):
+    """An SB3 ``algo`` model on ``env`` from rl-zoo3 style hyperparameters (this project's own keys removed)."""
+    cls = algorithm(algo)
+    kwargs = copy.deepcopy({k: v for k, v in hp.items() if k not in OWN_KEYS})  # SB3 edits policy_kwargs in place
+    try:
+        return cls(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", tensorboard_log=tensorboard_log,
+                   verbose=0, **kwargs)  # fmt: skip
+    except TypeError as err:
+        raise ValueError(f"hyperparameters for {algo}: {err}") from None
 
 
 def train_sb3(
@@ -380,7 +376,7 @@ def train_sb3(
     seed: int = 0,
     steps: int | None = None,
     out: str | Path = "runs/sb3",
-    follower: str = "none",
+    follower: str | Callable = "none",
     hyperparams: dict | None = None,
     checkpoint_every: int = 50_000,
     on_steps: Callable[[int], Any] | None = None,
@@ -388,6 +384,10 @@ def train_sb3(
     on_eval: Callable[[int, float], Any] | None = None,
 ) -> SB3Leader:
     """Train a PPO or SAC leader; writes ``out/model/``, checkpoints and TensorBoard logs.
+
+    ``follower``: ``"none"``, ``"adversarial"`` (a PPO follower trained in alternation, with
+    :func:`load_adversary_hyperparams`) or a fixed batched policy ``f(obs) -> (n, 3)`` (its
+    ``name`` attribute, default ``"fixed"``, is recorded).
 
     ``eval_every > 0``: every that many env steps the current policy runs one deterministic
     episode of the training scenario (seed ``seed``); the learning curve ``[(steps, position
@@ -400,11 +400,12 @@ def train_sb3(
     evaluations run on ``scenario`` itself.
     """
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    cls = _algo(algo)
-    if follower not in FOLLOWERS:
-        raise ValueError(f"follower must be one of {list(FOLLOWERS)}, got {follower!r}")
+    algorithm(algo)
+    fixed = follower if callable(follower) else None
+    if fixed is None and follower not in FOLLOWERS:
+        raise ValueError(f"follower must be one of {list(FOLLOWERS)} or a policy f(obs) -> (n, 3), got {follower!r}")
+    follower_name = getattr(fixed, "name", "fixed") if fixed is not None else follower
     target = load_scenario(scenario)
     hp = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
     sc = training_scenario(target, hp.get("control_period"))
@@ -412,29 +413,21 @@ def train_sb3(
     total = int(steps if steps is not None else hp.get("n_timesteps", 100_000))
     if total < 1:
         raise ValueError(f"steps must be >= 1, got {total}")
-    kwargs = copy.deepcopy({k: v for k, v in hp.items() if k not in _OWN_KEYS})  # SB3 edits policy_kwargs in place
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    def make_env(agent: str, other: Callable | None):
+    def make_env(agent: str, other: Callable | None, env_hp: dict):
         base = USVStackelbergSB3VecEnv(
             n_envs, sc, agent=agent, max_episode_steps=hp.get("max_episode_steps"),
             **({"follower": other} if agent == "leader" else {"leader": other}),
         )  # fmt: skip
         base.seed(seed if agent == "leader" else seed + 10_000)
-        env = VecMonitor(VecRescaleAction(base))  # episode return and length (physical) in TensorBoard
-        norm = _normalize_options(hp.get("normalize", True))
-        if norm["norm_obs"] or norm["norm_reward"]:
-            env = VecNormalize(env, gamma=float(kwargs.get("gamma", 0.99)), **norm)
-        return env
+        return wrap_env(base, env_hp)
 
-    follower_slot = _Slot(lq_worst_case_follower(sc) if follower == "fixed" else None)
-    env = make_env("leader", follower_slot)
-    try:
-        model = cls(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu",
-                    tensorboard_log=str(out / "tensorboard"), verbose=0, **kwargs)  # fmt: skip
-    except TypeError as err:
-        raise ValueError(f"hyperparameters for {algo}: {err}") from None
+    follower_slot = _Slot(fixed)
+    env = make_env("leader", follower_slot, hp)
+    tensorboard = str(out / "tensorboard")
+    model = build_model(algo, env, hp, seed, tensorboard)
 
     curve: list[tuple[int, float]] = []
 
@@ -455,13 +448,11 @@ def train_sb3(
     if follower != "adversarial":
         model.learn(total, callback=CallbackList([ckpt, Progress()]), tb_log_name=run_name)
     else:
-        from stable_baselines3 import PPO
-
         rounds = int(hp.get("adversarial_rounds", 4))
         leader_slot = _Slot()
-        adv_env = make_env("follower", leader_slot)
-        adversary = PPO("MlpPolicy", adv_env, seed=seed + 1, device="cpu", n_steps=256, batch_size=256,
-                        tensorboard_log=str(out / "tensorboard"), verbose=0)  # fmt: skip
+        adversary_hp = load_adversary_hyperparams()
+        adv_env = make_env("follower", leader_slot, adversary_hp)
+        adversary = build_model("ppo", adv_env, adversary_hp, seed + 1, tensorboard)
         per_round = max(1, total // rounds)
         for r in range(rounds):
             follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env) if r else None
@@ -470,10 +461,10 @@ def train_sb3(
             leader_slot.fn = NormalizedPolicy.from_training(model, env)
             adversary.learn(per_round, tb_log_name=run_name + "__adversary", reset_num_timesteps=False)
         follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env)
-    policy = NormalizedPolicy(model.policy, *_physical_box(env), ObsStats.of(env))
+    policy = NormalizedPolicy(model.policy, *physical_box(env), ObsStats.of(env))
     config = {
         "algo": algo, "scenario": target.config, "training_scenario": sc.config, "seed": seed, "steps": total,
-        "follower": follower, "hyperparams": hp, "torch_threads": torch.get_num_threads(),
+        "follower": follower_name, "hyperparams": hp, "torch_threads": torch.get_num_threads(),
     }  # fmt: skip
     if eval_every:
         config["eval_curve"] = curve

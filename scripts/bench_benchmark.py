@@ -15,9 +15,9 @@ import os
 import time
 from pathlib import Path
 
-from stackelberg_irl.benchmark import make_cells, run_benchmark
-from stackelberg_irl.evaluation import parse_seeds
-from usv_envs._files import atomic_write_text
+from stackelberg_irl.experiments.benchmark import make_cells, run_benchmark
+from stackelberg_irl.experiments.evaluation import parse_seeds
+from usv_envs.files import atomic_write_text
 
 
 def main() -> None:

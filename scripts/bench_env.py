@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import usv_envs
-from usv_envs._files import atomic_write_text
+from usv_envs.files import atomic_write_text
 
 
 def _timed(step, n_steps: int, min_time: float) -> float:

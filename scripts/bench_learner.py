@@ -19,7 +19,7 @@ import numpy as np
 
 from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
 from usv_envs import cybership2
-from usv_envs._files import atomic_write_text
+from usv_envs.files import atomic_write_text
 
 SYSTEMS = {
     "test_vector": (

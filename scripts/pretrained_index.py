@@ -19,9 +19,8 @@ from importlib import resources
 from pathlib import Path
 
 from baselines.sb3_leaders import SB3Leader
-from stackelberg_irl.evaluation import run_metrics
-from usv_envs._files import atomic_write_text
-from usv_envs.rollout import rollout
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollout, run_metrics
 
 KEYS = ("rmse_position", "rmse_position_after_10s", "rmse_heading", "control_energy", "saturation_fraction")
 

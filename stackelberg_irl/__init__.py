@@ -1,4 +1,4 @@
-"""stackelberg_irl: the integral-RL Stackelberg learner, its ground truth, and the command line.
+"""stackelberg_irl: the integral-RL Stackelberg learner, its ground truth and the vessel controller.
 
 - :mod:`stackelberg_irl.laws`: basis and update laws as pure tensor functions;
 - :class:`StackelbergIRL`: critics and actors of both players for any control-affine
@@ -6,11 +6,13 @@
 - :mod:`stackelberg_irl.lq`: the model-based LQ game (:func:`solve_lq_game`) and the
   model-free learner on it (:func:`learn_lq_game`);
 - :class:`IRLController`: the online controller for the vessel environments;
-- :func:`evaluate`: one evaluation path for every controller;
-- :mod:`stackelberg_irl.cli`: ``usv-stackelberg``.
+- :func:`stackelberg_irl.training.train_irl`: training over episodes with checkpoints.
+
+These modules import :mod:`usv_envs` only. The experiments that compare the learner with
+the baselines live in :mod:`stackelberg_irl.experiments`; the command line in
+:mod:`stackelberg_irl.cli`.
 """
 
-from .evaluation import evaluate, make_controller
 from .learner import IRLConfig, StackelbergIRL
 from .lq import LQGameSolution, learn_lq_game, solve_lq_game
 from .usv import IRLController, USVIRLConfig
@@ -21,8 +23,6 @@ __all__ = [
     "LQGameSolution",
     "StackelbergIRL",
     "USVIRLConfig",
-    "evaluate",
     "learn_lq_game",
-    "make_controller",
     "solve_lq_game",
 ]

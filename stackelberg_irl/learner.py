@@ -35,8 +35,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
 import torch
+
+from usv_envs.validation import choice, matrix, number, positive_int
 
 from .laws import (
     actor_law,
@@ -72,32 +73,20 @@ class IRLConfig:
     pi_coupling: float = 0.0  # lambda of the paper's Pi term in r2, lambda * x' dV1 (0: off, see below)
 
     def __post_init__(self) -> None:
-        if self.leader not in LEADER_MODES:
-            raise ValueError(f"IRLConfig.leader must be one of {LEADER_MODES}, got {self.leader!r}")
-        if self.critic not in CRITIC_MODES:
-            raise ValueError(f"IRLConfig.critic must be one of {CRITIC_MODES}, got {self.critic!r}")
-        if not isinstance(self.interval_steps, int) or self.interval_steps < 1:
-            raise ValueError(f"IRLConfig.interval_steps must be a positive integer, got {self.interval_steps!r}")
-        if not isinstance(self.pi_coupling, (int, float)):
-            raise ValueError(f"IRLConfig.pi_coupling must be a number, got {self.pi_coupling!r}")
+        choice("IRLConfig.leader", self.leader, LEADER_MODES)
+        choice("IRLConfig.critic", self.critic, CRITIC_MODES)
+        positive_int("IRLConfig.interval_steps", self.interval_steps)
+        positive_int("IRLConfig.ls_intervals", self.ls_intervals)
+        number("IRLConfig.pi_coupling", self.pi_coupling)
         for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and v >= 0):
-                raise ValueError(f"IRLConfig.{name} must be a number >= 0, got {v!r}")
-        if not isinstance(self.ls_intervals, int) or self.ls_intervals < 1:
-            raise ValueError(f"IRLConfig.ls_intervals must be a positive integer, got {self.ls_intervals!r}")
+            number(f"IRLConfig.{name}", getattr(self, name), nonneg=True)
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
 def _matrix(name: str, M, m: int) -> torch.Tensor:
-    t = torch.as_tensor(np.array(M, dtype=float), dtype=DTYPE)
-    if t.ndim == 0:
-        t = t * torch.eye(m, dtype=DTYPE)
-    if t.shape != (m, m) or not torch.isfinite(t).all():
-        raise ValueError(f"{name} must be a scalar or a finite {m}x{m} matrix, got shape {tuple(t.shape)}")
-    return t
+    return torch.as_tensor(matrix(name, M, m), dtype=DTYPE)
 
 
 class StackelbergIRL:

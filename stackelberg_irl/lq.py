@@ -30,8 +30,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+import torch
+from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import root
+
+from usv_envs.validation import matrix
+from usv_envs.vessel import damping_matrix
+
+from .learner import LEADER_MODES, IRLConfig, StackelbergIRL
 
 __all__ = [
     "LQGameSolution",
@@ -45,8 +51,6 @@ __all__ = [
     "solve_lq_game_general",
     "velocity_error_linearization",
 ]
-
-LEADER_MODES = ("stackelberg", "nash")
 
 
 class NoStabilizingSolution(ValueError):
@@ -75,22 +79,13 @@ class LQGameSolution:
     leader: str
 
 
-def _as_matrix(name: str, M, n: int) -> np.ndarray:
-    arr = np.asarray(M, dtype=float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be a scalar or a finite {n}x{n} matrix, got shape {arr.shape}")
-    return arr
-
-
 def paper_costs(Q, R, G, cross=None, m: int | None = None, n: int | None = None) -> tuple[PlayerCost, PlayerCost]:
     """(follower, leader) costs of the paper's eqs. 6-7 with the Pi term off."""
-    Qm = _as_matrix("Q", Q, n if n is not None else np.atleast_2d(Q).shape[0])
+    Qm = matrix("Q", Q, n if n is not None else np.atleast_2d(Q).shape[0])
     m = m if m is not None else np.atleast_2d(R).shape[0]
-    Rm = _as_matrix("R", R, m)
-    Gm = _as_matrix("G", G, m)
-    Cm = Rm if cross is None else _as_matrix("cross", cross, m)
+    Rm = matrix("R", R, m)
+    Gm = matrix("G", G, m)
+    Cm = Rm if cross is None else matrix("cross", cross, m)
     z = np.zeros((m, m))
     return PlayerCost(-Qm, z, Gm, 0.5 * Cm), PlayerCost(Qm, Rm, z, z)
 
@@ -220,16 +215,12 @@ def velocity_error_linearization(params) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of a vessel's velocity dynamics linearized at rest: ``A = -M^-1 D0``, ``B = M^-1``,
     with ``D0`` the constant part of the damping (``C(0) = 0``); method.md section 5."""
     M = params.mass_matrix
-    c = params.coefficients
-    b = c[11:]
-    D0 = np.array([[c[8], 0.0, 0.0], [0.0, b[0], b[3]], [0.0, b[6], b[9]]])
+    D0 = damping_matrix(params, np.zeros(3))
     return -np.linalg.solve(M, D0), np.linalg.inv(M)
 
 
 def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact discretization ``x+ = Phi x + Gam tau`` for an input held over ``dt``."""
-    from scipy.linalg import expm
-
     n, m = B.shape
     blk = np.zeros((n + m, n + m))
     blk[:n, :n] = A
@@ -274,10 +265,6 @@ def learn_lq_games(
     Returns one :class:`LQGameSolution` per seed; ``closed_loop_eigenvalues`` are
     computed by the harness from ``A`` for reporting.
     """
-    import torch
-
-    from .learner import IRLConfig, StackelbergIRL
-
     A = np.asarray(A, dtype=float)
     B = np.atleast_2d(np.asarray(B, dtype=float))
     n, m = B.shape

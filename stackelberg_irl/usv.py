@@ -35,15 +35,17 @@ policy (``identifier_gain=0`` freezes it too).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from usv_envs._files import atomic_write
-from usv_envs.core import virtual_control_derivative
+from usv_envs.files import atomic_write, check_format, load_torch
+from usv_envs.frames import cos_sin, earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
+from usv_envs.tracking import virtual_control_derivative
+from usv_envs.validation import check_keys, number
 from usv_envs.vessel import coriolis_matrix, damping_matrix
 
 from .laws import identifier_law
@@ -52,20 +54,16 @@ from .learner import DTYPE, IRLConfig, StackelbergIRL
 __all__ = ["IRLController", "USVIRLConfig"]
 
 FORMAT = "usv-stackelberg/irl-controller"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the learner settings nested under config["learner"]
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
 
 
 @dataclass(frozen=True)
 class USVIRLConfig:
-    """Settings of the vessel controller; learner gains default to the paper's (section 4)."""
+    """Settings of the vessel controller. The learner's own settings (leader mode, critic law, gains,
+    interval) are one :class:`~stackelberg_irl.learner.IRLConfig`, defined there once."""
 
-    leader: str = "stackelberg"  # "stackelberg" or "nash" (the paper's eq. 15)
-    interval_steps: int = 10  # IRL interval Delta = 10 dt = 0.1 s (reconstructed)
-    k1c: float = 0.94
-    k1a: float = 0.53
-    k2c: float = 0.81
-    k2a: float = 0.62
+    learner: IRLConfig = IRLConfig()  # the paper's gains k1c, k1a, k2c, k2a; Delta = 10 dt
     gamma_theta: float = 2.2  # Gamma_theta, the paper's
     gamma_gamma: float = 1.0  # Gamma_gamma (reconstructed)
     gamma_h: float = 1.0  # Gamma_h (reconstructed)
@@ -74,23 +72,27 @@ class USVIRLConfig:
     observer_gain: float = 10.0  # K of the identifier's state estimate (1/s)
     probing: float = 0.0  # amplitude (N) of a sum of sinusoids added to the leader's force
     probing_seed: int = 0
-    pi_coupling: float = 0.0  # the paper's Pi term (off by default, method.md section 3)
     learning: bool = True  # False: actor and critic weights frozen (the identifier keeps adapting)
 
     def __post_init__(self) -> None:
-        self.irl_config()  # validates the shared fields
-        for name in ("gamma_theta", "gamma_gamma", "gamma_h", "identifier_gain", "identifier_leak", "observer_gain"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
-                raise ValueError(f"USVIRLConfig.{name} must be a finite number >= 0, got {v!r}")
-        if not (isinstance(self.probing, (int, float)) and self.probing >= 0):
-            raise ValueError(f"USVIRLConfig.probing must be >= 0, got {self.probing!r}")
+        if not isinstance(self.learner, IRLConfig):
+            raise ValueError(f"USVIRLConfig.learner must be an IRLConfig, got {type(self.learner).__name__}")
+        for name in ("gamma_theta", "gamma_gamma", "gamma_h", "identifier_gain", "identifier_leak", "observer_gain",
+                     "probing"):  # fmt: skip
+            number(f"USVIRLConfig.{name}", getattr(self, name), nonneg=True)
+        if not isinstance(self.learning, bool):
+            raise ValueError(f"USVIRLConfig.learning must be true or false, got {self.learning!r}")
 
-    def irl_config(self) -> IRLConfig:
-        return IRLConfig(
-            leader=self.leader, critic="gradient", interval_steps=self.interval_steps,
-            k1c=self.k1c, k1a=self.k1a, k2c=self.k2c, k2a=self.k2a, pi_coupling=self.pi_coupling,
-        )  # fmt: skip
+    def to_dict(self) -> dict:
+        """Plain values (the learner's settings nested under ``learner``)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> USVIRLConfig:
+        """The inverse of :meth:`to_dict`; unknown keys are errors naming them."""
+        d = check_keys("USVIRLConfig", data, {f.name for f in fields(cls)})
+        learner = check_keys("USVIRLConfig.learner", d.pop("learner", {}), {f.name for f in fields(IRLConfig)})
+        return cls(learner=IRLConfig(**learner), **d)
 
 
 def _features(theta: np.ndarray, nu: np.ndarray) -> np.ndarray:
@@ -121,9 +123,9 @@ class IRLController:
         self.dt = sc.dt
         self.limits = np.array(sc.actuator_limits)
         self.follower_limits = np.array(sc.follower_limits)
-        self.learner = StackelbergIRL(3, 3, sc.Q, sc.R, sc.G, sc.R, cfg.irl_config(), batch=1)
+        self.learner = StackelbergIRL(3, 3, sc.Q, sc.R, sc.G, sc.R, cfg.learner, batch=1)
         self.g = torch.as_tensor(self.Minv, dtype=DTYPE)
-        ant = np.eye(3) if cfg.leader == "nash" else (np.eye(3) + self.learner.T.numpy()).T
+        ant = np.eye(3) if cfg.learner.leader == "nash" else (np.eye(3) + self.learner.T.numpy()).T
         S = M.T @ np.linalg.solve(ant, sc.R) @ M
         self.S = 0.5 * (S + S.T)
         self.Wf = np.zeros((N_FEATURES, 3))
@@ -172,8 +174,8 @@ class IRLController:
                 )[0].numpy()  # fmt: skip
                 self.Wf = self.Wf + self.dt * dW
         f_hat = known_drift + sigma @ self.Wf
-        c, s = np.cos(eta[2]), np.sin(eta[2])
-        Jt_e = np.array([c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2]])
+        c, s = cos_sin(float(eta[2]))
+        Jt_e = np.array([*earth_to_body(c, s, e[0], e[1]), e[2]])
         inner = cfg.gamma_theta * theta + cfg.gamma_gamma * Jt_e + cfg.gamma_h * f_hat
         known_grad = 2.0 * self.S @ inner
         known_value = theta @ self.S @ (cfg.gamma_theta * theta + 2 * cfg.gamma_gamma * Jt_e + 2 * cfg.gamma_h * f_hat)
@@ -216,7 +218,7 @@ class IRLController:
         return {
             "format": FORMAT,
             "version": FORMAT_VERSION,
-            "config": asdict(self.config),
+            "config": self.config.to_dict(),
             "scenario": self.scenario.config,
             "weights": {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in weights.items()},
             "identifier": torch.as_tensor(Wf, dtype=DTYPE),
@@ -234,16 +236,13 @@ class IRLController:
         """Read a file written by :meth:`save` (``weights_only=True``); ``learning`` overrides
         the saved setting (False: frozen pre-trained controller, True: warm start);
         ``scenario`` runs the weights on another scenario (its nominal model and limits)."""
-        payload = safe_torch_load(path, FORMAT, FORMAT_VERSION)
+        payload = read_checkpoint(path)
         try:
-            known = {f.name for f in fields(USVIRLConfig)}
-            cfg_dict = dict(payload["config"])
-            if set(cfg_dict) - known:
-                raise ValueError(f"unknown config keys {sorted(set(cfg_dict) - known)}")
+            cfg = USVIRLConfig.from_dict(payload["config"])
             if learning is not None:
-                cfg_dict["learning"] = learning
+                cfg = replace(cfg, learning=learning)
             sc = payload["scenario"] if scenario is None else scenario
-            ctrl = cls(sc, USVIRLConfig(**cfg_dict), record=record)
+            ctrl = cls(sc, cfg, record=record)
             ctrl.learner.load_state_dict(payload["weights"])
             Wf = payload["identifier"]
             if not isinstance(Wf, torch.Tensor) or Wf.shape != (N_FEATURES, 3):
@@ -261,18 +260,15 @@ def atomic_torch_save(payload: dict, path: str | Path) -> None:
     atomic_write(path, lambda tmp: torch.save(payload, tmp))
 
 
-def safe_torch_load(path: str | Path, fmt: str, version: int) -> dict:
-    """``torch.load(..., weights_only=True)`` with clear errors for missing, corrupt or foreign files."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: no such model file")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for corrupt or unsafe files
-        raise ValueError(f"{path}: not a readable checkpoint ({type(err).__name__}: {str(err)[:200]})") from None
-    if not isinstance(payload, dict) or payload.get("format") != fmt:
-        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
-        raise ValueError(f"{path}: not a {fmt} file (found {found!r})")
-    if payload.get("version") != version:
-        raise ValueError(f"{path}: {fmt} version {payload.get('version')!r}, this code reads version {version}")
-    return payload
+_LEARNER_KEYS = ("leader", "interval_steps", "k1c", "k1a", "k2c", "k2a", "pi_coupling")
+
+
+def read_checkpoint(path: str | Path) -> dict:
+    """The payload of an IRL controller file, checked (``weights_only`` load, format and version).
+    Version 1 files (flat learner settings) are read by nesting them under ``learner``."""
+    payload = load_torch(path)
+    if isinstance(payload, dict) and payload.get("format") == FORMAT and payload.get("version") == 1:
+        flat = dict(payload.get("config") or {})
+        learner = {k: flat.pop(k) for k in _LEARNER_KEYS if k in flat}
+        payload = {**payload, "version": FORMAT_VERSION, "config": {**flat, "learner": learner}}
+    return check_format(payload, path, FORMAT, FORMAT_VERSION)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from stackelberg_irl.benchmark import Cell, _variant_scenario, make_cells, report_markdown, run_benchmark
 from stackelberg_irl.cli import main
+from stackelberg_irl.experiments.benchmark import Cell, _variant_scenario, make_cells, report_markdown, run_benchmark
 from usv_envs import load_scenario
 
 
@@ -86,8 +86,7 @@ def test_ray_executor_gives_the_same_numbers_as_the_local_one(scenarios):
 
 
 def test_adversarial_robustness_cells(tmp_path, scenarios):
-    from stackelberg_irl.adversarial import leader_cost
-    from usv_envs.rollout import rollout
+    from usv_envs.rollout import leader_cost, rollout
 
     out = tmp_path / "adv"
     argv = ["benchmark", "--controllers", "dob-smc", "--scenarios", scenarios[0], "--seeds", "0",
@@ -108,7 +107,7 @@ def test_adversarial_robustness_cells(tmp_path, scenarios):
 
 
 def test_steps_to_target_on_a_known_signal():
-    from stackelberg_irl.benchmark import steps_to_target
+    from stackelberg_irl.experiments.benchmark import steps_to_target
 
     t = np.arange(3001) * 0.01
     e = np.zeros((3001, 3))
@@ -121,7 +120,7 @@ def test_steps_to_target_on_a_known_signal():
 
 def test_sample_efficiency_reads_the_learning_curve(tmp_path):
     from baselines.sb3_leaders import load_hyperparams, train_sb3
-    from stackelberg_irl.benchmark import sample_efficiency
+    from stackelberg_irl.experiments.benchmark import sample_efficiency
 
     hp = load_hyperparams("ppo")
     hp.update(n_envs=2, n_steps=64, batch_size=64, n_epochs=1)

@@ -82,7 +82,7 @@ def test_save_load_round_trip_and_bad_files(tmp_path):
 
 
 def test_invalid_gains_are_rejected():
-    with pytest.raises(ValueError, match="DOBSMCGains.K "):
+    with pytest.raises(ValueError, match=r"DOBSMCGains.K\[1\]"):
         DOBSMCGains(K=(1.0, -1.0, 1.0))
     with pytest.raises(ValueError, match="phi"):
         DOBSMCGains(phi=0.0)

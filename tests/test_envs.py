@@ -164,7 +164,7 @@ def test_vector_env_equals_single_envs_bitwise_through_autoreset():
 
 
 def test_time_grid_beyond_its_cache_gives_the_same_numbers(monkeypatch):
-    from usv_envs.core import TimeGrid
+    from usv_envs.timegrid import TimeGrid
 
     sc = load_scenario("paper")
     full = TimeGrid(sc.reference, [], sc.dt, scalar_rows=True)
@@ -201,7 +201,7 @@ def test_sb3_adapter_matches_vector_env():
     o1, r1, d1, infos = sb3.step(acts[0])
     assert d1.all() and all(i["TimeLimit.truncated"] for i in infos)
     assert infos[0]["terminal_observation"].shape == (14,)
-    assert np.array_equal(o1[0], sb3.core.observation()[0])
+    assert np.array_equal(o1[0], sb3.sim.observation(sb3.sim_state)[0])
 
 
 # ---------------------------------------------------------------- physics through the env
@@ -247,14 +247,16 @@ def test_info_disturbance_is_what_entered_the_dynamics():
     e1, e2 = parallel_env(sc), parallel_env(quiet)
     e1.reset(seed=1)
     e2.reset(seed=1)
-    e2.core.state = list(e1.core.state)  # same (spread) initial state
+    s1 = e1.sim_state
+    e2.sim_state = e2.sim_state._replace(eta=s1.eta, nu=s1.nu)  # same (spread) initial state
     for a in actions(50):
         _, _, _, _, info = e1.step({"leader": a, "follower": np.zeros(3)})
         tau_env = info["leader"]["tau_env"]
         assert np.any(tau_env != 0)
         e2.step({"leader": a, "follower": tau_env})  # follower limits are wide enough here
-        assert not e2.core.follower_saturated.__contains__(True)
-        np.testing.assert_allclose(e1.core.state, e2.core.state, rtol=0, atol=1e-12)
+        assert not any(e2.sim_state.follower_saturated)
+        x1, x2 = (np.array([*e.sim_state.eta, *e.sim_state.nu]) for e in (e1, e2))
+        np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-12)
 
 
 def test_tracking_error_dynamics_hold_along_a_trajectory():
@@ -312,7 +314,7 @@ def test_divergence_terminates_with_a_flag():
     assert term and info["diverged"] and np.hypot(*info["e"][:2]) > 1.0
     env = USVStackelbergEnv("calm")
     env.reset(seed=0)
-    env.core.state[3] = float("nan")
+    env.sim_state = env.sim_state._replace(nu=(float("nan"), *env.sim_state.nu[1:]))
     _, _, term, _, info = env.step(np.zeros(3))
     assert term and info["diverged"]
 
@@ -444,4 +446,4 @@ def test_pettingzoo_state_is_the_full_state():
     s = env.state()
     assert s.shape == env.state_space.shape
     assert s[0] == pytest.approx(0.01)
-    np.testing.assert_array_equal(s[1:7], env.core.state)
+    np.testing.assert_array_equal(s[1:7], [*env.sim_state.eta, *env.sim_state.nu])

@@ -109,7 +109,7 @@ def test_bad_model_files_are_clear_errors(tmp_path):
 
 def test_invalid_controller_config():
     with pytest.raises(ValueError, match="IRLConfig.leader"):
-        USVIRLConfig(leader="cournot")
+        USVIRLConfig(learner=IRLConfig(leader="cournot"))
     with pytest.raises(ValueError, match="identifier_gain"):
         USVIRLConfig(identifier_gain=-1.0)
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from baselines.sb3_leaders import SB3Leader, load_hyperparams, pretrained_path
-from stackelberg_irl.evaluation import make_controller, run_metrics
+from stackelberg_irl.experiments import make_controller
 from usv_envs import load_scenario
-from usv_envs.rollout import rollout
+from usv_envs.rollout import rollout, run_metrics
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
@@ -35,7 +35,8 @@ def test_shipped_leader_is_documented_and_loads(name):
     assert path is not None and path.name == name
     meta = json.loads((path / "config.json").read_text())
     assert meta["algo"] == algo and meta["seed"] == 0 and meta["follower"] == "none"
-    assert meta["scenario"] == load_scenario(scenario).config  # trained on the built-in itself
+    # trained on the built-in itself (compared resolved: every field, defaults filled in)
+    assert load_scenario(meta["scenario"]).config == load_scenario(scenario).config
     assert meta["hyperparams"] == load_hyperparams(algo)  # the shipped file, as it is now
     assert "stable_baselines3" in meta["versions"]
     assert f"usv-stackelberg train {algo} --scenario {scenario} --seed 0" in INDEX[name]["command"]

@@ -9,11 +9,11 @@ from baselines.sb3_leaders import (
     SB3Leader,
     VecRescaleAction,
     load_hyperparams,
-    lq_worst_case_follower,
     train_sb3,
 )
 from stackelberg_irl.cli import main
-from stackelberg_irl.evaluation import make_controller
+from stackelberg_irl.experiments import make_controller
+from stackelberg_irl.experiments.model_free import lq_worst_case_follower, train_model_free
 from stackelberg_irl.lq import solve_lq_game, velocity_error_linearization
 from usv_envs import load_scenario
 from usv_envs.rollout import rollout, tracking_metrics
@@ -58,7 +58,7 @@ def test_same_seed_same_policy(tmp_path):
 @pytest.mark.parametrize("follower", ["fixed", "adversarial"])
 def test_training_followers_run(tmp_path, follower):
     hp = dict(tiny("ppo"), adversarial_rounds=2)
-    leader = train_sb3("ppo", "paper", seed=0, steps=256, out=tmp_path, follower=follower, hyperparams=hp)
+    leader = train_model_free("ppo", "paper", seed=0, steps=256, out=tmp_path, follower=follower, hyperparams=hp)
     assert json.loads((tmp_path / "model" / "config.json").read_text())["follower"] == follower
     assert leader.act(np.zeros(14)).shape == (3,)
 
@@ -68,8 +68,8 @@ def test_rescale_wrapper_maps_the_unit_box_to_physical_limits():
     venv.seed(0)
     venv.reset()
     venv.step(np.array([[-1.0, 1.0, 0.0], [1.0, -1.0, 0.5]]))
-    np.testing.assert_allclose(venv.venv.core.tau[0], [-20.0, 20.0])
-    np.testing.assert_allclose(venv.venv.core.tau[2], [0.0, 5.0])
+    np.testing.assert_allclose(venv.venv.sim_state.tau[0], [-20.0, 20.0])
+    np.testing.assert_allclose(venv.venv.sim_state.tau[2], [0.0, 5.0])
     assert venv.action_space.low.tolist() == [-1.0] * 3
 
 

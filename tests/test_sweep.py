@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from baselines.sb3_leaders import load_hyperparams
-from baselines.sweep import apply_overrides, load_space, run_sweep, sample_configs, write_sweep
 from stackelberg_irl.cli import main
+from stackelberg_irl.experiments.sweep import apply_overrides, load_space, run_sweep, sample_configs, write_sweep
 from usv_envs import load_scenario
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
@@ -75,15 +75,15 @@ def test_bad_search_spaces_are_named(space, match):
 
 
 def test_the_shipped_spaces_are_valid():
-    from baselines.sb3_leaders import _OWN_KEYS, VecRescaleAction, _algo
+    from baselines.sb3_leaders import OWN_KEYS, VecRescaleAction, algorithm
     from usv_envs.sb3 import USVStackelbergSB3VecEnv
 
     env = VecRescaleAction(USVStackelbergSB3VecEnv(1, "paper"))
     for algo in ("ppo", "sac"):
         for cfg in sample_configs(load_space(algo), 3, seed=0):  # every drawn configuration builds the algorithm
             hp = apply_overrides(load_hyperparams(algo), cfg)
-            kwargs = {k: v for k, v in hp.items() if k not in _OWN_KEYS}
-            model = _algo(algo)(hp["policy"], env, device="cpu", **kwargs)
+            kwargs = {k: v for k, v in hp.items() if k not in OWN_KEYS}
+            model = algorithm(algo)(hp["policy"], env, device="cpu", **kwargs)
             for key, value in cfg.items():
                 if not key.startswith("policy_kwargs."):
                     assert getattr(model, key) == value, key

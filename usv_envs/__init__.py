@@ -8,7 +8,9 @@
 
 The physics lives in :mod:`usv_envs.vessel` (parameters), :mod:`usv_envs.dynamics`
 (equations and integrators), :mod:`usv_envs.references`, :mod:`usv_envs.disturbances`
-and :mod:`usv_envs.scenario`.
+and :mod:`usv_envs.scenario`; :mod:`usv_envs.simulator` steps it (a state value and a
+pure ``step``) and every env is a thin shell around that. This package imports nothing
+of ``baselines`` or ``stackelberg_irl``.
 """
 
 from __future__ import annotations
@@ -17,21 +19,26 @@ import gymnasium as gym
 
 from usv_envs_gym_plugin import ENV_ID, register  # noqa: E402  (the one registration)
 
-from .core import OBS_NAMES, USVCore, running_costs, tracking_errors, virtual_control_derivative
+from .controller import Controller
 from .dynamics import INTEGRATORS, integrate, vessel_derivative
 from .env import USVStackelbergEnv
+from .frames import rotation
 from .parallel import USVStackelbergParallelEnv, parallel_env
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
+from .simulator import SimState, Simulator
+from .tracking import OBS_NAMES, running_costs, tracking_errors, virtual_control_derivative
 from .vector import USVStackelbergVectorEnv
 from .vessel import VesselParams, cybership2, scaled
 
 __all__ = [
     "BUILTIN_SCENARIOS",
+    "Controller",
     "ENV_ID",
     "INTEGRATORS",
     "OBS_NAMES",
     "Scenario",
-    "USVCore",
+    "SimState",
+    "Simulator",
     "USVStackelbergEnv",
     "USVStackelbergParallelEnv",
     "USVStackelbergVectorEnv",
@@ -42,6 +49,7 @@ __all__ = [
     "make",
     "parallel_env",
     "register_envs",
+    "rotation",
     "running_costs",
     "scaled",
     "tracking_errors",

@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 from scipy import integrate as _integrate
 
-from ._ops import ops_for
+from .frames import ops_for
+from .validation import check_keys, choice, number, positive_int, vector
 from .vessel import VesselParams
 
 __all__ = [
@@ -55,25 +56,11 @@ WATER_DENSITY = 1025.0  # kg/m^3
 
 
 def _vec3(name: str, value: Any, owner: str, nonneg: bool = False) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(3, float(arr))
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"disturbances[{owner}].{name} must be a number or a list of 3 finite numbers, got {value!r}")
-    if nonneg and np.any(arr < 0):
-        raise ValueError(f"disturbances[{owner}].{name} must be >= 0, got {value!r}")
-    return arr
+    return np.array(vector(f"disturbances[{owner}].{name}", value, 3, nonneg=nonneg, scalar_ok=True))
 
 
 def _scalar(name: str, value: Any, owner: str, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"disturbances[{owner}].{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or (positive and x <= 0) or (nonneg and x < 0):
-        cond = "> 0" if positive else (">= 0" if nonneg else "finite")
-        raise ValueError(f"disturbances[{owner}].{name} must be {cond}, got {value!r}")
-    return x
+    return number(f"disturbances[{owner}].{name}", value, positive, nonneg)
 
 
 class Disturbance:
@@ -227,17 +214,13 @@ class Waves(Disturbance):
     ):
         super().__init__(batch, dt)
         o = self.type_name
-        if spectrum not in ("jonswap", "pm"):
-            raise ValueError(f"disturbances[waves].spectrum must be 'jonswap' or 'pm', got {spectrum!r}")
-        self.spectrum = spectrum
+        self.spectrum = choice("disturbances[waves].spectrum", spectrum, ("jonswap", "pm"))
         self.hs = _scalar("hs", hs, o, nonneg=True)
         self.tp = _scalar("tp", tp, o, positive=True)
         self.direction = _scalar("direction", direction, o)
         self.gamma = _scalar("gamma", gamma, o, positive=True)
-        if not isinstance(components, int) or isinstance(components, bool) or components < 1:
-            raise ValueError(f"disturbances[waves].components must be a positive integer, got {components!r}")
-        self.components = components
-        lo, hi = (_scalar("omega_range", v, o, positive=True) for v in omega_range)
+        self.components = positive_int("disturbances[waves].components", components)
+        lo, hi = vector(f"disturbances[{o}].omega_range", omega_range, 2, positive=True)
         if hi <= lo:
             raise ValueError(f"disturbances[waves].omega_range must be increasing, got {omega_range!r}")
         wp = 2.0 * math.pi / self.tp
@@ -439,12 +422,6 @@ def make_disturbance(
     if not isinstance(config, Mapping) or "type" not in config:
         raise ValueError(f"each entry of disturbances must be a mapping with a 'type' key, got {config!r}")
     cfg = dict(config)
-    kind = cfg.pop("type")
-    if kind not in DISTURBANCES:
-        raise ValueError(f"disturbances[].type must be one of {sorted(DISTURBANCES)}, got {kind!r}")
-    unknown = set(cfg) - disturbance_keys(kind)
-    if unknown:
-        raise ValueError(
-            f"disturbances[{kind}]: unknown keys {sorted(unknown)}; expected some of {sorted(disturbance_keys(kind))}"
-        )
+    kind = choice("disturbances[].type", cfg.pop("type"), DISTURBANCES)
+    cfg = check_keys(f"disturbances[{kind}]", cfg, disturbance_keys(kind))
     return DISTURBANCES[kind](batch, dt, vessel=vessel, **cfg)

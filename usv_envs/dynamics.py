@@ -17,14 +17,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from math import cos as _cos
-from math import sin as _sin
 
-import numpy as np
-
+from .frames import body_to_earth, cos_sin, earth_to_body
 from .vessel import VesselParams
 
-__all__ = ["INTEGRATORS", "Integrator", "integrate", "vessel_derivative"]
+__all__ = ["INTEGRATORS", "Integrator", "integrate", "integrator", "vessel_derivative"]
 
 Components = tuple  # six floats, or six arrays of shape (n,)
 
@@ -43,20 +40,18 @@ def vessel_derivative(
     """
     x, y, psi, u, v, r = state
     X, Y, N = tau
-    if isinstance(psi, float):  # one vessel: math is ~10x faster than numpy on scalars
-        c = _cos(psi)
-        s = _sin(psi)
-    else:
-        c = np.cos(psi)
-        s = np.sin(psi)
+    c, s = cos_sin(psi)
     if current is None:
         ur, vr = u, v
     else:
-        vcx, vcy = current
-        ur = u - (c * vcx + s * vcy)
-        vr = v - (c * vcy - s * vcx)
-    (m11, m22, m23, i11, i22, i23, i32, i33, a0, a1, a2,
-     b220, b221, b222, b230, b231, b232, b320, b321, b322, b330, b331, b332) = params.coefficients  # fmt: skip
+        vcu, vcv = earth_to_body(c, s, *current)
+        ur = u - vcu
+        vr = v - vcv
+    k = params.coefficients
+    m11, m22, m23 = k.mass
+    i11, i22, i23, i32, i33 = k.inverse_mass
+    a0, a1, a2 = k.surge
+    (b220, b221, b222), (b230, b231, b232), (b320, b321, b322), (b330, b331, b332) = k.sway_yaw
     c13 = -m22 * v - m23 * r
     c23 = m11 * u
     au = abs(ur)
@@ -70,9 +65,10 @@ def vessel_derivative(
     fx = X - c13 * r - d11 * ur
     fy = Y - c23 * r - d22 * vr - d23 * r
     fn = N + c13 * u + c23 * v - d32 * vr - d33 * r
+    xd, yd = body_to_earth(c, s, u, v)
     return (
-        c * u - s * v,
-        s * u + c * v,
+        xd,
+        yd,
         r,
         i11 * fx,
         i22 * fy + i23 * fn,
@@ -131,12 +127,19 @@ INTEGRATORS: dict[str, Integrator] = {
 }
 
 
-def integrate(method: str, f: Callable, t, state: Sequence, dt: float, substeps: int = 1) -> list:
-    """Advance ``state`` by ``dt`` with ``substeps`` steps of the named method."""
+def integrator(method: str | Integrator) -> Integrator:
+    """The integrator named ``method`` (an :class:`Integrator` is returned as is)."""
+    if isinstance(method, Integrator):
+        return method
     try:
-        step = INTEGRATORS[method].step
-    except KeyError:
+        return INTEGRATORS[method]
+    except (KeyError, TypeError):
         raise ValueError(f"integrator.method must be one of {sorted(INTEGRATORS)}, got {method!r}") from None
+
+
+def integrate(method: str | Integrator, f: Callable, t, state: Sequence, dt: float, substeps: int = 1) -> list:
+    """Advance ``state`` by ``dt`` with ``substeps`` steps of ``method`` (a name or an :class:`Integrator`)."""
+    step = integrator(method).step
     if substeps == 1:
         return step(f, t, state, dt)
     h = dt / substeps

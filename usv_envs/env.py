@@ -8,13 +8,36 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .core import OBS_DIM, USVCore, validate_action
+from .actions import validate_action
 from .policies import as_policy
+from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
+from .simulator import OBS_DIM, Simulator
 
-__all__ = ["USVStackelbergEnv", "AGENTS", "warn_time_limit"]
+__all__ = ["USVStackelbergEnv", "AGENTS", "other_player", "player_spaces", "warn_time_limit"]
 
 AGENTS = ("leader", "follower")
+
+
+def other_player(agent: str, follower: Any, leader: Any) -> tuple[str, Any]:
+    """``(name, policy)`` of the player that is not ``agent``; passing a policy for ``agent`` itself is an error."""
+    if agent not in AGENTS:
+        raise ValueError(f"agent must be 'leader' or 'follower', got {agent!r}")
+    other = "follower" if agent == "leader" else "leader"
+    if (leader if agent == "leader" else follower) is not None:
+        raise ValueError(f"with agent={agent!r} the {agent} is the learner; pass only {other}=...")
+    return other, (follower if agent == "leader" else leader)
+
+
+def player_spaces(scenario: Scenario, agent: str) -> tuple[spaces.Box, spaces.Box]:
+    """``(action_space, observation_space)`` of one player: forces within its limits (N, N, N m)
+    and the 14 observation components."""
+    limits = scenario.actuator_limits if agent == "leader" else scenario.follower_limits
+    lim = np.asarray(limits, dtype=np.float64)
+    return (
+        spaces.Box(-lim, lim, shape=(3,), dtype=np.float64),
+        spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64),
+    )
 
 
 def warn_time_limit(limit: int | None, scenario: Scenario) -> None:
@@ -27,7 +50,7 @@ def warn_time_limit(limit: int | None, scenario: Scenario) -> None:
         )
 
 
-class USVStackelbergEnv(gym.Env):
+class USVStackelbergEnv(RenderedEnv, gym.Env):
     r"""Trajectory tracking of a 3-DOF surface vessel against a disturbance, as a Stackelberg game.
 
     ## Description
@@ -119,23 +142,15 @@ class USVStackelbergEnv(gym.Env):
         pi_term=None,
         render_mode: str | None = None,
     ) -> None:
-        if agent not in AGENTS:
-            raise ValueError(f"agent must be 'leader' or 'follower', got {agent!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.scenario = load_scenario(scenario)
         self.agent = agent
-        self.other = "follower" if agent == "leader" else "leader"
-        other_policy = follower if agent == "leader" else leader
-        unused = leader if agent == "leader" else follower
-        if unused is not None:
-            raise ValueError(f"with agent={agent!r} the {agent} is the learner; pass only {self.other}=...")
+        self.other, other_policy = other_player(agent, follower, leader)
         self._other_policy, self._other_reset = as_policy(other_policy, self.other)
-        self.core = USVCore(self.scenario, None, pi_term)
-        limits = self.scenario.actuator_limits if agent == "leader" else self.scenario.follower_limits
-        lim = np.asarray(limits, dtype=np.float64)
-        self.action_space = spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        self.sim = Simulator(self.scenario, None, pi_term)
+        self.sim_state = None  # the simulator's state (usv_envs.simulator.SimState) after reset
+        self.action_space, self.observation_space = player_spaces(self.scenario, agent)
         self.render_mode = render_mode
         self._renderer = None
         self._obs = None
@@ -150,10 +165,10 @@ class USVStackelbergEnv(gym.Env):
             warn_time_limit(limit, self.scenario)
         if options:
             raise ValueError(f"reset options are not supported, got {sorted(options)}")
-        self.core.reset(self.np_random)
+        self.sim_state = self.sim.reset(self.np_random)
         if self._other_reset is not None:
             self._other_reset()
-        self._obs, self._info = self.core.observation_and_info()
+        self._obs, self._info = self.sim.observation_and_info(self.sim_state)
         if self._renderer is not None:
             self._renderer.reset()
         if self.render_mode == "human":
@@ -168,32 +183,21 @@ class USVStackelbergEnv(gym.Env):
             theirs = None  # no force from the other player
         else:
             theirs = validate_action(self.other, self._other_policy(self._obs, self._info), None)
-        core = self.core
+        sim = self.sim
         if self.agent == "leader":
-            core.step(mine, theirs)
-            reward = -core.r2 * core.dt
+            s = self.sim_state = sim.step(self.sim_state, mine, theirs)
+            reward = -s.r2 * sim.dt
         else:
-            core.step(theirs, mine)
-            reward = -core.r1 * core.dt
-        self._obs, self._info = core.observation_and_info()
+            s = self.sim_state = sim.step(self.sim_state, theirs, mine)
+            reward = -s.r1 * sim.dt
+        self._obs, self._info = sim.observation_and_info(s)
         if self._renderer is not None:
-            self._renderer.record(core)
+            self._renderer.record(s)
         if self.render_mode == "human":
             self.render()
-        return self._obs, float(reward), bool(core.diverged), False, self._info
+        return self._obs, float(reward), bool(s.diverged), False, self._info
 
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
-            return None
-        if self._renderer is None:
-            from .render import Renderer
-
-            self._renderer = Renderer(self.scenario, self.render_mode)
-            self._renderer.record(self.core)
-        return self._renderer.render(self.core)
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        return RenderedEnv.render(self)

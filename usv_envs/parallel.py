@@ -7,15 +7,18 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .core import OBS_DIM, USVCore, validate_action
+from .actions import validate_action
+from .env import player_spaces
+from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
+from .simulator import Simulator
 
 __all__ = ["USVStackelbergParallelEnv", "parallel_env"]
 
 STATE_NAMES = ("t", "x", "y", "psi", "u", "v", "r", "x_d", "y_d", "psi_d", "x_d_dot", "y_d_dot", "psi_d_dot")
 
 
-class USVStackelbergParallelEnv(ParallelEnv):
+class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
     """The two-player tracking game (agents ``leader`` = pi_rc, ``follower`` = pi_rd).
 
     Both agents' forces enter the dynamics through the input gain ``g = M^-1``, on top
@@ -41,16 +44,12 @@ class USVStackelbergParallelEnv(ParallelEnv):
         self.possible_agents = ["leader", "follower"]
         self.agents: list[str] = []
         self.render_mode = render_mode
-        self.core = USVCore(self.scenario, None, pi_term)
-        limits = {"leader": self.scenario.actuator_limits, "follower": self.scenario.follower_limits}
+        self.sim = Simulator(self.scenario, None, pi_term)
+        self.sim_state = None  # the simulator's state (usv_envs.simulator.SimState) after reset
         # built once: the same space objects on every call, so seeding them sticks
-        self._observation_spaces = {
-            a: spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64) for a in self.possible_agents
-        }
-        self._action_spaces = {
-            a: spaces.Box(-np.asarray(lim, np.float64), np.asarray(lim, np.float64), dtype=np.float64)
-            for a, lim in limits.items()
-        }
+        both = {a: player_spaces(self.scenario, a) for a in self.possible_agents}
+        self._action_spaces = {a: both[a][0] for a in self.possible_agents}
+        self._observation_spaces = {a: both[a][1] for a in self.possible_agents}
         self.state_space = spaces.Box(-np.inf, np.inf, shape=(len(STATE_NAMES),), dtype=np.float64)
         self._renderer = None
         self._steps = 0
@@ -76,10 +75,10 @@ class USVStackelbergParallelEnv(ParallelEnv):
         # one); this env defines none, so it has no effect.
         self.agents = list(self.possible_agents)
         self._steps = 0
-        self.core.reset(self.np_random)
+        self.sim_state = self.sim.reset(self.np_random)
         if self._renderer is not None:
             self._renderer.reset()
-        obs, info = self.core.observation_and_info()
+        obs, info = self.sim.observation_and_info(self.sim_state)
         if self.render_mode == "human":
             self.render()
         return {a: obs.copy() for a in self.agents}, {a: dict(info) for a in self.agents}
@@ -92,18 +91,17 @@ class USVStackelbergParallelEnv(ParallelEnv):
             raise ValueError(f"actions must be a dict with one action per agent {self.agents}, got {got}")
         leader = validate_action("leader", actions["leader"], None)
         follower = validate_action("follower", actions["follower"], None)
-        core = self.core
-        core.step(leader, follower)
+        s = self.sim_state = self.sim.step(self.sim_state, leader, follower)
         self._steps += 1
-        obs, info = core.observation_and_info()
-        rewards = {"leader": float(-core.r2 * core.dt), "follower": float(-core.r1 * core.dt)}
-        term = bool(core.diverged)
+        obs, info = self.sim.observation_and_info(s)
+        rewards = {"leader": float(-s.r2 * self.sim.dt), "follower": float(-s.r1 * self.sim.dt)}
+        term = bool(s.diverged)
         trunc = self._steps >= self.scenario.horizon_steps and not term
         agents = self.agents
         if term or trunc:
             self.agents = []
         if self._renderer is not None:
-            self._renderer.record(core)
+            self._renderer.record(s)
         if self.render_mode == "human":
             self.render()
         return (
@@ -115,23 +113,8 @@ class USVStackelbergParallelEnv(ParallelEnv):
         )
 
     def state(self) -> np.ndarray:
-        c = self.core
-        return np.array([c.t, *c.state, *c.ref[:6]], dtype=np.float64)
-
-    def render(self):
-        if self.render_mode is None:
-            return None
-        if self._renderer is None:
-            from .render import Renderer
-
-            self._renderer = Renderer(self.scenario, self.render_mode)
-            self._renderer.record(self.core)
-        return self._renderer.render(self.core)
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        s = self.sim_state
+        return np.array([s.t, *s.eta, *s.nu, *s.ref[:6]], dtype=np.float64)
 
 
 def parallel_env(scenario: str | Scenario | dict | None = "paper", render_mode: str | None = None, pi_term=None):

@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ._ops import ops_for
+from .frames import ops_for
+from .validation import check_keys, choice, number, vector
 
 __all__ = [
     "REFERENCES",
@@ -36,11 +37,11 @@ __all__ = [
 
 
 def _check_finite(owner: str, name: str, value: Any, positive: bool = False) -> None:
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"reference.{name} ({owner}) must be finite, got {value!r}")
-    if positive and not np.all(arr > 0):
-        raise ValueError(f"reference.{name} ({owner}) must be > 0, got {value!r}")
+    field = f"reference.{name} ({owner})"
+    if isinstance(value, (tuple, list)):
+        vector(field, value, len(value), positive=positive)
+    else:
+        number(field, value, positive=positive)
 
 
 class Reference:
@@ -244,7 +245,7 @@ def make_reference(config: Mapping[str, Any] | Reference) -> Reference:
     if not isinstance(config, Mapping) or "type" not in config:
         raise ValueError(f"reference must be a mapping with a 'type' key, got {config!r}")
     cfg = dict(config)
-    kind = cfg.pop("type")
+    kind = choice("reference.type", cfg.pop("type"), [*REFERENCES, "paper", "piecewise"])
     if kind == "paper":
         if cfg:
             raise ValueError(f"reference (paper) takes no other keys, got {sorted(cfg)}")
@@ -259,28 +260,18 @@ def make_reference(config: Mapping[str, Any] | Reference) -> Reference:
         for i, seg in enumerate(segs):
             if not isinstance(seg, Mapping) or set(seg) != {"start", "reference"}:
                 raise ValueError(f"reference.segments[{i}] must have exactly the keys 'start' and 'reference'")
-            starts.append(float(seg["start"]))
+            starts.append(number(f"reference.segments[{i}].start", seg["start"]))
             refs.append(make_reference(seg["reference"]))
         return Piecewise(starts=tuple(starts), segments=tuple(refs))
-    if kind not in REFERENCES:
-        raise ValueError(f"reference.type must be one of {sorted([*REFERENCES, 'paper', 'piecewise'])}, got {kind!r}")
     cls = REFERENCES[kind]
-    known = {f.name for f in fields(cls)}
-    unknown = set(cfg) - known
-    if unknown:
-        raise ValueError(f"reference ({kind}): unknown keys {sorted(unknown)}; expected some of {sorted(known)}")
-    for key in ("start", "center"):
-        if key in cfg:
-            value = cfg[key]
-            if not (isinstance(value, (list, tuple)) and len(value) == 2):
-                raise ValueError(f"reference.{key} ({kind}) must be a list of two numbers, got {value!r}")
-            cfg[key] = (float(value[0]), float(value[1]))
+    cfg = check_keys(f"reference ({kind})", cfg, {f.name for f in fields(cls)})
     for key, value in cfg.items():
-        if key not in ("start", "center", "clockwise") and value is not None:
-            try:
-                cfg[key] = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"reference.{key} ({kind}) must be a number, got {value!r}") from None
-    if "clockwise" in cfg and not isinstance(cfg["clockwise"], bool):
-        raise ValueError(f"reference.clockwise (circle) must be true or false, got {cfg['clockwise']!r}")
+        field = f"reference.{key} ({kind})"
+        if key in ("start", "center"):
+            cfg[key] = vector(field, value, 2)
+        elif key == "clockwise":
+            if not isinstance(value, bool):
+                raise ValueError(f"{field} must be true or false, got {value!r}")
+        elif value is not None:
+            cfg[key] = number(field, value)
     return cls(**cfg)

@@ -4,11 +4,31 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Renderer"]
+from .frames import rotation
+
+__all__ = ["RenderedEnv", "Renderer"]
+
+
+class RenderedEnv:
+    """``render()`` and ``close()`` for an env with ``render_mode``, ``scenario``, ``sim_state`` and
+    ``_renderer`` (the Gymnasium env and the PettingZoo env)."""
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario, self.render_mode)
+            self._renderer.record(self.sim_state)
+        return self._renderer.render(self.sim_state)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 class Renderer:
-    """Draws one vessel (``core.batch is None``) or the first vessel of a batch."""
+    """Draws one vessel or the first vessel of a batch from a :class:`usv_envs.simulator.SimState`."""
 
     def __init__(self, scenario, mode: str, trail_length: int = 5000) -> None:
         if mode == "rgb_array":
@@ -46,37 +66,36 @@ class Renderer:
     def _first(x):
         return float(np.asarray(x).reshape(-1)[0])
 
-    def record(self, core) -> None:
-        self.trail.append((self._first(core.state[0]), self._first(core.state[1])))
+    def record(self, state) -> None:
+        self.trail.append((self._first(state.eta[0]), self._first(state.eta[1])))
         if len(self.trail) > self.trail_length:
             del self.trail[0]
 
-    def render(self, core):
+    def render(self, state):
         f = self._first
-        x, y, psi = (f(c) for c in core.state[:3])
+        x, y, psi = (f(c) for c in state.eta)
         ax = self.ax
         ax.clear()
         ax.plot(*self.ref_xy, "k--", lw=1, label="reference")
         if self.trail:
             tr = np.asarray(self.trail)
             ax.plot(tr[:, 0], tr[:, 1], "b-", lw=1.5, label="vessel")
-        c, s = np.cos(psi), np.sin(psi)
-        R = np.array([[c, -s], [s, c]])
-        hull = self.hull @ R.T + np.array([x, y])
+        J = rotation(psi)[:2, :2]
+        hull = self.hull @ J.T + np.array([x, y])
         ax.fill(hull[:, 0], hull[:, 1], color="tab:orange", ec="k", zorder=3)
-        xr, yr = f(core.ref[0]), f(core.ref[1])
+        xr, yr = f(state.ref[0]), f(state.ref[1])
         ax.plot([xr], [yr], "ro", ms=4, label="eta_d")
         # disturbance acting on the vessel (scenario + follower), earth frame
-        dx = f(core.tau_env[0]) + f(core.tau_follower[0])
-        dy = f(core.tau_env[1]) + f(core.tau_follower[1])
-        ex, ey = c * dx - s * dy, s * dx + c * dy
+        dx = f(state.tau_env[0]) + f(state.tau_follower[0])
+        dy = f(state.tau_env[1]) + f(state.tau_follower[1])
+        ex, ey = J @ np.array([dx, dy])
         scale = 0.1  # m per N
         if ex or ey:
             ax.annotate(
                 "", xy=(x + scale * ex, y + scale * ey), xytext=(x, y),
                 arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2}, zorder=4,
             )  # fmt: skip
-        vcx, vcy = f(core.current[0]), f(core.current[1])
+        vcx, vcy = f(state.current[0]), f(state.current[1])
         if vcx or vcy:
             ax.annotate(
                 "", xy=(x + 10 * vcx, y + 10 * vcy), xytext=(x, y),
@@ -88,7 +107,7 @@ class Renderer:
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_title(f"{self.scenario.name}  t = {f(core.t):6.2f} s   red: disturbance force")
+        ax.set_title(f"{self.scenario.name}  t = {f(state.t):6.2f} s   red: disturbance force")
         ax.legend(loc="upper left", fontsize=8)
         if self.mode == "rgb_array":
             self.fig.canvas.draw()

@@ -2,7 +2,8 @@
 
 :func:`rollout` drives :class:`usv_envs.env.USVStackelbergEnv` (leader's view) with
 any controller exposing ``act(obs, info)`` (or a plain callable) and records the
-trajectory; :func:`tracking_metrics` reduces it to the usual numbers.
+trajectory; :func:`tracking_metrics` and :func:`run_metrics` reduce it to the usual
+numbers, :func:`leader_cost` to the leader's game cost ``J2``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from .env import USVStackelbergEnv
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
 
-__all__ = ["rollout", "tracking_metrics"]
+__all__ = ["late_rmse", "leader_cost", "rollout", "run_metrics", "tracking_metrics"]
 
 _RECORDED = ("eta", "nu", "eta_ref", "e", "theta", "tau", "tau_follower", "tau_env")
 
@@ -78,3 +79,25 @@ def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[st
         "saturation_fraction": float(np.mean(np.any(sat, axis=1))) if len(sat) else 0.0,
         "diverged": bool(traj["diverged"]),
     }
+
+
+def run_metrics(traj: dict) -> dict[str, Any]:
+    """The evaluation metrics of one run (:func:`tracking_metrics` over the whole run), plus
+    ``rmse_position_after_10s`` (None for a run that ends before 10 s)."""
+    m = tracking_metrics(traj)
+    late = traj["t"][-1] >= 10.0
+    m["rmse_position_after_10s"] = tracking_metrics(traj, after=10.0)["rmse_position"] if late else None
+    return m
+
+
+def late_rmse(metrics: dict) -> float:
+    """Position RMSE after 10 s of a :func:`run_metrics` result, or over the whole run when it is shorter."""
+    late = metrics["rmse_position_after_10s"]
+    return float(metrics["rmse_position"] if late is None else late)
+
+
+def leader_cost(traj: dict) -> float:
+    """``J2 = int r2 dt`` of a rollout (the rewards are evaluated at each step's start)."""
+    t = traj["t"]
+    dt = float(t[1] - t[0])
+    return float(np.sum(traj["r2"][1:]) * dt)

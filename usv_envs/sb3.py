@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
-from .core import USVCore, info_dict
 from .scenario import Scenario
+from .simulator import SimState, Simulator
 from .vector import _Batch
 
 __all__ = ["USVStackelbergSB3VecEnv"]
@@ -45,8 +45,13 @@ class USVStackelbergSB3VecEnv(VecEnv):
         self.last_info: dict = {}
 
     @property
-    def core(self) -> USVCore:
-        return self._b.core
+    def sim(self) -> Simulator:
+        return self._b.sim
+
+    @property
+    def sim_state(self) -> SimState:
+        """The simulator's state of every run (``usv_envs.simulator.SimState``)."""
+        return self._b.state
 
     def reset(self):
         idx = list(range(self.num_envs))
@@ -58,8 +63,8 @@ class USVStackelbergSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self._b.reset_runs(idx)
-        self._obs = self._b.core.observation()
-        self.last_info = info_dict(self._b.core)
+        self._obs = self._b.sim.observation(self._b.state)
+        self.last_info = self._b.sim.info(self._b.state)
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._obs
 
@@ -71,8 +76,8 @@ class USVStackelbergSB3VecEnv(VecEnv):
             raise RuntimeError("call reset() before step()")
         with np.errstate(invalid="ignore", over="ignore"):
             reward, terminated, truncated = self._b.step(self._actions, self._obs, self.last_info)
-        self.last_info = info_dict(self._b.core)
-        obs = self._b.core.observation()
+        self.last_info = self._b.sim.info(self._b.state)
+        obs = self._b.sim.observation(self._b.state)
         done = terminated | truncated
         infos: list[dict] = [{"diverged": bool(d)} for d in terminated]
         ended = np.flatnonzero(done)
@@ -81,7 +86,7 @@ class USVStackelbergSB3VecEnv(VecEnv):
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i])
             self._b.reset_runs(ended)
-            obs = self._b.core.observation()
+            obs = self._b.sim.observation(self._b.state)
         self._obs = obs
         return obs, reward.astype(np.float32), done, infos
 

@@ -28,7 +28,7 @@ field.
 
 from __future__ import annotations
 
-import math
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -41,82 +41,46 @@ import yaml
 from .disturbances import make_disturbance
 from .dynamics import INTEGRATORS
 from .references import Reference, make_reference
+from .validation import check_keys, choice, number, positive_int, symmetric_positive_definite, vector
 from .vessel import VESSEL_MODELS, VesselParams
 
-__all__ = ["BUILTIN_SCENARIOS", "Scenario", "load_scenario", "weight_matrix"]
+__all__ = ["BUILTIN_SCENARIOS", "Scenario", "describe_builtins", "load_scenario", "resolve"]
 
 BUILTIN_SCENARIOS = ("paper", "calm", "waves", "current", "gusts")
 
-_TOP_KEYS = {
-    "name", "vessel", "nominal", "integrator", "horizon", "initial", "reference", "disturbances",
-    "actuator_limits", "follower_limits", "costs", "gamma1", "max_position_error",
-}  # fmt: skip
 _VESSEL_KEYS = {"model", "mass_scale", "damping", "damping_scale"}
 
 
-def _check_keys(section: str, cfg: Any, allowed: set[str], required: set[str] = frozenset()) -> dict:
-    if not isinstance(cfg, Mapping):
-        raise ValueError(f"scenario.{section} must be a mapping, got {cfg!r}")
-    unknown = set(cfg) - allowed
-    if unknown:
-        raise ValueError(f"scenario.{section}: unknown keys {sorted(unknown)}; expected some of {sorted(allowed)}")
-    missing = required - set(cfg)
-    if missing:
-        raise ValueError(f"scenario.{section}: missing keys {sorted(missing)}")
-    return dict(cfg)
+def _defaults() -> dict:
+    """The defaults of every field (``scenarios/defaults.yaml``); a scenario sets what differs."""
+    return yaml.safe_load(resources.files("usv_envs").joinpath("scenarios", "defaults.yaml").read_text())
 
 
-def _number(section: str, value: Any, positive: bool = False) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"scenario.{section} must be a number, got {value!r}")
+def resolve(config: Mapping[str, Any]) -> dict:
+    """``config`` over the defaults: a section that is a mapping in both (``vessel``, ``initial``,
+    ``initial.spread``, ...) is merged key by key, anything else replaces the default."""
+    out = _defaults()
+    for key, value in config.items():
+        base = out.get(key)
+        if not (isinstance(base, dict) and isinstance(value, Mapping)):
+            out[key] = copy.deepcopy(value)
+            continue
+        merged = dict(base)
+        for k, v in value.items():
+            inner = merged.get(k)
+            merged[k] = {**inner, **v} if isinstance(inner, dict) and isinstance(v, Mapping) else copy.deepcopy(v)
+        out[key] = merged
+    return out
+
+
+def _vessel(section: str, cfg: Any, defaults: Mapping | None = None) -> VesselParams:
+    merged = {**(defaults or {}), **check_keys(f"scenario.{section}", cfg, _VESSEL_KEYS)}
+    model = choice(f"scenario.{section}.model", merged["model"], VESSEL_MODELS)
     try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"scenario.{section} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or (positive and x <= 0):
-        raise ValueError(f"scenario.{section} must be {'a positive' if positive else 'a finite'} number, got {value!r}")
-    return x
-
-
-def _vector3(section: str, value: Any, positive: bool = False) -> tuple[float, float, float]:
-    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
-        raise ValueError(f"scenario.{section} must be a list of 3 numbers, got {value!r}")
-    return tuple(_number(f"{section}[{i}]", v, positive) for i, v in enumerate(value))  # type: ignore[return-value]
-
-
-def weight_matrix(section: str, value: Any) -> np.ndarray:
-    """Scalar -> multiple of I3, list of 3 -> diagonal, 3x3 -> as given; must be symmetric positive definite."""
-    arr = np.asarray(value, dtype=float) if not isinstance(value, bool) else None
-    if arr is None or arr.dtype.kind != "f":
-        raise ValueError(f"scenario.{section} must be a number, a list of 3 or a 3x3 matrix, got {value!r}")
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(3)
-    elif arr.shape == (3,):
-        arr = np.diag(arr)
-    elif arr.shape != (3, 3):
-        raise ValueError(f"scenario.{section} must be a number, a list of 3 or a 3x3 matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"scenario.{section} must be finite, got {value!r}")
-    if not np.allclose(arr, arr.T):
-        raise ValueError(f"scenario.{section} must be symmetric, got {arr.tolist()}")
-    if np.min(np.linalg.eigvalsh(arr)) <= 0:
-        raise ValueError(f"scenario.{section} must be positive definite, got eigenvalues {np.linalg.eigvalsh(arr)}")
-    arr.setflags(write=False)
-    return arr
-
-
-def _vessel(section: str, cfg: Mapping, defaults: Mapping | None = None) -> VesselParams:
-    cfg = _check_keys(section, cfg, _VESSEL_KEYS)
-    merged = {"model": "cybership2", "mass_scale": 1.0, "damping": "skjetne2004", "damping_scale": 1.0}
-    merged.update(defaults or {})
-    merged.update(cfg)
-    if merged["model"] not in VESSEL_MODELS:
-        raise ValueError(f"scenario.{section}.model must be one of {sorted(VESSEL_MODELS)}, got {merged['model']!r}")
-    try:
-        return VESSEL_MODELS[merged["model"]](
+        return VESSEL_MODELS[model](
             damping=merged["damping"],
-            mass_scale=_number(f"{section}.mass_scale", merged["mass_scale"], positive=True),
-            damping_scale=_number(f"{section}.damping_scale", merged["damping_scale"]),
+            mass_scale=number(f"scenario.{section}.mass_scale", merged["mass_scale"], positive=True),
+            damping_scale=number(f"scenario.{section}.damping_scale", merged["damping_scale"]),
         )
     except ValueError as err:
         raise ValueError(f"scenario.{section}: {err}") from None
@@ -146,7 +110,7 @@ class Scenario:
     G: np.ndarray
     gamma1: np.ndarray
     max_position_error: float | None
-    config: dict = field(repr=False)  # the dict this scenario was built from
+    config: dict = field(repr=False)  # the resolved dict this scenario was built from (every field)
 
     @property
     def horizon_steps(self) -> int:
@@ -155,42 +119,37 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, config: Mapping[str, Any]) -> Scenario:
-        """Validate ``config`` (the YAML schema in the module docstring) and build a scenario."""
-        cfg = _check_keys("", config, _TOP_KEYS, required={"reference"})
-        name = str(cfg.get("name", "custom"))
-        vessel_cfg = cfg.get("vessel", {})
-        vessel = _vessel("vessel", vessel_cfg)
-        nominal = _vessel("nominal", cfg.get("nominal", {}), defaults=_check_keys("vessel", vessel_cfg, _VESSEL_KEYS))
+        """Validate ``config`` (the YAML schema in the module docstring) over the defaults and build a
+        scenario; its :attr:`config` is the resolved dict (every field)."""
+        check_keys("scenario", config, _defaults().keys() | {"reference"}, required={"reference"})
+        cfg = resolve(config)
+        name = str(cfg["name"])
+        vessel = _vessel("vessel", cfg["vessel"])
+        nominal = _vessel("nominal", cfg["nominal"], defaults=cfg["vessel"])
 
-        integ = _check_keys("integrator", cfg.get("integrator", {}), {"method", "dt", "substeps"})
-        method = integ.get("method", "rk4")
-        if method not in INTEGRATORS:
-            raise ValueError(f"scenario.integrator.method must be one of {sorted(INTEGRATORS)}, got {method!r}")
-        dt = _number("integrator.dt", integ.get("dt", 0.01), positive=True)
-        substeps = integ.get("substeps", 1)
-        if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-            raise ValueError(f"scenario.integrator.substeps must be a positive integer, got {substeps!r}")
+        integ = check_keys("scenario.integrator", cfg["integrator"], {"method", "dt", "substeps"})
+        method = choice("scenario.integrator.method", integ["method"], INTEGRATORS)
+        dt = number("scenario.integrator.dt", integ["dt"], positive=True)
+        substeps = positive_int("scenario.integrator.substeps", integ["substeps"])
 
-        horizon = _number("horizon", cfg.get("horizon", 100.0), positive=True)
+        horizon = number("scenario.horizon", cfg["horizon"], positive=True)
         steps = horizon / dt
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
             raise ValueError(f"scenario.horizon ({horizon}) must be a whole number of steps of dt = {dt}")
 
-        init = _check_keys("initial", cfg.get("initial", {}), {"eta", "nu", "spread"})
-        eta0 = _vector3("initial.eta", init.get("eta", [0.0, 0.0, 0.0]))
-        nu0 = _vector3("initial.nu", init.get("nu", [0.0, 0.0, 0.0]))
-        spread = _check_keys("initial.spread", init.get("spread", {}), {"eta", "nu"})
-        spread_eta = _vector3("initial.spread.eta", spread.get("eta", [0.0, 0.0, 0.0]))
-        spread_nu = _vector3("initial.spread.nu", spread.get("nu", [0.0, 0.0, 0.0]))
-        if min(spread_eta + spread_nu) < 0:
-            raise ValueError("scenario.initial.spread values must be >= 0")
+        init = check_keys("scenario.initial", cfg["initial"], {"eta", "nu", "spread"})
+        eta0 = vector("scenario.initial.eta", init["eta"])
+        nu0 = vector("scenario.initial.nu", init["nu"])
+        spread = check_keys("scenario.initial.spread", init["spread"], {"eta", "nu"})
+        spread_eta = vector("scenario.initial.spread.eta", spread["eta"], nonneg=True)
+        spread_nu = vector("scenario.initial.spread.nu", spread["nu"], nonneg=True)
 
         try:
             reference = make_reference(cfg["reference"])
         except ValueError as err:
             raise ValueError(f"scenario.{err}") from None
 
-        dist_cfg = cfg.get("disturbances", [])
+        dist_cfg = cfg["disturbances"]
         if not isinstance(dist_cfg, list):
             raise ValueError(f"scenario.disturbances must be a list, got {dist_cfg!r}")
         for entry in dist_cfg:  # validate now, build per environment later
@@ -199,21 +158,18 @@ class Scenario:
             except ValueError as err:
                 raise ValueError(f"scenario.{err}") from None
 
-        act = _vector3("actuator_limits", cfg.get("actuator_limits", [20.0, 20.0, 10.0]), positive=True)
-        fol = _vector3("follower_limits", cfg.get("follower_limits", [10.0, 10.0, 5.0]), positive=True)
-        costs = _check_keys("costs", cfg.get("costs", {}), {"Q", "R", "G"})
-        Q = weight_matrix("costs.Q", costs.get("Q", 20.3))
-        R = weight_matrix("costs.R", costs.get("R", 0.38))
-        G = weight_matrix("costs.G", costs.get("G", 0.89))
-        gamma1 = weight_matrix("gamma1", cfg.get("gamma1", 2.9))
-        mpe = cfg.get("max_position_error", None)
-        mpe = None if mpe is None else _number("max_position_error", mpe, positive=True)
+        act = vector("scenario.actuator_limits", cfg["actuator_limits"], positive=True)
+        fol = vector("scenario.follower_limits", cfg["follower_limits"], positive=True)
+        costs = check_keys("scenario.costs", cfg["costs"], {"Q", "R", "G"})
+        Q, R, G = (symmetric_positive_definite(f"scenario.costs.{k}", costs[k]) for k in ("Q", "R", "G"))
+        gamma1 = symmetric_positive_definite("scenario.gamma1", cfg["gamma1"])
+        mpe = cfg["max_position_error"]
+        mpe = None if mpe is None else number("scenario.max_position_error", mpe, positive=True)
         return cls(
             name=name, vessel=vessel, nominal=nominal, integrator=method, dt=dt, substeps=substeps,
             horizon=horizon, eta0=eta0, nu0=nu0, spread_eta=spread_eta, spread_nu=spread_nu,
             reference=reference, disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act,
-            follower_limits=fol, Q=Q, R=R, G=G, gamma1=gamma1, max_position_error=mpe,
-            config=dict(config),
+            follower_limits=fol, Q=Q, R=R, G=G, gamma1=gamma1, max_position_error=mpe, config=cfg,
         )  # fmt: skip
 
     def build_disturbances(self, batch: int | None = None) -> list:
@@ -221,7 +177,7 @@ class Scenario:
         return [make_disturbance(d, self.vessel, batch, self.dt) for d in self.disturbances]
 
     def to_yaml(self) -> str:
-        """The config this scenario was built from, as YAML."""
+        """The resolved config (every field), as YAML: loading it gives the same scenario."""
         return yaml.safe_dump(self.config, sort_keys=False)
 
 
@@ -259,3 +215,13 @@ def load_scenario(scenario: str | Path | Mapping | Scenario | None = "paper") ->
             raise ValueError(f"scenario file {source} must hold a mapping at the top level")
         return Scenario.from_dict(data)
     raise ValueError(f"scenario must be a name, a path, a dict or a Scenario, got {type(scenario).__name__}")
+
+
+def describe_builtins() -> str:
+    """One line per built-in scenario: name, horizon, plant damping, disturbances."""
+    lines = []
+    for name in BUILTIN_SCENARIOS:
+        sc = load_scenario(name)
+        kinds = ", ".join(d["type"] for d in sc.disturbances) or "no external disturbance"
+        lines.append(f"{name:8s} {sc.horizon:6.1f} s  vessel damping {sc.vessel.damping_name:11s} {kinds}\n")
+    return "".join(lines)

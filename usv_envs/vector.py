@@ -18,14 +18,16 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .core import OBS_DIM, USVCore, info_dict, validate_action
-from .env import AGENTS, warn_time_limit
+from .actions import validate_action
+from .env import other_player, player_spaces, warn_time_limit
+from .render import Renderer
 from .scenario import Scenario, load_scenario
+from .simulator import SimState, Simulator
+from .validation import positive_int
 
 __all__ = ["USVStackelbergVectorEnv"]
 
@@ -44,28 +46,21 @@ class _Batch:
     """What both vector envs share: the core, per-run generators, the other player, rewards."""
 
     def __init__(self, num_envs, scenario, agent, follower, leader, max_episode_steps, pi_term):
-        if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        if agent not in AGENTS:
-            raise ValueError(f"agent must be 'leader' or 'follower', got {agent!r}")
+        positive_int("num_envs", num_envs)
         self.scenario = load_scenario(scenario)
         self.agent = agent
-        self.other = "follower" if agent == "leader" else "leader"
-        if (leader if agent == "leader" else follower) is not None:
-            raise ValueError(f"with agent={agent!r} the {agent} is the learner; pass only {self.other}=...")
-        self.other_policy = _batched_policy(follower if agent == "leader" else leader, self.other)
+        self.other, other = other_player(agent, follower, leader)
+        self.other_policy = _batched_policy(other, self.other)
         self.max_steps = self.scenario.horizon_steps if max_episode_steps is None else int(max_episode_steps)
         warn_time_limit(max_episode_steps, self.scenario)
         if self.max_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps!r}")
         self.n = num_envs
-        self.core = USVCore(self.scenario, num_envs, pi_term)
+        self.sim = Simulator(self.scenario, num_envs, pi_term)
+        self.state: SimState | None = None
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self.steps = np.zeros(num_envs, dtype=np.int64)
-        lim = self.scenario.actuator_limits if agent == "leader" else self.scenario.follower_limits
-        lim = np.asarray(lim, dtype=np.float64)
-        self.single_action_space = spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        self.single_action_space, self.single_observation_space = player_spaces(self.scenario, agent)
 
     def seed_runs(self, seed, indices) -> None:
         if seed is None:
@@ -79,7 +74,7 @@ class _Batch:
             self.rngs[i] = seeding.np_random(s)[0]
 
     def reset_runs(self, indices) -> None:
-        self.core.reset(self.rngs, indices)
+        self.state = self.sim.reset(self.rngs, indices, self.state)
         self.steps[indices] = 0
 
     def step(self, actions, obs, info):
@@ -88,15 +83,15 @@ class _Batch:
             theirs = None
         else:
             theirs = validate_action(self.other, self.other_policy(obs, info), self.n)
-        core = self.core
+        sim = self.sim
         if self.agent == "leader":
-            core.step(mine, theirs)
-            reward = -core.r2 * core.dt
+            s = self.state = sim.step(self.state, mine, theirs)
+            reward = -s.r2 * sim.dt
         else:
-            core.step(theirs, mine)
-            reward = -core.r1 * core.dt
+            s = self.state = sim.step(self.state, theirs, mine)
+            reward = -s.r1 * sim.dt
         self.steps += 1
-        terminated = np.asarray(core.diverged).copy()
+        terminated = np.asarray(s.diverged).copy()
         truncated = (self.steps >= self.max_steps) & ~terminated
         return np.asarray(reward, dtype=np.float64), terminated, truncated
 
@@ -142,11 +137,16 @@ class USVStackelbergVectorEnv(VectorEnv):
         self._renderer = None
 
     @property
-    def core(self) -> USVCore:
-        return self._b.core
+    def sim(self) -> Simulator:
+        return self._b.sim
+
+    @property
+    def sim_state(self) -> SimState:
+        """The simulator's state of every run (``usv_envs.simulator.SimState``)."""
+        return self._b.state
 
     def _infos(self) -> dict:
-        info = info_dict(self._b.core)
+        info = self._b.sim.info(self._b.state)
         for k in list(info):
             info["_" + k] = self._mask
         return info
@@ -159,7 +159,7 @@ class USVStackelbergVectorEnv(VectorEnv):
         self._b.seed_runs(seed, idx)
         self._b.reset_runs(idx)
         self._autoreset[:] = False
-        self._obs = self._b.core.observation()
+        self._obs = self._b.sim.observation(self._b.state)
         self._info = self._infos()
         if self._renderer is not None:
             self._renderer.reset()
@@ -177,20 +177,18 @@ class USVStackelbergVectorEnv(VectorEnv):
             terminated[done_before] = False
             truncated[done_before] = False
         self._autoreset = terminated | truncated
-        self._obs = self._b.core.observation()
+        self._obs = self._b.sim.observation(self._b.state)
         self._info = self._infos()
         if self._renderer is not None:
-            self._renderer.record(self._b.core)
+            self._renderer.record(self._b.state)
         return self._obs, reward, terminated, truncated, self._info
 
     def render(self):
         if self.render_mode is None:
             return None
         if self._renderer is None:
-            from .render import Renderer
-
             self._renderer = Renderer(self.scenario, self.render_mode)
-        return self._renderer.render(self._b.core)
+        return self._renderer.render(self._b.state)
 
     def close_extras(self, **kwargs):
         if self._renderer is not None:

@@ -30,8 +30,11 @@ from functools import cached_property
 
 import numpy as np
 
+from .validation import number, vector
+
 __all__ = [
     "DAMPING_SETS",
+    "DynamicsCoefficients",
     "VesselParams",
     "cybership2",
     "coriolis_matrix",
@@ -90,16 +93,17 @@ class VesselParams:
     draft: float = 0.064  # draft of the equivalent box hull (m)
 
     def __post_init__(self) -> None:
-        for field in ("mass", "inertia_z", "length", "beam", "draft", "mass_scale"):
-            value = getattr(self, field)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"VesselParams.{field} must be a finite positive number, got {value!r}")
-        if not (np.isfinite(self.damping_scale) and self.damping_scale >= 0):
-            raise ValueError(f"VesselParams.damping_scale must be finite and >= 0, got {self.damping_scale!r}")
-        if len(self.damping_surge) != 3:
-            raise ValueError("VesselParams.damping_surge must have 3 coefficients (a0, a1, a2)")
-        if len(self.damping_sway_yaw) != 4 or any(len(row) != 3 for row in self.damping_sway_yaw):
+        for name in ("mass", "inertia_z", "length", "beam", "draft", "mass_scale"):
+            number(f"VesselParams.{name}", getattr(self, name), positive=True)
+        for name in ("x_g", "X_udot", "Y_vdot", "Y_rdot", "N_vdot", "N_rdot"):
+            number(f"VesselParams.{name}", getattr(self, name))
+        number("VesselParams.damping_scale", self.damping_scale, nonneg=True)
+        vector("VesselParams.damping_surge", self.damping_surge)
+        rows = self.damping_sway_yaw
+        if not isinstance(rows, (tuple, list)) or len(rows) != 4:
             raise ValueError("VesselParams.damping_sway_yaw must be 4 rows (d22, d23, d32, d33) of 3 coefficients")
+        for i, row in enumerate(rows):
+            vector(f"VesselParams.damping_sway_yaw[{i}]", row)
         m = self.mass_matrix
         if not np.all(np.linalg.eigvalsh(0.5 * (m + m.T)) > 0):
             raise ValueError(f"VesselParams {self.name!r}: the mass matrix M is not positive definite")
@@ -118,32 +122,27 @@ class VesselParams:
         return self.mass_scale * M
 
     @cached_property
-    def coefficients(self) -> tuple[float, ...]:
-        """Flat tuple used by the dynamics' inner loop (one unpack per evaluation).
-
-        Order: m11, m22, m23 (symmetrized), M^-1 entries i11, i22, i23, i32, i33, the
-        scaled damping a0, a1, a2 and the twelve b coefficients row by row.
-        """
+    def coefficients(self) -> DynamicsCoefficients:
+        """The numbers the equations of motion use, by name (one lookup per evaluation)."""
         M = self.mass_matrix
         Minv = np.linalg.inv(M)
         k = self.damping_scale
-        a = tuple(k * c for c in self.damping_surge)
-        b = tuple(k * c for row in self.damping_sway_yaw for c in row)
-        return tuple(
-            float(c)
-            for c in (
-                M[0, 0],
-                M[1, 1],
-                0.5 * (M[1, 2] + M[2, 1]),
-                Minv[0, 0],
-                Minv[1, 1],
-                Minv[1, 2],
-                Minv[2, 1],
-                Minv[2, 2],
-                *a,
-                *b,
-            )
+        return DynamicsCoefficients(
+            mass=(float(M[0, 0]), float(M[1, 1]), float(0.5 * (M[1, 2] + M[2, 1]))),
+            inverse_mass=tuple(float(Minv[i, j]) for i, j in ((0, 0), (1, 1), (1, 2), (2, 1), (2, 2))),
+            surge=tuple(float(k * c) for c in self.damping_surge),
+            sway_yaw=tuple(tuple(float(k * c) for c in row) for row in self.damping_sway_yaw),
         )
+
+
+@dataclass(frozen=True, slots=True)
+class DynamicsCoefficients:
+    """What :func:`usv_envs.dynamics.vessel_derivative` needs, derived once from :class:`VesselParams`."""
+
+    mass: tuple[float, float, float]  # m11, m22, m23 (m23 the mean of the off-diagonal pair), kg / kg m
+    inverse_mass: tuple[float, float, float, float, float]  # M^-1 entries i11, i22, i23, i32, i33
+    surge: tuple[float, float, float]  # scaled a0, a1, a2 of d11 = a0 + a1|u| + a2 u^2
+    sway_yaw: tuple[tuple[float, float, float], ...]  # scaled (b0, b1, b2) of d22, d23, d32, d33
 
 
 def cybership2(damping: str = "skjetne2004", mass_scale: float = 1.0, damping_scale: float = 1.0) -> VesselParams:
@@ -191,19 +190,26 @@ def mass_matrix(params: VesselParams) -> np.ndarray:
 
 
 def coriolis_matrix(params: VesselParams, nu) -> np.ndarray:
-    """C(nu) (3x3), skew-symmetric: c13 = -m22 v - m23 r, c23 = m11 u."""
-    m11, m22, m23 = params.coefficients[:3]
-    u, v, r = (float(x) for x in nu)
-    c13 = -m22 * v - m23 * r
-    c23 = m11 * u
-    return np.array([[0.0, 0.0, c13], [0.0, 0.0, c23], [-c13, -c23, 0.0]])
+    """C(nu), skew-symmetric (c13 = -m22 v - m23 r, c23 = m11 u): (3, 3) for one ``nu``, (n, 3, 3) for (n, 3)."""
+    m11, m22, m23 = params.coefficients.mass
+    nu = np.asarray(nu, dtype=float)
+    u, v, r = nu[..., 0], nu[..., 1], nu[..., 2]
+    C = np.zeros((*nu.shape[:-1], 3, 3))
+    C[..., 0, 2] = -m22 * v - m23 * r
+    C[..., 1, 2] = m11 * u
+    C[..., 2, 0] = -C[..., 0, 2]
+    C[..., 2, 1] = -C[..., 1, 2]
+    return C
 
 
 def damping_matrix(params: VesselParams, nu) -> np.ndarray:
-    """D(nu) (3x3) of the Skjetne structure (its symmetric part need not be definite)."""
-    c = params.coefficients
-    u, v, r = (abs(float(x)) for x in nu)
-    a0, a1, a2 = c[8:11]
-    b = c[11:]
-    d = [b[3 * i] + b[3 * i + 1] * v + b[3 * i + 2] * r for i in range(4)]
-    return np.array([[a0 + a1 * u + a2 * u * u, 0.0, 0.0], [0.0, d[0], d[1]], [0.0, d[2], d[3]]])
+    """D(nu) of the Skjetne structure (its symmetric part need not be definite): (3, 3) or (n, 3, 3)."""
+    k = params.coefficients
+    nu = np.abs(np.asarray(nu, dtype=float))
+    u, v, r = nu[..., 0], nu[..., 1], nu[..., 2]
+    a0, a1, a2 = k.surge
+    d22, d23, d32, d33 = (b0 + b1 * v + b2 * r for b0, b1, b2 in k.sway_yaw)
+    D = np.zeros((*nu.shape[:-1], 3, 3))
+    D[..., 0, 0] = a0 + a1 * u + a2 * u * u
+    D[..., 1, 1], D[..., 1, 2], D[..., 2, 1], D[..., 2, 2] = d22, d23, d32, d33
+    return D

@@ -41,14 +41,17 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import torch
 import yaml
 
-from stackelberg_irl.benchmark import map_local, ray_session
-from stackelberg_irl.evaluation import evaluate, late_rmse
-from usv_envs._files import atomic_write_text
+from baselines.sb3_leaders import ENV_ID, OWN_KEYS, algorithm, load_hyperparams, train_sb3
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import late_rmse
 from usv_envs.scenario import load_scenario
 
-from .sb3_leaders import _OWN_KEYS, ENV_ID, _algo, load_hyperparams, train_sb3
+from .evaluation import evaluate
+from .executors import EXECUTORS, map_local, ray_session
+from .report import markdown_table
 
 __all__ = [
     "DISTRIBUTIONS", "SweepPlan", "Trial", "apply_overrides", "execute_sweep", "load_space", "plan_sweep",
@@ -56,13 +59,12 @@ __all__ = [
 ]  # fmt: skip
 
 DISTRIBUTIONS = ("choice", "uniform", "loguniform", "randint")
-EXECUTORS = ("local", "ray")
 SCHEDULERS = ("fifo", "asha")
 
 
 def _allowed_keys(algo: str) -> set[str]:
-    params = inspect.signature(_algo(algo).__init__).parameters
-    return {k for k in params if k not in ("self", "env", "policy", "seed", "device", "tensorboard_log")} | _OWN_KEYS
+    params = inspect.signature(algorithm(algo).__init__).parameters
+    return {k for k in params if k not in ("self", "env", "policy", "seed", "device", "tensorboard_log")} | OWN_KEYS
 
 
 def load_space(algo: str, source: str | Path | dict | None = None) -> dict[str, tuple[str, list]]:
@@ -165,8 +167,6 @@ def _objective(runs: list[dict]) -> float | None:
 
 def run_trial(trial: Trial, on_eval: Callable[[int, float], object] | None = None) -> dict:
     """Train one leader and score it on the evaluation seeds; the trial's JSON-ready record."""
-    import torch
-
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory(prefix="usv-sweep-") as tmp:
         out = Path(trial.out) if trial.out else Path(tmp)
@@ -266,7 +266,7 @@ def plan_sweep(
     keep_models: bool = False,
 ) -> SweepPlan:
     """Check every argument and draw the configurations; nothing runs yet (see :func:`execute_sweep`)."""
-    _algo(algo)
+    algorithm(algo)
     if executor not in EXECUTORS:
         raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
     if scheduler not in SCHEDULERS:
@@ -340,22 +340,22 @@ def run_sweep(algo: str, *args, workers: int | None = None, on_result: Callable[
 
 def report_markdown(sweep: dict) -> str:
     s = sweep["settings"]
-    lines = [
+    rows = []
+    for rank, r in enumerate(sweep["ranking"], 1):
+        obj = "-" if r["objective"] is None else f"{r['objective']:.4g}"
+        per = ", ".join("-" if o is None else f"{o:.4g}" for o in r["per_seed"])
+        over = ", ".join(f"{k}={v}" for k, v in r["overrides"].items()) or "(base hyperparameters)"
+        rows.append([str(rank), str(r["config"]), obj, per, over])
+    head = [
         f"# {s['algo'].upper()} sweep on {s['scenario']}",
         "",
         f"{len(sweep['configs'])} configuration(s) x training seeds {s['train_seeds']}, {s['steps']:,} env steps "
         f"each, scored on evaluation seeds {s['eval_seeds']} ({s['executor']} executor, {s['scheduler']} scheduler).",
         f"Objective: {s['objective']}; lower is better; '-' is a diverged or early-stopped run.",
         "",
-        "| rank | config | objective (m) | per training seed | overrides |",
-        "|---|---|---|---|---|",
     ]
-    for rank, r in enumerate(sweep["ranking"], 1):
-        obj = "-" if r["objective"] is None else f"{r['objective']:.4g}"
-        per = ", ".join("-" if o is None else f"{o:.4g}" for o in r["per_seed"])
-        over = ", ".join(f"{k}={v}" for k, v in r["overrides"].items()) or "(base hyperparameters)"
-        lines.append(f"| {rank} | {r['config']} | {obj} | {per} | {over} |")
-    return "\n".join(lines) + "\n"
+    table = markdown_table(["rank", "config", "objective (m)", "per training seed", "overrides"], rows)
+    return "\n".join(head) + table + "\n"
 
 
 def write_sweep(sweep: dict, out: str | Path, command: str = "") -> list[Path]:

@@ -14,42 +14,39 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from gymnasium.wrappers import TimeLimit
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import DummyVecEnv
 
+from baselines.sb3_leaders import (
+    NormalizedPolicy,
+    ObsStats,
+    build_model,
+    load_adversary_hyperparams,
+    physical_box,
+    wrap_env,
+)
 from usv_envs.env import USVStackelbergEnv
-from usv_envs.rollout import rollout
+from usv_envs.rollout import leader_cost, rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
-from .evaluation import run_metrics
-
-__all__ = ["adversarial_robustness", "leader_cost"]
-
-
-def leader_cost(traj: dict) -> float:
-    """``J2 = int r2 dt`` of a rollout (the rewards are evaluated at each step's start)."""
-    t = traj["t"]
-    dt = float(t[1] - t[0])
-    return float(np.sum(traj["r2"][1:]) * dt)
+__all__ = ["adversarial_robustness"]
 
 
 def adversarial_robustness(
     make_leader: Callable[[], object], scenario, seed: int = 0, steps: int = 20_000, on_steps=None
 ) -> dict:
-    """Train a PPO adversary for ``steps`` env steps against ``make_leader()``; compare the leader's cost."""
-    from gymnasium.wrappers import TimeLimit
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    from baselines.sb3_leaders import NormalizedPolicy, ObsStats, VecRescaleAction, _physical_box
-
+    """Train a PPO adversary (``baselines/hyperparams/ppo_adversary.yml``) for ``steps`` env steps
+    against ``make_leader()``; compare the leader's cost."""
     sc = load_scenario(scenario)
     if steps < 1:
         raise ValueError(f"adversary steps must be >= 1, got {steps}")
     leader = make_leader()
     venv = DummyVecEnv([lambda: TimeLimit(USVStackelbergEnv(sc, agent="follower", leader=leader), sc.horizon_steps)])
     venv.seed(seed)
-    env = VecNormalize(VecRescaleAction(venv), norm_obs=True, norm_reward=True)
-    adversary = PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=5, seed=seed, device="cpu", verbose=0)
+    hp = load_adversary_hyperparams()
+    env = wrap_env(venv, hp)
+    adversary = build_model("ppo", env, hp, seed)
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:
@@ -58,7 +55,7 @@ def adversarial_robustness(
             return True
 
     adversary.learn(steps, callback=Progress())
-    follower = NormalizedPolicy(adversary.policy, *_physical_box(env), ObsStats.of(env))
+    follower = NormalizedPolicy(adversary.policy, *physical_box(env), ObsStats.of(env))
     nominal = rollout(make_leader(), sc, seed=seed)
     attacked = rollout(make_leader(), sc, seed=seed, follower=follower)
     j_nom, j_adv = leader_cost(nominal), leader_cost(attacked)

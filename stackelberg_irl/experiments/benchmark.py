@@ -22,20 +22,25 @@ from __future__ import annotations
 
 import copy
 import json
-import os
+import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
-from usv_envs._files import atomic_write_text
-from usv_envs.rollout import rollout
+from baselines.sb3_leaders import pretrained_path
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
-from .evaluation import CONTROLLERS, late_rmse, make_controller, run_metrics
+from .adversarial import adversarial_robustness
+from .controllers import CONTROLLERS, make_controller
+from .evaluation import summarize
+from .executors import EXECUTORS, map_local, ray_session
+from .plots import benchmark_plots
+from .report import markdown_table
 
 __all__ = [
     "Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell", "sample_efficiency",
@@ -53,7 +58,6 @@ LOWER_IS_BETTER = (
     "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
     "saturation_fraction",
 )  # fmt: skip
-EXECUTORS = ("local", "ray")
 
 
 @dataclass(frozen=True)
@@ -87,15 +91,11 @@ def _variant_scenario(name: str, variant: str):
 
 def run_cell(cell: Cell) -> dict:
     """Run one cell; returns the cell's fields and the run's metrics."""
-    import torch
-
     torch.set_num_threads(1)  # one core per cell: the pool provides the parallelism
     sc = _variant_scenario(cell.scenario, cell.variant)
     out = {k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps")}
     out["scenario_name"] = load_scenario(cell.scenario).name
     if cell.adversary_steps:
-        from .adversarial import adversarial_robustness
-
         make = lambda: make_controller(cell.controller, sc, cell.model)  # noqa: E731
         out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps)
         return out
@@ -121,8 +121,6 @@ def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adver
         for c in controllers:
             chosen[c, s] = models.get(c)
             if c in ("ppo", "sac") and chosen[c, s] is None:
-                from baselines.sb3_leaders import pretrained_path
-
                 path = pretrained_path(c, sc)  # trained on the nominal scenario, also for its variants
                 if path is None:
                     raise ValueError(
@@ -143,32 +141,6 @@ def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adver
         cells += [Cell(c, s, int(first), model=chosen[c, s], adversary_steps=int(adversary_steps))
                   for c in controllers for s in scenarios]  # fmt: skip
     return cells
-
-
-def _worker_init() -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-
-
-@contextmanager
-def ray_session(workers: int | None = None, address: str | None = None, need: str = "ray"):
-    """Ray, connected to the cluster at ``address`` or to a local one with ``workers`` CPUs
-    (started here and shut down after, unless Ray was already initialized)."""
-    try:
-        import ray
-
-        if need == "ray[tune]":
-            import ray.tune  # noqa: F401
-    except ImportError:
-        raise ValueError(f"--executor ray needs {need}: pip install 'usv-stackelberg[ray]'") from None
-    started = not ray.is_initialized()
-    if started:
-        kw = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
-        ray.init(include_dashboard=False, log_to_driver=False, **kw)
-    try:
-        yield ray
-    finally:
-        if started:
-            ray.shutdown()
 
 
 def run_benchmark(
@@ -194,28 +166,6 @@ def run_benchmark(
     if address:
         raise ValueError("--address is for --executor ray")
     return map_local(run_cell, cells, workers, on_result)
-
-
-def map_local(fn: Callable, items: list, workers: int | None = None, on_result: Callable[[], None] | None = None):
-    """``[fn(x) for x in items]`` in a pool of ``workers`` spawned processes (default: the CPUs;
-    1: in this process), in order; ``on_result()`` after each result."""
-    n = workers or os.cpu_count() or 1
-    results = []
-    if n == 1:
-        for x in items:
-            results.append(fn(x))
-            if on_result:
-                on_result()
-        return results
-    import multiprocessing
-
-    ctx = multiprocessing.get_context("spawn")  # no forked torch state
-    with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
-        for r in pool.map(fn, items):
-            results.append(r)
-            if on_result:
-                on_result()
-    return results
 
 
 def steps_to_target(traj: dict, target: float, window: float = 10.0) -> int | None:
@@ -263,12 +213,13 @@ def sample_efficiency(controllers, models, target: float = 0.1, seed: int = 0, s
 
 
 def sample_efficiency_markdown(rows: list[dict]) -> str:
-    lines = ["## Sample efficiency", "", "Environment steps to reach the position-RMSE target (10 s window).", "",
-             "| controller | scenario | target (m) | steps | note |", "|---|---|---|---|---|"]  # fmt: skip
-    for r in rows:
-        steps = "-" if r["steps"] is None else f"{r['steps']:,}"
-        lines.append(f"| {r['controller']} | {r['scenario']} | {r['target_rmse_m']} | {steps} | {r['note']} |")
-    return "\n".join(lines) + "\n"
+    table = markdown_table(
+        ["controller", "scenario", "target (m)", "steps", "note"],
+        [[r["controller"], r["scenario"], str(r["target_rmse_m"]), "-" if r["steps"] is None else f"{r['steps']:,}",
+          r["note"]] for r in rows],
+    )  # fmt: skip
+    intro = "## Sample efficiency\n\nEnvironment steps to reach the position-RMSE target (10 s window).\n\n"
+    return intro + table + "\n"
 
 
 def _summary(results: list[dict]) -> dict:
@@ -279,13 +230,16 @@ def _summary(results: list[dict]) -> dict:
         groups.setdefault((r["scenario_name"], r["variant"], r["controller"]), []).append(r)
     out = {}
     for (sc, var, ctrl), runs in groups.items():
-        stats = {}
-        for key in (*LOWER_IS_BETTER, "diverged"):
-            v = np.array([r[key] for r in runs if r[key] is not None], dtype=float)
-            if v.size:
-                stats[key] = {"mean": float(v.mean()), "std": float(v.std()), "worst": float(v.max())}
+        stats = summarize(runs, keys=(*LOWER_IS_BETTER, "diverged"), skip=())
+        stats = {k: {"mean": v["mean"], "std": v["std"], "worst": v["max"]} for k, v in stats.items()}
         out.setdefault(sc, {}).setdefault(var, {})[ctrl] = {"runs": len(runs), **stats}
     return out
+
+
+def _cell_text(stats: dict, key: str, runs: int) -> str:
+    if key == "diverged":
+        return f"{int(round(stats['mean'] * runs))} of {runs}"
+    return f"{stats['mean']:.4g} +- {stats['std']:.2g} ({stats['worst']:.4g})"
 
 
 def report_markdown(summary: dict, command: str) -> str:
@@ -295,71 +249,19 @@ def report_markdown(summary: dict, command: str) -> str:
     for sc, variants in summary.items():
         for var, ctrls in variants.items():
             names = list(ctrls)
-            lines += [f"## {sc} / {var}", "", "| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+            rows = []
             for key in (*LOWER_IS_BETTER, "diverged"):
                 means = {n: ctrls[n][key]["mean"] for n in names if key in ctrls[n]}
                 if not means:
                     continue
-                best = min(means.values()) if key != "diverged" else None
+                best = min(means.values()) if key != "diverged" and len(names) > 1 else None
                 cells = []
                 for n in names:
-                    if key not in ctrls[n]:
-                        cells.append("n/a")
-                        continue
-                    s = ctrls[n][key]
-                    text = f"{s['mean']:.4g} +- {s['std']:.2g} ({s['worst']:.4g})"
-                    if key == "diverged":
-                        text = f"{int(round(s['mean'] * ctrls[n]['runs']))} of {ctrls[n]['runs']}"
-                    cells.append(f"**{text}**" if best is not None and s["mean"] == best and len(names) > 1 else text)
-                lines.append(f"| {key} | " + " | ".join(cells) + " |")
-            lines.append("")
+                    text = "n/a" if key not in ctrls[n] else _cell_text(ctrls[n][key], key, ctrls[n]["runs"])
+                    cells.append(f"**{text}**" if best is not None and means.get(n) == best else text)
+                rows.append([key, *cells])
+            lines += [f"## {sc} / {var}", "", markdown_table(["metric", *names], rows), ""]
     return "\n".join(lines)
-
-
-def _plots(results: list[dict], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths = []
-    scenarios = list(dict.fromkeys(r["scenario_name"] for r in results))
-    controllers = list(dict.fromkeys(r["controller"] for r in results))
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
-    for ax, sc in zip(axes[0], scenarios):
-        sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
-        data = [[late_rmse(r) for r in sel if r["controller"] == c] for c in controllers]
-        ax.boxplot(data, tick_labels=controllers)
-        ax.set_yscale("log")
-        ax.set_title(sc)
-        ax.set_ylabel("position RMSE after 10 s (m)")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "error_distributions.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
-    fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.6 * len(scenarios)), squeeze=False)
-    for ax, sc in zip(axes[:, 0], scenarios):
-        drawn_ref = False
-        for r in results:
-            if r["scenario_name"] != sc or "path" not in r:
-                continue
-            if not drawn_ref:
-                ref = np.asarray(r["path"]["ref"])
-                ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
-                drawn_ref = True
-            xy = np.asarray(r["path"]["xy"])
-            ax.plot(xy[:, 0], xy[:, 1], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")
-        ax.set_title(sc)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "trajectories.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
-    return paths
 
 
 def write_benchmark(
@@ -382,23 +284,51 @@ def write_benchmark(
     if efficiency:
         md += "\n" + sample_efficiency_markdown(efficiency)
     atomic_write_text(out / "report.md", md)
-    return [out / "results.json", out / "report.md", *_plots(tracking, out)]
+    return [out / "results.json", out / "report.md", *benchmark_plots(tracking, out)]
 
 
 def adversarial_markdown(rows: list[dict]) -> str:
     """The adversarial-robustness table: the leader's cost with and without a trained worst-case follower."""
-    lines = [
-        "## Adversarial robustness", "",
-        "A PPO follower within the scenario's follower_limits is trained against each leader, which is then "
-        "evaluated with and without it (same seed). cost ratio = J2 with the adversary / J2 without.", "",
-        "| scenario | controller | adversary steps | J2 | J2 attacked | cost ratio | position RMSE | attacked |",
-        "|---|---|---|---|---|---|---|---|",
-    ]  # fmt: skip
-    for r in rows:
-        a = r["adversarial"]
-        lines.append(
-            f"| {r['scenario_name']} | {r['controller']} | {a['adversary_steps']} | {a['leader_cost']:.4g} | "
-            f"{a['leader_cost_adversarial']:.4g} | {a['cost_ratio']:.3g} | {a['rmse_position']:.4g} | "
-            f"{a['rmse_position_adversarial']:.4g} |"
-        )
-    return "\n".join(lines) + "\n"
+    table = markdown_table(
+        ["scenario", "controller", "adversary steps", "J2", "J2 attacked", "cost ratio", "position RMSE", "attacked"],
+        [[r["scenario_name"], r["controller"], str(a["adversary_steps"]), a["leader_cost"],
+          a["leader_cost_adversarial"], f"{a['cost_ratio']:.3g}", a["rmse_position"], a["rmse_position_adversarial"]]
+         for r in rows for a in [r["adversarial"]]],
+    )  # fmt: skip
+    return (
+        "## Adversarial robustness\n\nA PPO follower within the scenario's follower_limits is trained against each "
+        "leader, which is then evaluated with and without it (same seed). cost ratio = J2 with the adversary / J2 "
+        "without.\n\n" + table + "\n"
+    )
+
+
+def benchmark(
+    controllers: list[str],
+    scenarios: list[str],
+    seeds: list[int],
+    out: str | Path = "results/benchmark",
+    models: dict[str, str] | None = None,
+    mismatch: bool = False,
+    adversary_steps: int = 0,
+    executor: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    measure_sample_efficiency: bool = False,
+    target: float = 0.1,
+    command: str = "",
+    on_cells: Callable[[int], Callable[[], None]] | None = None,
+) -> list[Path]:
+    """Build the grid, run it, optionally measure sample efficiency (steps to a position-RMSE
+    ``target`` in m), write everything into ``out``.
+    ``on_cells(n)`` may return a per-result callback (a progress bar over the ``n`` cells)."""
+    if adversary_steps < 0:
+        raise ValueError(f"--adversary-steps must be >= 0, got {adversary_steps}")
+    if not target > 0:
+        raise ValueError(f"--target must be > 0, got {target}")
+    models = dict(models or {})
+    cells = make_cells(controllers, scenarios, seeds, models, mismatch, adversary_steps)
+    t0 = time.perf_counter()
+    results = run_benchmark(cells, executor, workers, address, on_result=on_cells(len(cells)) if on_cells else None)
+    settings = {"executor": executor, "workers": workers, "cells": len(cells), "wall_time_s": time.perf_counter() - t0}
+    efficiency = sample_efficiency(controllers, models, target, seed=min(seeds)) if measure_sample_efficiency else None
+    return write_benchmark(results, out, command, settings, efficiency)

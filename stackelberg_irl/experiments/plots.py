@@ -1,4 +1,5 @@
-"""The analogues of the paper's figures 2-6 (matplotlib, written as PNG)."""
+"""Figures, written as PNG: the analogues of the paper's figures 2-6, the benchmark's plots and one
+episode's trajectory (matplotlib with the Agg backend)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["paper_figures"]
+from usv_envs.rollout import late_rmse
+
+__all__ = ["benchmark_plots", "paper_figures", "trajectory_plot"]
 
 LABELS = {"irl": "Stackelberg IRL", "dob-smc": "DOB-SMC"}
 
@@ -106,3 +109,71 @@ def paper_figures(trajs: dict[str, dict], history: dict[str, list], out: Path) -
     fig.suptitle("Fig. 6 analogue: control inputs of both players")
     save(fig, "fig6_inputs.png")
     return paths
+
+
+def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
+    """Distributions of the position RMSE after 10 s per scenario, and the first seed's paths."""
+    plt = _plt()
+
+    paths = []
+    scenarios = list(dict.fromkeys(r["scenario_name"] for r in results))
+    controllers = list(dict.fromkeys(r["controller"] for r in results))
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
+    for ax, sc in zip(axes[0], scenarios):
+        sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
+        data = [[late_rmse(r) for r in sel if r["controller"] == c] for c in controllers]
+        ax.boxplot(data, tick_labels=controllers)
+        ax.set_yscale("log")
+        ax.set_title(sc)
+        ax.set_ylabel("position RMSE after 10 s (m)")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "error_distributions.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.6 * len(scenarios)), squeeze=False)
+    for ax, sc in zip(axes[:, 0], scenarios):
+        drawn_ref = False
+        for r in results:
+            if r["scenario_name"] != sc or "path" not in r:
+                continue
+            if not drawn_ref:
+                ref = np.asarray(r["path"]["ref"])
+                ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
+                drawn_ref = True
+            xy = np.asarray(r["path"]["xy"])
+            ax.plot(xy[:, 0], xy[:, 1], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")
+        ax.set_title(sc)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "trajectories.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    return paths
+
+
+def trajectory_plot(traj, sc, label, path: Path) -> None:
+    """One episode: the path against the reference, and the pose errors over time."""
+    plt = _plt()
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    ax = axes[0]
+    ax.plot(traj["eta_ref"][:, 0], traj["eta_ref"][:, 1], "k--", label="reference")
+    ax.plot(traj["eta"][:, 0], traj["eta"][:, 1], label=label)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    ax.legend()
+    ax.set_title(f"scenario {sc.name}")
+    ax = axes[1]
+    for i, name in enumerate(("e_x (m)", "e_y (m)", "e_psi (rad)")):
+        ax.plot(traj["t"], traj["e"][:, i], label=name)
+    ax.set_xlabel("t (s)")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

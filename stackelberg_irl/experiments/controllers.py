@@ -1,0 +1,74 @@
+"""The controller registry: every name the CLI, the evaluation and the benchmark accept, as data.
+
+Each entry says how to build the controller fresh for a scenario and how to load a saved
+one; ``ppo`` and ``sac`` have no fresh form and, without a model, use the leader shipped
+for a built-in scenario (``baselines/pretrained``). Every controller implements
+:class:`usv_envs.controller.Controller`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from baselines import DOBSMC
+from baselines.sb3_leaders import SB3Leader, pretrained_path
+from usv_envs.controller import Controller
+from usv_envs.scenario import Scenario, load_scenario
+
+from ..usv import IRLController
+
+__all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "make_controller"]
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """How to get one controller: ``build(scenario)`` (None: a trained model is needed) and
+    ``load(path, scenario)``."""
+
+    name: str
+    description: str
+    build: Callable[[Scenario], Controller] | None
+    load: Callable[[str, Scenario], Controller]
+
+
+def _sb3_load(algo: str) -> Callable[[str, Scenario], Controller]:
+    def load(path: str, scenario: Scenario) -> Controller:
+        leader = SB3Leader.load(path, scenario=scenario)
+        if leader.name != algo:
+            raise ValueError(f"{path} holds a {leader.name} leader, not {algo}")
+        return leader
+
+    return load
+
+
+REGISTRY: dict[str, ControllerSpec] = {
+    spec.name: spec
+    for spec in (
+        ControllerSpec("irl", "online Stackelberg IRL (stackelberg_irl.usv.IRLController), learning from zero",
+                       IRLController, lambda path, sc: IRLController.load(path, scenario=sc)),
+        ControllerSpec("dob-smc", "disturbance observer + sliding-mode control (baselines.DOBSMC)",
+                       DOBSMC, lambda path, sc: DOBSMC.load(path, scenario=sc)),
+        ControllerSpec("ppo", "a trained Stable-Baselines3 PPO leader (baselines.sb3_leaders)", None, _sb3_load("ppo")),
+        ControllerSpec("sac", "a trained Stable-Baselines3 SAC leader (baselines.sb3_leaders)", None, _sb3_load("sac")),
+    )
+}  # fmt: skip
+CONTROLLERS = tuple(REGISTRY)
+
+
+def make_controller(name: str, scenario, model: str | Path | None = None) -> Controller:
+    """The controller ``name`` for ``scenario``; with ``model``, loaded from that file or folder
+    (ppo and sac without one use the leader shipped for a built-in scenario, if any)."""
+    if name not in REGISTRY:
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
+    spec = REGISTRY[name]
+    sc = load_scenario(scenario)
+    if model is None and spec.build is None:
+        model = pretrained_path(name, sc)
+        if model is None:
+            raise ValueError(
+                f"controller {name} needs --model (a folder written by 'usv-stackelberg train {name}'); "
+                f"no pre-trained {name} leader ships for scenario {sc.name!r}"
+            )
+    return spec.build(sc) if model is None else spec.load(str(model), sc)

@@ -1,0 +1,68 @@
+"""One evaluation path for every controller: per-run tracking metrics over seeds.
+
+A controller is anything with ``reset()`` and ``act(obs, info)``
+(:class:`usv_envs.controller.Controller`). :func:`evaluate` runs it on a scenario for each
+seed (``reset()`` before each run, so an online learner starts every run from the same
+weights) and returns the JSON-ready result of ``usv-stackelberg evaluate``.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+
+from usv_envs.rollout import rollout, run_metrics
+from usv_envs.scenario import load_scenario
+
+__all__ = ["METRICS", "evaluate", "parse_seeds", "summarize"]
+
+METRICS = (
+    "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy", "saturation_fraction", "diverged",
+)  # fmt: skip
+
+
+def summarize(runs: list[dict], keys=None, skip=("seed", "diverged")) -> dict[str, dict]:
+    """Mean, std, min and max over ``runs`` of each numeric key (None values left out)."""
+    out = {}
+    for key in keys or runs[0]:
+        if key in skip:
+            continue
+        v = np.array([r[key] for r in runs if r.get(key) is not None], dtype=float)
+        if v.size:
+            out[key] = {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()), "max": float(v.max())}
+    return out
+
+
+def evaluate(controller, scenario, seeds, on_step=None) -> dict:
+    """Run ``controller`` on ``scenario`` once per seed; per-run metrics and a summary."""
+    sc = load_scenario(scenario)
+    runs = []
+    for seed in seeds:
+        if hasattr(controller, "reset"):
+            controller.reset()
+        traj = rollout(controller, sc, seed=int(seed), on_step=on_step)
+        runs.append({"seed": int(seed), **run_metrics(traj)})
+    summary: dict[str, Any] = {"runs": len(runs), "diverged": int(sum(r["diverged"] for r in runs))}
+    summary.update(summarize(runs))
+    return {"controller": getattr(controller, "name", type(controller).__name__), "scenario": sc.name,
+            "runs": runs, "summary": summary}  # fmt: skip
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0,1,2"`` or ``"0-9"`` (or a mix, ``"0-3,7"``) to a list of ints."""
+    seeds: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        m = re.fullmatch(r"(\d+)-(\d+)", part)
+        if m:
+            lo, hi = int(m.group(1)), int(m.group(2))
+            if hi < lo:
+                raise ValueError(f"--seeds range {part!r} must be increasing")
+            seeds.extend(range(lo, hi + 1))
+        elif re.fullmatch(r"\d+", part):
+            seeds.append(int(part))
+        else:
+            raise ValueError(f"--seeds must look like '0,1,2' or '0-9', got {text!r}")
+    return seeds

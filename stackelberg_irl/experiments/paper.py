@@ -1,0 +1,102 @@
+"""The paper reproduction (Meng et al. 2025, section 4, as reconstructed in method.md section 7).
+
+:func:`reproduce_paper` runs the online IRL leader, DOB-SMC and the learning ablation
+``irl-no-learning`` (the same IRL controller with its actor-critic learning off) on the
+``paper`` scenario, and writes the analogues of figures 2-6, ``metrics.json`` and
+``metrics.md``. Every setting in the notes is read from the objects that ran, so the
+report cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, replace
+from pathlib import Path
+
+from baselines import DOBSMC
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollout, run_metrics
+from usv_envs.scenario import load_scenario
+
+from ..usv import IRLController
+from .plots import paper_figures
+from .report import markdown_table
+
+__all__ = ["METRIC_LABELS", "metrics_markdown", "reproduce_paper"]
+
+METRIC_LABELS = (
+    ("rmse_position", "position RMSE (m)"),
+    ("rmse_position_after_10s", "position RMSE after 10 s (m)"),
+    ("rmse_heading", "heading RMSE (rad)"),
+    ("iae", "IAE of the position error (m s)"),
+    ("max_position_error", "maximum position error (m)"),
+    ("control_energy", "control energy, integral of |tau|^2 (N^2 s)"),
+    ("saturation_fraction", "fraction of steps saturated"),
+    ("diverged", "diverged"),
+)
+
+
+def metrics_markdown(metrics: dict, notes: list[str]) -> str:
+    """A metric x controller table, then the notes as a list."""
+    names = list(metrics)
+    table = markdown_table(["metric", *names], [[label, *(metrics[n][key] for n in names)]
+                                                for key, label in METRIC_LABELS])  # fmt: skip
+    return table + "\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
+
+
+def _settings(obj) -> str:
+    return ", ".join(f"{k}={v}" for k, v in obj.items())
+
+
+def reproduce_paper(
+    out: str | Path = "results/paper", seed: int = 0, progress: Callable[[str, int], Callable[[], object]] | None = None
+) -> tuple[str, list[Path]]:
+    """Run the three controllers and write the outputs; returns ``(metrics.md text, written paths)``.
+
+    ``progress(label, steps)`` may return a per-step callback (a progress bar) for each run.
+    """
+    sc = load_scenario("paper")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    irl = IRLController(sc, record=True)
+    dob = DOBSMC(sc)
+    frozen = IRLController(sc, replace(irl.config, learning=False))  # the ablation: learning off
+    trajs, metrics, wall = {}, {}, {}
+    for name, ctrl in (("irl", irl), ("dob-smc", dob), ("irl-no-learning", frozen)):
+        ctrl.reset()
+        on_step = progress(f"paper / {name}", sc.horizon_steps) if progress else None
+        t0 = time.perf_counter()
+        trajs[name] = rollout(ctrl, sc, seed=seed, on_step=on_step)
+        wall[name] = time.perf_counter() - t0
+        metrics[name] = run_metrics(trajs[name])
+    figures = paper_figures({k: trajs[k] for k in ("irl", "dob-smc")}, irl.history, out)
+    result = {
+        "scenario": "paper",
+        "seed": seed,
+        **metrics,
+        "settings": {
+            "irl": {"config": irl.config.to_dict(), "wall_time_s": wall["irl"]},
+            "dob-smc": {"gains": asdict(dob.gains), "wall_time_s": wall["dob-smc"]},
+            "irl-no-learning": {"config": frozen.config.to_dict(), "wall_time_s": wall["irl-no-learning"]},
+        },
+    }
+    atomic_write_text(out / "metrics.json", json.dumps(result, indent=2, default=float) + "\n")
+    cfg = irl.config
+    limits = ", ".join(f"{x:g}" for x in sc.actuator_limits)
+    notes = [
+        f"Paper scenario as reconstructed in method.md section 7 (plant damping = the paper's Delta, nominal model "
+        f"M and C only, actuator limits {limits} N, N, N m), seed {seed}; command: usv-stackelberg reproduce-paper "
+        f"--out {out}.",
+        f"IRL: online from zero weights; learner {_settings(asdict(cfg.learner))}; Gamma1 = {sc.config['gamma1']}, "
+        f"Gamma_theta = {cfg.gamma_theta}, Gamma_gamma = {cfg.gamma_gamma}, Gamma_h = {cfg.gamma_h}; identifier gain "
+        f"{cfg.identifier_gain}, leak {cfg.identifier_leak}, observer gain {cfg.observer_gain} (reconstructed).",
+        f"DOB-SMC: {_settings(asdict(dob.gains))} (method.md section 6).",
+        "irl-no-learning: the IRL controller with its actor-critic learning off (zero weights), i.e. the known value "
+        "part (backstepping on the identified dynamics) and the identifier alone. Compare it with irl to see what "
+        "the learned residual contributes on this scenario.",
+    ]
+    md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
+    atomic_write_text(out / "metrics.md", md)
+    return md, [*figures, out / "metrics.json", out / "metrics.md"]

@@ -1,0 +1,95 @@
+"""Training the IRL controller over episodes: progress log, TensorBoard, checkpoints, resume.
+
+:func:`train_irl` runs ``episodes`` episodes of online learning on a scenario (episode ``i``
+on env seed ``seed + i``), each starting from the weights the previous one ended with.
+After every episode it appends a row to ``progress.csv``, writes TensorBoard scalars
+(``train/...``) and an atomic checkpoint (``checkpoints/episode_NNNN.pt`` and ``last.pt``);
+``resume`` continues from such a checkpoint and gives the numbers of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from torch.utils.tensorboard import SummaryWriter
+
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollout, run_metrics
+from usv_envs.scenario import load_scenario
+
+from .learner import IRLConfig
+from .usv import IRLController, USVIRLConfig, read_checkpoint
+
+__all__ = ["PROGRESS_COLUMNS", "checkpoint_meta", "train_irl"]
+
+PROGRESS_COLUMNS = (
+    "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
+    "saturation_fraction", "diverged", "norm_W1c", "norm_W1a", "norm_W2c", "norm_W2a",
+)  # fmt: skip
+
+
+def checkpoint_meta(path) -> dict:
+    """The ``{"episode", "seed"}`` record of a training checkpoint."""
+    extra = read_checkpoint(path).get("extra")
+    if not isinstance(extra, dict) or "episode" not in extra:
+        raise ValueError(f"{path}: not a training checkpoint (no episode number)")
+    return extra
+
+
+def train_irl(
+    scenario="paper",
+    episodes: int = 5,
+    seed: int = 0,
+    out: str | Path = "runs/train",
+    leader: str = "stackelberg",
+    resume: str | Path | None = None,
+    on_step: Callable[[], object] | None = None,
+) -> IRLController:
+    """Train for ``episodes`` episodes (see the module docstring); returns the trained controller,
+    also written to ``out/model.pt``."""
+    sc = load_scenario(scenario)
+    if episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = 0
+    if resume:
+        ctrl = IRLController.load(resume, learning=True, scenario=sc)
+        meta = checkpoint_meta(resume)
+        if meta.get("seed") != seed:
+            raise ValueError(f"--resume {resume} was trained with --seed {meta.get('seed')}, not {seed}")
+        start = int(meta["episode"]) + 1
+    else:
+        ctrl = IRLController(sc, USVIRLConfig(learner=IRLConfig(leader=leader)))
+    run_name = f"{sc.name}__irl__{seed}__{time.strftime('%Y%m%d-%H%M%S')}"
+    atomic_write_text(
+        out / "config.json",
+        json.dumps({"scenario": sc.config, "irl": ctrl.config.to_dict(), "seed": seed}, indent=2) + "\n",
+    )
+    csv_path = out / "progress.csv"
+    new_csv = not csv_path.exists() or start == 0
+    writer = SummaryWriter(log_dir=str(out / "tensorboard" / run_name))
+    with open(csv_path, "w" if new_csv else "a", newline="") as f:
+        w = csv.writer(f)
+        if new_csv:
+            w.writerow(["episode", "env_seed", *PROGRESS_COLUMNS])
+        for ep in range(start, episodes):
+            ctrl.reset()
+            traj = rollout(ctrl, sc, seed=seed + ep, on_step=on_step)
+            ctrl.end_episode()
+            norms = {f"norm_{k}": float(getattr(ctrl.learner, k).norm()) for k in ("W1c", "W1a", "W2c", "W2a")}
+            row = {**run_metrics(traj), **norms}
+            w.writerow([ep, seed + ep, *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])
+            f.flush()
+            for k, v in row.items():
+                if v is not None:
+                    writer.add_scalar(f"train/{k}", float(v), ep)
+            ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra={"episode": ep, "seed": seed})
+            ctrl.save(out / "last.pt", extra={"episode": ep, "seed": seed})
+    writer.close()
+    ctrl.save(out / "model.pt", extra={"episode": episodes - 1, "seed": seed})
+    return ctrl

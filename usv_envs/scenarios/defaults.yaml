@@ -1,0 +1,18 @@
+# The defaults of every scenario field, in one place. A scenario file (a built-in or yours) sets
+# only what differs; a section that is a mapping (vessel, initial, costs, ...) is merged key by key.
+# Units: m, rad, s, N, N m. `usv-stackelberg scenarios NAME` prints a scenario with every field.
+name: custom
+vessel: {model: cybership2, mass_scale: 1.0, damping: skjetne2004, damping_scale: 1.0}
+nominal: {}                           # what model-based controllers are told; unset keys = the vessel's
+integrator: {method: rk4, dt: 0.01, substeps: 1}
+horizon: 100.0                        # s
+initial:
+  eta: [0.0, 0.0, 0.0]                # x, y, psi
+  nu: [0.0, 0.0, 0.0]                 # u, v, r
+  spread: {eta: [0.0, 0.0, 0.0], nu: [0.0, 0.0, 0.0]}   # uniform +- spread, drawn from the env's seed
+disturbances: []
+actuator_limits: [20.0, 20.0, 10.0]   # N, N, N m (leader); above the paper's disturbances (not in the paper)
+follower_limits: [10.0, 10.0, 5.0]    # N, N, N m (follower)
+costs: {Q: 20.3, R: 0.38, G: 0.89}    # the paper's; scalar = multiple of I, list of 3 = diagonal, 3x3 = full
+gamma1: 2.9                           # virtual-control gain Gamma1 (same forms)
+max_position_error: null              # m; past it an episode ends as diverged (null: never)
