@@ -32,12 +32,17 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
+import stable_baselines3
 import torch
 import yaml
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnvWrapper
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor, VecNormalize
 
+from usv_envs import __version__ as usv_version
 from usv_envs.files import atomic_folder, check_format, load_json, load_torch
 from usv_envs.rollout import late_rmse, rollout, run_metrics
 from usv_envs.sb3 import USVStackelbergSB3VecEnv
@@ -95,8 +100,6 @@ def training_scenario(scenario: Scenario, control_period: float | None) -> Scena
 
 def algorithm(name: str):
     """The SB3 class of ``ppo`` or ``sac``."""
-    from stable_baselines3 import PPO, SAC
-
     table = {"ppo": PPO, "sac": SAC}
     if name not in table:
         raise ValueError(f"algorithm must be one of {list(ALGORITHMS)}, got {name!r}")
@@ -171,8 +174,6 @@ class ObsStats:
     @classmethod
     def of(cls, venv) -> ObsStats | None:
         """A frozen copy of a ``VecNormalize``'s statistics (None without normalization)."""
-        from stable_baselines3.common.vec_env import VecNormalize
-
         if not isinstance(venv, VecNormalize) or not venv.norm_obs:
             return None
         return cls(venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
@@ -192,8 +193,6 @@ class NormalizedPolicy:
     @classmethod
     def from_training(cls, model, venv) -> NormalizedPolicy:
         """Bind ``model.policy`` to a training env (its live ``VecNormalize``, if any)."""
-        from stable_baselines3.common.vec_env import VecNormalize
-
         return cls(model.policy, *physical_box(venv), venv if isinstance(venv, VecNormalize) else None)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
@@ -245,15 +244,10 @@ class _Slot:
 
 
 def _versions() -> dict:
-    import gymnasium
-    import stable_baselines3
-
-    import usv_envs
-
     return {
         "python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__,
         "stable_baselines3": stable_baselines3.__version__, "gymnasium": gymnasium.__version__,
-        "usv_stackelberg": usv_envs.__version__,
+        "usv_stackelberg": usv_version,
     }  # fmt: skip
 
 
@@ -350,8 +344,6 @@ def _eval_rmse(model, env, sc, seed: int) -> float:
 def wrap_env(venv, hp: dict):
     """The wrappers every SB3 agent here trains in: actions in ``[-1, 1]`` (:class:`VecRescaleAction`),
     episode statistics (``VecMonitor``) and ``VecNormalize`` as the hyperparameter ``normalize`` says."""
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
     env = VecMonitor(VecRescaleAction(venv))  # episode return and length (physical) in TensorBoard
     norm = _normalize_options(hp.get("normalize", True))
     if norm["norm_obs"] or norm["norm_reward"]:
@@ -399,8 +391,6 @@ def train_sb3(
     The hyperparameter ``control_period`` (s) trains with a frame skip (:func:`training_scenario`);
     evaluations run on ``scenario`` itself.
     """
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-
     algorithm(algo)
     fixed = follower if callable(follower) else None
     if fixed is None and follower not in FOLLOWERS:

@@ -77,6 +77,7 @@ def test_bad_grids_are_clear_errors(scenarios):
         run_benchmark([], executor="dask")
 
 
+@pytest.mark.slow
 def test_ray_executor_gives_the_same_numbers_as_the_local_one(scenarios):
     pytest.importorskip("ray")
     cells = [Cell(c, s, k) for c in ("irl", "dob-smc") for s in scenarios for k in (0, 1)]

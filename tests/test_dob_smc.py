@@ -43,9 +43,11 @@ def test_observer_estimates_the_lumped_disturbance():
 
 
 def test_observer_starts_at_zero_estimate():
+    # with xi(0) = -K0 M nu(0) the first command has no observer spike: it is the command of d_hat = 0,
+    # within the actuator limits before any saturation (the env's saturation flags stay off)
     ctrl = DOBSMC("paper")
     traj = rollout(ctrl, "paper", seed=0, max_steps=1)
-    assert np.all(np.abs(traj["tau"][1]) <= np.array([20.0, 20.0, 10.0]))
+    assert not traj["leader_saturated"][1].any()
     ctrl.reset()
     info = {
         "eta": np.array([0.0, 0.0, 0.0]), "nu": np.array([0.5, 0.0, 0.0]),

@@ -5,7 +5,7 @@ import pytest
 import torch
 import yaml
 
-from stackelberg_irl.laws import matrix_to_weights
+from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.usv import IRLController, USVIRLConfig
 from usv_envs import load_scenario
@@ -42,10 +42,23 @@ def test_weights_converge_during_the_episode(paper_irl):
     assert np.isfinite(ctrl.history["Wf_norm"]).all() and ctrl.history["Wf_norm"][-1] > 0
 
 
-def test_follower_response_respects_its_budget(paper_irl):
-    ctrl, _ = paper_irl
-    pi_rd = np.abs(np.asarray(ctrl.history["pi_rd"]))
-    assert np.all(pi_rd <= np.array(load_scenario("paper").follower_limits) + 1e-12)
+def test_follower_is_eq_11_to_the_applied_leader_force(paper_irl):
+    # w = -1/2 G^-1 (g' dV1 + C' u), dV1 = 2 P1 theta with P1 from the follower's actor weights, g = M^-1
+    # of the nominal model, C = R, u the applied leader force; clipped only where it exceeds the budget
+    ctrl, traj = paper_irl
+    sc = load_scenario("paper")
+    g = np.linalg.inv(sc.nominal.mass_matrix)
+    P1 = weights_to_matrix(torch.as_tensor(np.asarray(ctrl.history["W1a"])), 3).numpy()
+    theta = traj["theta"][: len(P1)]
+    u = np.asarray(ctrl.history["pi_rc"])
+    eq11 = -0.5 * (np.einsum("ij,kjl,kl->ki", g.T, 2 * P1, theta) + u @ sc.R) @ np.linalg.inv(sc.G).T
+    pi_rd = np.asarray(ctrl.history["pi_rd"])
+    lim = np.array(sc.follower_limits)
+    inside = np.abs(eq11) < lim
+    assert inside.mean() > 0.99  # on this run the follower's budget is almost never binding
+    np.testing.assert_allclose(pi_rd[inside], eq11[inside], rtol=1e-9, atol=1e-9)
+    outside = np.sign(eq11) * lim
+    np.testing.assert_array_equal(pi_rd[~inside], outside[~inside])
 
 
 def test_same_seed_same_weights_and_reset_restarts():

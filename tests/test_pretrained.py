@@ -12,7 +12,7 @@ from stackelberg_irl.experiments import make_controller
 from usv_envs import load_scenario
 from usv_envs.rollout import rollout, run_metrics
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::UserWarning")]
 
 SHIPPED = sorted(p.name for p in Path(str(resources.files("baselines").joinpath("pretrained"))).iterdir() if p.is_dir())
 

@@ -61,6 +61,7 @@ def test_cli_bad_input_is_a_one_line_error(tmp_path, capsys):
         main(["simulate", "--controller", "pid"])
 
 
+@pytest.mark.slow
 def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
     out = tmp_path / "paper"
     assert main(["reproduce-paper", "--out", str(out)]) == 0

@@ -38,7 +38,9 @@ def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo
     obs = np.random.default_rng(0).normal(size=(5, 14))
     np.testing.assert_array_equal(leader.policy(obs), again.policy(obs))
     a = again.act(obs[0], {})
-    assert a.shape == (3,) and np.all(np.abs(a) <= np.array([20.0, 20.0, 10.0]))
+    # one observation = the first row of the batch, to float32 precision (torch's float32 matmul kernels
+    # depend on the batch size, so the last bits may differ)
+    np.testing.assert_allclose(a, again.policy(obs)[0], rtol=1e-5, atol=1e-6)
     meta = json.loads((tmp_path / algo / "model" / "config.json").read_text())
     assert meta["algo"] == algo and meta["steps"] == steps and "stable_baselines3" in meta["versions"]
     assert meta["hyperparams"] == tiny(algo)  # as given (SB3 adds keys to policy_kwargs in place)
@@ -81,8 +83,8 @@ def test_fixed_follower_is_the_lq_worst_case_within_its_limits():
     obs = np.zeros(14)
     obs[3:6] = [0.01, -0.02, 0.005]
     np.testing.assert_allclose(f(obs), Kw @ obs[3:6])
-    obs[3:6] = [10.0, 10.0, 10.0]
-    assert np.all(np.abs(f(obs)) <= np.array(sc.follower_limits))
+    obs[3:6] = [10.0, 10.0, 10.0]  # far outside: every component saturates with the sign of the linear law
+    np.testing.assert_array_equal(f(obs), np.sign(Kw @ obs[3:6]) * np.array(sc.follower_limits))
 
 
 def test_bad_hyperparameters_and_folders_are_clear_errors(tmp_path):

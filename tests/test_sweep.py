@@ -12,7 +12,7 @@ from stackelberg_irl.cli import main
 from stackelberg_irl.experiments.sweep import apply_overrides, load_space, run_sweep, sample_configs, write_sweep
 from usv_envs import load_scenario
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
+pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")]
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
 from .simulator import OBS_DIM, Simulator
 
-__all__ = ["USVStackelbergEnv", "AGENTS", "other_player", "player_spaces", "warn_time_limit"]
+__all__ = ["USVStackelbergEnv", "AGENTS", "other_player", "play_step", "player_spaces", "warn_time_limit"]
 
 AGENTS = ("leader", "follower")
 
@@ -27,6 +27,16 @@ def other_player(agent: str, follower: Any, leader: Any) -> tuple[str, Any]:
     if (leader if agent == "leader" else follower) is not None:
         raise ValueError(f"with agent={agent!r} the {agent} is the learner; pass only {other}=...")
     return other, (follower if agent == "leader" else leader)
+
+
+def play_step(sim: Simulator, state, agent: str, mine, theirs):
+    """``(next state, reward)`` of one step seen by ``agent``: the leader's reward is ``-r2 dt``,
+    the follower's ``-r1 dt`` (the paper's eqs. 6-7)."""
+    if agent == "leader":
+        nxt = sim.step(state, mine, theirs)
+        return nxt, -nxt.r2 * sim.dt
+    nxt = sim.step(state, theirs, mine)
+    return nxt, -nxt.r1 * sim.dt
 
 
 def player_spaces(scenario: Scenario, agent: str) -> tuple[spaces.Box, spaces.Box]:
@@ -183,14 +193,9 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
             theirs = None  # no force from the other player
         else:
             theirs = validate_action(self.other, self._other_policy(self._obs, self._info), None)
-        sim = self.sim
-        if self.agent == "leader":
-            s = self.sim_state = sim.step(self.sim_state, mine, theirs)
-            reward = -s.r2 * sim.dt
-        else:
-            s = self.sim_state = sim.step(self.sim_state, theirs, mine)
-            reward = -s.r1 * sim.dt
-        self._obs, self._info = sim.observation_and_info(s)
+        s, reward = play_step(self.sim, self.sim_state, self.agent, mine, theirs)
+        self.sim_state = s
+        self._obs, self._info = self.sim.observation_and_info(s)
         if self._renderer is not None:
             self._renderer.record(s)
         if self.render_mode == "human":

@@ -44,10 +44,24 @@ def _check_finite(owner: str, name: str, value: Any, positive: bool = False) -> 
         number(field, value, positive=positive)
 
 
+def _check_fields(ref: Reference) -> None:
+    """Every field a subclass lists in ``_finite`` is finite, every one in ``_positive`` > 0 (named errors)."""
+    for name in ref._finite:
+        _check_finite(ref.type_name, name, getattr(ref, name))
+    for name in ref._positive:
+        _check_finite(ref.type_name, name, getattr(ref, name), positive=True)
+
+
 class Reference:
     """Base class: subclasses give the planar path; the heading is derived here."""
 
     heading: float | None = None
+    type_name = "base"
+    _finite: tuple[str, ...] = ()  # fields checked finite at construction
+    _positive: tuple[str, ...] = ()  # fields checked > 0
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
 
     def path(self, t) -> tuple:
         """``(x, y, x', y', x'', y'', x''', y''')`` at ``t``."""
@@ -72,6 +86,9 @@ class Reference:
 class Sinusoid(Reference):
     """``x = x0 + speed t``, ``y = y0 + amplitude sin(omega t + phase)``, rotated by ``direction``."""
 
+    type_name = "sinusoid"
+    _finite = ("speed", "amplitude", "omega", "phase", "direction")
+
     speed: float = 0.23  # m/s along the path's axis
     amplitude: float = 4.0  # m
     omega: float = 1.0 / 6.8  # rad/s
@@ -81,8 +98,7 @@ class Sinusoid(Reference):
     heading: float | None = None  # constant heading (rad) instead of the tangent
 
     def __post_init__(self) -> None:
-        for f in ("speed", "amplitude", "omega", "phase", "direction"):
-            _check_finite("sinusoid", f, getattr(self, f))
+        _check_fields(self)
         if self.heading is None and self.speed == 0 and self.amplitude * self.omega == 0:
             raise ValueError("reference: a sinusoid with speed 0 and no motion needs a constant 'heading'")
 
@@ -103,14 +119,16 @@ class Sinusoid(Reference):
 class Line(Reference):
     """Straight line from ``start`` along ``course`` at ``speed``; heading = course unless given."""
 
+    type_name = "line"
+    _finite = ("speed", "course")
+
     speed: float = 0.25  # m/s
     course: float = 0.0  # rad, earth frame
     start: tuple[float, float] = (0.0, 0.0)  # m
     heading: float | None = None
 
     def __post_init__(self) -> None:
-        _check_finite("line", "speed", self.speed)
-        _check_finite("line", "course", self.course)
+        _check_fields(self)
         if self.heading is None and self.speed <= 0:
             raise ValueError("reference.speed (line) must be > 0 for a tangent heading, or give 'heading'")
 
@@ -123,17 +141,16 @@ class Line(Reference):
 class Circle(Reference):
     """Circle of ``radius`` about ``center`` at constant ``speed``; counter-clockwise unless ``clockwise``."""
 
+    type_name = "circle"
+    _finite = ("center",)
+    _positive = ("radius", "speed")
+
     radius: float = 5.0  # m
     speed: float = 0.25  # m/s
     center: tuple[float, float] = (0.0, 0.0)  # m
     phase: float = 0.0  # initial polar angle (rad)
     clockwise: bool = False
     heading: float | None = None
-
-    def __post_init__(self) -> None:
-        _check_finite("circle", "radius", self.radius, positive=True)
-        _check_finite("circle", "speed", self.speed, positive=True)
-        _check_finite("circle", "center", self.center)
 
     def path(self, t):
         xp = ops_for(t)
@@ -154,15 +171,14 @@ class Circle(Reference):
 class Figure8(Reference):
     """Lemniscate of Gerono: ``x = A sin(w t)``, ``y = (A/2) sin(2 w t)``, ``w = 2 pi / period``."""
 
+    type_name = "figure8"
+    _finite = ("center",)
+    _positive = ("size", "period")
+
     size: float = 5.0  # A, half the width (m)
     period: float = 120.0  # s for one full figure eight
     center: tuple[float, float] = (0.0, 0.0)  # m
     heading: float | None = None
-
-    def __post_init__(self) -> None:
-        _check_finite("figure8", "size", self.size, positive=True)
-        _check_finite("figure8", "period", self.period, positive=True)
-        _check_finite("figure8", "center", self.center)
 
     def path(self, t):
         xp = ops_for(t)

@@ -6,52 +6,32 @@ import Stable-Baselines3 (and torch).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
-from .scenario import Scenario
-from .simulator import SimState, Simulator
-from .vector import _Batch
+from .vector import BatchViews, _Batch
 
 __all__ = ["USVStackelbergSB3VecEnv"]
 
 
-class USVStackelbergSB3VecEnv(VecEnv):
-    """The batched core behind Stable-Baselines3's ``VecEnv`` (same-step autoreset).
+class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
+    """The batched simulator behind Stable-Baselines3's ``VecEnv`` (same-step autoreset).
+
+    Arguments (keywords) as :class:`usv_envs.vector.USVStackelbergVectorEnv` without ``render_mode``.
 
     Per-env infos hold ``diverged`` and, for runs that ended, ``terminal_observation``
     and ``TimeLimit.truncated``; the full physical info of the last step is in
     :attr:`last_info` (dict of arrays) to keep the per-step cost independent of it.
     """
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        scenario: str | Scenario | dict | None = "paper",
-        agent: str = "leader",
-        follower: Any = None,
-        leader: Any = None,
-        max_episode_steps: int | None = None,
-        pi_term=None,
-    ) -> None:
-        self._b = _Batch(num_envs, scenario, agent, follower, leader, max_episode_steps, pi_term)
+    def __init__(self, num_envs: int = 1, scenario="paper", **kwargs) -> None:
+        self._b = _Batch(num_envs, scenario, **kwargs)
         self.scenario = self._b.scenario
         self.render_mode = None
         super().__init__(num_envs, self._b.single_observation_space, self._b.single_action_space)
         self._actions = None
         self._obs = None
         self.last_info: dict = {}
-
-    @property
-    def sim(self) -> Simulator:
-        return self._b.sim
-
-    @property
-    def sim_state(self) -> SimState:
-        """The simulator's state of every run (``usv_envs.simulator.SimState``)."""
-        return self._b.state
 
     def reset(self):
         idx = list(range(self.num_envs))

@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .actions import validate_action
-from .env import other_player, player_spaces, warn_time_limit
+from .env import other_player, play_step, player_spaces, warn_time_limit
 from .render import Renderer
 from .scenario import Scenario, load_scenario
 from .simulator import SimState, Simulator
@@ -43,9 +43,18 @@ def _batched_policy(obj: Any, role: str):
 
 
 class _Batch:
-    """What both vector envs share: the core, per-run generators, the other player, rewards."""
+    """What both vector envs share: the simulator, per-run generators, the other player, rewards."""
 
-    def __init__(self, num_envs, scenario, agent, follower, leader, max_episode_steps, pi_term):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | Scenario | dict | None = "paper",
+        agent: str = "leader",
+        follower: Any = None,
+        leader: Any = None,
+        max_episode_steps: int | None = None,
+        pi_term=None,
+    ) -> None:
         positive_int("num_envs", num_envs)
         self.scenario = load_scenario(scenario)
         self.agent = agent
@@ -83,24 +92,33 @@ class _Batch:
             theirs = None
         else:
             theirs = validate_action(self.other, self.other_policy(obs, info), self.n)
-        sim = self.sim
-        if self.agent == "leader":
-            s = self.state = sim.step(self.state, mine, theirs)
-            reward = -s.r2 * sim.dt
-        else:
-            s = self.state = sim.step(self.state, theirs, mine)
-            reward = -s.r1 * sim.dt
+        s, reward = play_step(self.sim, self.state, self.agent, mine, theirs)
+        self.state = s
         self.steps += 1
         terminated = np.asarray(s.diverged).copy()
         truncated = (self.steps >= self.max_steps) & ~terminated
         return np.asarray(reward, dtype=np.float64), terminated, truncated
 
 
-class USVStackelbergVectorEnv(VectorEnv):
+class BatchViews:
+    """The simulator and its state, for an env that holds a ``_Batch`` as ``_b``."""
+
+    @property
+    def sim(self) -> Simulator:
+        return self._b.sim
+
+    @property
+    def sim_state(self) -> SimState:
+        """The simulator's state of every run (``usv_envs.simulator.SimState``)."""
+        return self._b.state
+
+
+class USVStackelbergVectorEnv(BatchViews, VectorEnv):
     """``num_envs`` copies of ``USVStackelberg-v0`` in one batched core (see the module docstring).
 
-    Arguments as :class:`usv_envs.env.USVStackelbergEnv`, plus ``num_envs`` and
-    ``max_episode_steps`` (default: the scenario's horizon). The other player, if any,
+    Arguments as :class:`usv_envs.env.USVStackelbergEnv` (``scenario``, ``agent``, ``follower``,
+    ``leader``, ``pi_term``, ``render_mode``; keywords), plus ``num_envs`` and ``max_episode_steps``
+    (default: the scenario's horizon). The other player, if any,
     is called once per step on the whole batch: ``f(obs) -> (num_envs, 3)``.
     Infos are dicts of arrays with a leading batch axis (and Gymnasium's ``_key``
     masks, all true).
@@ -108,20 +126,10 @@ class USVStackelbergVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        scenario: str | Scenario | dict | None = "paper",
-        agent: str = "leader",
-        follower: Any = None,
-        leader: Any = None,
-        max_episode_steps: int | None = None,
-        pi_term=None,
-        render_mode: str | None = None,
-    ) -> None:
+    def __init__(self, num_envs: int = 1, scenario="paper", *, render_mode: str | None = None, **kwargs) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
-        self._b = _Batch(num_envs, scenario, agent, follower, leader, max_episode_steps, pi_term)
+        self._b = _Batch(num_envs, scenario, **kwargs)
         self.scenario = self._b.scenario
         self.num_envs = num_envs
         self.single_action_space = self._b.single_action_space
@@ -135,15 +143,6 @@ class USVStackelbergVectorEnv(VectorEnv):
         self._obs = None
         self._info: dict = {}
         self._renderer = None
-
-    @property
-    def sim(self) -> Simulator:
-        return self._b.sim
-
-    @property
-    def sim_state(self) -> SimState:
-        """The simulator's state of every run (``usv_envs.simulator.SimState``)."""
-        return self._b.state
 
     def _infos(self) -> dict:
         info = self._b.sim.info(self._b.state)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -49,8 +50,6 @@ def map_local(fn: Callable, items: list, workers: int | None = None, on_result: 
             if on_result:
                 on_result()
         return results
-    import multiprocessing
-
     ctx = multiprocessing.get_context("spawn")  # no forked torch state
     with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
         for r in pool.map(fn, items):
