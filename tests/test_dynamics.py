@@ -181,3 +181,23 @@ def test_invalid_vessel_parameters_are_rejected():
         cybership2(mass_scale=-1.0)
     with pytest.raises(ValueError, match="vessel.damping"):
         cybership2("linear")
+
+
+@pytest.mark.parametrize("method", sorted(INTEGRATORS))
+def test_the_compiled_vessel_integrator_is_integrate_bit_for_bit(method):
+    # the simulator's kernel (n vessels, forces and current held over the step) does the same
+    # arithmetic as integrate() with vessel_derivative, substeps included
+    from usv_envs.dynamics import integrate_vessels
+
+    p = cybership2("paper")
+    rng = np.random.default_rng(7)
+    X = rng.normal(size=(5, 6))
+    T = rng.normal(scale=5.0, size=(5, 3))
+    C = rng.normal(scale=0.1, size=(5, 2))
+    for substeps in (1, 3):
+        out = integrate_vessels(X, T, C, p.coefficients.array, 0.05, substeps, INTEGRATORS[method].code)
+        for i in range(5):
+            tau, cur = T[i].tolist(), C[i].tolist()
+            ref = integrate(method, lambda t, x, tau=tau, cur=cur: vessel_derivative(t, x, tau, p, cur), 0.0,
+                            X[i].tolist(), 0.05, substeps)  # fmt: skip
+            np.testing.assert_array_equal(out[i], ref)

@@ -254,8 +254,8 @@ def test_info_disturbance_is_what_entered_the_dynamics():
         tau_env = info["leader"]["tau_env"]
         assert np.any(tau_env != 0)
         e2.step({"leader": a, "follower": tau_env})  # follower limits are wide enough here
-        assert not any(e2.sim_state.follower_saturated)
-        x1, x2 = (np.array([*e.sim_state.eta, *e.sim_state.nu]) for e in (e1, e2))
+        assert not e2.sim_state.follower_saturated.any()
+        x1, x2 = (np.concatenate([e.sim_state.eta, e.sim_state.nu], axis=1) for e in (e1, e2))
         np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-12)
 
 
@@ -314,7 +314,9 @@ def test_divergence_terminates_with_a_flag():
     assert term and info["diverged"] and np.hypot(*info["e"][:2]) > 1.0
     env = USVStackelbergEnv("calm")
     env.reset(seed=0)
-    env.sim_state = env.sim_state._replace(nu=(float("nan"), *env.sim_state.nu[1:]))
+    nu = env.sim_state.nu.copy()
+    nu[0, 0] = np.nan
+    env.sim_state = env.sim_state._replace(nu=nu)
     _, _, term, _, info = env.step(np.zeros(3))
     assert term and info["diverged"]
 
@@ -446,4 +448,4 @@ def test_pettingzoo_state_is_the_full_state():
     s = env.state()
     assert s.shape == env.state_space.shape
     assert s[0] == pytest.approx(0.01)
-    np.testing.assert_array_equal(s[1:7], [*env.sim_state.eta, *env.sim_state.nu])
+    np.testing.assert_array_equal(s[1:7], [*env.sim_state.eta[0], *env.sim_state.nu[0]])

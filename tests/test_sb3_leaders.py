@@ -70,8 +70,8 @@ def test_rescale_wrapper_maps_the_unit_box_to_physical_limits():
     venv.seed(0)
     venv.reset()
     venv.step(np.array([[-1.0, 1.0, 0.0], [1.0, -1.0, 0.5]]))
-    np.testing.assert_allclose(venv.venv.sim_state.tau[0], [-20.0, 20.0])
-    np.testing.assert_allclose(venv.venv.sim_state.tau[2], [0.0, 5.0])
+    np.testing.assert_allclose(venv.venv.sim_state.tau[:, 0], [-20.0, 20.0])
+    np.testing.assert_allclose(venv.venv.sim_state.tau[:, 2], [0.0, 5.0])
     assert venv.action_space.low.tolist() == [-1.0] * 3
 
 

@@ -1,13 +1,12 @@
-"""The players' actions: validation (named errors) and physical actuator saturation."""
+"""The players' actions: validation with named errors (saturation is the simulator's, in its kernel)."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["COMPONENTS", "clip", "clip_batch", "validate_action"]
+__all__ = ["COMPONENTS", "validate_action"]
 
 COMPONENTS = ("X (surge force)", "Y (sway force)", "N (yaw moment)")
 
@@ -38,26 +37,3 @@ def validate_action(agent: str, action, batch: int | None):
     if batch is None:
         return tuple(arr.tolist())
     return arr
-
-
-def clip(a: Sequence[float], lim: tuple[float, float, float]):
-    """One vessel: ``(saturated force, saturated flags)`` as two 3-tuples."""
-    a0, a1, a2 = a
-    l0, l1, l2 = lim
-    s0, s1, s2 = a0 > l0 or a0 < -l0, a1 > l1 or a1 < -l1, a2 > l2 or a2 < -l2
-    if s0:
-        a0 = l0 if a0 > 0 else -l0
-    if s1:
-        a1 = l1 if a1 > 0 else -l1
-    if s2:
-        a2 = l2 if a2 > 0 else -l2
-    return (a0, a1, a2), (s0, s1, s2)
-
-
-def clip_batch(a: np.ndarray, lim: tuple[float, float, float]):
-    """A batch (n, 3): ``(three (n,) force components, (n, 3) saturated flags)``."""
-    lim_arr = np.asarray(lim)
-    c = np.minimum(np.maximum(a, -lim_arr), lim_arr)
-    sat = c != a
-    c = c.T
-    return (c[0], c[1], c[2]), sat

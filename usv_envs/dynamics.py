@@ -1,9 +1,11 @@
 """The vessel's equations of motion and the integrators, as pure functions.
 
-``vessel_derivative(t, state, tau, params, current)`` is the one copy of the
-equations. Every environment, the vector env and the baselines call it. It works
-on a single vessel (``state`` a sequence of six floats) or on a batch (six arrays
-of shape ``(n,)``, or a ``(6, n)`` array): the component axis comes first.
+:func:`derivative` is the one copy of the equations, compiled with numba (a plain
+Python loop over a vessel's floats made the simulator's step cost about 10 us and a
+batch's 200-300 us at small batch sizes, numpy's per-call overhead; compiled, both are
+a few microseconds). ``vessel_derivative(t, state, tau, params, current)`` is its
+Python face for one vessel (six floats) or a batch (``(6, n)``); :func:`integrate_vessels`
+advances ``n`` vessels with the same arithmetic as :func:`integrate` (tested bit for bit).
 
 State ``[x, y, psi, u, v, r]`` (m, m, rad, m/s, m/s, rad/s); ``tau = [X, Y, N]``
 (N, N, N m) is the total body-frame generalized force, held constant over a step.
@@ -15,43 +17,47 @@ approximation that is exact for a current of zero).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from .frames import body_to_earth, cos_sin, earth_to_body
+import numpy as np
+from numba import njit
+
+from .frames import body_to_earth, earth_to_body
 from .vessel import VesselParams
 
-__all__ = ["INTEGRATORS", "Integrator", "integrate", "integrator", "vessel_derivative"]
+__all__ = [
+    "INTEGRATORS",
+    "Integrator",
+    "derivative",
+    "integrate",
+    "integrate_vessels",
+    "integrator",
+    "vessel_derivative",
+]
 
 Components = tuple  # six floats, or six arrays of shape (n,)
 
 
-def vessel_derivative(
-    t,
-    state: Sequence,
-    tau: Sequence,
-    params: VesselParams,
-    current: Sequence | None = None,
-) -> Components:
-    """d/dt [eta, nu] for ``M nu_dot + C(nu) nu + D(nu_r) nu_r = tau``, ``eta_dot = J(psi) nu``.
+@njit(cache=True)
+def derivative(x, y, psi, u, v, r, X, Y, N, vcx, vcy, k):
+    """The equations for one vessel (floats; ``k`` the coefficient array of
+    :class:`usv_envs.vessel.DynamicsCoefficients`): the six derivatives as a tuple.
 
-    ``t`` is unused (the model is autonomous; time-varying forces arrive in ``tau``)
-    and kept so the signature is the standard ``(t, x, u, params)``.
+    The one copy of the equations, compiled (numba); :func:`vessel_derivative` and
+    :func:`integrate_vessels` call it. A zero current gives ``nu_r = nu`` exactly.
     """
-    x, y, psi, u, v, r = state
-    X, Y, N = tau
-    c, s = cos_sin(psi)
-    if current is None:
-        ur, vr = u, v
-    else:
-        vcu, vcv = earth_to_body(c, s, *current)
-        ur = u - vcu
-        vr = v - vcv
-    k = params.coefficients
-    m11, m22, m23 = k.mass
-    i11, i22, i23, i32, i33 = k.inverse_mass
-    a0, a1, a2 = k.surge
-    (b220, b221, b222), (b230, b231, b232), (b320, b321, b322), (b330, b331, b332) = k.sway_yaw
+    c = math.cos(psi)
+    s = math.sin(psi)
+    vcu, vcv = earth_to_body(c, s, vcx, vcy)
+    ur = u - vcu  # nu_r = nu - J(psi)' [V_x, V_y, 0]
+    vr = v - vcv
+    m11, m22, m23 = k[0], k[1], k[2]
+    i11, i22, i23, i32, i33 = k[3], k[4], k[5], k[6], k[7]
+    a0, a1, a2 = k[8], k[9], k[10]
+    b220, b221, b222, b230, b231, b232 = k[11], k[12], k[13], k[14], k[15], k[16]
+    b320, b321, b322, b330, b331, b332 = k[17], k[18], k[19], k[20], k[21], k[22]
     c13 = -m22 * v - m23 * r
     c23 = m11 * u
     au = abs(ur)
@@ -66,14 +72,82 @@ def vessel_derivative(
     fy = Y - c23 * r - d22 * vr - d23 * r
     fn = N + c13 * u + c23 * v - d32 * vr - d33 * r
     xd, yd = body_to_earth(c, s, u, v)
-    return (
-        xd,
-        yd,
-        r,
-        i11 * fx,
-        i22 * fy + i23 * fn,
-        i32 * fy + i33 * fn,
+    return (xd, yd, r, i11 * fx, i22 * fy + i23 * fn, i32 * fy + i33 * fn)
+
+
+@njit(cache=True)
+def _derivatives(X6, T3, C2, k):
+    n = X6.shape[1]
+    out = np.empty((6, n))
+    for i in range(n):
+        d = derivative(X6[0, i], X6[1, i], X6[2, i], X6[3, i], X6[4, i], X6[5, i], T3[0, i], T3[1, i], T3[2, i],
+                       C2[0, i], C2[1, i], k)  # fmt: skip
+        for j in range(6):
+            out[j, i] = d[j]
+    return out
+
+
+def vessel_derivative(
+    t,
+    state: Sequence,
+    tau: Sequence,
+    params: VesselParams,
+    current: Sequence | None = None,
+) -> Components:
+    """d/dt [eta, nu] for ``M nu_dot + C(nu) nu + D(nu_r) nu_r = tau``, ``eta_dot = J(psi) nu``.
+
+    One vessel (six floats in, six floats out) or a batch (six arrays of shape ``(n,)`` or a
+    ``(6, n)`` array in, six arrays out), through the compiled :func:`derivative`. ``t`` is
+    unused (the model is autonomous; time-varying forces arrive in ``tau``) and kept so the
+    signature is the standard ``(t, x, u, params)``.
+    """
+    k = params.coefficients.array
+    if isinstance(state[2], float):
+        vcx, vcy = (0.0, 0.0) if current is None else (float(current[0]), float(current[1]))
+        return derivative(*(float(a) for a in state), *(float(a) for a in tau), vcx, vcy, k)
+    X6 = np.array([np.asarray(a, dtype=float) for a in state])
+    n = X6.shape[1]
+    T3 = np.array([np.broadcast_to(np.asarray(a, dtype=float), (n,)) for a in tau])
+    C2 = (
+        np.zeros((2, n))
+        if current is None
+        else np.array([np.broadcast_to(np.asarray(a, float), (n,)) for a in current])
     )
+    return tuple(_derivatives(X6, T3, C2, k))
+
+
+@njit(cache=True)
+def integrate_vessels(x, tau, current, k, dt, substeps, method):
+    """``n`` vessels (``x`` (n, 6)) advanced by ``dt`` under forces ``tau`` (n, 3) and currents (n, 2)
+    held over it: ``substeps`` steps of ``method`` (0: euler, 1: rk4; :data:`INTEGRATORS`), the same
+    arithmetic as :func:`integrate` with :func:`vessel_derivative`. Returns the new (n, 6) state."""
+    n = x.shape[0]
+    out = np.empty((n, 6))
+    h = dt / substeps if substeps != 1 else dt
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for i in range(n):
+        X, Y, N, vcx, vcy = tau[i, 0], tau[i, 1], tau[i, 2], current[i, 0], current[i, 1]
+        s0, s1, s2, s3, s4, s5 = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
+        for _ in range(substeps):
+            a0, a1, a2, a3, a4, a5 = derivative(s0, s1, s2, s3, s4, s5, X, Y, N, vcx, vcy, k)
+            if method == 0:
+                s0, s1, s2, s3, s4, s5 = s0 + h * a0, s1 + h * a1, s2 + h * a2, s3 + h * a3, s4 + h * a4, s5 + h * a5
+                continue
+            b0, b1, b2, b3, b4, b5 = derivative(s0 + hh * a0, s1 + hh * a1, s2 + hh * a2, s3 + hh * a3, s4 + hh * a4,
+                                                s5 + hh * a5, X, Y, N, vcx, vcy, k)  # fmt: skip
+            c0, c1, c2, c3, c4, c5 = derivative(s0 + hh * b0, s1 + hh * b1, s2 + hh * b2, s3 + hh * b3, s4 + hh * b4,
+                                                s5 + hh * b5, X, Y, N, vcx, vcy, k)  # fmt: skip
+            d0, d1, d2, d3, d4, d5 = derivative(s0 + h * c0, s1 + h * c1, s2 + h * c2, s3 + h * c3, s4 + h * c4,
+                                                s5 + h * c5, X, Y, N, vcx, vcy, k)  # fmt: skip
+            s0 = s0 + h6 * (a0 + 2.0 * (b0 + c0) + d0)
+            s1 = s1 + h6 * (a1 + 2.0 * (b1 + c1) + d1)
+            s2 = s2 + h6 * (a2 + 2.0 * (b2 + c2) + d2)
+            s3 = s3 + h6 * (a3 + 2.0 * (b3 + c3) + d3)
+            s4 = s4 + h6 * (a4 + 2.0 * (b4 + c4) + d4)
+            s5 = s5 + h6 * (a5 + 2.0 * (b5 + c5) + d5)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = s0, s1, s2, s3, s4, s5
+    return out
 
 
 def _axpy(s: Sequence, h: float, k: Sequence) -> list:
@@ -114,16 +188,18 @@ def _rk4_slope(k1: Sequence, k2: Sequence, k3: Sequence, k4: Sequence) -> list:
 
 @dataclass(frozen=True)
 class Integrator:
-    """One explicit one-step method: ``step(f, t, state, h) -> state``."""
+    """One explicit one-step method: ``step(f, t, state, h) -> state``; ``code`` selects the same
+    method in :func:`integrate_vessels`."""
 
     name: str
     step: Callable
     order: int
+    code: int
 
 
 INTEGRATORS: dict[str, Integrator] = {
-    "euler": Integrator("euler", _euler, 1),
-    "rk4": Integrator("rk4", _rk4, 4),
+    "euler": Integrator("euler", _euler, 1, 0),
+    "rk4": Integrator("rk4", _rk4, 4, 1),
 }
 
 

@@ -200,7 +200,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
             self._renderer.record(s)
         if self.render_mode == "human":
             self.render()
-        return self._obs, float(reward), bool(s.diverged), False, self._info
+        return self._obs, float(reward[0]), bool(s.diverged[0]), False, self._info
 
     def render(self):
         if self.render_mode is None:

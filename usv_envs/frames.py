@@ -12,7 +12,7 @@ float64 for the builds we test on (the vector-equals-single test checks it);
 The rotation from the body frame to the earth frame (Fossen 2011, eq. 2.41) is
 ``J(psi) = [[c, -s, 0], [s, c, 0], [0, 0, 1]]`` with ``c, s = cos psi, sin psi``. It is
 written here once: :func:`body_to_earth` (``J nu``) and :func:`earth_to_body` (``J' x``)
-on components, :func:`rotation` as a matrix for matrix code.
+on components (compiled, so the kernels inline them), :func:`rotation` as a matrix for matrix code.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
+from numba import njit
 
 __all__ = ["ARRAY", "SCALAR", "body_to_earth", "cos_sin", "earth_to_body", "ops_for", "rotation", "wrap_angle"]
 
@@ -53,11 +54,13 @@ def cos_sin(psi):
     return np.cos(psi), np.sin(psi)
 
 
+@njit(cache=True, inline="always")
 def body_to_earth(c, s, x, y):
     """The planar part of ``J(psi) [x, y, .]``: ``(c x - s y, s x + c y)``."""
     return c * x - s * y, s * x + c * y
 
 
+@njit(cache=True, inline="always")
 def earth_to_body(c, s, x, y):
     """The planar part of ``J(psi)' [x, y, .]``: ``(c x + s y, c y - s x)``."""
     return c * x + s * y, c * y - s * x

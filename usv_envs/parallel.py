@@ -94,8 +94,8 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
         s = self.sim_state = self.sim.step(self.sim_state, leader, follower)
         self._steps += 1
         obs, info = self.sim.observation_and_info(s)
-        rewards = {"leader": float(-s.r2 * self.sim.dt), "follower": float(-s.r1 * self.sim.dt)}
-        term = bool(s.diverged)
+        rewards = {"leader": float(-s.r2[0] * self.sim.dt), "follower": float(-s.r1[0] * self.sim.dt)}
+        term = bool(s.diverged[0])
         trunc = self._steps >= self.scenario.horizon_steps and not term
         agents = self.agents
         if term or trunc:
@@ -114,7 +114,7 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
 
     def state(self) -> np.ndarray:
         s = self.sim_state
-        return np.array([s.t, *s.eta, *s.nu, *s.ref[:6]], dtype=np.float64)
+        return np.array([s.t[0], *s.eta[0], *s.nu[0], *s.ref[0, :6]], dtype=np.float64)
 
 
 def parallel_env(scenario: str | Scenario | dict | None = "paper", render_mode: str | None = None, pi_term=None):

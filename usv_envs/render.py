@@ -62,18 +62,13 @@ class Renderer:
     def reset(self) -> None:
         self.trail.clear()
 
-    @staticmethod
-    def _first(x):
-        return float(np.asarray(x).reshape(-1)[0])
-
     def record(self, state) -> None:
-        self.trail.append((self._first(state.eta[0]), self._first(state.eta[1])))
+        self.trail.append((float(state.eta[0, 0]), float(state.eta[0, 1])))
         if len(self.trail) > self.trail_length:
             del self.trail[0]
 
     def render(self, state):
-        f = self._first
-        x, y, psi = (f(c) for c in state.eta)
+        x, y, psi = (float(c) for c in state.eta[0])
         ax = self.ax
         ax.clear()
         ax.plot(*self.ref_xy, "k--", lw=1, label="reference")
@@ -83,11 +78,10 @@ class Renderer:
         J = rotation(psi)[:2, :2]
         hull = self.hull @ J.T + np.array([x, y])
         ax.fill(hull[:, 0], hull[:, 1], color="tab:orange", ec="k", zorder=3)
-        xr, yr = f(state.ref[0]), f(state.ref[1])
+        xr, yr = float(state.ref[0, 0]), float(state.ref[0, 1])
         ax.plot([xr], [yr], "ro", ms=4, label="eta_d")
         # disturbance acting on the vessel (scenario + follower), earth frame
-        dx = f(state.tau_env[0]) + f(state.tau_follower[0])
-        dy = f(state.tau_env[1]) + f(state.tau_follower[1])
+        dx, dy = state.tau_env[0, :2] + state.tau_follower[0, :2]
         ex, ey = J @ np.array([dx, dy])
         scale = 0.1  # m per N
         if ex or ey:
@@ -95,7 +89,7 @@ class Renderer:
                 "", xy=(x + scale * ex, y + scale * ey), xytext=(x, y),
                 arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2}, zorder=4,
             )  # fmt: skip
-        vcx, vcy = f(state.current[0]), f(state.current[1])
+        vcx, vcy = (float(c) for c in state.current[0])
         if vcx or vcy:
             ax.annotate(
                 "", xy=(x + 10 * vcx, y + 10 * vcy), xytext=(x, y),
@@ -107,7 +101,7 @@ class Renderer:
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_title(f"{self.scenario.name}  t = {f(state.t):6.2f} s   red: disturbance force")
+        ax.set_title(f"{self.scenario.name}  t = {float(state.t[0]):6.2f} s   red: disturbance force")
         ax.legend(loc="upper left", fontsize=8)
         if self.mode == "rgb_array":
             self.fig.canvas.draw()

@@ -47,6 +47,7 @@ class TimeGrid:
             return
         block = self.compute(np.arange(n0, n1))
         self.columns = np.concatenate([self.columns, block], axis=1)
+        self.columns_t = np.ascontiguousarray(self.columns.T)  # rows as (k, 13), for one-row lookups
         if self.scalar_rows:
             self.rows.extend(block.T.tolist())
 

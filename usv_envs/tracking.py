@@ -1,28 +1,37 @@
-"""Tracking maths as pure component-wise functions (one vessel on floats, a batch on arrays).
+"""Tracking maths, compiled (numba), for one vessel's floats; the simulator and the controllers call it.
 
-- :func:`tracking_errors`: ``e = eta - eta_d`` (heading wrapped to (-pi, pi]),
+- :func:`errors`: ``e = eta - eta_d`` (heading wrapped to (-pi, pi]),
   ``nu_d = J(psi)' (-Gamma1 e + eta_d_dot)`` (the paper's eq. 4) and ``theta = nu - nu_d``.
-- :func:`virtual_control_derivative`: ``nu_d_dot`` from the reference's second derivative.
-- :func:`running_costs`: the paper's r1 (follower) and r2 (leader), eqs. 6-7.
-- :func:`observation_vector`: the 14 observation components (:data:`OBS_NAMES`).
+- :func:`nu_d_dot`: the virtual control's derivative from the reference's second derivative.
+- :func:`costs`: the paper's r1 (follower) and r2 (leader), eqs. 6-7.
+- :func:`observation`: the 14 observation components (:data:`OBS_NAMES`).
 
 A reference's value at a time is its nine components ``(x, y, psi, x', y', psi', x'',
-y'', psi'')`` (:mod:`usv_envs.references`).
+y'', psi'')`` (:mod:`usv_envs.references`). A 3x3 weight ``W`` comes with a flag ``diag``:
+a diagonal weight is applied as ``W_ii a_i`` (no products with its zeros), as before
+compilation, so every number is what the component-wise Python gave. :func:`tracking_errors`,
+:func:`virtual_control_derivative` and :func:`running_costs` are the Python faces (floats,
+or arrays of shape ``(n,)``).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
-from .frames import body_to_earth, cos_sin, earth_to_body, wrap_angle
+from .frames import body_to_earth, earth_to_body
 
 __all__ = [
     "OBS_DIM",
     "OBS_NAMES",
-    "Mat3",
-    "observation_vector",
+    "Weight",
+    "costs",
+    "errors",
+    "nu_d_dot",
+    "observation",
     "running_costs",
     "tracking_errors",
     "virtual_control_derivative",
@@ -36,92 +45,148 @@ OBS_NAMES = (
     "cos_psi", "sin_psi",
 )  # fmt: skip
 OBS_DIM = len(OBS_NAMES)
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
 
 
-class Mat3:
-    """A constant 3x3 matrix applied to components (floats or arrays), with a fast path when diagonal."""
+class Weight:
+    """A constant 3x3 matrix as the kernels take it: ``m`` (3, 3) float64 and ``diag``."""
 
-    def __init__(self, m: np.ndarray) -> None:
-        m = np.asarray(m, dtype=float)
-        self.diag = bool(np.all(m == np.diag(np.diag(m))))
-        self.d = tuple(float(x) for x in np.diag(m))
-        self.m = tuple(tuple(float(x) for x in row) for row in m)
+    def __init__(self, m) -> None:
+        self.m = np.ascontiguousarray(np.asarray(m, dtype=np.float64))
+        self.diag = bool(np.all(self.m == np.diag(np.diag(self.m))))
 
     @classmethod
-    def of(cls, m) -> Mat3:
-        """``m`` itself if it is a :class:`Mat3`, else a new one."""
-        return m if isinstance(m, Mat3) else cls(m)
-
-    def apply(self, a, b, c):
-        """``M [a, b, c]`` as three components."""
-        if self.diag:
-            d0, d1, d2 = self.d
-            return d0 * a, d1 * b, d2 * c
-        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self.m
-        return (m00 * a + m01 * b + m02 * c, m10 * a + m11 * b + m12 * c, m20 * a + m21 * b + m22 * c)
-
-    def form(self, x: Sequence, y: Sequence):
-        """``x' M y``."""
-        p, q, r = self.apply(y[0], y[1], y[2])
-        return x[0] * p + x[1] * q + x[2] * r
+    def of(cls, m) -> Weight:
+        return m if isinstance(m, Weight) else cls(m)
 
 
-def tracking_errors(eta: Sequence, nu: Sequence, ref: Sequence, gamma1: Mat3 | np.ndarray):
-    """``(e, nu_d, theta)`` as 3-tuples; ``ref`` is a reference's 9 components."""
-    g = Mat3.of(gamma1)
-    x, y, psi = eta
-    ex = x - ref[0]
-    ey = y - ref[1]
-    epsi = wrap_angle(psi - ref[2])
-    c, s = cos_sin(psi)
-    g0, g1, g2 = g.apply(ex, ey, epsi)
-    wx, wy, wr = ref[3] - g0, ref[4] - g1, ref[5] - g2  # -Gamma1 e + eta_d_dot
-    nud = (*earth_to_body(c, s, wx, wy), wr)
-    theta = (nu[0] - nud[0], nu[1] - nud[1], nu[2] - nud[2])
-    return (ex, ey, epsi), nud, theta
-
-
-def virtual_control_derivative(eta: Sequence, nu: Sequence, ref: Sequence, gamma1: Mat3 | np.ndarray):
-    """``nu_d_dot = J_dot' w + J' (-Gamma1 e_dot + eta_d_ddot)``, ``w = -Gamma1 e + eta_d_dot``,
-    ``e_dot = J nu - eta_d_dot`` (method.md section 2)."""
-    g = Mat3.of(gamma1)
-    (ex, ey, epsi), _, _ = tracking_errors(eta, nu, ref, g)
-    u, v, r = nu
-    c, s = cos_sin(eta[2])
-    g0, g1, g2 = g.apply(ex, ey, epsi)
-    wx, wy = ref[3] - g0, ref[4] - g1
-    vx, vy = body_to_earth(c, s, u, v)
-    h0, h1, h2 = g.apply(vx - ref[3], vy - ref[4], r - ref[5])
-    zx, zy, zr = ref[6] - h0, ref[7] - h1, ref[8] - h2
-    # J_dot' w + J' z with J_dot' = r [[-s, c], [-c, -s]] (planar part), summed in this order
+@njit(cache=True, inline="always")
+def apply(W, diag, a, b, c):
+    """``W [a, b, c]`` as three floats."""
+    if diag:
+        return W[0, 0] * a, W[1, 1] * b, W[2, 2] * c
     return (
-        r * (-s * wx + c * wy) + c * zx + s * zy,
-        r * (-c * wx - s * wy) - s * zx + c * zy,
-        zr,
+        W[0, 0] * a + W[0, 1] * b + W[0, 2] * c,
+        W[1, 0] * a + W[1, 1] * b + W[1, 2] * c,
+        W[2, 0] * a + W[2, 1] * b + W[2, 2] * c,
     )
 
 
-def running_costs(theta: Sequence, pi_rc: Sequence, pi_rd: Sequence, Q: Mat3, R: Mat3, G: Mat3):
+@njit(cache=True, inline="always")
+def _form(W, x0, x1, x2, y0, y1, y2):
+    """``x' W y`` for a full ``W``."""
+    p, q, r = apply(W, False, y0, y1, y2)
+    return x0 * p + x1 * q + x2 * r
+
+
+@njit(cache=True)
+def wrap(a):
+    """An angle (rad) wrapped to (-pi, pi]."""
+    return _PI - (_PI - a) % _TWO_PI
+
+
+@njit(cache=True)
+def errors(x, y, psi, u, v, r, ref, G1, g1diag):
+    """``(e, nu_d, theta)`` as three 3-tuples; ``ref`` the reference's 9 components, ``G1`` Gamma1."""
+    ex = x - ref[0]
+    ey = y - ref[1]
+    epsi = wrap(psi - ref[2])
+    c = math.cos(psi)
+    s = math.sin(psi)
+    g0, g1, g2 = apply(G1, g1diag, ex, ey, epsi)
+    wx, wy, wr = ref[3] - g0, ref[4] - g1, ref[5] - g2  # -Gamma1 e + eta_d_dot
+    nud = (*earth_to_body(c, s, wx, wy), wr)  # J(psi)' w
+    return (ex, ey, epsi), nud, (u - nud[0], v - nud[1], r - nud[2])
+
+
+@njit(cache=True)
+def nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag):
+    """``nu_d_dot = J_dot' w + J' (-Gamma1 e_dot + eta_d_ddot)``, ``w = -Gamma1 e + eta_d_dot``,
+    ``e_dot = J nu - eta_d_dot`` (method.md section 2)."""
+    e, _, _ = errors(x, y, psi, u, v, r, ref, G1, g1diag)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    g0, g1, g2 = apply(G1, g1diag, e[0], e[1], e[2])
+    wx, wy = ref[3] - g0, ref[4] - g1
+    vx, vy = body_to_earth(c, s, u, v)
+    edx, edy, edp = vx - ref[3], vy - ref[4], r - ref[5]
+    h0, h1, h2 = apply(G1, g1diag, edx, edy, edp)
+    zx, zy, zr = ref[6] - h0, ref[7] - h1, ref[8] - h2
+    # J_dot' w + J' z with J_dot' = r [[-s, c], [-c, -s]] (planar part), summed in this order
+    return (r * (-s * wx + c * wy) + c * zx + s * zy, r * (-c * wx - s * wy) - s * zx + c * zy, zr)
+
+
+@njit(cache=True)
+def costs(t0, t1, t2, u0, u1, u2, w0, w1, w2, Q, R, G, diag):
     """``r1 = pi_rd' G pi_rd + pi_rc' R pi_rd - theta' Q theta`` (follower, eq. 6) and
-    ``r2 = theta' Q theta + pi_rc' R pi_rc`` (leader, eq. 7, without the optional Pi term)."""
-    if Q.diag and R.diag and G.diag:  # the usual case, written out (hot path of every env step)
-        q0, q1, q2 = Q.d
-        p0, p1, p2 = R.d
-        g0, g1, g2 = G.d
-        t0, t1, t2 = theta
-        u0, u1, u2 = pi_rc
-        w0, w1, w2 = pi_rd
+    ``r2 = theta' Q theta + pi_rc' R pi_rc`` (leader, eq. 7, without the optional Pi term);
+    ``diag``: all three weights diagonal."""
+    if diag:
+        q0, q1, q2 = Q[0, 0], Q[1, 1], Q[2, 2]
+        p0, p1, p2 = R[0, 0], R[1, 1], R[2, 2]
+        g0, g1, g2 = G[0, 0], G[1, 1], G[2, 2]
         tq = q0 * t0 * t0 + q1 * t1 * t1 + q2 * t2 * t2
         r1 = g0 * w0 * w0 + g1 * w1 * w1 + g2 * w2 * w2 + p0 * u0 * w0 + p1 * u1 * w1 + p2 * u2 * w2 - tq
         return r1, tq + p0 * u0 * u0 + p1 * u1 * u1 + p2 * u2 * u2
-    tq = Q.form(theta, theta)
-    r1 = G.form(pi_rd, pi_rd) + R.form(pi_rc, pi_rd) - tq
-    r2 = tq + R.form(pi_rc, pi_rc)
-    return r1, r2
+    tq = _form(Q, t0, t1, t2, t0, t1, t2)
+    r1 = _form(G, w0, w1, w2, w0, w1, w2) + _form(R, u0, u1, u2, w0, w1, w2) - tq
+    return r1, tq + _form(R, u0, u1, u2, u0, u1, u2)
 
 
-def observation_vector(e, theta, nu, ref, psi) -> list:
-    """The 14 observation components (see :data:`OBS_NAMES`)."""
-    c, s = cos_sin(psi)
-    u_ref, v_ref = earth_to_body(c, s, ref[3], ref[4])
-    return [e[0], e[1], e[2], theta[0], theta[1], theta[2], nu[0], nu[1], nu[2], u_ref, v_ref, ref[5], c, s]
+@njit(cache=True)
+def observation(out, e, theta, u, v, r, ref, psi):
+    """Write the 14 observation components (:data:`OBS_NAMES`) into ``out``."""
+    c = math.cos(psi)
+    s = math.sin(psi)
+    out[0], out[1], out[2] = e[0], e[1], e[2]
+    out[3], out[4], out[5] = theta[0], theta[1], theta[2]
+    out[6], out[7], out[8] = u, v, r
+    out[9], out[10] = earth_to_body(c, s, ref[3], ref[4])
+    out[11] = ref[5]
+    out[12], out[13] = c, s
+
+
+@njit(cache=True)
+def _errors_batch(X6, REF, G1, g1diag, which):
+    n = X6.shape[1]
+    out = np.empty((9, n))
+    for i in range(n):
+        if which == 0:
+            e, nud, th = errors(X6[0, i], X6[1, i], X6[2, i], X6[3, i], X6[4, i], X6[5, i], REF[:, i], G1, g1diag)
+            for j in range(3):
+                out[j, i], out[3 + j, i], out[6 + j, i] = e[j], nud[j], th[j]
+        else:
+            d = nu_d_dot(X6[0, i], X6[1, i], X6[2, i], X6[3, i], X6[4, i], X6[5, i], REF[:, i], G1, g1diag)
+            for j in range(3):
+                out[j, i] = d[j]
+    return out
+
+
+def _batch(eta, nu, ref, gamma1, which):
+    W = Weight.of(gamma1)
+    X6 = np.array([np.asarray(a, dtype=float) for a in (*eta, *nu)]).reshape(6, -1)
+    n = X6.shape[1]
+    REF = np.array([np.broadcast_to(np.asarray(a, dtype=float), (n,)) for a in ref])
+    return _errors_batch(X6, REF, W.m, W.diag, which)
+
+
+def tracking_errors(eta: Sequence, nu: Sequence, ref: Sequence, gamma1):
+    """``(e, nu_d, theta)`` as 3-tuples (floats, or arrays of shape (n,)); ``ref`` a reference's 9 components."""
+    out = _batch(eta, nu, ref, gamma1, 0)
+    if np.ndim(eta[0]) == 0:
+        out = out[:, 0].tolist()
+    return tuple(out[0:3]), tuple(out[3:6]), tuple(out[6:9])
+
+
+def virtual_control_derivative(eta: Sequence, nu: Sequence, ref: Sequence, gamma1):
+    """``nu_d_dot`` (see :func:`nu_d_dot`) as a 3-tuple (floats, or arrays of shape (n,))."""
+    out = _batch(eta, nu, ref, gamma1, 1)
+    return tuple(out[0:3, 0].tolist()) if np.ndim(eta[0]) == 0 else tuple(out[0:3])
+
+
+def running_costs(theta: Sequence, pi_rc: Sequence, pi_rd: Sequence, Q, R, G):
+    """``(r1, r2)`` of :func:`costs` for one vessel (floats)."""
+    Qw, Rw, Gw = Weight.of(Q), Weight.of(R), Weight.of(G)
+    args = [float(a) for a in (*theta, *pi_rc, *pi_rd)]
+    return costs(*args, Qw.m, Rw.m, Gw.m, Qw.diag and Rw.diag and Gw.diag)

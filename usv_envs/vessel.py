@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -123,26 +124,49 @@ class VesselParams:
 
     @cached_property
     def coefficients(self) -> DynamicsCoefficients:
-        """The numbers the equations of motion use, by name (one lookup per evaluation)."""
+        """The numbers the equations of motion use, by name (derived once)."""
         M = self.mass_matrix
         Minv = np.linalg.inv(M)
         k = self.damping_scale
         return DynamicsCoefficients(
-            mass=(float(M[0, 0]), float(M[1, 1]), float(0.5 * (M[1, 2] + M[2, 1]))),
-            inverse_mass=tuple(float(Minv[i, j]) for i, j in ((0, 0), (1, 1), (1, 2), (2, 1), (2, 2))),
-            surge=tuple(float(k * c) for c in self.damping_surge),
-            sway_yaw=tuple(tuple(float(k * c) for c in row) for row in self.damping_sway_yaw),
-        )
+            float(M[0, 0]), float(M[1, 1]), float(0.5 * (M[1, 2] + M[2, 1])),
+            *(float(Minv[i, j]) for i, j in ((0, 0), (1, 1), (1, 2), (2, 1), (2, 2))),
+            *(float(k * c) for c in self.damping_surge),
+            *(float(k * c) for row in self.damping_sway_yaw for c in row),
+        )  # fmt: skip
 
 
-@dataclass(frozen=True, slots=True)
-class DynamicsCoefficients:
-    """What :func:`usv_envs.dynamics.vessel_derivative` needs, derived once from :class:`VesselParams`."""
+class DynamicsCoefficients(NamedTuple):
+    """What :func:`usv_envs.dynamics.vessel_derivative` needs, derived once from :class:`VesselParams`.
+    ``array`` is the same numbers as a float64 array, in field order, for the compiled kernels."""
 
-    mass: tuple[float, float, float]  # m11, m22, m23 (m23 the mean of the off-diagonal pair), kg / kg m
-    inverse_mass: tuple[float, float, float, float, float]  # M^-1 entries i11, i22, i23, i32, i33
-    surge: tuple[float, float, float]  # scaled a0, a1, a2 of d11 = a0 + a1|u| + a2 u^2
-    sway_yaw: tuple[tuple[float, float, float], ...]  # scaled (b0, b1, b2) of d22, d23, d32, d33
+    m11: float  # M entries (kg, kg m); m23 the mean of the off-diagonal pair
+    m22: float
+    m23: float
+    i11: float  # M^-1 entries
+    i22: float
+    i23: float
+    i32: float
+    i33: float
+    a0: float  # d11 = a0 + a1 |u| + a2 u^2 (scaled)
+    a1: float
+    a2: float
+    b220: float  # d22 = b220 + b221 |v| + b222 |r|, and so on for d23, d32, d33 (scaled)
+    b221: float
+    b222: float
+    b230: float
+    b231: float
+    b232: float
+    b320: float
+    b321: float
+    b322: float
+    b330: float
+    b331: float
+    b332: float
+
+    @property
+    def array(self) -> np.ndarray:
+        return np.array(self, dtype=np.float64)
 
 
 def cybership2(damping: str = "skjetne2004", mass_scale: float = 1.0, damping_scale: float = 1.0) -> VesselParams:
@@ -191,7 +215,8 @@ def mass_matrix(params: VesselParams) -> np.ndarray:
 
 def coriolis_matrix(params: VesselParams, nu) -> np.ndarray:
     """C(nu), skew-symmetric (c13 = -m22 v - m23 r, c23 = m11 u): (3, 3) for one ``nu``, (n, 3, 3) for (n, 3)."""
-    m11, m22, m23 = params.coefficients.mass
+    k = params.coefficients
+    m11, m22, m23 = k.m11, k.m22, k.m23
     nu = np.asarray(nu, dtype=float)
     u, v, r = nu[..., 0], nu[..., 1], nu[..., 2]
     C = np.zeros((*nu.shape[:-1], 3, 3))
@@ -207,9 +232,11 @@ def damping_matrix(params: VesselParams, nu) -> np.ndarray:
     k = params.coefficients
     nu = np.abs(np.asarray(nu, dtype=float))
     u, v, r = nu[..., 0], nu[..., 1], nu[..., 2]
-    a0, a1, a2 = k.surge
-    d22, d23, d32, d33 = (b0 + b1 * v + b2 * r for b0, b1, b2 in k.sway_yaw)
+    d22 = k.b220 + k.b221 * v + k.b222 * r
+    d23 = k.b230 + k.b231 * v + k.b232 * r
+    d32 = k.b320 + k.b321 * v + k.b322 * r
+    d33 = k.b330 + k.b331 * v + k.b332 * r
     D = np.zeros((*nu.shape[:-1], 3, 3))
-    D[..., 0, 0] = a0 + a1 * u + a2 * u * u
+    D[..., 0, 0] = k.a0 + k.a1 * u + k.a2 * u * u
     D[..., 1, 1], D[..., 1, 2], D[..., 2, 1], D[..., 2, 2] = d22, d23, d32, d33
     return D
