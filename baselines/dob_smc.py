@@ -24,18 +24,19 @@ References:
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 from scipy.linalg import expm
 
 from usv_envs.files import atomic_write_text, check_format, load_json
-from usv_envs.frames import rotation
+from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
-from usv_envs.tracking import tracking_errors, virtual_control_derivative
+from usv_envs.tracking import Weight, errors, nu_d_dot
 from usv_envs.validation import check_keys, number, vector
-from usv_envs.vessel import coriolis_matrix, damping_matrix
 
 __all__ = ["DOBSMC", "DOBSMCGains"]
 
@@ -58,6 +59,51 @@ class DOBSMCGains:
             value = vector(f"DOBSMCGains.{name}", getattr(self, name), nonneg=True, scalar_ok=True)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "phi", number("DOBSMCGains.phi", self.phi, positive=True))
+
+
+# P: M (0:9), K0 M (9:18), Phi (18:27), K (27:30), eps (30:33), limits (33:36), nominal coefficients (36:59),
+# Gamma1 (59:68), 1/phi, Gamma1 diagonal (ints, not slices: numba freezes int globals as constants)
+_INV_PHI, _G1DIAG, _NP = 68, 69, 70
+
+
+@njit(cache=True)
+def _act(eta, nu, r0, r1, r2, xi, w, start, P):
+    """One DOB-SMC step for ``n`` vessels: ``(command, d_hat, xi, w)`` (see the module docstring)."""
+    n = eta.shape[0]
+    M, K0M, Phi = P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:27].reshape(3, 3)
+    Ks, eps, lim, k, G1 = P[27:30], P[30:33], P[33:36], P[36:59], P[59:68].reshape(3, 3)
+    inv_phi, g1diag = P[_INV_PHI], P[_G1DIAG] != 0.0
+    tau, d_hat, xi1, w1 = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    ref = np.empty(9)
+    for i in range(n):
+        x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
+        ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
+        for j in range(3):
+            k0m_nu = K0M[j, 0] * u + K0M[j, 1] * v + K0M[j, 2] * r
+            if start:
+                xi1[i, j] = -k0m_nu  # d_hat(0) = 0
+            else:
+                xi1[i, j] = (Phi[j, 0] * xi[i, 0] + Phi[j, 1] * xi[i, 1] + Phi[j, 2] * xi[i, 2]
+                             + (Phi[j, 0] * w[i, 0] + Phi[j, 1] * w[i, 1] + Phi[j, 2] * w[i, 2]) - w[i, j])  # fmt: skip
+            d_hat[i, j] = xi1[i, j] + k0m_nu
+        # nominal C(nu) nu and D(nu) nu (no current)
+        c13, c23 = -k[1] * v - k[2] * r, k[0] * u
+        au, av, ar = abs(u), abs(v), abs(r)
+        d11 = k[8] + k[9] * au + k[10] * u * u
+        d22, d23 = k[11] + k[12] * av + k[13] * ar, k[14] + k[15] * av + k[16] * ar
+        d32, d33 = k[17] + k[18] * av + k[19] * ar, k[20] + k[21] * av + k[22] * ar
+        cd = (c13 * r + d11 * u, c23 * r + d22 * v + d23 * r, -c13 * u - c23 * v + d32 * v + d33 * r)
+        e, _, s = errors(x, y, psi, u, v, r, ref, G1, g1diag)
+        a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
+        c, sn = math.cos(psi), math.sin(psi)
+        jte = (*earth_to_body(c, sn, e[0], e[1]), e[2])  # J(psi)' e
+        for j in range(3):
+            sat = min(max(s[j] * inv_phi, -1.0), 1.0)
+            cmd = cd[j] + (M[j, 0] * a[0] + M[j, 1] * a[1] + M[j, 2] * a[2]) - d_hat[i, j] - jte[j] - Ks[j] * s[j]
+            tau[i, j] = cmd - eps[j] * sat
+            applied = min(max(tau[i, j], -lim[j]), lim[j])  # what the actuators will deliver
+            w1[i, j] = -cd[j] + applied + (K0M[j, 0] * u + K0M[j, 1] * v + K0M[j, 2] * r)
+    return tau, d_hat, xi1, w1
 
 
 class DOBSMC:
@@ -84,38 +130,42 @@ class DOBSMC:
         self.limits = np.array(self.scenario.actuator_limits)
         self.Phi = expm(-self.K0 * self.scenario.dt)
         self._K0M = self.K0 @ self.M
+        g1 = Weight(self.gamma1)
+        P = np.zeros(_NP)
+        P[0:9], P[9:18], P[18:27] = self.M.ravel(), self._K0M.ravel(), self.Phi.ravel()
+        P[27:30], P[30:33], P[33:36], P[36:59], P[59:68] = (
+            self.K,
+            self.eps,
+            self.limits,
+            self.model.coefficients.array,
+            g1.m.ravel(),
+        )
+        P[_INV_PHI], P[_G1DIAG] = 1.0 / g.phi, g1.diag
+        self._P = P
         self.reset()
 
     def reset(self) -> None:
-        """Forget the observer state; the next ``act`` starts it with ``d_hat = 0``."""
+        """Forget the observer states; the next ``act`` starts them with ``d_hat = 0`` and fixes the batch size."""
         self.xi: np.ndarray | None = None
         self._w: np.ndarray | None = None
         self.d_hat = np.zeros(3)
 
     def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
-        """The commanded force for the state in ``info`` (keys ``eta``, ``nu``, ``eta_ref*``)."""
-        eta = np.asarray(info["eta"], dtype=float)
-        nu = np.asarray(info["nu"], dtype=float)
-        ref = (*info["eta_ref"], *info["eta_ref_dot"], *info["eta_ref_ddot"])
-        if self.xi is None:
-            self.xi = -self._K0M @ nu
-        else:
-            self.xi = self.Phi @ self.xi + (self.Phi - np.eye(3)) @ self._w
-        self.d_hat = self.xi + self._K0M @ nu
-        C = coriolis_matrix(self.model, nu)
-        D = damping_matrix(self.model, nu)
-        e, nu_d, theta = tracking_errors(eta, nu, ref, self.gamma1)
-        e = np.array(e)
-        s = np.array(theta)
-        nu_d_dot = np.array(virtual_control_derivative(eta, nu, ref, self.gamma1))
-        J = rotation(float(eta[2]))
-        tau = (
-            C @ nu + D @ nu + self.M @ nu_d_dot - self.d_hat - J.T @ e - self.K * s
-            - self.eps * np.clip(s / self.gains.phi, -1.0, 1.0)
-        )  # fmt: skip
-        applied = np.clip(tau, -self.limits, self.limits)  # what the actuators will deliver
-        self._w = -C @ nu - D @ nu + applied + self._K0M @ nu
-        return tau  # the command; the env saturates it and reports the saturation
+        """The commanded force for the state(s) in ``info`` (keys ``eta``, ``nu``, ``eta_ref*``): (3,) for
+        one vessel, (n, 3) for the batched info of a vector env."""
+        eta = np.asarray(info["eta"], dtype=np.float64)
+        single = eta.ndim == 1
+        eta = eta.reshape(-1, 3)
+        n = eta.shape[0]
+        nu = np.asarray(info["nu"], dtype=np.float64).reshape(n, 3)
+        ref = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
+        start = self.xi is None
+        if not start and self.xi.shape[0] != n:
+            raise ValueError(f"DOBSMC.act: {n} vessels, but this episode started with {self.xi.shape[0]}; call reset()")
+        xi, w = (np.zeros((n, 3)), np.zeros((n, 3))) if start else (self.xi, self._w)
+        tau, d_hat, self.xi, self._w = _act(eta, nu, *ref, xi, w, start, self._P)
+        self.d_hat = d_hat[0] if single else d_hat
+        return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:

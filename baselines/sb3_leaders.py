@@ -179,16 +179,64 @@ class ObsStats:
         return cls(venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
 
 
+class Float64Actor:
+    """The deterministic action of a trained SB3 policy, evaluated in float64 numpy.
+
+    PPO (``ActorCriticPolicy``): the mean ``action_net(policy_net(obs))``; SAC (its ``Actor``):
+    ``tanh(mu(latent_pi(obs)))``. Each linear layer is a broadcast product summed along its
+    inputs, so every row of a batch gets the numbers it gets alone: torch's float32 kernels
+    depend on the batch size (measured: a 3 s closed loop drifted 2.5e-5 relative between a
+    batch of three and one run), which would make a batched evaluation differ from per-seed runs.
+    """
+
+    def __init__(self, layers: list, squash: bool) -> None:
+        self.layers = layers  # ("linear", W, b) | ("tanh",) | ("relu",)
+        self.squash = squash
+
+    @classmethod
+    def of(cls, policy) -> Float64Actor:
+        import torch.nn as nn
+
+        if hasattr(policy, "actor") and hasattr(policy.actor, "mu"):  # SAC
+            seq, head, squash = list(policy.actor.latent_pi), policy.actor.mu, True
+        elif hasattr(policy, "mlp_extractor") and hasattr(policy, "action_net"):  # PPO
+            seq, head, squash = list(policy.mlp_extractor.policy_net), policy.action_net, False
+        else:
+            raise ValueError(f"unsupported SB3 policy {type(policy).__name__} (expected PPO's or SAC's MlpPolicy)")
+        layers = []
+        for m in [*seq, head]:
+            if isinstance(m, nn.Linear):
+                layers.append(("linear", m.weight.detach().double().numpy().copy(), m.bias.detach().double().numpy()))
+            elif isinstance(m, (nn.Tanh, nn.ReLU)):
+                layers.append((type(m).__name__.lower(),))
+            else:
+                raise ValueError(f"unsupported layer {type(m).__name__} in the SB3 policy")
+        return cls(layers, squash)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        for layer in self.layers:
+            if layer[0] == "linear":
+                x = (x[:, None, :] * layer[1]).sum(-1) + layer[2]
+            elif layer[0] == "tanh":
+                x = np.tanh(x)
+            else:
+                x = np.maximum(x, 0.0)
+        return np.tanh(x) if self.squash else x
+
+
 class NormalizedPolicy:
     """A trained SB3 policy as a map from physical observations to physical forces (batched or not).
 
     ``normalizer`` is an :class:`ObsStats`, a live ``VecNormalize`` (while training) or None.
+    ``float64``: evaluate the actor with :class:`Float64Actor` (a frozen policy: a loaded leader),
+    else with SB3's ``predict`` (float32 torch; while training, as the weights change).
     """
 
-    def __init__(self, policy, low, high, normalizer=None) -> None:
+    def __init__(self, policy, low, high, normalizer=None, float64: bool = False) -> None:
         self.policy = policy
         self.low, self.high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
         self.normalizer = normalizer
+        self.actor = Float64Actor.of(policy) if float64 else None
 
     @classmethod
     def from_training(cls, model, venv) -> NormalizedPolicy:
@@ -201,7 +249,10 @@ class NormalizedPolicy:
         batch = obs[None] if single else obs
         if self.normalizer is not None:
             batch = self.normalizer.normalize_obs(batch)
-        a, _ = self.policy.predict(batch.astype(np.float32), deterministic=True)
+        if self.actor is not None:
+            a = self.actor(batch)
+        else:
+            a, _ = self.policy.predict(batch.astype(np.float32), deterministic=True)
         a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
         phys = self.low + 0.5 * (a + 1.0) * (self.high - self.low)
         return phys[0] if single else phys
@@ -315,7 +366,7 @@ class SB3Leader:
         stats = None
         if "mean" in norm:
             stats = ObsStats(norm["mean"], norm["var"], float(norm["clip_obs"]), float(norm["epsilon"]))
-        np_policy = NormalizedPolicy(policy, norm["low"], norm["high"], stats)
+        np_policy = NormalizedPolicy(policy, norm["low"], norm["high"], stats, float64=True)
         sc = load_scenario(meta["scenario"] if scenario is None else scenario)
         return cls(meta["algo"], np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
 

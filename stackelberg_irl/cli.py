@@ -112,7 +112,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.model is not None and not Path(args.model).exists():
         raise ValueError(f"--model {args.model}: no such file")
     controller = make_controller(args.controller, sc, args.model)
-    with _bar(len(seeds) * sc.horizon_steps, f"evaluate {args.controller} on {sc.name}") as bar:
+    with _bar(sc.horizon_steps, f"evaluate {args.controller} on {sc.name} ({len(seeds)} seeds, batched)") as bar:
         result = evaluate(controller, sc, seeds, on_step=lambda: bar.update(1))
     result["controller"] = args.controller
     result["model"] = args.model

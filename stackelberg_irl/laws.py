@@ -1,8 +1,13 @@
-"""Basis functions and update laws as pure tensor functions (float64, batch axis first).
+"""Basis functions and update laws as pure array functions (numpy float64, batch axis first).
 
 Notation: ``B`` independent runs, ``n`` states, ``m`` inputs, ``k = n (n + 1) / 2``
-quadratic features. Every function takes and returns tensors and has no state, so
-each law can be tested on hand-built inputs.
+quadratic features. Every function takes and returns arrays and has no state, so
+each law can be tested on hand-built inputs. numpy, not torch: the laws run once per
+simulator step on arrays of a few numbers per run, where a torch call costs 2-15 us of
+overhead against numpy's 0.5-2 us (measured; ``README.md``, section Speed), and nothing
+here needs autograd (the networks are linear in their weights). Small contractions are
+written as broadcast products and sums, which give every run the same numbers whatever
+the batch size.
 
 The critic basis is the quadratic monomials ``phi(x) = [x_i x_j, i <= j]`` (the
 paper's 6 terms for ``x`` in R^3), so ``V = W' phi(x) = x' P x`` with
@@ -11,60 +16,78 @@ paper's 6 terms for ``x`` in R^3), so ``V = W' phi(x) = x' P x`` with
 
 from __future__ import annotations
 
-import torch
+import numpy as np
 
 __all__ = [
     "actor_law",
     "bellman_error",
     "critic_law",
     "follower_policy",
+    "gradient_times",
     "identifier_law",
     "leader_policy",
     "matrix_to_weights",
     "quadratic_features",
     "quadratic_features_gradient",
+    "times_gain",
     "weights_to_matrix",
 ]
 
 
-def _pairs(n: int, device=None):
-    return torch.triu_indices(n, n, device=device)
+_PAIRS: dict[int, tuple] = {}
 
 
-def quadratic_features(x: torch.Tensor) -> torch.Tensor:
+def _pairs(n: int):
+    """``(i, j, eye_i, eye_j)``: the index pairs ``i <= j`` row by row and the rows of I they select."""
+    if n not in _PAIRS:
+        i, j = np.triu_indices(n)
+        eye = np.eye(n)
+        _PAIRS[n] = (i, j, eye[i], eye[j])
+    return _PAIRS[n]
+
+
+def quadratic_features(x: np.ndarray) -> np.ndarray:
     """``phi(x)``: (B, n) -> (B, k), the monomials ``x_i x_j`` for ``i <= j`` row by row."""
-    i, j = _pairs(x.shape[-1], x.device)
+    i, j, _, _ = _pairs(x.shape[-1])
     return x[..., i] * x[..., j]
 
 
-def quadratic_features_gradient(x: torch.Tensor) -> torch.Tensor:
+def quadratic_features_gradient(x: np.ndarray) -> np.ndarray:
     """``d phi / d x``: (B, n) -> (B, k, n)."""
-    n = x.shape[-1]
-    i, j = _pairs(n, x.device)
-    eye = torch.eye(n, dtype=x.dtype, device=x.device)
+    i, j, ei, ej = _pairs(x.shape[-1])
     # d(x_i x_j)/dx = x_j e_i + x_i e_j
-    return x[..., j, None] * eye[i] + x[..., i, None] * eye[j]
+    return x[..., j, None] * ei + x[..., i, None] * ej
 
 
-def weights_to_matrix(W: torch.Tensor, n: int) -> torch.Tensor:
+def weights_to_matrix(W: np.ndarray, n: int) -> np.ndarray:
     """(..., k) -> (..., n, n) symmetric ``P`` with ``W' phi(x) = x' P x``."""
-    i, j = _pairs(n, W.device)
-    P = torch.zeros(*W.shape[:-1], n, n, dtype=W.dtype, device=W.device)
-    half = torch.where(i == j, 1.0, 0.5).to(W.dtype)
+    W = np.asarray(W, dtype=np.float64)
+    i, j, _, _ = _pairs(n)
+    P = np.zeros((*W.shape[:-1], n, n))
+    half = np.where(i == j, 1.0, 0.5)
     P[..., i, j] = W * half
     P[..., j, i] = W * half
     return P
 
 
-def matrix_to_weights(P: torch.Tensor) -> torch.Tensor:
+def matrix_to_weights(P: np.ndarray) -> np.ndarray:
     """(..., n, n) -> (..., k): the inverse of :func:`weights_to_matrix` on symmetric ``P``."""
-    n = P.shape[-1]
-    i, j = _pairs(n, P.device)
-    scale = torch.where(i == j, 1.0, 2.0).to(P.dtype)
-    return P[..., i, j] * scale
+    P = np.asarray(P, dtype=np.float64)
+    i, j, _, _ = _pairs(P.shape[-1])
+    return P[..., i, j] * np.where(i == j, 1.0, 2.0)
 
 
-def bellman_error(W: torch.Tensor, regressor: torch.Tensor, cost_integral: torch.Tensor, known=None) -> torch.Tensor:
+def gradient_times(grad_phi: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``dphi' W``: (B, k, n) and (B, k) -> (B, n), the gradient of ``W' phi``."""
+    return (grad_phi * W[..., :, None]).sum(-2)
+
+
+def times_gain(v: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """``v @ g`` row by row (``g' v`` as columns): (B, n) and ``g`` (n, m) or (B, n, m) -> (B, m)."""
+    return (v[..., :, None] * g).sum(-2)
+
+
+def bellman_error(W: np.ndarray, regressor: np.ndarray, cost_integral: np.ndarray, known=None) -> np.ndarray:
     """Interval Bellman error (the paper's eqs. 26 and 34, integral form over ``[t - Delta, t]``).
 
     ``e = W' (phi(t) - phi(t - Delta) - int dphi g (tau - pi)) + int r (+ known)``, where the
@@ -77,14 +100,14 @@ def bellman_error(W: torch.Tensor, regressor: torch.Tensor, cost_integral: torch
     return e if known is None else e + known
 
 
-def critic_law(W: torch.Tensor, regressor: torch.Tensor, error: torch.Tensor, gain) -> torch.Tensor:
+def critic_law(W: np.ndarray, regressor: np.ndarray, error: np.ndarray, gain) -> np.ndarray:
     """Normalized-gradient critic law, the paper's eqs. 29 and 37:
     ``W_dot = -k_c * dPhi / (1 + dPhi' dPhi)^2 * e``. Returns ``W_dot`` (B, k)."""
-    norm = 1.0 + (regressor * regressor).sum(-1, keepdim=True)
+    norm = 1.0 + (regressor * regressor).sum(-1, keepdims=True)
     return -gain * regressor / (norm * norm) * error[..., None]
 
 
-def actor_law(Wa: torch.Tensor, Wc: torch.Tensor, gain, leak=0.0) -> torch.Tensor:
+def actor_law(Wa: np.ndarray, Wc: np.ndarray, gain, leak=0.0) -> np.ndarray:
     """Actor law ``Wa_dot = -k_a (Wa - Wc) - k_a2 Wa``.
 
     The paper's eq. 38 is partly illegible; this is the standard actor-follows-critic
@@ -94,36 +117,35 @@ def actor_law(Wa: torch.Tensor, Wc: torch.Tensor, gain, leak=0.0) -> torch.Tenso
     return -gain * (Wa - Wc) - leak * Wa
 
 
-def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> torch.Tensor:
+def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> np.ndarray:
     """The follower's response, the paper's eq. 11: ``w = -1/2 G^-1 (g' dV1 + C' u)``.
 
     ``grad_phi`` (B, k, n), ``g`` (B, n, m) or (n, m), ``Wa`` (B, k), ``G_inv`` and ``cross``
     (m, m), ``u`` (B, m) the leader's input, ``dV1 = dphi' Wa (+ known_grad)``.
     """
-    dV = torch.einsum("bkn,bk->bn", grad_phi, Wa)
+    dV = gradient_times(grad_phi, Wa)
     if known_grad is not None:
         dV = dV + known_grad
-    gdV = torch.einsum("...nm,bn->bm", g, dV)
-    return -0.5 * (gdV + u @ cross) @ G_inv.T
+    return -0.5 * times_gain(times_gain(dV, g) + times_gain(u, cross), G_inv.T)
 
 
-def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) -> torch.Tensor:
+def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) -> np.ndarray:
     """The leader's input from ``dV2 = dphi' Wa (+ known_grad)``.
 
     ``nash`` (``anticipation=None``): the paper's eq. 15, ``u = -1/2 R^-1 g' dV2``.
     ``stackelberg``: ``u = -1/2 R^-1 (I + T)' g' dV2`` with the follower's reaction slope
     ``T = -1/2 G^-1 C'`` (method.md section 3: eq. 15 omits ``(I + T)'``).
     """
-    dV = torch.einsum("bkn,bk->bn", grad_phi, Wa)
+    dV = gradient_times(grad_phi, Wa)
     if known_grad is not None:
         dV = dV + known_grad
-    gdV = torch.einsum("...nm,bn->bm", g, dV)
+    gdV = times_gain(dV, g)
     if anticipation is not None:
-        gdV = gdV @ anticipation  # row form of (I + T)' g' dV
-    return -0.5 * gdV @ R_inv.T
+        gdV = times_gain(gdV, anticipation)  # (I + T)' g' dV
+    return -0.5 * times_gain(gdV, R_inv.T)
 
 
-def identifier_law(sigma, residual, Wf, gain, leak) -> torch.Tensor:
+def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:
     """Identifier weights ``Wf_dot = Gamma_f [sigma (theta - theta_hat)' / (1 + sigma' sigma) - kappa Wf]``.
 
     The paper plots this network's weight norm (Fig. 5) but its law is illegible; this

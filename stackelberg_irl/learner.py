@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import torch
+import numpy as np
 
 from usv_envs.validation import choice, matrix, number, positive_int
 
@@ -44,15 +44,17 @@ from .laws import (
     bellman_error,
     critic_law,
     follower_policy,
+    gradient_times,
     leader_policy,
     quadratic_features,
     quadratic_features_gradient,
+    times_gain,
     weights_to_matrix,
 )
 
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
-DTYPE = torch.float64
+DTYPE = np.float64
 LEADER_MODES = ("stackelberg", "nash")
 CRITIC_MODES = ("gradient", "least_squares")
 
@@ -85,8 +87,8 @@ class IRLConfig:
         return asdict(self)
 
 
-def _matrix(name: str, M, m: int) -> torch.Tensor:
-    return torch.as_tensor(matrix(name, M, m), dtype=DTYPE)
+def _matrix(name: str, M, m: int) -> np.ndarray:
+    return matrix(name, M, m)
 
 
 class StackelbergIRL:
@@ -122,37 +124,37 @@ class StackelbergIRL:
         self.Q = _matrix("Q", Q, n)
         self.R = _matrix("R", R, m)
         self.G = _matrix("G", G, m)
-        self.C = self.R.clone() if cross is None else _matrix("cross", cross, m)
+        self.C = self.R.copy() if cross is None else _matrix("cross", cross, m)
         for name, M in (("R", self.R), ("G", self.G), ("Q", self.Q)):
-            if torch.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
+            if np.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
                 raise ValueError(f"{name} must be positive definite")
-        self.R_inv = torch.linalg.inv(self.R)
-        self.G_inv = torch.linalg.inv(self.G)
+        self.R_inv = np.linalg.inv(self.R)
+        self.G_inv = np.linalg.inv(self.G)
         self.T = -0.5 * self.G_inv @ self.C.T  # follower's reaction slope dw/du
-        self.anticipation = torch.eye(m, dtype=DTYPE) + self.T if self.config.leader == "stackelberg" else None
+        self.anticipation = np.eye(m) + self.T if self.config.leader == "stackelberg" else None
         self.W1c = self._init(follower_weights)
-        self.W1a = self.W1c.clone()
+        self.W1a = self.W1c.copy()
         self.W2c = self._init(leader_weights)
-        self.W2a = self.W2c.clone()
+        self.W2a = self.W2c.copy()
         self.intervals = 0  # intervals closed so far
         self.iterations = 0  # least-squares policy evaluations done
         self._reset_interval()
-        self._ls_rows: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
+        self._ls_rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
-    def _init(self, W) -> torch.Tensor:
+    def _init(self, W) -> np.ndarray:
         if W is None:
-            return torch.zeros(self.batch, self.k, dtype=DTYPE)
-        t = torch.as_tensor(W, dtype=DTYPE)
+            return np.zeros((self.batch, self.k))
+        t = np.asarray(W, dtype=DTYPE)
         if t.shape == (self.k,):
-            t = t.expand(self.batch, self.k)
+            t = np.broadcast_to(t, (self.batch, self.k))
         if t.shape != (self.batch, self.k):
             raise ValueError(
                 f"initial weights must have shape ({self.k},) or ({self.batch}, {self.k}), got {tuple(t.shape)}"
             )
-        return t.clone()
+        return t.copy()
 
     # ------------------------------------------------------------------ policies
-    def act(self, x: torch.Tensor, g: torch.Tensor, known_grad: torch.Tensor | None = None):
+    def act(self, x: np.ndarray, g: np.ndarray, known_grad: np.ndarray | None = None):
         """``(u, w)``: the leader acts on its actor, then the follower responds to ``u``.
 
         ``x`` (B, n), ``g`` (B, n, m) or (n, m), ``known_grad`` the gradient of the leader's
@@ -161,9 +163,11 @@ class StackelbergIRL:
         gp = quadratic_features_gradient(x)
         return self._policies(gp, g, known_grad)
 
-    def follower_response(self, x: torch.Tensor, g: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """The follower's actor response (eq. 11) to a given leader input ``u`` (B, m)."""
-        return follower_policy(quadratic_features_gradient(x), g, self.W1a, self.G_inv, self.C, u)
+    def follower_response(self, x: np.ndarray, g: np.ndarray, u: np.ndarray, grad_phi=None) -> np.ndarray:
+        """The follower's actor response (eq. 11) to a given leader input ``u`` (B, m); ``grad_phi`` the
+        features' gradient at ``x`` if the caller has it."""
+        gp = quadratic_features_gradient(x) if grad_phi is None else grad_phi
+        return follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
 
     def _policies(self, gp, g, known_grad):
         u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad)
@@ -171,32 +175,31 @@ class StackelbergIRL:
         return u, w
 
     def _costs(self, x, u, w, gp):
-        xq = torch.einsum("bi,ij,bj->b", x, self.Q, x)
-        r1 = torch.einsum("bi,ij,bj->b", w, self.G, w) + torch.einsum("bi,ij,bj->b", u, self.C, w) - xq
-        r2 = xq + torch.einsum("bi,ij,bj->b", u, self.R, u)
+        xq = (times_gain(x, self.Q) * x).sum(-1)
+        r1 = (times_gain(w, self.G) * w).sum(-1) + (times_gain(u, self.C) * w).sum(-1) - xq
+        r2 = xq + (times_gain(u, self.R) * u).sum(-1)
         if self.config.pi_coupling:
             # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
             # method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
             # leader's state weight, and no stabilizing solution exists for the paper's weights.
-            r2 = r2 + self.config.pi_coupling * (x * torch.einsum("bkn,bk->bn", gp, self.W1c)).sum(-1)
+            r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
         return r1, r2
 
     def _sample(self, x, g, known_value, known_grad):
         gp = quadratic_features_gradient(x)
         u, w = self._policies(gp, g, known_grad)
         r1, r2 = self._costs(x, u, w, gp)
-        gpg = torch.einsum("bkn,...nm->bkm", gp, g)  # dphi g  (B, k, m)
-        kg = None if known_grad is None else torch.einsum("bn,...nm->bm", known_grad, g)
+        gpg = (gp[..., :, :, None] * (g[:, None] if g.ndim == 3 else g)).sum(-2)  # dphi g  (B, k, m)
+        kg = None if known_grad is None else times_gain(known_grad, g)
         phi = quadratic_features(x)
         return {"x": x, "phi": phi, "gpg": gpg, "pi": u + w, "r1": r1, "r2": r2, "kv": known_value, "kg": kg}
 
     # ------------------------------------------------------------------ data
     def _reset_interval(self) -> None:
-        z = torch.zeros(self.batch, dtype=DTYPE)
-        self._corr = torch.zeros(self.batch, self.k, dtype=DTYPE)
-        self._r1 = z.clone()
-        self._r2 = z.clone()
-        self._kcorr = z.clone()
+        self._corr = np.zeros((self.batch, self.k))
+        self._r1 = np.zeros(self.batch)
+        self._r2 = np.zeros(self.batch)
+        self._kcorr = np.zeros(self.batch)
         self._start = None
         self._last = None
         self._steps = 0
@@ -210,7 +213,7 @@ class StackelbergIRL:
         g1 = g0 if g1 is None else g1
         kv0, kg0 = (None, None) if known0 is None else known0
         kv1, kg1 = (None, None) if known1 is None else known1
-        a = self._last if self._last is not None and torch.equal(self._last["x"], x0) else None
+        a = self._last if self._last is not None and np.array_equal(self._last["x"], x0) else None
         if a is None:
             a = self._sample(x0, g0, kv0, kg0)
         b = self._sample(x1, g1, kv1, kg1)
@@ -218,7 +221,7 @@ class StackelbergIRL:
             self._start = a
         h = 0.5 * dt
         da, db = tau - a["pi"], tau - b["pi"]
-        self._corr += h * (torch.einsum("bkm,bm->bk", a["gpg"], da) + torch.einsum("bkm,bm->bk", b["gpg"], db))
+        self._corr += h * ((a["gpg"] * da[:, None, :]).sum(-1) + (b["gpg"] * db[:, None, :]).sum(-1))
         self._r1 += h * (a["r1"] + b["r1"])
         self._r2 += h * (a["r2"] + b["r2"])
         if a["kg"] is not None:
@@ -256,13 +259,13 @@ class StackelbergIRL:
         self._reset_interval()  # the actors changed: the next interval re-evaluates its first sample
 
     def _least_squares_update(self) -> None:
-        reg = torch.stack([r[0] for r in self._ls_rows], dim=1)  # (B, N, k)
-        b1 = -torch.stack([r[1] for r in self._ls_rows], dim=1)[..., None]
-        b2 = -torch.stack([r[2] for r in self._ls_rows], dim=1)[..., None]
-        self.W1c = torch.linalg.lstsq(reg, b1).solution[..., 0]
-        self.W1a = self.W1c.clone()  # follower improves first, against the current leader ...
-        self.W2c = torch.linalg.lstsq(reg, b2).solution[..., 0]
-        self.W2a = self.W2c.clone()  # ... then the leader, anticipating the follower
+        reg = np.stack([r[0] for r in self._ls_rows], axis=1)  # (B, N, k)
+        b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
+        b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
+        self.W1c = np.stack([np.linalg.lstsq(reg[i], b1[i], rcond=None)[0] for i in range(self.batch)])
+        self.W1a = self.W1c.copy()  # follower improves first, against the current leader ...
+        self.W2c = np.stack([np.linalg.lstsq(reg[i], b2[i], rcond=None)[0] for i in range(self.batch)])
+        self.W2a = self.W2c.copy()  # ... then the leader, anticipating the follower
         self._ls_rows.clear()
         self.iterations += 1
 
@@ -271,11 +274,11 @@ class StackelbergIRL:
         self._reset_interval()
 
     # ------------------------------------------------------------------ views
-    def value_matrices(self) -> tuple[torch.Tensor, torch.Tensor]:
+    def value_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """``(P_leader, P_follower)`` of the critics, (B, n, n)."""
         return weights_to_matrix(self.W2c, self.n), weights_to_matrix(self.W1c, self.n)
 
-    def linear_gains(self, g: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def linear_gains(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For a constant ``g`` (n, m): ``u = Ku x``, ``w = Kw x`` of the actors (B, m, n)."""
         P2a = weights_to_matrix(self.W2a, self.n)
         P1a = weights_to_matrix(self.W1a, self.n)
@@ -288,16 +291,16 @@ class StackelbergIRL:
 
     def state_dict(self) -> dict:
         return {
-            "W1c": self.W1c.clone(), "W1a": self.W1a.clone(), "W2c": self.W2c.clone(), "W2a": self.W2a.clone(),
+            "W1c": self.W1c.copy(), "W1a": self.W1a.copy(), "W2c": self.W2c.copy(), "W2a": self.W2a.copy(),
             "intervals": self.intervals, "iterations": self.iterations,
         }  # fmt: skip
 
     def load_state_dict(self, state: dict) -> None:
         for name in ("W1c", "W1a", "W2c", "W2a"):
             t = state[name]
-            if not isinstance(t, torch.Tensor) or t.shape != (self.batch, self.k) or t.dtype != DTYPE:
-                raise ValueError(f"weights {name}: expected a float64 tensor of shape ({self.batch}, {self.k})")
-            setattr(self, name, t.clone())
+            if not isinstance(t, np.ndarray) or t.shape != (self.batch, self.k) or t.dtype != DTYPE:
+                raise ValueError(f"weights {name}: expected a float64 array of shape ({self.batch}, {self.k})")
+            setattr(self, name, t.copy())
         self.intervals = int(state["intervals"])
         self.iterations = int(state["iterations"])
         self._reset_interval()

@@ -30,7 +30,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import root
 
@@ -280,15 +279,15 @@ def learn_lq_games(
         n, m, Q, R, G, cross, cfg, batch=nb,
         leader_weights=config.get("leader_weights"), follower_weights=config.get("follower_weights"),
     )  # fmt: skip
-    Phi, Gam = (torch.as_tensor(M, dtype=torch.float64) for M in _zoh(A, B, dt))
-    g = torch.as_tensor(B, dtype=torch.float64)
-    gens = [torch.Generator().manual_seed(int(s)) for s in seeds]
+    Phi, Gam = _zoh(A, B, dt)
+    g = B
+    gens = [np.random.default_rng(int(s)) for s in seeds]
 
     def draw(shape):
-        return torch.stack([torch.randn(shape, generator=gen, dtype=torch.float64) for gen in gens])
+        return np.stack([gen.standard_normal(shape) for gen in gens])
 
     def draw_uniform(shape, lo, hi):
-        return torch.stack([lo + (hi - lo) * torch.rand(shape, generator=gen, dtype=torch.float64) for gen in gens])
+        return np.stack([gen.uniform(lo, hi, shape) for gen in gens])
 
     steps_per_round = interval_steps * ls_intervals
     restart = interval_steps * restart_intervals
@@ -301,19 +300,19 @@ def learn_lq_games(
                 phases = draw_uniform((5, m), 0.0, 2 * np.pi)
                 learner.discard_interval()
             u, w = learner.act(x, g)
-            probe = noise * torch.sin(freqs * (k * dt) + phases).sum(1)
+            probe = noise * np.sin(freqs * (k * dt) + phases).sum(1)
             tau = u + w + probe
             x1 = x @ Phi.T + tau @ Gam.T
             learner.observe(x, tau, x1, g, dt=dt)
             x = x1
         P2, P1 = learner.value_matrices()
-        cur = torch.cat([P2.flatten(1), P1.flatten(1)], dim=1)
+        cur = np.concatenate([P2.reshape(nb, -1), P1.reshape(nb, -1)], axis=1)
         if prev is not None and critic == "least_squares":
-            if ((cur - prev).abs().max() / (1.0 + cur.abs().max())) < tol:
+            if (np.abs(cur - prev).max() / (1.0 + np.abs(cur).max())) < tol:
                 break
         prev = cur
-    P2, P1 = (p.numpy() for p in learner.value_matrices())
-    Ku, Kw = (k.numpy() for k in learner.linear_gains(g))
+    P2, P1 = learner.value_matrices()
+    Ku, Kw = learner.linear_gains(g)
     out = []
     for i in range(nb):
         eig = np.linalg.eigvals(A + B @ (Ku[i] + Kw[i]))

@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from torch.utils.tensorboard import SummaryWriter
 
 from usv_envs.files import atomic_write_text
@@ -81,7 +82,7 @@ def train_irl(
             ctrl.reset()
             traj = rollout(ctrl, sc, seed=seed + ep, on_step=on_step)
             ctrl.end_episode()
-            norms = {f"norm_{k}": float(getattr(ctrl.learner, k).norm()) for k in ("W1c", "W1a", "W2c", "W2a")}
+            norms = {f"norm_{k}": float(np.linalg.norm(getattr(ctrl.learner, k))) for k in ("W1c", "W1a", "W2c", "W2a")}
             row = {**run_metrics(traj), **norms}
             w.writerow([ep, seed + ep, *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])
             f.flush()

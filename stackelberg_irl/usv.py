@@ -35,27 +35,33 @@ policy (``identifier_gain=0`` freezes it too).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 import torch
+from numba import njit
 
 from usv_envs.files import atomic_write, check_format, load_torch
-from usv_envs.frames import cos_sin, earth_to_body
+from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
-from usv_envs.tracking import virtual_control_derivative
+from usv_envs.tracking import Weight, errors, nu_d_dot
 from usv_envs.validation import check_keys, number
-from usv_envs.vessel import coriolis_matrix, damping_matrix
 
-from .laws import identifier_law
-from .learner import DTYPE, IRLConfig, StackelbergIRL
+from .laws import identifier_law, quadratic_features_gradient, times_gain
+from .learner import IRLConfig, StackelbergIRL
 
 __all__ = ["IRLController", "USVIRLConfig"]
 
 FORMAT = "usv-stackelberg/irl-controller"
 FORMAT_VERSION = 2  # 2: the learner settings nested under config["learner"]
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
+
+
+def _features_times(sigma: np.ndarray, Wf: np.ndarray) -> np.ndarray:
+    """``Wf' sigma`` per run: (n, p) and (n, p, 3) -> (n, 3)."""
+    return (sigma[:, :, None] * Wf).sum(1)
 
 
 @dataclass(frozen=True)
@@ -95,9 +101,38 @@ class USVIRLConfig:
         return cls(learner=IRLConfig(**learner), **d)
 
 
-def _features(theta: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    z = np.concatenate([theta, nu])
-    return np.concatenate([[1.0], z, z * np.abs(z)])
+@njit(cache=True)
+def _vessel_terms(eta, nu, e, r0, r1, r2, P):
+    """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model),
+    ``J(psi)' e`` and the identifier's features ``sigma = [1, z, z |z|]``, ``z = [theta, nu]``
+    (``theta`` read from ``e``'s row's tracking errors). ``P``: M^-1 (0:9), nominal coefficients
+    (9:32), Gamma1 (32:41), Gamma1 diagonal (41)."""
+    n = eta.shape[0]
+    Minv, k, G1, g1diag = P[0:9].reshape(3, 3), P[9:32], P[32:41].reshape(3, 3), P[41] != 0.0
+    drift, jte, sigma = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, N_FEATURES))
+    ref = np.empty(9)
+    for i in range(n):
+        x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
+        ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
+        _, _, th = errors(x, y, psi, u, v, r, ref, G1, g1diag)
+        a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
+        c13, c23 = -k[1] * v - k[2] * r, k[0] * u
+        au, av, ar = abs(u), abs(v), abs(r)
+        d11 = k[8] + k[9] * au + k[10] * u * u
+        d22, d23 = k[11] + k[12] * av + k[13] * ar, k[14] + k[15] * av + k[16] * ar
+        d32, d33 = k[17] + k[18] * av + k[19] * ar, k[20] + k[21] * av + k[22] * ar
+        cd = (c13 * r + d11 * u, c23 * r + d22 * v + d23 * r, -c13 * u - c23 * v + d32 * v + d33 * r)
+        for j in range(3):
+            drift[i, j] = -(Minv[j, 0] * cd[0] + Minv[j, 1] * cd[1] + Minv[j, 2] * cd[2]) - a[j]
+        cs, sn = math.cos(psi), math.sin(psi)
+        jte[i, 0], jte[i, 1] = earth_to_body(cs, sn, e[i, 0], e[i, 1])
+        jte[i, 2] = e[i, 2]
+        sigma[i, 0] = 1.0
+        z = (th[0], th[1], th[2], u, v, r)
+        for j in range(6):
+            sigma[i, 1 + j] = z[j]
+            sigma[i, 7 + j] = z[j] * abs(z[j])
+    return drift, jte, sigma
 
 
 class IRLController:
@@ -123,93 +158,107 @@ class IRLController:
         self.dt = sc.dt
         self.limits = np.array(sc.actuator_limits)
         self.follower_limits = np.array(sc.follower_limits)
-        self.learner = StackelbergIRL(3, 3, sc.Q, sc.R, sc.G, sc.R, cfg.learner, batch=1)
-        self.g = torch.as_tensor(self.Minv, dtype=DTYPE)
-        ant = np.eye(3) if cfg.learner.leader == "nash" else (np.eye(3) + self.learner.T.numpy()).T
+        self.learner = self._learner(1)
+        self.g = self.Minv
+        ant = np.eye(3) if cfg.learner.leader == "nash" else (np.eye(3) + self.learner.T).T
         S = M.T @ np.linalg.solve(ant, sc.R) @ M
         self.S = 0.5 * (S + S.T)
-        self.Wf = np.zeros((N_FEATURES, 3))
+        g1 = Weight(sc.gamma1)
+        self._P = np.concatenate([self.Minv.ravel(), self.model.coefficients.array, g1.m.ravel(), [g1.diag]])
+        self.Wf = np.zeros((1, N_FEATURES, 3))
         self._initial = (self.learner.state_dict(), self.Wf.copy())
         rng = np.random.default_rng(cfg.probing_seed)
         self._probe_w = rng.uniform(0.5, 5.0, size=(4, 3))
         self._probe_p = rng.uniform(0.0, 2 * np.pi, size=(4, 3))
         self.reset()
 
+    def _learner(self, batch: int) -> StackelbergIRL:
+        sc = self.scenario
+        return StackelbergIRL(3, 3, sc.Q, sc.R, sc.G, sc.R, self.config.learner, batch=batch)
+
     # ------------------------------------------------------------------ interface
     def reset(self) -> None:
-        """Start an episode from the weights this controller started with (or was loaded with)."""
-        state, Wf = self._initial
-        self.learner.load_state_dict(state)
-        self.Wf = Wf.copy()
+        """Start episodes from the weights this controller started with (or was loaded with); the next
+        :meth:`act` fixes the number of runs (each starts from those weights)."""
+        self._n = None
         self._prev = None
         self.theta_hat = None
         self.last_follower = np.zeros(3)
         self.history: dict[str, list] = {k: [] for k in ("t", "W1c", "W1a", "W2c", "W2a", "Wf_norm", "pi_rc", "pi_rd")}
 
+    def _start(self, n: int) -> None:
+        state, Wf = self._initial
+        if self.learner.batch != n:
+            self.learner = self._learner(n)
+        self.learner.load_state_dict({k: np.repeat(v, n, axis=0) if isinstance(v, np.ndarray) else v
+                                      for k, v in state.items()})  # fmt: skip
+        self.Wf = np.repeat(Wf, n, axis=0)
+        self._n = n
+
     def act(self, obs, info: dict) -> np.ndarray:
-        """The leader's force for the state in ``info``; learns from the last step first."""
+        """The leader's force for the state(s) in ``info`` ((3,) for one vessel, (n, 3) for the batched
+        info of a vector env); learns from the last step first. Runs are independent."""
         cfg = self.config
-        t = float(info["t"])
-        eta, nu = np.asarray(info["eta"], float), np.asarray(info["nu"], float)
-        e, theta = np.asarray(info["e"], float), np.asarray(info["theta"], float)
-        ref = (*info["eta_ref"], *info["eta_ref_dot"], *info["eta_ref_ddot"])
-        C = coriolis_matrix(self.model, nu)
-        D = damping_matrix(self.model, nu)
-        known_drift = -self.Minv @ ((C + D) @ nu) - np.array(
-            virtual_control_derivative(eta, nu, ref, self.scenario.gamma1)
-        )
-        sigma = _features(theta, nu)
+        eta = np.asarray(info["eta"], dtype=np.float64)
+        single = eta.ndim == 1
+        eta = eta.reshape(-1, 3)
+        n = eta.shape[0]
+        if self._n is None:
+            self._start(n)
+        elif n != self._n:
+            raise ValueError(f"IRLController.act: {n} vessels, but this episode started with {self._n}; call reset()")
+        nu, e, theta = (np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))
+        refs = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
+        known_drift, Jt_e, sigma = _vessel_terms(eta, nu, e, *refs, self._P)
         if self._prev is None:
             self.theta_hat = theta.copy()
         else:
             p = self._prev
             resid = p["theta"] - self.theta_hat
             self.theta_hat = self.theta_hat + self.dt * (
-                p["known_drift"] + p["sigma"] @ self.Wf + self.Minv @ p["tau"] + cfg.observer_gain * resid
-            )
+                p["known_drift"] + _features_times(p["sigma"], self.Wf) + times_gain(p["tau"], self.Minv.T)
+                + cfg.observer_gain * resid
+            )  # fmt: skip
             if cfg.identifier_gain:
-                dW = identifier_law(
-                    torch.as_tensor(p["sigma"][None]), torch.as_tensor(resid[None]), torch.as_tensor(self.Wf[None]),
-                    cfg.identifier_gain, cfg.identifier_leak,
-                )[0].numpy()  # fmt: skip
-                self.Wf = self.Wf + self.dt * dW
-        f_hat = known_drift + sigma @ self.Wf
-        c, s = cos_sin(float(eta[2]))
-        Jt_e = np.array([*earth_to_body(c, s, e[0], e[1]), e[2]])
+                self.Wf = self.Wf + self.dt * identifier_law(p["sigma"], resid, self.Wf, cfg.identifier_gain,
+                                                             cfg.identifier_leak)  # fmt: skip
+        f_hat = known_drift + _features_times(sigma, self.Wf)
         inner = cfg.gamma_theta * theta + cfg.gamma_gamma * Jt_e + cfg.gamma_h * f_hat
-        known_grad = 2.0 * self.S @ inner
-        known_value = theta @ self.S @ (cfg.gamma_theta * theta + 2 * cfg.gamma_gamma * Jt_e + 2 * cfg.gamma_h * f_hat)
-        x = torch.as_tensor(theta[None], dtype=DTYPE)
-        kg = torch.as_tensor(known_grad[None], dtype=DTYPE)
-        kv = torch.as_tensor([known_value], dtype=DTYPE)
+        kg = times_gain(inner, 2.0 * self.S.T)  # 2 S inner
+        kv = (times_gain(cfg.gamma_theta * theta + 2 * cfg.gamma_gamma * Jt_e + 2 * cfg.gamma_h * f_hat, self.S.T)
+              * theta).sum(-1)  # fmt: skip
         if cfg.learning and self._prev is not None:
             p = self._prev
-            self.learner.observe(p["x"], p["tau_t"], x, self.g, dt=self.dt, known0=(p["kv"], p["kg"]), known1=(kv, kg))
-        u, _ = self.learner.act(x, self.g, kg)
-        tau = u[0].numpy()
+            self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),
+                                 known1=(kv, kg))  # fmt: skip
+        gp = quadratic_features_gradient(theta)
+        u, _ = self.learner._policies(gp, self.g, kg)
+        tau = u
         if cfg.probing:
-            tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(0)
+            t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
+            tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
         applied = np.clip(tau, -self.limits, self.limits)  # what the actuators will deliver
         # the follower's response to what the leader really applies, within its budget
-        w = self.learner.follower_response(x, self.g, torch.as_tensor(applied[None], dtype=DTYPE))[0].numpy()
-        self.last_follower = np.clip(w, -self.follower_limits, self.follower_limits)
-        self._prev = {
-            "theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "x": x,
-            "tau_t": torch.as_tensor(applied[None], dtype=DTYPE), "kv": kv, "kg": kg,
-        }  # fmt: skip
+        w = self.learner.follower_response(theta, self.g, applied, grad_phi=gp)
+        follower = np.clip(w, -self.follower_limits, self.follower_limits)
+        self.last_follower = follower[0] if single else follower
+        self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
         if self.record:
             h = self.history
-            h["t"].append(t)
+            h["t"].append(float(np.asarray(info["t"]).reshape(-1)[0]))
             for name in ("W1c", "W1a", "W2c", "W2a"):
-                h[name].append(getattr(self.learner, name)[0].numpy().copy())
-            h["Wf_norm"].append(float(np.linalg.norm(self.Wf)))
-            h["pi_rc"].append(applied.copy())
-            h["pi_rd"].append(self.last_follower.copy())
-        return tau  # the command; the env saturates it and reports the saturation
+                h[name].append(getattr(self.learner, name)[0].copy())
+            h["Wf_norm"].append(float(np.linalg.norm(self.Wf[0])))
+            h["pi_rc"].append(applied[0].copy())
+            h["pi_rd"].append(follower[0].copy())
+        return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 
     def end_episode(self) -> None:
-        """Keep what was learned as the starting point of the next :meth:`reset` (training)."""
-        self._initial = (self.learner.state_dict(), self.Wf.copy())
+        """Keep what was learned as the starting point of the next :meth:`reset` (training, one run)."""
+        if self._n not in (None, 1):
+            raise ValueError(f"IRLController.end_episode: the episode ran {self._n} runs; training keeps one")
+        if self._n is not None:
+            self._initial = (self.learner.state_dict(), self.Wf.copy())
 
     # ------------------------------------------------------------------ persistence
     def state(self) -> dict:
@@ -220,8 +269,10 @@ class IRLController:
             "version": FORMAT_VERSION,
             "config": self.config.to_dict(),
             "scenario": self.scenario.config,
-            "weights": {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in weights.items()},
-            "identifier": torch.as_tensor(Wf, dtype=DTYPE),
+            "weights": {
+                k: (torch.from_numpy(v.copy()) if isinstance(v, np.ndarray) else v) for k, v in weights.items()
+            },
+            "identifier": torch.from_numpy(Wf[0].copy()),
         }
 
     def save(self, path: str | Path, extra: dict | None = None) -> None:
@@ -243,11 +294,18 @@ class IRLController:
                 cfg = replace(cfg, learning=learning)
             sc = payload["scenario"] if scenario is None else scenario
             ctrl = cls(sc, cfg, record=record)
-            ctrl.learner.load_state_dict(payload["weights"])
+            weights = {}
+            for k, v in payload["weights"].items():
+                if isinstance(v, torch.Tensor):
+                    if v.dtype != torch.float64:
+                        raise ValueError(f"weights {k}: expected float64, got {v.dtype}")
+                    v = v.numpy().copy()
+                weights[k] = v
+            ctrl.learner.load_state_dict(weights)
             Wf = payload["identifier"]
-            if not isinstance(Wf, torch.Tensor) or Wf.shape != (N_FEATURES, 3):
-                raise ValueError(f"identifier weights must have shape ({N_FEATURES}, 3)")
-            ctrl.Wf = Wf.numpy().copy()
+            if not isinstance(Wf, torch.Tensor) or Wf.shape != (N_FEATURES, 3) or Wf.dtype != torch.float64:
+                raise ValueError(f"identifier weights must be float64 of shape ({N_FEATURES}, 3)")
+            ctrl.Wf = Wf.numpy()[None].copy()
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"{path}: invalid IRL controller file ({err})") from None
         ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())

@@ -248,7 +248,7 @@ def test_info_disturbance_is_what_entered_the_dynamics():
     e1.reset(seed=1)
     e2.reset(seed=1)
     s1 = e1.sim_state
-    e2.sim_state = e2.sim_state._replace(eta=s1.eta, nu=s1.nu)  # same (spread) initial state
+    e2.sim_state = e2.sim_state.with_vessel(eta=s1.eta, nu=s1.nu)  # same (spread) initial state
     for a in actions(50):
         _, _, _, _, info = e1.step({"leader": a, "follower": np.zeros(3)})
         tau_env = info["leader"]["tau_env"]
@@ -316,7 +316,7 @@ def test_divergence_terminates_with_a_flag():
     env.reset(seed=0)
     nu = env.sim_state.nu.copy()
     nu[0, 0] = np.nan
-    env.sim_state = env.sim_state._replace(nu=nu)
+    env.sim_state = env.sim_state.with_vessel(nu=nu)
     _, _, term, _, info = env.step(np.zeros(3))
     assert term and info["diverged"]
 

@@ -48,7 +48,7 @@ def test_follower_is_eq_11_to_the_applied_leader_force(paper_irl):
     ctrl, traj = paper_irl
     sc = load_scenario("paper")
     g = np.linalg.inv(sc.nominal.mass_matrix)
-    P1 = weights_to_matrix(torch.as_tensor(np.asarray(ctrl.history["W1a"])), 3).numpy()
+    P1 = weights_to_matrix(np.asarray(ctrl.history["W1a"]), 3)
     theta = traj["theta"][: len(P1)]
     u = np.asarray(ctrl.history["pi_rc"])
     eq11 = -0.5 * (np.einsum("ij,kjl,kl->ki", g.T, 2 * P1, theta) + u @ sc.R) @ np.linalg.inv(sc.G).T
@@ -67,9 +67,10 @@ def test_same_seed_same_weights_and_reset_restarts():
     rollout(a, sc, seed=1)
     rollout(b, sc, seed=1)
     for name in ("W1c", "W1a", "W2c", "W2a"):
-        assert torch.equal(getattr(a.learner, name), getattr(b.learner, name))
+        assert np.array_equal(getattr(a.learner, name), getattr(b.learner, name))
     a.reset()
-    assert torch.count_nonzero(a.learner.W2a) == 0  # reset returns to the starting weights
+    a._start(1)  # the first act of an episode starts it from the starting weights
+    assert np.count_nonzero(a.learner.W2a) == 0
 
 
 def test_save_load_frozen_and_warm_start(tmp_path):
@@ -80,13 +81,13 @@ def test_save_load_frozen_and_warm_start(tmp_path):
     path = tmp_path / "irl.pt"
     ctrl.save(path)
     frozen = IRLController.load(path, learning=False)
-    assert torch.equal(frozen.learner.W2a, ctrl.learner.W2a)
-    before = frozen.learner.W2a.clone()
+    assert np.array_equal(frozen.learner.W2a, ctrl.learner.W2a)
+    before = frozen.learner.W2a.copy()
     traj = rollout(frozen, sc, seed=2)
-    assert torch.equal(frozen.learner.W2a, before) and not traj["diverged"]
+    assert np.array_equal(frozen.learner.W2a, before) and not traj["diverged"]
     warm = IRLController.load(path, learning=True)
     rollout(warm, sc, seed=2)
-    assert not torch.equal(warm.learner.W2a, before)
+    assert not np.array_equal(warm.learner.W2a, before)
     assert not list(tmp_path.glob("*.tmp"))  # atomic write left no temporary file
 
 
@@ -128,13 +129,13 @@ def test_invalid_controller_config():
 
 
 def test_pi_coupling_adds_the_followers_costate_to_the_leaders_cost():
-    P1 = torch.tensor([[-1.0, 0.2], [0.2, -0.5]], dtype=torch.float64)
+    P1 = np.array([[-1.0, 0.2], [0.2, -0.5]])
     on = StackelbergIRL(
         2, 1, np.eye(2), 1.0, 4.0, config=IRLConfig(pi_coupling=0.5), follower_weights=matrix_to_weights(P1)
     )
     off = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, follower_weights=matrix_to_weights(P1))
-    x = torch.tensor([[0.3, -0.7]], dtype=torch.float64)
-    g = torch.tensor([[0.0], [1.0]], dtype=torch.float64)
+    x = np.array([[0.3, -0.7]])
+    g = np.array([[0.0], [1.0]])
     r_on = on._sample(x, g, None, None)["r2"]
     r_off = off._sample(x, g, None, None)["r2"]
     np.testing.assert_allclose(r_on - r_off, 0.5 * 2 * (x @ P1 @ x.T)[0], rtol=1e-12)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import torch
 from scipy.integrate import quad_vec
 from scipy.linalg import expm, solve_continuous_lyapunov
 
@@ -19,24 +18,24 @@ from stackelberg_irl.laws import (
     weights_to_matrix,
 )
 
-D = torch.float64
-
 
 def test_quadratic_basis_and_weight_mapping():
-    x = torch.tensor([[1.0, 2.0, 3.0]], dtype=D)
+    x = np.array([[1.0, 2.0, 3.0]])
     np.testing.assert_allclose(quadratic_features(x), [[1, 2, 3, 4, 6, 9]])
-    P = torch.tensor([[2.0, 0.5, -1.0], [0.5, 3.0, 0.25], [-1.0, 0.25, 1.5]], dtype=D)
+    P = np.array([[2.0, 0.5, -1.0], [0.5, 3.0, 0.25], [-1.0, 0.25, 1.5]])
     W = matrix_to_weights(P)
     np.testing.assert_allclose(W, [2.0, 1.0, -2.0, 3.0, 0.5, 1.5])
     np.testing.assert_allclose(weights_to_matrix(W, 3), P)
-    xs = torch.randn(5, 3, dtype=D)
-    np.testing.assert_allclose((quadratic_features(xs) * W).sum(-1), torch.einsum("bi,ij,bj->b", xs, P, xs))
+    xs = np.random.default_rng(0).normal(size=(5, 3))
+    np.testing.assert_allclose((quadratic_features(xs) * W).sum(-1), np.einsum("bi,ij,bj->b", xs, P, xs))
 
 
-def test_feature_gradient_matches_autograd():
-    x = torch.randn(4, 3, dtype=D, requires_grad=True)
-    jac = torch.stack([torch.autograd.functional.jacobian(lambda v: quadratic_features(v[None])[0], xi) for xi in x])
-    np.testing.assert_allclose(quadratic_features_gradient(x.detach()), jac, atol=1e-14)
+def test_feature_gradient_is_the_jacobian():
+    # central differences are exact for quadratic monomials (up to rounding)
+    x = np.random.default_rng(1).normal(size=(4, 3))
+    h = 1e-3
+    jac = np.stack([(quadratic_features(x + h * e) - quadratic_features(x - h * e)) / (2 * h) for e in np.eye(3)], -1)
+    np.testing.assert_allclose(quadratic_features_gradient(x), jac, atol=1e-10)
 
 
 def test_bellman_error_vanishes_for_the_true_value_of_a_linear_system():
@@ -46,52 +45,52 @@ def test_bellman_error_vanishes_for_the_true_value_of_a_linear_system():
     x0, delta = np.array([0.4, -1.1]), 0.3
     x1 = expm(A * delta) @ x0
     cost = quad_vec(lambda s: (expm(A * s) @ x0) @ Q @ (expm(A * s) @ x0), 0.0, delta, epsabs=1e-14)[0]
-    W = matrix_to_weights(torch.tensor(P))[None]
-    reg = quadratic_features(torch.tensor(x1)[None]) - quadratic_features(torch.tensor(x0)[None])
-    e = bellman_error(W, reg, torch.tensor([cost]))
-    assert abs(float(e)) < 1e-12
-    assert abs(float(bellman_error(1.1 * W, reg, torch.tensor([cost])))) > 1e-3
+    W = matrix_to_weights(P)[None]
+    reg = quadratic_features(x1[None]) - quadratic_features(x0[None])
+    e = bellman_error(W, reg, np.array([cost]))
+    assert abs(float(e[0])) < 1e-12
+    assert abs(float(bellman_error(1.1 * W, reg, np.array([cost]))[0])) > 1e-3
 
 
 def test_critic_law_is_the_normalized_gradient():
-    W = torch.zeros(1, 3, dtype=D)
-    reg = torch.tensor([[1.0, 2.0, 2.0]], dtype=D)
-    e = torch.tensor([0.5], dtype=D)
+    W = np.zeros((1, 3))
+    reg = np.array([[1.0, 2.0, 2.0]])
+    e = np.array([0.5])
     expected = -0.94 * reg / (1 + 9.0) ** 2 * 0.5
     np.testing.assert_allclose(critic_law(W, reg, e, 0.94), expected)
 
 
 def test_actor_law_follows_the_critic():
-    Wa = torch.tensor([[1.0, 2.0]], dtype=D)
-    Wc = torch.tensor([[0.0, 4.0]], dtype=D)
+    Wa = np.array([[1.0, 2.0]])
+    Wc = np.array([[0.0, 4.0]])
     np.testing.assert_allclose(actor_law(Wa, Wc, 0.5), [[-0.5, 1.0]])
     np.testing.assert_allclose(actor_law(Wa, Wc, 0.5, leak=0.1), [[-0.6, 0.8]])
 
 
 def test_policies_are_the_stationarity_conditions():
-    P = torch.tensor([[2.0, 0.3], [0.3, 1.0]], dtype=D)
+    P = np.array([[2.0, 0.3], [0.3, 1.0]])
     W = matrix_to_weights(P)[None]
-    x = torch.tensor([[0.5, -1.0]], dtype=D)
-    g = torch.tensor([[0.2], [1.5]], dtype=D)
-    R, G, C = (torch.tensor([[v]], dtype=D) for v in (0.38, 0.89, 0.38))
+    x = np.array([[0.5, -1.0]])
+    g = np.array([[0.2], [1.5]])
+    R, G, C = (np.array([[v]]) for v in (0.38, 0.89, 0.38))
     gp = quadratic_features_gradient(x)
     dV = 2 * (P @ x[0])
-    u_nash = leader_policy(gp, g, W, torch.linalg.inv(R))
+    u_nash = leader_policy(gp, g, W, np.linalg.inv(R))
     np.testing.assert_allclose(u_nash[0], -0.5 / 0.38 * (g.T @ dV), rtol=1e-14)
-    T = -0.5 * torch.linalg.inv(G) @ C.T
-    u_st = leader_policy(gp, g, W, torch.linalg.inv(R), torch.eye(1, dtype=D) + T)
+    T = -0.5 * np.linalg.inv(G) @ C.T
+    u_st = leader_policy(gp, g, W, np.linalg.inv(R), np.eye(1) + T)
     np.testing.assert_allclose(u_st[0], -0.5 / 0.38 * (1 + T[0, 0]) * (g.T @ dV), rtol=1e-14)
-    w = follower_policy(gp, g, W, torch.linalg.inv(G), C, u_nash)
+    w = follower_policy(gp, g, W, np.linalg.inv(G), C, u_nash)
     np.testing.assert_allclose(w[0], -0.5 / 0.89 * (g.T @ dV + 0.38 * u_nash[0]), rtol=1e-14)
-    known = torch.tensor([[1.0, -2.0]], dtype=D)
-    u_known = leader_policy(gp, g, W, torch.linalg.inv(R), known_grad=known)
+    known = np.array([[1.0, -2.0]])
+    u_known = leader_policy(gp, g, W, np.linalg.inv(R), known_grad=known)
     np.testing.assert_allclose(u_known[0], -0.5 / 0.38 * (g.T @ (dV + known[0])), rtol=1e-14)
 
 
 def test_identifier_law_is_sigma_modification():
-    sigma = torch.tensor([[1.0, 2.0]], dtype=D)
-    res = torch.tensor([[0.5, -1.0, 0.0]], dtype=D)
-    Wf = torch.ones(1, 2, 3, dtype=D)
+    sigma = np.array([[1.0, 2.0]])
+    res = np.array([[0.5, -1.0, 0.0]])
+    Wf = np.ones((1, 2, 3))
     out = identifier_law(sigma, res, Wf, 10.0, 0.01)
     expected = 10.0 * (np.outer([1.0, 2.0], [0.5, -1.0, 0.0]) / (1 + 5.0) - 0.01)
     np.testing.assert_allclose(out[0], expected)

@@ -1,24 +1,133 @@
-"""Run a controller for one episode and summarize the tracking.
+"""Run a controller for episodes, all seeds as one batch, and summarize the tracking.
 
-:func:`rollout` drives :class:`usv_envs.env.USVStackelbergEnv` (leader's view) with
-any controller exposing ``act(obs, info)`` (or a plain callable) and records the
-trajectory; :func:`tracking_metrics` and :func:`run_metrics` reduce it to the usual
-numbers, :func:`leader_cost` to the leader's game cost ``J2``.
+:func:`rollouts` runs a controller (``act(obs, info)`` on a batch, or a plain callable
+``f(obs)``) for one episode per seed, all seeds stepped together by one
+:class:`usv_envs.simulator.Simulator` (the vector env's core: run ``i`` is seeded like
+``gym.make("USVStackelberg-v0").reset(seed=seeds[i])``), and records each run's trajectory
+up to its horizon or its divergence. Each run's numbers are those of running its seed
+alone (the simulator is one kernel over runs, and the controllers' batched code treats
+runs independently; tested). :func:`rollout` is the one-seed case. :func:`tracking_metrics`
+and :func:`run_metrics` reduce a trajectory to the usual numbers, :func:`leader_cost` to
+the leader's game cost ``J2``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium.utils import seeding
 
-from .env import USVStackelbergEnv
+from .actions import validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
+from .simulator import COLUMNS, INFO_KEYS, WIDTH, Simulator
 
-__all__ = ["late_rmse", "leader_cost", "rollout", "run_metrics", "tracking_metrics"]
+__all__ = ["late_rmse", "leader_cost", "rollout", "rollouts", "run_metrics", "tracking_metrics"]
 
-_RECORDED = ("eta", "nu", "eta_ref", "e", "theta", "tau", "tau_follower", "tau_env")
+# a trajectory's arrays: name -> columns of SimState.data (flags as bools)
+_RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
+
+
+class _Info(Mapping):
+    """The batched info of a state, read lazily (a controller reads a few keys of it each step)."""
+
+    __slots__ = ("s",)
+    _KEYS = {
+        "t": lambda s: s.t, "eta_ref": lambda s: s.ref[:, 0:3], "eta_ref_dot": lambda s: s.ref[:, 3:6],
+        "eta_ref_ddot": lambda s: s.ref[:, 6:9], "current": lambda s: s.current,
+    }  # fmt: skip
+
+    def __init__(self, s) -> None:
+        self.s = s
+
+    def __getitem__(self, key):
+        get = self._KEYS.get(key)
+        if get is not None:
+            return get(self.s)
+        if key in COLUMNS:
+            return getattr(self.s, key)
+        raise KeyError(key)
+
+    def __iter__(self):
+        return iter(INFO_KEYS)
+
+    def __len__(self) -> int:
+        return len(INFO_KEYS)
+
+
+def _batch_action(agent: str, action, n: int) -> np.ndarray:
+    """A controller's output as an (n, 3) float64 array, checked (:func:`usv_envs.actions.validate_action`)."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.size == 3 * n and np.isfinite(a).all():
+        return a.reshape(n, 3)
+    return validate_action(agent, a.reshape(n, 3) if a.size == 3 * n else a, n)  # the named error
+
+
+def rollouts(
+    controller: Any,
+    scenario: str | Scenario | dict = "paper",
+    seeds: Sequence[int] = (0,),
+    follower: Any = None,
+    max_steps: int | None = None,
+    on_step: Callable[[], object] | None = None,
+) -> list[dict[str, np.ndarray]]:
+    """One episode per seed, batched; returns per run arrays ``t`` (T+1,), ``eta``, ``nu``, ... (T+1, 3),
+    ``r1``, ``r2``, ``leader_saturated`` (T+1, 3) and the scalar flag ``diverged``. Row 0 is the initial
+    state; a run that diverges ends at the step that diverged. ``follower`` is a batched policy (or
+    None); ``on_step()`` is called after every step (a progress bar)."""
+    sc = load_scenario(scenario)
+    seeds = [int(s) for s in seeds]
+    n = len(seeds)
+    if n == 0:
+        raise ValueError("rollouts: seeds must not be empty")
+    policy, reset = as_policy(controller, "controller")
+    if policy is None:
+        raise ValueError("controller must not be None")
+    other, other_reset = as_policy(follower, "follower")
+    sim = Simulator(sc, n)
+    state = sim.reset([seeding.np_random(s)[0] for s in seeds])
+    for hook in (reset, other_reset):
+        if hook is not None:
+            hook()
+    steps = sc.horizon_steps if max_steps is None else int(max_steps)
+    data = np.zeros((steps + 1, n, WIDTH))
+    times = np.zeros((steps + 1, n))
+    refs = np.zeros((steps + 1, n, 3))
+    data[0], times[0], refs[0] = state.data, state.t, state.ref[:, 0:3]
+    length = np.full(n, steps)
+    alive = np.ones(n, bool)
+    all_alive = True
+    with np.errstate(invalid="ignore", over="ignore"):  # a diverged run's NaNs are not recorded
+        for k in range(steps):
+            info = _Info(state)
+            u = _batch_action("leader", policy(state.obs, info), n)
+            if not all_alive:
+                u = np.where(alive[:, None], u, 0.0)
+            w = None if other is None else _batch_action("follower", other(state.obs, info), n)
+            state = sim.step(state, u, w)
+            data[k + 1], times[k + 1], refs[k + 1] = state.data, state.t, state.ref[:, 0:3]
+            if on_step is not None:
+                on_step()
+            if state.data[:, 32].any():
+                ended = state.diverged & alive
+                length[ended] = k + 1
+                alive &= ~ended
+                all_alive = False
+                if not alive.any():
+                    break
+    out = []
+    for i in range(n):
+        T = length[i] + 1
+        run = {"t": times[:T, i], "eta_ref": refs[:T, i]}
+        for key in _RECORDED:
+            a, b = COLUMNS[key]
+            col = data[:T, i, a] if b == a + 1 else data[:T, i, a:b]
+            run[key] = col != 0.0 if key == "leader_saturated" else col
+        run["diverged"] = np.asarray(not alive[i])
+        out.append(run)
+    return out
 
 
 def rollout(
@@ -29,32 +138,8 @@ def rollout(
     max_steps: int | None = None,
     on_step=None,
 ) -> dict[str, np.ndarray]:
-    """One episode; returns arrays ``t`` (T+1,), ``eta``, ``nu``, ... (T+1, 3), ``r1``, ``r2``,
-    ``leader_saturated`` (T+1, 3) and the scalar flag ``diverged``. Row 0 is the initial state.
-    ``on_step()`` is called after every step (a progress bar)."""
-    sc = load_scenario(scenario)
-    env = USVStackelbergEnv(sc, follower=follower)
-    policy, reset = as_policy(controller, "controller")
-    if policy is None:
-        raise ValueError("controller must not be None")
-    obs, info = env.reset(seed=seed)
-    if reset is not None:
-        reset()
-    rec: dict[str, list] = {k: [info[k]] for k in (*_RECORDED, "t", "r1", "r2", "leader_saturated")}
-    steps = sc.horizon_steps if max_steps is None else int(max_steps)
-    diverged = False
-    for _ in range(steps):
-        obs, _, terminated, _, info = env.step(policy(obs, info))
-        for k in rec:
-            rec[k].append(info[k])
-        if on_step is not None:
-            on_step()
-        if terminated:
-            diverged = bool(info["diverged"])
-            break
-    out = {k: np.asarray(v) for k, v in rec.items()}
-    out["diverged"] = np.asarray(diverged)
-    return out
+    """One episode (:func:`rollouts` with one seed)."""
+    return rollouts(controller, scenario, [seed], follower, max_steps, on_step)[0]
 
 
 def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[str, float]:

@@ -34,38 +34,71 @@ from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight, costs, errors, observation
 
-__all__ = ["INFO_KEYS", "OBS_DIM", "SimState", "Simulator"]
+__all__ = ["COLUMNS", "INFO_KEYS", "OBS_DIM", "WIDTH", "SimState", "Simulator"]
+
 
 PiTerm = Callable[[Sequence, Sequence, Sequence], object]
+
+
+# Columns of SimState.data, the packed per-run record the kernel writes in one piece
+COLUMNS = {
+    "eta": (0, 3), "nu": (3, 6), "e": (6, 9), "nu_d": (9, 12), "theta": (12, 15), "tau": (15, 18),
+    "tau_follower": (18, 21), "tau_env": (21, 24), "r1": (24, 25), "r2": (25, 26), "leader_saturated": (26, 29),
+    "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47),
+}  # fmt: skip
+WIDTH = 47
+_FLAGS = ("leader_saturated", "follower_saturated", "diverged")
+
+
+def _column(name: str):
+    a, b = COLUMNS[name]
+    if name in _FLAGS:
+        return property(lambda self: self.data[:, a] != 0.0 if b == a + 1 else self.data[:, a:b] != 0.0)
+    return property(lambda self: self.data[:, a] if b == a + 1 else self.data[:, a:b])
 
 
 class SimState(NamedTuple):
     """The simulated world at one instant, for ``n`` vessels (``n = 1`` for a single-vessel env).
 
-    Arrays have a leading run axis. ``tau``, ``tau_follower``, ``tau_env`` are the forces that
-    acted over the step that led here (zeros after a reset); ``r1``, ``r2`` the running
-    costs at that step's start; ``obs`` the observation (:data:`usv_envs.tracking.OBS_NAMES`).
+    ``data`` (n, :data:`WIDTH`) holds each run's record in one row (the kernel writes it in one
+    piece and a rollout copies it in one piece); the named views below read it:
+    ``eta``, ``nu`` (n, 3), ``e``, ``nu_d``, ``theta``, ``tau`` (applied leader force),
+    ``tau_follower``, ``tau_env`` (n, 3; the forces that acted over the step that led here,
+    zeros after a reset), ``r1``, ``r2`` (n,; the running costs at that step's start),
+    ``leader_saturated``, ``follower_saturated`` (n, 3 bool), ``diverged`` (n,) and ``obs``
+    (n, 14; :data:`usv_envs.tracking.OBS_NAMES`).
     """
 
     k: np.ndarray  # (n,) steps since reset
     t: np.ndarray  # (n,) s
-    eta: np.ndarray  # (n, 3) x, y, psi (m, m, rad)
-    nu: np.ndarray  # (n, 3) u, v, r (m/s, m/s, rad/s)
+    data: np.ndarray  # (n, WIDTH) the packed record (see COLUMNS)
     ref: np.ndarray  # (n, 9) the reference's nine components at t
-    e: np.ndarray  # (n, 3) eta - eta_d (heading wrapped)
-    nu_d: np.ndarray  # (n, 3) virtual control J' (-Gamma1 e + eta_d_dot)
-    theta: np.ndarray  # (n, 3) nu - nu_d
-    tau: np.ndarray  # (n, 3) applied (saturated) leader force
-    tau_follower: np.ndarray  # (n, 3) applied follower force
-    tau_env: np.ndarray  # (n, 3) the scenario's disturbance force
     current: np.ndarray  # (n, 2) earth-frame current velocity (m/s)
-    r1: np.ndarray  # (n,)
-    r2: np.ndarray  # (n,)
-    leader_saturated: np.ndarray  # (n, 3) bool
-    follower_saturated: np.ndarray  # (n, 3) bool
-    diverged: np.ndarray  # (n,) bool
     time_force: np.ndarray  # (n, 3) the time-only disturbance force at t (tabulated)
-    obs: np.ndarray  # (n, 14)
+
+    eta = _column("eta")
+    nu = _column("nu")
+    e = _column("e")
+    nu_d = _column("nu_d")
+    theta = _column("theta")
+    tau = _column("tau")
+    tau_follower = _column("tau_follower")
+    tau_env = _column("tau_env")
+    r1 = _column("r1")
+    r2 = _column("r2")
+    leader_saturated = _column("leader_saturated")
+    follower_saturated = _column("follower_saturated")
+    diverged = _column("diverged")
+    obs = _column("obs")
+
+    def with_vessel(self, eta=None, nu=None) -> SimState:
+        """A copy with the vessel's pose and/or velocity replaced (the derived columns are not recomputed)."""
+        data = self.data.copy()
+        if eta is not None:
+            data[:, 0:3] = eta
+        if nu is not None:
+            data[:, 3:6] = nu
+        return self._replace(data=data)
 
 
 INFO_KEYS = (
@@ -75,57 +108,58 @@ INFO_KEYS = (
 
 
 @njit(cache=True)
-def _observe(x, ref, G1, g1diag, max_err2, e, nud, theta, div, obs):
-    """Tracking errors, divergence and observation of the states ``x`` (n, 6) at references ``ref`` (n, 9)."""
-    for i in range(x.shape[0]):
-        x0, x1, x2, x3, x4, x5 = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
+def _observe(ref, G1, g1diag, max_err2, D):
+    """Tracking errors, divergence and observation of the states in ``D[:, 0:6]`` at references ``ref`` (n, 9)."""
+    for i in range(D.shape[0]):
+        x0, x1, x2, x3, x4, x5 = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
         ei, ni, ti = errors(x0, x1, x2, x3, x4, x5, ref[i], G1, g1diag)
         for j in range(3):
-            e[i, j], nud[i, j], theta[i, j] = ei[j], ni[j], ti[j]
+            D[i, 6 + j], D[i, 9 + j], D[i, 12 + j] = ei[j], ni[j], ti[j]
         total = x0 + x1 + x2 + x3 + x4 + x5
-        div[i] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
-        observation(obs[i], ei, ti, x3, x4, x5, ref[i], x2)
+        D[i, 32] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
+        observation(D[i, 33:47], ei, ti, x3, x4, x5, ref[i], x2)
 
 
 @njit(cache=True)
-def _saturate(a, lim, out, sat):
+def _saturate(a, lim, D, col):
+    """``a`` (n, 3) saturated at ``lim`` into ``D[:, col:col+3]``, the flags into the matching flag columns."""
+    flag = 26 if col == 15 else 29
     for i in range(a.shape[0]):
         for j in range(3):
             v, m = a[i, j], lim[j]
-            sat[i, j] = v > m or v < -m
-            out[i, j] = (m if v > 0 else -m) if sat[i, j] else v
+            sat = v > m or v < -m
+            D[i, flag + j] = sat
+            D[i, col + j] = (m if v > 0 else -m) if sat else v
 
 
-# the constants of a simulator, packed in one float64 array P (fewer kernel arguments, one signature)
-_K, _LIM, _W, _G1 = slice(0, 23), slice(23, 29), slice(29, 56), slice(56, 65)
+# the constants of a simulator, packed in one float64 array P (fewer kernel arguments, one signature):
+# coefficients 0:23, limits 23:29, Q, R, G 29:56, Gamma1 56:65, then the scalars below
+# (ints, not slices: numba freezes an int global as a constant, a slice global is unpickled at every call)
 _WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2, _NP = 65, 66, 67, 68, 69, 70, 71
 
 
 @njit(cache=True)
-def _step(x, lead, fol, tau_env, cur, theta0, ref1, P):
-    """One step of ``n`` vessels; returns the arrays of the next :class:`SimState` (see :meth:`Simulator.step`)."""
-    n = x.shape[0]
-    k = P[_K]
-    lims = P[_LIM].reshape(2, 3)
-    W = P[_W].reshape(3, 3, 3)
-    G1 = P[_G1].reshape(3, 3)
+def _step(D0, lead, fol, tau_env, cur, ref1, P):
+    """One step of ``n`` vessels from the packed record ``D0``; returns the next one (see :meth:`Simulator.step`)."""
+    n = D0.shape[0]
+    k = P[0:23]
+    lims = P[23:29].reshape(2, 3)
+    W = P[29:56].reshape(3, 3, 3)
+    G1 = P[56:65].reshape(3, 3)
     wdiag, g1diag = P[_WDIAG] != 0.0, P[_G1DIAG] != 0.0
-    pi_rc, pi_rd = np.empty((n, 3)), np.empty((n, 3))
-    lsat, fsat = np.empty((n, 3), np.bool_), np.empty((n, 3), np.bool_)
-    _saturate(lead, lims[0], pi_rc, lsat)
-    _saturate(fol, lims[1], pi_rd, fsat)
-    r1, r2 = np.empty(n), np.empty(n)
+    D = np.empty((n, 47))
+    _saturate(lead, lims[0], D, 15)
+    _saturate(fol, lims[1], D, 18)
     tau = np.empty((n, 3))
     for i in range(n):
-        r1[i], r2[i] = costs(theta0[i, 0], theta0[i, 1], theta0[i, 2], pi_rc[i, 0], pi_rc[i, 1], pi_rc[i, 2],
-                             pi_rd[i, 0], pi_rd[i, 1], pi_rd[i, 2], W[0], W[1], W[2], wdiag)  # fmt: skip
+        D[i, 24], D[i, 25] = costs(D0[i, 12], D0[i, 13], D0[i, 14], D[i, 15], D[i, 16], D[i, 17], D[i, 18],
+                                   D[i, 19], D[i, 20], W[0], W[1], W[2], wdiag)  # fmt: skip
         for j in range(3):
-            tau[i, j] = pi_rc[i, j] + pi_rd[i, j] + tau_env[i, j]
-    x1 = integrate_vessels(x, tau, cur, k, P[_DT], int(P[_SUBSTEPS]), int(P[_METHOD]))
-    e, nud, theta = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    div, obs = np.empty(n, np.bool_), np.empty((n, 14))
-    _observe(x1, ref1, G1, g1diag, P[_MAXERR2], e, nud, theta, div, obs)
-    return x1, pi_rc, pi_rd, lsat, fsat, r1, r2, e, nud, theta, div, obs
+            D[i, 21 + j] = tau_env[i, j]
+            tau[i, j] = D[i, 15 + j] + D[i, 18 + j] + tau_env[i, j]
+    D[:, 0:6] = integrate_vessels(D0[:, 0:6], tau, cur, k, P[_DT], int(P[_SUBSTEPS]), int(P[_METHOD]))
+    _observe(ref1, G1, g1diag, P[_MAXERR2], D)
+    return D
 
 
 class Simulator:
@@ -150,10 +184,10 @@ class Simulator:
         self.fol_limits = tuple(float(x) for x in sc.follower_limits)
         self._max_err2 = math.inf if sc.max_position_error is None else sc.max_position_error**2
         self._P = np.zeros(_NP)
-        self._P[_K] = self._k
-        self._P[_LIM] = np.array([self.act_limits, self.fol_limits]).ravel()
-        self._P[_W] = self._W.ravel()
-        self._P[_G1] = self._G1.ravel()
+        self._P[0:23] = self._k
+        self._P[23:29] = np.array([self.act_limits, self.fol_limits]).ravel()
+        self._P[29:56] = self._W.ravel()
+        self._P[56:65] = self._G1.ravel()
         self._P[[_WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2]] = (
             self._wdiag,
             self._g1diag,
@@ -171,8 +205,7 @@ class Simulator:
             raise ValueError("scenario.disturbances: at most one 'current' entry is allowed")
         self._current = currents[0] if currents else None
         self._zeros3 = np.zeros((n, 3))  # no force (the kernels only read it)
-        self._no_saturation = np.zeros((n, 3), bool)
-        self._no_saturation.setflags(write=False)  # shared by every state: read-only
+        self._no_current = np.zeros((n, 2))
 
     # ------------------------------------------------------------------ reset
     def _initial_state(self, rng: np.random.Generator) -> list[float]:
@@ -203,23 +236,21 @@ class Simulator:
         if state is None:
             x, k = np.zeros((self.n, 6)), np.zeros(self.n, dtype=np.int64)
         else:
-            x, k = np.concatenate([state.eta, state.nu], axis=1), state.k.copy()
+            x, k = state.data[:, 0:6].copy(), state.k.copy()
         for i in idx:
             x[i] = self._initial_state(rng[i])
             for d in self.disturbances:
                 d.reset(rng[i], i)
             k[i] = 0
-        z, free = self._zeros3, self._no_saturation
-        if state is None:
-            return self._state(k, x, z, z, z, np.zeros(self.n), np.zeros(self.n), free, free)
-        keep = np.ones(self.n, bool)
-        keep[idx] = False
-        kept = keep[:, None]
-        return self._state(
-            k, x, np.where(kept, state.tau, 0.0), np.where(kept, state.tau_follower, 0.0),
-            np.where(kept, state.tau_env, 0.0), np.where(keep, state.r1, 0.0), np.where(keep, state.r2, 0.0),
-            state.leader_saturated & kept, state.follower_saturated & kept,
-        )  # fmt: skip
+        D = np.zeros((self.n, WIDTH))
+        D[:, 0:6] = x
+        if state is not None:  # the runs that go on keep their last step's forces, costs and flags
+            keep = np.ones(self.n, bool)
+            keep[idx] = False
+            D[keep, 15:32] = state.data[keep, 15:32]
+        t, ref, time_force = self._grid(k)
+        _observe(ref, self._G1, self._g1diag, self._max_err2, D)
+        return SimState(k, t, D, ref, self._current_now(), time_force)
 
     def _grid(self, k):
         """``(t, ref (n, 9), time_force (n, 3))`` at steps ``k``, as contiguous arrays."""
@@ -233,24 +264,9 @@ class Simulator:
 
     def _current_now(self) -> np.ndarray:
         if self._current is None:
-            return np.zeros((self.n, 2))
+            return self._no_current
         vx, vy = self._current.current()
         return np.stack([np.broadcast_to(vx, (self.n,)), np.broadcast_to(vy, (self.n,))], axis=1)
-
-    def _state(self, k, x, tau, tau_f, tau_env, r1, r2, lsat, fsat) -> SimState:
-        """The state at steps ``k`` of vessel states ``x`` (n, 6) after the given step (a reset's zeros)."""
-        n = self.n
-        t, ref, time_force = self._grid(k)
-        e, nud, theta, div, obs = (
-            np.empty((n, 3)),
-            np.empty((n, 3)),
-            np.empty((n, 3)),
-            np.empty(n, bool),
-            np.empty((n, 14)),
-        )
-        _observe(x, ref, self._G1, self._g1diag, self._max_err2, e, nud, theta, div, obs)
-        return SimState(k, t, x[:, :3], x[:, 3:], ref, e, nud, theta, tau, tau_f, tau_env, self._current_now(), r1,
-                        r2, lsat, fsat, div, time_force, obs)  # fmt: skip
 
     def disturbance_force(self, state: SimState) -> np.ndarray:
         """The scenario's disturbance force at ``state`` (n, 3), held over the next step."""
@@ -273,15 +289,12 @@ class Simulator:
         tau_env = self.disturbance_force(state)
         k = state.k + 1
         t, ref, time_force = self._grid(k)
-        x1, pi_rc, pi_rd, lsat, fsat, r1, r2, e, nud, theta, div, obs = _step(
-            np.concatenate([state.eta, state.nu], axis=1), lead, fol, tau_env, state.current, state.theta, ref, self._P
-        )
+        D = _step(state.data, lead, fol, tau_env, state.current, ref, self._P)
         if self.pi_term is not None:
-            r2 = r2 + self.pi_term(tuple(state.theta.T), tuple(pi_rc.T), tuple(pi_rd.T))
+            D[:, 25] += self.pi_term(tuple(state.theta.T), tuple(D[:, 15:18].T), tuple(D[:, 18:21].T))
         for d in self.disturbances:
             d.advance()
-        return SimState(k, t, x1[:, :3], x1[:, 3:], ref, e, nud, theta, pi_rc, pi_rd, tau_env, self._current_now(),
-                        r1, r2, lsat, fsat, div, time_force, obs)  # fmt: skip
+        return SimState(k, t, D, ref, self._current_now(), time_force)
 
     # ------------------------------------------------------------------ views
     def observation(self, s: SimState) -> np.ndarray:

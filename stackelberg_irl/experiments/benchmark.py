@@ -32,7 +32,7 @@ import torch
 
 from baselines.sb3_leaders import pretrained_path
 from usv_envs.files import atomic_write_text
-from usv_envs.rollout import rollout, run_metrics
+from usv_envs.rollout import rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
 from .adversarial import adversarial_robustness
@@ -89,23 +89,50 @@ def _variant_scenario(name: str, variant: str):
     return load_scenario(cfg)
 
 
+def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
+    """Run cells that share controller, scenario, variant and model as one batch (one run per seed);
+    returns each cell's fields and its run's metrics, the numbers of running each cell alone."""
+    torch.set_num_threads(1)  # one core per job: the pool provides the parallelism
+    first = cells[0]
+    if any(_group(c) != _group(first) for c in cells):
+        raise ValueError("run_cells: the cells of one batch must share controller, scenario, variant and model")
+    sc = _variant_scenario(first.scenario, first.variant)
+    outs = []
+    for cell in cells:
+        out = {k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps")}
+        out["scenario_name"] = load_scenario(cell.scenario).name
+        outs.append(out)
+    if first.adversary_steps:
+        make = lambda: make_controller(first.controller, sc, first.model)  # noqa: E731
+        for cell, out in zip(cells, outs):
+            out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps)
+        return outs
+    trajs = rollouts(make_controller(first.controller, sc, first.model), sc, [c.seed for c in cells])
+    for cell, out, traj in zip(cells, outs, trajs):
+        out.update(run_metrics(traj))
+        if cell.keep_path:
+            step = max(1, len(traj["t"]) // 500)
+            out["path"] = {"xy": traj["eta"][::step, :2].tolist(), "ref": traj["eta_ref"][::step, :2].tolist()}
+    return outs
+
+
 def run_cell(cell: Cell) -> dict:
-    """Run one cell; returns the cell's fields and the run's metrics."""
-    torch.set_num_threads(1)  # one core per cell: the pool provides the parallelism
-    sc = _variant_scenario(cell.scenario, cell.variant)
-    out = {k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps")}
-    out["scenario_name"] = load_scenario(cell.scenario).name
-    if cell.adversary_steps:
-        make = lambda: make_controller(cell.controller, sc, cell.model)  # noqa: E731
-        out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps)
-        return out
-    controller = make_controller(cell.controller, sc, cell.model)
-    traj = rollout(controller, sc, seed=cell.seed)
-    out.update(run_metrics(traj))
-    if cell.keep_path:
-        step = max(1, len(traj["t"]) // 500)
-        out["path"] = {"xy": traj["eta"][::step, :2].tolist(), "ref": traj["eta_ref"][::step, :2].tolist()}
-    return out
+    """Run one cell (:func:`run_cells` of one)."""
+    return run_cells((cell,))[0]
+
+
+def _group(cell: Cell) -> tuple:
+    """Cells with the same key run as one batch (an adversarial cell runs alone)."""
+    key = (cell.controller, cell.scenario, cell.variant, cell.model)
+    return (*key, cell.seed, "adversarial") if cell.adversary_steps else key
+
+
+def batches(cells: list[Cell]) -> list[tuple[Cell, ...]]:
+    """The cells grouped into batches (:func:`_group`), in the order of their first cell."""
+    groups: dict[tuple, list[Cell]] = {}
+    for c in cells:
+        groups.setdefault(_group(c), []).append(c)
+    return [tuple(g) for g in groups.values()]
 
 
 def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adversary_steps=0) -> list[Cell]:
@@ -150,22 +177,33 @@ def run_benchmark(
     address: str | None = None,
     on_result: Callable[[], None] | None = None,
 ) -> list[dict]:
-    """Run the cells; results come back in the order of ``cells`` whatever the executor."""
+    """Run the cells, the seeds of each controller, scenario and variant as one batch (:func:`batches`);
+    results come back in the order of ``cells`` whatever the executor. ``on_result()`` after each cell."""
     if executor not in EXECUTORS:
         raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
+    if address and executor != "ray":
+        raise ValueError("--address is for --executor ray")
+    jobs = batches(cells)
+
+    def done(rows):
+        if on_result:
+            for _ in rows:
+                on_result()
+
     if executor == "ray":
         with ray_session(workers, address) as ray:
-            task = ray.remote(num_cpus=1)(run_cell)
-            refs = [task.remote(c) for c in cells]
-            results = []
+            task = ray.remote(num_cpus=1)(run_cells)
+            refs = [task.remote(job) for job in jobs]
+            per_job = []
             for ref in refs:
-                results.append(ray.get(ref))
-                if on_result:
-                    on_result()
-            return results
-    if address:
-        raise ValueError("--address is for --executor ray")
-    return map_local(run_cell, cells, workers, on_result)
+                per_job.append(ray.get(ref))
+                done(per_job[-1])
+    else:
+        per_job = map_local(run_cells, jobs, workers, None)
+        for rows in per_job:
+            done(rows)
+    by_cell = {id(c): r for job, rows in zip(jobs, per_job) for c, r in zip(job, rows)}
+    return [by_cell[id(c)] for c in cells]
 
 
 def steps_to_target(traj: dict, target: float, window: float = 10.0) -> int | None:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_envs.rollout import rollout, run_metrics
+from usv_envs.rollout import rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
 __all__ = ["METRICS", "evaluate", "parse_seeds", "summarize"]
@@ -36,14 +36,13 @@ def summarize(runs: list[dict], keys=None, skip=("seed", "diverged")) -> dict[st
 
 
 def evaluate(controller, scenario, seeds, on_step=None) -> dict:
-    """Run ``controller`` on ``scenario`` once per seed; per-run metrics and a summary."""
+    """Run ``controller`` on ``scenario`` once per seed, all seeds as one batch
+    (:func:`usv_envs.rollout.rollouts`; each run's numbers are those of its seed alone);
+    per-run metrics and a summary. ``on_step()`` is called once per batch step."""
     sc = load_scenario(scenario)
-    runs = []
-    for seed in seeds:
-        if hasattr(controller, "reset"):
-            controller.reset()
-        traj = rollout(controller, sc, seed=int(seed), on_step=on_step)
-        runs.append({"seed": int(seed), **run_metrics(traj)})
+    seeds = [int(s) for s in seeds]
+    trajs = rollouts(controller, sc, seeds, on_step=on_step)
+    runs = [{"seed": seed, **run_metrics(traj)} for seed, traj in zip(seeds, trajs)]
     summary: dict[str, Any] = {"runs": len(runs), "diverged": int(sum(r["diverged"] for r in runs))}
     summary.update(summarize(runs))
     return {"controller": getattr(controller, "name", type(controller).__name__), "scenario": sc.name,

@@ -1,0 +1,58 @@
+"""A batch of runs gives each run the numbers of running its seed alone, for every controller."""
+
+import numpy as np
+import pytest
+import yaml
+
+from baselines.sb3_leaders import pretrained_path
+from stackelberg_irl.experiments import make_controller
+from usv_envs import load_scenario
+from usv_envs.rollout import rollouts
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+
+def short(name, horizon=3.0):
+    cfg = yaml.safe_load(load_scenario(name).to_yaml())
+    cfg["horizon"] = horizon
+    return load_scenario(cfg)
+
+
+SEEDS = [4, 0, 7]
+
+
+@pytest.mark.parametrize("controller", ["irl", "dob-smc", "ppo", "sac"])
+@pytest.mark.parametrize("scenario", ["gusts", "waves"])  # random disturbances: the seeds matter
+def test_a_batch_equals_its_runs_alone(controller, scenario):
+    sc = short(scenario)
+    kw = {"model": pretrained_path(controller, scenario)} if controller in ("ppo", "sac") else {}
+    batch = rollouts(make_controller(controller, sc, **kw), sc, SEEDS)
+    for seed, run in zip(SEEDS, batch):
+        alone = rollouts(make_controller(controller, sc, **kw), sc, [seed])[0]
+        for key in ("eta", "nu", "tau", "r2"):
+            np.testing.assert_array_equal(run[key], alone[key], err_msg=f"{controller} {key} seed {seed}")
+    assert not np.array_equal(batch[0]["eta"], batch[1]["eta"])  # the seeds differ
+
+
+def test_a_diverged_run_ends_while_the_others_go_on():
+    cfg = yaml.safe_load(load_scenario("gusts").to_yaml())
+    cfg["horizon"], cfg["max_position_error"] = 3.0, 2.45  # starts 2.43 m off: some seeds leave the bound
+    sc = load_scenario(cfg)
+    runs = rollouts(lambda obs: np.tile([-20.0, -20.0, 0.0], (len(obs), 1)), sc, [0, 1])
+    for run in runs:
+        assert run["diverged"] and len(run["t"]) < 301
+        assert np.hypot(*run["e"][-1, :2]) > 2.45 and np.all(np.hypot(run["e"][:-1, 0], run["e"][:-1, 1]) <= 2.45)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_float64_actor_is_the_sb3_policy(algo):
+    # the shipped leaders are evaluated in float64 (batch-invariant); SB3's own float32 predict agrees
+    leader = make_controller(algo, "paper")
+    obs = (
+        leader.policy.normalizer.normalize_obs(np.random.default_rng(0).normal(size=(64, 14)))
+        if leader.policy.normalizer is not None
+        else np.random.default_rng(0).normal(size=(64, 14))
+    )
+    ours = leader.policy.actor(obs)
+    theirs, _ = leader.policy.policy.predict(obs.astype(np.float32), deterministic=True)
+    np.testing.assert_allclose(np.clip(ours, -1, 1), np.clip(theirs, -1, 1), rtol=1e-4, atol=1e-5)
