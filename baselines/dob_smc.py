@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 from scipy.linalg import expm
 
+from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write_text, check_format, load_json
 from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
@@ -87,12 +88,7 @@ def _act(eta, nu, r0, r1, r2, xi, w, start, P):
                              + (Phi[j, 0] * w[i, 0] + Phi[j, 1] * w[i, 1] + Phi[j, 2] * w[i, 2]) - w[i, j])  # fmt: skip
             d_hat[i, j] = xi1[i, j] + k0m_nu
         # nominal C(nu) nu and D(nu) nu (no current)
-        c13, c23 = -k[1] * v - k[2] * r, k[0] * u
-        au, av, ar = abs(u), abs(v), abs(r)
-        d11 = k[8] + k[9] * au + k[10] * u * u
-        d22, d23 = k[11] + k[12] * av + k[13] * ar, k[14] + k[15] * av + k[16] * ar
-        d32, d33 = k[17] + k[18] * av + k[19] * ar, k[20] + k[21] * av + k[22] * ar
-        cd = (c13 * r + d11 * u, c23 * r + d22 * v + d23 * r, -c13 * u - c23 * v + d32 * v + d33 * r)
+        cd = coriolis_damping_force(u, v, r, k)
         e, _, s = errors(x, y, psi, u, v, r, ref, G1, g1diag)
         a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
         c, sn = math.cos(psi), math.sin(psi)

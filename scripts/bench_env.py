@@ -14,43 +14,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import resource
-import time
 import tracemalloc
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from _bench import gym_rate, machine, timed
 
 import usv_envs
 from usv_envs.files import atomic_write_text
-
-
-def _timed(step, n_steps: int, min_time: float) -> float:
-    """Best of three timings of ``n_steps`` calls (seconds per call)."""
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for _ in range(n_steps):
-            step()
-        best = min(best, (time.perf_counter() - t0) / n_steps)
-        if best * n_steps > min_time:
-            break
-    return best
-
-
-def gym_rate(env_id: str, action, n: int, **kwargs) -> float:
-    env = gym.make(env_id, **kwargs)
-    env.reset(seed=0)
-
-    def step():
-        _, _, term, trunc, _ = env.step(action)
-        if term or trunc:
-            env.reset()
-
-    step()
-    return 1.0 / _timed(step, n, 0.5)
 
 
 def pettingzoo_rate(scenario: str, n: int) -> float:
@@ -63,7 +36,7 @@ def pettingzoo_rate(scenario: str, n: int) -> float:
         if not env.agents:
             env.reset()
 
-    return 1.0 / _timed(step, n, 0.5)
+    return 1.0 / timed(step, n, 0.5)
 
 
 def vector_rate(scenario: str, num_envs: int, n: int) -> float:
@@ -73,7 +46,7 @@ def vector_rate(scenario: str, num_envs: int, n: int) -> float:
     env.reset(seed=0)
     a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
     env.step(a)
-    return num_envs / _timed(lambda: env.step(a), n, 0.5)
+    return num_envs / timed(lambda: env.step(a), n, 0.5)
 
 
 def vector_peak_memory(scenario: str, num_envs: int, steps: int = 20) -> float:
@@ -117,8 +90,7 @@ def main() -> None:
     result = {
         "scenario": args.scenario,
         "dtype": "float64",
-        "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-                    "numpy": np.__version__, "gymnasium": gym.__version__},
+        "machine": machine(),
         "pendulum_v1_steps_per_s": {"before": pend_before, "after": pend_after, "mean": ref},
         "usv_single_env": {"steps_per_s": single, "ratio_to_pendulum": single / ref},
         "usv_pettingzoo_env": {"steps_per_s": pz, "ratio_to_pendulum": pz / ref},

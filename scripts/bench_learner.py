@@ -1,9 +1,14 @@
-"""Model-free IRL against the model-based LQ game solution: errors and wall time, as JSON.
+"""The learner: its accuracy against the LQ game and its speed on the vessel, as JSON.
 
-For the test vector of method.md section 5 and the CyberShip II velocity-error
+Accuracy: for the test vector of method.md section 5 and the CyberShip II velocity-error
 linearization (paper weights), both leader modes, both critic laws (least-squares
 policy iteration, and the paper's normalized-gradient laws with raised gains):
 relative Frobenius errors of the learned P (leader, follower) and K_leader.
+
+Speed, in-process after imports and one warm-up (numba's compiled kernels load from
+its cache), beside Gymnasium's Pendulum-v1 in the same process: one 100 s paper run of
+the online IRL leader and of DOB-SMC (10,000 steps each), and IRL online learning
+throughput (vessel-steps/s, learning included) at N = 1, 64, 1024 runs in one batch.
 
     python scripts/bench_learner.py --out results/bench_learner.json
 """
@@ -16,10 +21,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _bench import machine, pendulum_rate
 
+from baselines import DOBSMC
 from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
+from stackelberg_irl.usv import IRLController
 from usv_envs import cybership2
 from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollout, rollouts
 
 SYSTEMS = {
     "test_vector": (
@@ -39,12 +48,62 @@ def rel(a, b):
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
 
+def paper_run(make, steps=None) -> float:
+    """Wall time (s) of one paper episode of ``make()`` (a fresh controller), best of two."""
+    best = float("inf")
+    for _ in range(2):
+        ctrl = make()
+        t0 = time.perf_counter()
+        rollout(ctrl, "paper", seed=0, max_steps=steps)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def irl_throughput(n: int, steps: int) -> float:
+    """Vessel-steps/s of online IRL learning on ``n`` paper runs in one batch."""
+    rollouts(IRLController("paper"), "paper", list(range(n)), max_steps=5, record=())  # warm-up (compiled kernels)
+    t0 = time.perf_counter()
+    rollouts(IRLController("paper"), "paper", list(range(n)), max_steps=steps, record=())
+    return n * steps / (time.perf_counter() - t0)
+
+
+def speed(sizes) -> dict:
+    paper_run(lambda: IRLController("paper"), 50)  # warm-up
+    paper_run(lambda: DOBSMC("paper"), 50)
+    before = pendulum_rate()
+    irl = paper_run(lambda: IRLController("paper"))
+    dob = paper_run(lambda: DOBSMC("paper"))
+    rates = {n: irl_throughput(n, max(50, min(2000, 400_000 // n))) for n in sizes}
+    after = pendulum_rate()
+    ref = 0.5 * (before + after)
+    scale = ref / 60_000  # the targets are stated for Pendulum-v1 at 60k steps/s
+    out = {
+        "pendulum_v1_steps_per_s": {"before": before, "after": after, "mean": ref},
+        "irl_paper_run_s": irl, "irl_paper_run_s_at_pendulum_60k": irl * scale,
+        "dob_smc_paper_run_s": dob, "dob_smc_paper_run_s_at_pendulum_60k": dob * scale,
+        "irl_vessel_steps_per_s": {str(n): r for n, r in rates.items()},
+        "targets": {"irl_paper_run_s_at_pendulum_60k": 1.0, "dob_smc_paper_run_s_at_pendulum_60k": 0.2,
+                    "irl_vessel_steps_per_s_at_1024": 500_000},
+    }  # fmt: skip
+    print(f"Pendulum-v1        {ref:10,.0f} steps/s (before {before:,.0f}, after {after:,.0f})")
+    print(f"IRL paper run      {irl:8.3f} s   ({irl * scale:.3f} s at Pendulum 60k; target 1 s)")
+    print(f"DOB-SMC paper run  {dob:8.3f} s   ({dob * scale:.3f} s at Pendulum 60k; target 0.2 s)")
+    for n, r in rates.items():
+        print(f"IRL learning, N={n:<5d} {r:12,.0f} vessel-steps/s")
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="results/bench_learner.json")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sizes", default="1,64,1024", help="batch sizes of the IRL throughput")
+    p.add_argument("--skip-accuracy", action="store_true", help="only the speed figures")
     args = p.parse_args()
+    result = {"machine": machine(), "speed": speed([int(n) for n in args.sizes.split(",")])}
     rows = []
+    if args.skip_accuracy:
+        SYSTEMS.clear()
     for sys_name, (A, B, w) in SYSTEMS.items():
         for mode in ("stackelberg", "nash"):
             exact = solve_lq_game(A, B, **w, leader=mode)
@@ -65,7 +124,8 @@ def main() -> None:
                       f"P_follower {r['rel_error_P_follower']:.2e}  K_leader {r['rel_error_K_leader']:.2e}  "
                       f"{r['wall_time_s']:.1f} s")  # fmt: skip
     out = Path(args.out)
-    atomic_write_text(out, json.dumps({"seed": args.seed, "results": rows}, indent=2) + "\n")
+    result.update(seed=args.seed, results=rows)
+    atomic_write_text(out, json.dumps(result, indent=2) + "\n")
     print(f"wrote {out}")
 
 

@@ -17,6 +17,7 @@ paper's 6 terms for ``x`` in R^3), so ``V = W' phi(x) = x' P x`` with
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 __all__ = [
     "actor_law",
@@ -26,9 +27,12 @@ __all__ = [
     "gradient_times",
     "identifier_law",
     "leader_policy",
+    "matrix_times",
     "matrix_to_weights",
     "quadratic_features",
     "quadratic_features_gradient",
+    "running_costs",
+    "sample_terms",
     "times_gain",
     "weights_to_matrix",
 ]
@@ -46,17 +50,42 @@ def _pairs(n: int):
     return _PAIRS[n]
 
 
+@njit(cache=True)
+def _features(x):
+    B, n = x.shape
+    phi = np.empty((B, n * (n + 1) // 2))
+    for b in range(B):
+        p = 0
+        for i in range(n):
+            for j in range(i, n):
+                phi[b, p] = x[b, i] * x[b, j]
+                p += 1
+    return phi
+
+
+@njit(cache=True)
+def _features_gradient(x):
+    B, n = x.shape
+    gp = np.zeros((B, n * (n + 1) // 2, n))
+    for b in range(B):
+        p = 0
+        for i in range(n):
+            for j in range(i, n):
+                # d(x_i x_j)/dx = x_j e_i + x_i e_j
+                gp[b, p, i] += x[b, j]
+                gp[b, p, j] += x[b, i]
+                p += 1
+    return gp
+
+
 def quadratic_features(x: np.ndarray) -> np.ndarray:
     """``phi(x)``: (B, n) -> (B, k), the monomials ``x_i x_j`` for ``i <= j`` row by row."""
-    i, j, _, _ = _pairs(x.shape[-1])
-    return x[..., i] * x[..., j]
+    return _features(np.asarray(x, dtype=np.float64).reshape(-1, np.shape(x)[-1])).reshape(*np.shape(x)[:-1], -1)
 
 
 def quadratic_features_gradient(x: np.ndarray) -> np.ndarray:
     """``d phi / d x``: (B, n) -> (B, k, n)."""
-    i, j, ei, ej = _pairs(x.shape[-1])
-    # d(x_i x_j)/dx = x_j e_i + x_i e_j
-    return x[..., j, None] * ei + x[..., i, None] * ej
+    return _features_gradient(np.asarray(x, dtype=np.float64))
 
 
 def weights_to_matrix(W: np.ndarray, n: int) -> np.ndarray:
@@ -77,14 +106,52 @@ def matrix_to_weights(P: np.ndarray) -> np.ndarray:
     return P[..., i, j] * np.where(i == j, 1.0, 2.0)
 
 
+@njit(cache=True)
 def gradient_times(grad_phi: np.ndarray, W: np.ndarray) -> np.ndarray:
     """``dphi' W``: (B, k, n) and (B, k) -> (B, n), the gradient of ``W' phi``."""
-    return (grad_phi * W[..., :, None]).sum(-2)
+    B, k, n = grad_phi.shape
+    out = np.zeros((B, n))
+    for b in range(B):
+        for p in range(k):
+            w = W[b, p]
+            for i in range(n):
+                out[b, i] += grad_phi[b, p, i] * w
+    return out
+
+
+@njit(cache=True)
+def _times_gain2(v, g):
+    B, n = v.shape
+    m = g.shape[1]
+    out = np.zeros((B, m))
+    for b in range(B):
+        for i in range(n):
+            for j in range(m):
+                out[b, j] += v[b, i] * g[i, j]
+    return out
+
+
+@njit(cache=True)
+def _times_gain3(v, g):
+    B, n = v.shape
+    m = g.shape[2]
+    out = np.zeros((B, m))
+    for b in range(B):
+        for i in range(n):
+            for j in range(m):
+                out[b, j] += v[b, i] * g[b, i, j]
+    return out
+
+
+def matrix_times(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``M v`` per run: (B, k, m) and (B, m) -> (B, k) (a compiled loop, batch-invariant)."""
+    return _times_gain3(v, M.transpose(0, 2, 1))
 
 
 def times_gain(v: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """``v @ g`` row by row (``g' v`` as columns): (B, n) and ``g`` (n, m) or (B, n, m) -> (B, m)."""
-    return (v[..., :, None] * g).sum(-2)
+    """``v @ g`` row by row (``g' v`` as columns): (B, n) and ``g`` (n, m) or (B, n, m) -> (B, m).
+    A compiled loop per row (the same numbers for a row whatever the batch size; BLAS's are not)."""
+    return _times_gain2(v, g) if g.ndim == 2 else _times_gain3(v, g)
 
 
 def bellman_error(W: np.ndarray, regressor: np.ndarray, cost_integral: np.ndarray, known=None) -> np.ndarray:
@@ -117,16 +184,69 @@ def actor_law(Wa: np.ndarray, Wc: np.ndarray, gain, leak=0.0) -> np.ndarray:
     return -gain * (Wa - Wc) - leak * Wa
 
 
+@njit(cache=True)
+def _row_times(v, M, out):
+    """``out = v @ M`` for one row (a fixed order of sums: the same numbers in any batch)."""
+    for j in range(M.shape[1]):
+        out[j] = 0.0
+    for i in range(M.shape[0]):
+        for j in range(M.shape[1]):
+            out[j] += v[i] * M[i, j]
+
+
+@njit(cache=True)
+def _policy_row(gp, g, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, dV, a, b):
+    """One run: ``out = -1/2 (((dphi' Wa + kg) @ g) [@ A] [+ u @ cross]) @ Rinv_t`` (scratch ``dV``, ``a``, ``b``)."""
+    k, n = gp.shape
+    m = g.shape[1]
+    for i in range(n):
+        acc = 0.0
+        for p in range(k):
+            acc += gp[p, i] * Wa[p]
+        dV[i] = acc + kg[i] if has_kg else acc
+    _row_times(dV, g, a)
+    if has_A:
+        _row_times(a, A, b)
+        a[:] = b
+    if has_cross:
+        _row_times(u_cross, cross, b)
+        for j in range(m):
+            a[j] += b[j]
+    _row_times(a, Rinv_t, b)
+    for j in range(m):
+        out[j] = -0.5 * b[j]
+
+
+@njit(cache=True)
+def _policy(gp, g3, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross):
+    """:func:`_policy_row` for each run (``g3`` (B, n, m), or (1, n, m) for every run)."""
+    B, k, n = gp.shape
+    m = g3.shape[2]
+    out = np.empty((B, m))
+    dV, a, b = np.empty(n), np.empty(m), np.empty(m)
+    for r in range(B):
+        _policy_row(gp[r], g3[r if g3.shape[0] > 1 else 0], Wa[r], kg[r if has_kg else 0], has_kg, A, has_A,
+                    Rinv_t, u_cross[r if has_cross else 0], cross, has_cross, out[r], dV, a, b)  # fmt: skip
+    return out
+
+
+def _g3(g, B):
+    """``g`` as (B, n, m), or (1, n, m) shared by every run (a view, no copy)."""
+    return g if g.ndim == 3 else g[None]
+
+
+_NONE2 = np.zeros((1, 1))
+
+
 def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> np.ndarray:
     """The follower's response, the paper's eq. 11: ``w = -1/2 G^-1 (g' dV1 + C' u)``.
 
     ``grad_phi`` (B, k, n), ``g`` (B, n, m) or (n, m), ``Wa`` (B, k), ``G_inv`` and ``cross``
     (m, m), ``u`` (B, m) the leader's input, ``dV1 = dphi' Wa (+ known_grad)``.
     """
-    dV = gradient_times(grad_phi, Wa)
-    if known_grad is not None:
-        dV = dV + known_grad
-    return -0.5 * times_gain(times_gain(dV, g) + times_gain(u, cross), G_inv.T)
+    B = grad_phi.shape[0]
+    kg = _NONE2 if known_grad is None else known_grad
+    return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, _NONE2, False, G_inv.T, u, cross, True)
 
 
 def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) -> np.ndarray:
@@ -136,13 +256,63 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) ->
     ``stackelberg``: ``u = -1/2 R^-1 (I + T)' g' dV2`` with the follower's reaction slope
     ``T = -1/2 G^-1 C'`` (method.md section 3: eq. 15 omits ``(I + T)'``).
     """
-    dV = gradient_times(grad_phi, Wa)
-    if known_grad is not None:
-        dV = dV + known_grad
-    gdV = times_gain(dV, g)
-    if anticipation is not None:
-        gdV = times_gain(gdV, anticipation)  # (I + T)' g' dV
-    return -0.5 * times_gain(gdV, R_inv.T)
+    B = grad_phi.shape[0]
+    kg = _NONE2 if known_grad is None else known_grad
+    A = _NONE2 if anticipation is None else anticipation  # (I + T)' g' dV, in row form
+    return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, A, anticipation is not None, R_inv.T,
+                   _NONE2, _NONE2, False)  # fmt: skip
+
+
+@njit(cache=True)
+def _costs_row(x, u, w, Q, R, G, C):
+    xq, ww, uw, uu = 0.0, 0.0, 0.0, 0.0
+    for i in range(x.shape[0]):
+        for j in range(x.shape[0]):
+            xq += x[i] * Q[i, j] * x[j]
+    for i in range(u.shape[0]):
+        for j in range(u.shape[0]):
+            ww += w[i] * G[i, j] * w[j]
+            uw += u[i] * C[i, j] * w[j]
+            uu += u[i] * R[i, j] * u[j]
+    return ww + uw - xq, xq + uu
+
+
+@njit(cache=True)
+def running_costs(x, u, w, Q, R, G, C):
+    """The paper's costs per run (eqs. 6-7, Pi off): ``r1 = w' G w + u' C w - x' Q x`` (follower) and
+    ``r2 = x' Q x + u' R u`` (leader); ``x`` (B, n), ``u``, ``w`` (B, m). Returns ``(r1, r2)``."""
+    B = x.shape[0]
+    r1, r2 = np.empty(B), np.empty(B)
+    for b in range(B):
+        r1[b], r2[b] = _costs_row(x[b], u[b], w[b], Q, R, G, C)
+    return r1, r2
+
+
+@njit(cache=True)
+def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R, G):
+    """Everything the learner needs at one sample, per run, in one pass: ``phi(x)``, ``dphi(x)``, the
+    leader's input ``u`` (:func:`leader_policy`), the follower's response ``w`` to it
+    (:func:`follower_policy`), the costs (:func:`running_costs`), ``dphi g`` and ``kg @ g``."""
+    B, n = x.shape
+    k = n * (n + 1) // 2
+    m = g3.shape[2]
+    phi = _features(x)
+    gp = _features_gradient(x)
+    u, w = np.empty((B, m)), np.empty((B, m))
+    r1, r2 = np.empty(B), np.empty(B)
+    gpg, kgg = np.empty((B, k, m)), np.empty((B, m))
+    dV, a, b = np.empty(n), np.empty(m), np.empty(m)
+    for r in range(B):
+        g = g3[r if g3.shape[0] > 1 else 0]
+        kr = kg[r if has_kg else 0]
+        _policy_row(gp[r], g, W2a[r], kr, has_kg, A, has_A, Rinv_t, u[r], C, False, u[r], dV, a, b)
+        _policy_row(gp[r], g, W1a[r], kr, False, A, False, Ginv_t, u[r], C, True, w[r], dV, a, b)
+        r1[r], r2[r] = _costs_row(x[r], u[r], w[r], Q, R, G, C)
+        for p in range(k):
+            _row_times(gp[r, p], g, gpg[r, p])
+        if has_kg:
+            _row_times(kr, g, kgg[r])
+    return phi, gp, u, w, r1, r2, gpg, kgg
 
 
 def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:
@@ -154,5 +324,19 @@ def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:
     features are large (the paper's initial velocity error is about 8 m/s).
     ``sigma`` (B, p), residual (B, n), ``Wf`` (B, p, n).
     """
-    norm = 1.0 + (sigma * sigma).sum(-1)[..., None, None]
-    return gain * (sigma[..., :, None] * residual[..., None, :] / norm - leak * Wf)
+    return _identifier(sigma, residual, Wf, float(gain), float(leak))
+
+
+@njit(cache=True)
+def _identifier(sigma, residual, Wf, gain, leak):
+    B, p = sigma.shape
+    n = residual.shape[1]
+    out = np.empty((B, p, n))
+    for b in range(B):
+        norm = 1.0
+        for i in range(p):
+            norm += sigma[b, i] * sigma[b, i]
+        for i in range(p):
+            for j in range(n):
+                out[b, i, j] = gain * (sigma[b, i] * residual[b, j] / norm - leak * Wf[b, i, j])
+    return out

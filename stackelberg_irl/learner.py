@@ -46,15 +46,16 @@ from .laws import (
     follower_policy,
     gradient_times,
     leader_policy,
-    quadratic_features,
+    matrix_times,
     quadratic_features_gradient,
-    times_gain,
+    sample_terms,
     weights_to_matrix,
 )
 
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
 DTYPE = np.float64
+_NONE2 = np.zeros((1, 1))  # a placeholder for an absent matrix argument of the compiled kernels
 LEADER_MODES = ("stackelberg", "nash")
 CRITIC_MODES = ("gradient", "least_squares")
 
@@ -160,8 +161,17 @@ class StackelbergIRL:
         ``x`` (B, n), ``g`` (B, n, m) or (n, m), ``known_grad`` the gradient of the leader's
         known value part (B, n) or None.
         """
+        return self.act_with_gradient(x, g, known_grad)[:2]
+
+    def act_with_gradient(self, x: np.ndarray, g: np.ndarray, known_grad: np.ndarray | None = None):
+        """``(u, w, dphi(x))``; reuses the last observed sample when ``x`` and ``known_grad`` are the very
+        arrays :meth:`observe` just received and no update happened since (the same numbers, computed once)."""
+        last = self._last
+        if last is not None and last["x"] is x and last["known_grad"] is known_grad:
+            return last["u"], last["w"], last["gp"]
         gp = quadratic_features_gradient(x)
-        return self._policies(gp, g, known_grad)
+        u, w = self._policies(gp, g, known_grad)
+        return u, w, gp
 
     def follower_response(self, x: np.ndarray, g: np.ndarray, u: np.ndarray, grad_phi=None) -> np.ndarray:
         """The follower's actor response (eq. 11) to a given leader input ``u`` (B, m); ``grad_phi`` the
@@ -174,25 +184,20 @@ class StackelbergIRL:
         w = follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
         return u, w
 
-    def _costs(self, x, u, w, gp):
-        xq = (times_gain(x, self.Q) * x).sum(-1)
-        r1 = (times_gain(w, self.G) * w).sum(-1) + (times_gain(u, self.C) * w).sum(-1) - xq
-        r2 = xq + (times_gain(u, self.R) * u).sum(-1)
+    def _sample(self, x, g, known_value, known_grad):
+        has_kg, has_A = known_grad is not None, self.anticipation is not None
+        phi, gp, u, w, r1, r2, gpg, kgg = sample_terms(
+            x, g if g.ndim == 3 else g[None], self.W1a, self.W2a, known_grad if has_kg else _NONE2, has_kg,
+            self.anticipation if has_A else _NONE2, has_A, self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G,
+        )  # fmt: skip
         if self.config.pi_coupling:
             # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
             # method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
             # leader's state weight, and no stabilizing solution exists for the paper's weights.
             r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
-        return r1, r2
-
-    def _sample(self, x, g, known_value, known_grad):
-        gp = quadratic_features_gradient(x)
-        u, w = self._policies(gp, g, known_grad)
-        r1, r2 = self._costs(x, u, w, gp)
-        gpg = (gp[..., :, :, None] * (g[:, None] if g.ndim == 3 else g)).sum(-2)  # dphi g  (B, k, m)
-        kg = None if known_grad is None else times_gain(known_grad, g)
-        phi = quadratic_features(x)
-        return {"x": x, "phi": phi, "gpg": gpg, "pi": u + w, "r1": r1, "r2": r2, "kv": known_value, "kg": kg}
+        kg = kgg if has_kg else None
+        return {"x": x, "phi": phi, "gp": gp, "gpg": gpg, "u": u, "w": w, "pi": u + w, "r1": r1, "r2": r2,
+                "kv": known_value, "kg": kg, "known_grad": known_grad}  # fmt: skip
 
     # ------------------------------------------------------------------ data
     def _reset_interval(self) -> None:
@@ -221,7 +226,7 @@ class StackelbergIRL:
             self._start = a
         h = 0.5 * dt
         da, db = tau - a["pi"], tau - b["pi"]
-        self._corr += h * ((a["gpg"] * da[:, None, :]).sum(-1) + (b["gpg"] * db[:, None, :]).sum(-1))
+        self._corr += h * (matrix_times(a["gpg"], da) + matrix_times(b["gpg"], db))
         self._r1 += h * (a["r1"] + b["r1"])
         self._r2 += h * (a["r2"] + b["r2"])
         if a["kg"] is not None:

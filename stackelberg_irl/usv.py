@@ -43,13 +43,14 @@ import numpy as np
 import torch
 from numba import njit
 
+from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write, check_format, load_torch
 from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, errors, nu_d_dot
 from usv_envs.validation import check_keys, number
 
-from .laws import identifier_law, quadratic_features_gradient, times_gain
+from .laws import identifier_law, times_gain
 from .learner import IRLConfig, StackelbergIRL
 
 __all__ = ["IRLController", "USVIRLConfig"]
@@ -61,7 +62,7 @@ N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
 
 def _features_times(sigma: np.ndarray, Wf: np.ndarray) -> np.ndarray:
     """``Wf' sigma`` per run: (n, p) and (n, p, 3) -> (n, 3)."""
-    return (sigma[:, :, None] * Wf).sum(1)
+    return times_gain(sigma, Wf)
 
 
 @dataclass(frozen=True)
@@ -116,12 +117,7 @@ def _vessel_terms(eta, nu, e, r0, r1, r2, P):
         ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
         _, _, th = errors(x, y, psi, u, v, r, ref, G1, g1diag)
         a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
-        c13, c23 = -k[1] * v - k[2] * r, k[0] * u
-        au, av, ar = abs(u), abs(v), abs(r)
-        d11 = k[8] + k[9] * au + k[10] * u * u
-        d22, d23 = k[11] + k[12] * av + k[13] * ar, k[14] + k[15] * av + k[16] * ar
-        d32, d33 = k[17] + k[18] * av + k[19] * ar, k[20] + k[21] * av + k[22] * ar
-        cd = (c13 * r + d11 * u, c23 * r + d22 * v + d23 * r, -c13 * u - c23 * v + d32 * v + d33 * r)
+        cd = coriolis_damping_force(u, v, r, k)
         for j in range(3):
             drift[i, j] = -(Minv[j, 0] * cd[0] + Minv[j, 1] * cd[1] + Minv[j, 2] * cd[2]) - a[j]
         cs, sn = math.cos(psi), math.sin(psi)
@@ -231,8 +227,7 @@ class IRLController:
             p = self._prev
             self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),
                                  known1=(kv, kg))  # fmt: skip
-        gp = quadratic_features_gradient(theta)
-        u, _ = self.learner._policies(gp, self.g, kg)
+        u, _, gp = self.learner.act_with_gradient(theta, self.g, kg)
         tau = u
         if cfg.probing:
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)

@@ -40,6 +40,33 @@ __all__ = [
 Components = tuple  # six floats, or six arrays of shape (n,)
 
 
+@njit(cache=True, inline="always")
+def coriolis_damping_terms(u, v, r, ur, vr, k):
+    """``c13, c23`` of ``C(nu)`` (absolute velocity) and ``d11, d22, d23, d32, d33`` of ``D(nu_r)``."""
+    a0, a1, a2 = k[8], k[9], k[10]
+    b220, b221, b222, b230, b231, b232 = k[11], k[12], k[13], k[14], k[15], k[16]
+    b320, b321, b322, b330, b331, b332 = k[17], k[18], k[19], k[20], k[21], k[22]
+    au = abs(ur)
+    av = abs(vr)
+    ar = abs(r)
+    return (
+        -k[1] * v - k[2] * r,
+        k[0] * u,
+        a0 + a1 * au + a2 * ur * ur,
+        b220 + b221 * av + b222 * ar,
+        b230 + b231 * av + b232 * ar,
+        b320 + b321 * av + b322 * ar,
+        b330 + b331 * av + b332 * ar,
+    )
+
+
+@njit(cache=True)
+def coriolis_damping_force(u, v, r, k):
+    """``C(nu) nu + D(nu) nu`` of a vessel without current (a controller's nominal model), 3 floats."""
+    c13, c23, d11, d22, d23, d32, d33 = coriolis_damping_terms(u, v, r, u, v, k)
+    return c13 * r + d11 * u, c23 * r + d22 * v + d23 * r, -c13 * u - c23 * v + d32 * v + d33 * r
+
+
 @njit(cache=True)
 def derivative(x, y, psi, u, v, r, X, Y, N, vcx, vcy, k):
     """The equations for one vessel (floats; ``k`` the coefficient array of
@@ -53,21 +80,8 @@ def derivative(x, y, psi, u, v, r, X, Y, N, vcx, vcy, k):
     vcu, vcv = earth_to_body(c, s, vcx, vcy)
     ur = u - vcu  # nu_r = nu - J(psi)' [V_x, V_y, 0]
     vr = v - vcv
-    m11, m22, m23 = k[0], k[1], k[2]
     i11, i22, i23, i32, i33 = k[3], k[4], k[5], k[6], k[7]
-    a0, a1, a2 = k[8], k[9], k[10]
-    b220, b221, b222, b230, b231, b232 = k[11], k[12], k[13], k[14], k[15], k[16]
-    b320, b321, b322, b330, b331, b332 = k[17], k[18], k[19], k[20], k[21], k[22]
-    c13 = -m22 * v - m23 * r
-    c23 = m11 * u
-    au = abs(ur)
-    av = abs(vr)
-    ar = abs(r)
-    d11 = a0 + a1 * au + a2 * ur * ur
-    d22 = b220 + b221 * av + b222 * ar
-    d23 = b230 + b231 * av + b232 * ar
-    d32 = b320 + b321 * av + b322 * ar
-    d33 = b330 + b331 * av + b332 * ar
+    c13, c23, d11, d22, d23, d32, d33 = coriolis_damping_terms(u, v, r, ur, vr, k)
     fx = X - c13 * r - d11 * ur
     fy = Y - c23 * r - d22 * vr - d23 * r
     fn = N + c13 * u + c23 * v - d32 * vr - d33 * r

@@ -22,12 +22,17 @@ from gymnasium.utils import seeding
 from .actions import validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
-from .simulator import COLUMNS, INFO_KEYS, WIDTH, Simulator
+from .simulator import COLUMNS, INFO_KEYS, Simulator
 
-__all__ = ["late_rmse", "leader_cost", "rollout", "rollouts", "run_metrics", "tracking_metrics"]
+__all__ = [
+    "METRIC_KEYS", "TRAJECTORY_KEYS", "late_rmse", "leader_cost", "rollout", "rollouts", "run_metrics",
+    "tracking_metrics",
+]  # fmt: skip
 
 # a trajectory's arrays: name -> columns of SimState.data (flags as bools)
 _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
+TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
+METRIC_KEYS = ("t", "e", "tau", "leader_saturated", "r2")  # what run_metrics and leader_cost read
 
 
 class _Info(Mapping):
@@ -72,11 +77,14 @@ def rollouts(
     follower: Any = None,
     max_steps: int | None = None,
     on_step: Callable[[], object] | None = None,
+    record: Sequence[str] = TRAJECTORY_KEYS,
 ) -> list[dict[str, np.ndarray]]:
     """One episode per seed, batched; returns per run arrays ``t`` (T+1,), ``eta``, ``nu``, ... (T+1, 3),
     ``r1``, ``r2``, ``leader_saturated`` (T+1, 3) and the scalar flag ``diverged``. Row 0 is the initial
     state; a run that diverges ends at the step that diverged. ``follower`` is a batched policy (or
-    None); ``on_step()`` is called after every step (a progress bar)."""
+    None); ``on_step()`` is called after every step (a progress bar). ``record``: the trajectory keys
+    to keep (:data:`TRAJECTORY_KEYS`; ``t`` always): a large batch over a long horizon needs
+    ``n * steps * 8`` bytes per recorded component."""
     sc = load_scenario(scenario)
     seeds = [int(s) for s in seeds]
     n = len(seeds)
@@ -92,10 +100,16 @@ def rollouts(
         if hook is not None:
             hook()
     steps = sc.horizon_steps if max_steps is None else int(max_steps)
-    data = np.zeros((steps + 1, n, WIDTH))
+    unknown = set(record) - set(TRAJECTORY_KEYS)
+    if unknown:
+        raise ValueError(f"rollouts: record must name keys among {list(TRAJECTORY_KEYS)}, got {sorted(unknown)}")
+    keys = [k for k in _RECORDED if k in record]
+    cols = np.array([c for k in keys for c in range(*COLUMNS[k])], dtype=np.intp)
+    with_ref = "eta_ref" in record
+    data = np.zeros((steps + 1, n, len(cols)))
     times = np.zeros((steps + 1, n))
-    refs = np.zeros((steps + 1, n, 3))
-    data[0], times[0], refs[0] = state.data, state.t, state.ref[:, 0:3]
+    refs = np.zeros((steps + 1 if with_ref else 1, n, 3))
+    data[0], times[0], refs[0] = state.data[:, cols], state.t, state.ref[:, 0:3]
     length = np.full(n, steps)
     alive = np.ones(n, bool)
     all_alive = True
@@ -107,7 +121,9 @@ def rollouts(
                 u = np.where(alive[:, None], u, 0.0)
             w = None if other is None else _batch_action("follower", other(state.obs, info), n)
             state = sim.step(state, u, w)
-            data[k + 1], times[k + 1], refs[k + 1] = state.data, state.t, state.ref[:, 0:3]
+            data[k + 1], times[k + 1] = state.data[:, cols], state.t
+            if with_ref:
+                refs[k + 1] = state.ref[:, 0:3]
             if on_step is not None:
                 on_step()
             if state.data[:, 32].any():
@@ -120,11 +136,15 @@ def rollouts(
     out = []
     for i in range(n):
         T = length[i] + 1
-        run = {"t": times[:T, i], "eta_ref": refs[:T, i]}
-        for key in _RECORDED:
+        run = {"t": times[:T, i]}
+        if with_ref:
+            run["eta_ref"] = refs[:T, i]
+        start = 0
+        for key in keys:
             a, b = COLUMNS[key]
-            col = data[:T, i, a] if b == a + 1 else data[:T, i, a:b]
+            col = data[:T, i, start] if b == a + 1 else data[:T, i, start : start + b - a]
             run[key] = col != 0.0 if key == "leader_saturated" else col
+            start += b - a
         run["diverged"] = np.asarray(not alive[i])
         out.append(run)
     return out

@@ -32,7 +32,7 @@ import torch
 
 from baselines.sb3_leaders import pretrained_path
 from usv_envs.files import atomic_write_text
-from usv_envs.rollout import rollout, rollouts, run_metrics
+from usv_envs.rollout import METRIC_KEYS, rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
 from .adversarial import adversarial_robustness
@@ -107,7 +107,8 @@ def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
         for cell, out in zip(cells, outs):
             out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps)
         return outs
-    trajs = rollouts(make_controller(first.controller, sc, first.model), sc, [c.seed for c in cells])
+    keep = (*METRIC_KEYS, "eta", "eta_ref") if any(c.keep_path for c in cells) else METRIC_KEYS
+    trajs = rollouts(make_controller(first.controller, sc, first.model), sc, [c.seed for c in cells], record=keep)
     for cell, out, traj in zip(cells, outs, trajs):
         out.update(run_metrics(traj))
         if cell.keep_path:

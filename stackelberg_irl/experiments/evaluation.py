@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_envs.rollout import rollouts, run_metrics
+from usv_envs.rollout import METRIC_KEYS, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
 __all__ = ["METRICS", "evaluate", "parse_seeds", "summarize"]
@@ -41,7 +41,7 @@ def evaluate(controller, scenario, seeds, on_step=None) -> dict:
     per-run metrics and a summary. ``on_step()`` is called once per batch step."""
     sc = load_scenario(scenario)
     seeds = [int(s) for s in seeds]
-    trajs = rollouts(controller, sc, seeds, on_step=on_step)
+    trajs = rollouts(controller, sc, seeds, on_step=on_step, record=METRIC_KEYS)
     runs = [{"seed": seed, **run_metrics(traj)} for seed, traj in zip(seeds, trajs)]
     summary: dict[str, Any] = {"runs": len(runs), "diverged": int(sum(r["diverged"] for r in runs))}
     summary.update(summarize(runs))
