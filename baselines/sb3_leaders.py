@@ -38,6 +38,7 @@ import stable_baselines3
 import torch
 import yaml
 from gymnasium import spaces
+from numba import njit
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor, VecNormalize
@@ -166,9 +167,10 @@ class ObsStats:
         self.mean = np.asarray(mean, dtype=np.float64)
         self.var = np.asarray(var, dtype=np.float64)
         self.clip_obs, self.epsilon = float(clip_obs), float(epsilon)
+        self._std = np.sqrt(self.var + self.epsilon)  # the same numbers as computing it per call
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
-        z = (obs - self.mean) / np.sqrt(self.var + self.epsilon)
+        z = (obs - self.mean) / self._std
         return np.clip(z, -self.clip_obs, self.clip_obs)
 
     @classmethod
@@ -179,14 +181,31 @@ class ObsStats:
         return cls(venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
 
 
+@njit(cache=True)
+def _dense(x, W, b):
+    """``x W' + b`` row by row, each dot product summed in input order (compiled: the same numbers for a
+    row whatever the batch size)."""
+    B, n = x.shape
+    m = W.shape[0]
+    out = np.empty((B, m))
+    for r in range(B):
+        for j in range(m):
+            acc = 0.0
+            for i in range(n):
+                acc += x[r, i] * W[j, i]
+            out[r, j] = acc + b[j]
+    return out
+
+
 class Float64Actor:
-    """The deterministic action of a trained SB3 policy, evaluated in float64 numpy.
+    """The deterministic action of a trained SB3 policy, evaluated in float64.
 
     PPO (``ActorCriticPolicy``): the mean ``action_net(policy_net(obs))``; SAC (its ``Actor``):
-    ``tanh(mu(latent_pi(obs)))``. Each linear layer is a broadcast product summed along its
-    inputs, so every row of a batch gets the numbers it gets alone: torch's float32 kernels
-    depend on the batch size (measured: a 3 s closed loop drifted 2.5e-5 relative between a
-    batch of three and one run), which would make a batched evaluation differ from per-seed runs.
+    ``tanh(mu(latent_pi(obs)))``. Each linear layer is a compiled loop (:func:`_dense`) that sums
+    every dot product in input order, so every row of a batch gets the numbers it gets alone:
+    torch's float32 kernels depend on the batch size (measured: a 3 s closed loop drifted 2.5e-5
+    relative between a batch of three and one run), which would make a batched evaluation
+    differ from per-seed runs.
     """
 
     def __init__(self, layers: list, squash: bool) -> None:
@@ -214,9 +233,10 @@ class Float64Actor:
         return cls(layers, squash)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=np.float64)
         for layer in self.layers:
             if layer[0] == "linear":
-                x = (x[:, None, :] * layer[1]).sum(-1) + layer[2]
+                x = _dense(x, layer[1], layer[2])
             elif layer[0] == "tanh":
                 x = np.tanh(x)
             else:

@@ -1,8 +1,11 @@
 """Wall time of the benchmark grid on this machine, local process pool vs Ray, as JSON.
 
 The default grid is the benchmark's: irl, dob-smc and the shipped pre-trained PPO and SAC
-leaders on the four disturbed scenarios with seeds 0-9 (160 full episodes); both
-executors must return the same numbers, which this script checks too.
+leaders on the four disturbed scenarios with seeds 0-9 (160 full episodes, run as 16
+batches of 10 seeds); both executors must return the same numbers, which this script
+checks too. Gymnasium's Pendulum-v1 is timed in the same process before and after (this
+machine's speed drifts), and the wall times are also given scaled to Pendulum at 60k
+steps/s, the scale of the targets.
 
     python scripts/bench_benchmark.py --out results/bench_benchmark.json
 """
@@ -15,7 +18,9 @@ import os
 import time
 from pathlib import Path
 
-from stackelberg_irl.experiments.benchmark import make_cells, run_benchmark
+from _bench import machine, pendulum_rate
+
+from stackelberg_irl.experiments.benchmark import batches, make_cells, run_benchmark
 from stackelberg_irl.experiments.evaluation import parse_seeds
 from usv_envs.files import atomic_write_text
 
@@ -30,17 +35,25 @@ def main() -> None:
     args = p.parse_args()
     cells = make_cells(args.controllers.split(","), args.scenarios.split(","), parse_seeds(args.seeds))
     timings, results = {}, {}
+    before = pendulum_rate()
     for ex in args.executors.split(","):
         t0 = time.perf_counter()
         results[ex] = run_benchmark(cells, ex)
         timings[ex] = time.perf_counter() - t0
         print(f"{ex:6s} {len(cells)} runs in {timings[ex]:.1f} s on {os.cpu_count()} CPUs")
+    after = pendulum_rate()
+    scale = 0.5 * (before + after) / 60_000
     same = len({json.dumps(r, sort_keys=True) for r in results.values()}) == 1
     out = Path(args.out)
     atomic_write_text(out, json.dumps({
-        "grid": {"controllers": args.controllers, "scenarios": args.scenarios, "seeds": args.seeds, "runs": len(cells)},
-        "cpus": os.cpu_count(), "wall_time_s": timings, "executors_agree": same,
+        "grid": {"controllers": args.controllers, "scenarios": args.scenarios, "seeds": args.seeds, "runs": len(cells),
+                 "batches": len(batches(cells))},
+        "machine": machine(), "pendulum_v1_steps_per_s": {"before": before, "after": after},
+        "wall_time_s": timings, "wall_time_s_at_pendulum_60k": {k: v * scale for k, v in timings.items()},
+        "target_s_at_pendulum_60k": 30.0, "executors_agree": same,
     }, indent=2) + "\n")  # fmt: skip
+    print(f"Pendulum-v1 {0.5 * (before + after):,.0f} steps/s; scaled to 60k: "
+          + ", ".join(f"{k} {v * scale:.1f} s" for k, v in timings.items()))  # fmt: skip
     print(f"executors agree: {same}; wrote {out}")
 
 

@@ -120,26 +120,15 @@ def gradient_times(grad_phi: np.ndarray, W: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _times_gain2(v, g):
-    B, n = v.shape
-    m = g.shape[1]
-    out = np.zeros((B, m))
-    for b in range(B):
-        for i in range(n):
-            for j in range(m):
-                out[b, j] += v[b, i] * g[i, j]
-    return out
-
-
-@njit(cache=True)
 def _times_gain3(v, g):
     B, n = v.shape
     m = g.shape[2]
     out = np.zeros((B, m))
     for b in range(B):
+        gb = g[b if g.shape[0] > 1 else 0]
         for i in range(n):
             for j in range(m):
-                out[b, j] += v[b, i] * g[b, i, j]
+                out[b, j] += v[b, i] * gb[i, j]
     return out
 
 
@@ -151,7 +140,7 @@ def matrix_times(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 def times_gain(v: np.ndarray, g: np.ndarray) -> np.ndarray:
     """``v @ g`` row by row (``g' v`` as columns): (B, n) and ``g`` (n, m) or (B, n, m) -> (B, m).
     A compiled loop per row (the same numbers for a row whatever the batch size; BLAS's are not)."""
-    return _times_gain2(v, g) if g.ndim == 2 else _times_gain3(v, g)
+    return _times_gain3(v, g if g.ndim == 3 else g[None])
 
 
 def bellman_error(W: np.ndarray, regressor: np.ndarray, cost_integral: np.ndarray, known=None) -> np.ndarray:

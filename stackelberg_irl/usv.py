@@ -227,14 +227,18 @@ class IRLController:
             p = self._prev
             self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),
                                  known1=(kv, kg))  # fmt: skip
-        u, _, gp = self.learner.act_with_gradient(theta, self.g, kg)
+        u, w_u, gp = self.learner.act_with_gradient(theta, self.g, kg)
         tau = u
         if cfg.probing:
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
             tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
         applied = np.clip(tau, -self.limits, self.limits)  # what the actuators will deliver
-        # the follower's response to what the leader really applies, within its budget
-        w = self.learner.follower_response(theta, self.g, applied, grad_phi=gp)
+        # the follower's response to what the leader really applies, within its budget; the learner's
+        # follower already answered u, the same numbers when nothing was added or clipped
+        if not cfg.probing and np.array_equal(applied, u):
+            w = w_u
+        else:
+            w = self.learner.follower_response(theta, self.g, applied, grad_phi=gp)
         follower = np.clip(w, -self.follower_limits, self.follower_limits)
         self.last_follower = follower[0] if single else follower
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}

@@ -34,6 +34,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import integrate as _integrate
 
 from .frames import ops_for
@@ -158,17 +159,41 @@ def _shape_m0(spectrum, tp, gamma):
     return lo + hi
 
 
+@njit(cache=True, inline="always")
 def _h(z):
     """``(sin z - z cos z) / z^2``, smooth at 0 (``~ z/3``)."""
-    z = np.asarray(z)
-    small = np.abs(z) < 1e-4
-    zs = np.where(small, 1.0, z)
-    return np.where(small, z / 3.0, (np.sin(zs) - zs * np.cos(zs)) / (zs * zs))
+    if abs(z) < 1e-4:
+        return z / 3.0
+    return (math.sin(z) - z * math.cos(z)) / (z * z)
 
 
+@njit(cache=True, inline="always")
 def _sinc(z):
-    """``sin z / z``."""
-    return np.sinc(np.asarray(z) / math.pi)
+    """``sin z / z`` (1 at 0)."""
+    return 1.0 if z == 0.0 else math.sin(z) / z
+
+
+@njit(cache=True)
+def _wave_force(t, x, y, psi, omega, k, phase, c, direction, L, B):
+    """The Froude-Krylov box-hull force of every run (see :class:`Waves`): X, Y, N as (n,) arrays;
+    ``omega``, ``k``, ``phase``, ``c = 2 rho g a Dk`` (n, components)."""
+    n, m = omega.shape
+    cb, sb = math.cos(direction), math.sin(direction)
+    hl, hb = 0.5 * L, 0.5 * B
+    X, Y, N = np.zeros(n), np.zeros(n), np.zeros(n)
+    for i in range(n):
+        chi = direction - psi[i]
+        cc, sc = math.cos(chi), math.sin(chi)
+        along = x[i] * cb + y[i] * sb
+        for j in range(m):
+            phi = omega[i, j] * t[i] - k[i, j] * along + phase[i, j]
+            kx, ky = k[i, j] * cc, k[i, j] * sc
+            sx, sy = math.sin(kx * hl), math.sin(ky * hb)
+            s_phi, c_phi = math.sin(phi), math.cos(phi)
+            X[i] -= c[i, j] * B * _sinc(ky * hb) * sx * s_phi
+            Y[i] -= c[i, j] * L * _sinc(kx * hl) * sy * s_phi
+            N[i] += c[i, j] * (sy * 2.0 * hl * hl * _h(kx * hl) - sx * 2.0 * hb * hb * _h(ky * hb)) * c_phi
+    return X, Y, N
 
 
 class Waves(Disturbance):
@@ -262,21 +287,14 @@ class Waves(Disturbance):
         return np.sum(self.amp * np.cos(self._phase(t, x, y)), axis=-1)
 
     def force(self, t, eta, nu):
-        x, y, psi = eta
-        phi = self._phase(t, x, y)
-        chi = self.direction - np.asarray(psi, dtype=float)[..., None]
-        kx, ky = self.k * np.cos(chi), self.k * np.sin(chi)
-        hl, hb = 0.5 * self.L, 0.5 * self.B
-        sx, sy = np.sin(kx * hl), np.sin(ky * hb)
-        s_phi, c_phi = np.sin(phi), np.cos(phi)
-        c = self.rho_g_a_D
-        X = -np.sum(c * self.B * _sinc(ky * hb) * sx * s_phi, axis=-1)
-        Y = -np.sum(c * self.L * _sinc(kx * hl) * sy * s_phi, axis=-1)
-        Iy = 2.0 * hl * hl * _h(kx * hl)
-        Ix = 2.0 * hb * hb * _h(ky * hb)
-        N = np.sum(c * (sy * Iy - sx * Ix) * c_phi, axis=-1)
+        n = 1 if self.batch is None else self.batch
+        t, x, y, psi = (np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (t, *eta))
+        coef = [
+            np.asarray(a, dtype=np.float64).reshape(n, -1) for a in (self.omega, self.k, self.phase, self.rho_g_a_D)
+        ]
+        X, Y, N = _wave_force(t, x, y, psi, *coef, self.direction, self.L, self.B)  # compiled (see Speed)
         if self.batch is None:
-            return float(X), float(Y), float(N)
+            return float(X[0]), float(Y[0]), float(N[0])
         return X, Y, N
 
 
