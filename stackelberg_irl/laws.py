@@ -26,11 +26,14 @@ __all__ = [
     "follower_policy",
     "gradient_times",
     "identifier_law",
+    "identifier_row",
+    "interval_accumulate",
     "leader_policy",
     "matrix_times",
     "matrix_to_weights",
     "quadratic_features",
     "quadratic_features_gradient",
+    "row_times",
     "running_costs",
     "sample_terms",
     "times_gain",
@@ -174,7 +177,7 @@ def actor_law(Wa: np.ndarray, Wc: np.ndarray, gain, leak=0.0) -> np.ndarray:
 
 
 @njit(cache=True)
-def _row_times(v, M, out):
+def row_times(v, M, out):
     """``out = v @ M`` for one row (a fixed order of sums: the same numbers in any batch)."""
     for j in range(M.shape[1]):
         out[j] = 0.0
@@ -193,15 +196,15 @@ def _policy_row(gp, g, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cro
         for p in range(k):
             acc += gp[p, i] * Wa[p]
         dV[i] = acc + kg[i] if has_kg else acc
-    _row_times(dV, g, a)
+    row_times(dV, g, a)
     if has_A:
-        _row_times(a, A, b)
+        row_times(a, A, b)
         a[:] = b
     if has_cross:
-        _row_times(u_cross, cross, b)
+        row_times(u_cross, cross, b)
         for j in range(m):
             a[j] += b[j]
-    _row_times(a, Rinv_t, b)
+    row_times(a, Rinv_t, b)
     for j in range(m):
         out[j] = -0.5 * b[j]
 
@@ -298,9 +301,9 @@ def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R,
         _policy_row(gp[r], g, W1a[r], kr, False, A, False, Ginv_t, u[r], C, True, w[r], dV, a, b)
         r1[r], r2[r] = _costs_row(x[r], u[r], w[r], Q, R, G, C)
         for p in range(k):
-            _row_times(gp[r, p], g, gpg[r, p])
+            row_times(gp[r, p], g, gpg[r, p])
         if has_kg:
-            _row_times(kr, g, kgg[r])
+            row_times(kr, g, kgg[r])
     return phi, gp, u, w, r1, r2, gpg, kgg
 
 
@@ -319,13 +322,42 @@ def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:
 @njit(cache=True)
 def _identifier(sigma, residual, Wf, gain, leak):
     B, p = sigma.shape
-    n = residual.shape[1]
-    out = np.empty((B, p, n))
+    out = np.empty((B, p, residual.shape[1]))
     for b in range(B):
-        norm = 1.0
-        for i in range(p):
-            norm += sigma[b, i] * sigma[b, i]
-        for i in range(p):
-            for j in range(n):
-                out[b, i, j] = gain * (sigma[b, i] * residual[b, j] / norm - leak * Wf[b, i, j])
+        identifier_row(sigma[b], residual[b], Wf[b], gain, leak, out[b])
     return out
+
+
+@njit(cache=True)
+def identifier_row(sigma, residual, Wf, gain, leak, out):
+    """:func:`identifier_law` for one run into ``out`` (p, n)."""
+    norm = 1.0
+    for i in range(sigma.shape[0]):
+        norm += sigma[i] * sigma[i]
+    for i in range(sigma.shape[0]):
+        for j in range(residual.shape[0]):
+            out[i, j] = gain * (sigma[i] * residual[j] / norm - leak * Wf[i, j])
+
+
+@njit(cache=True)
+def interval_accumulate(corr, r1, r2, kcorr, gpg_a, gpg_b, pi_a, pi_b, tau, r1_a, r1_b, r2_a, r2_b, kg_a, kg_b,
+                        has_kg, h):  # fmt: skip
+    """One step's trapezoid into an interval's integrals, per run, in place: the off-policy correction
+    ``int dphi g (tau - pi)``, the costs ``int r1``, ``int r2`` and the known part's ``int kg (tau - pi)``
+    (``h = dt / 2``)."""
+    B, k, m = gpg_a.shape
+    for b in range(B):
+        for p in range(k):
+            ca, cb = 0.0, 0.0
+            for j in range(m):
+                ca += gpg_a[b, p, j] * (tau[b, j] - pi_a[b, j])
+                cb += gpg_b[b, p, j] * (tau[b, j] - pi_b[b, j])
+            corr[b, p] += h * (ca + cb)
+        r1[b] += h * (r1_a[b] + r1_b[b])
+        r2[b] += h * (r2_a[b] + r2_b[b])
+        if has_kg:
+            ka, kb = 0.0, 0.0
+            for j in range(m):
+                ka += kg_a[b, j] * (tau[b, j] - pi_a[b, j])
+                kb += kg_b[b, j] * (tau[b, j] - pi_b[b, j])
+            kcorr[b] += h * (ka + kb)

@@ -45,8 +45,8 @@ from .laws import (
     critic_law,
     follower_policy,
     gradient_times,
+    interval_accumulate,
     leader_policy,
-    matrix_times,
     quadratic_features_gradient,
     sample_terms,
     weights_to_matrix,
@@ -224,13 +224,10 @@ class StackelbergIRL:
         b = self._sample(x1, g1, kv1, kg1)
         if self._start is None:
             self._start = a
-        h = 0.5 * dt
-        da, db = tau - a["pi"], tau - b["pi"]
-        self._corr += h * (matrix_times(a["gpg"], da) + matrix_times(b["gpg"], db))
-        self._r1 += h * (a["r1"] + b["r1"])
-        self._r2 += h * (a["r2"] + b["r2"])
-        if a["kg"] is not None:
-            self._kcorr += h * ((a["kg"] * da).sum(-1) + (b["kg"] * db).sum(-1))
+        has_kg = a["kg"] is not None
+        interval_accumulate(self._corr, self._r1, self._r2, self._kcorr, a["gpg"], b["gpg"], a["pi"], b["pi"],
+                            np.asarray(tau, dtype=DTYPE), a["r1"], b["r1"], a["r2"], b["r2"],
+                            a["kg"] if has_kg else _NONE2, b["kg"] if has_kg else _NONE2, has_kg, 0.5 * dt)  # fmt: skip
         self._last = b
         self._steps += 1
         if self._steps < self.config.interval_steps:

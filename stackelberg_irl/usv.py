@@ -50,7 +50,7 @@ from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, errors, nu_d_dot
 from usv_envs.validation import check_keys, number
 
-from .laws import identifier_law, times_gain
+from .laws import identifier_row, row_times
 from .learner import IRLConfig, StackelbergIRL
 
 __all__ = ["IRLController", "USVIRLConfig"]
@@ -58,11 +58,6 @@ __all__ = ["IRLController", "USVIRLConfig"]
 FORMAT = "usv-stackelberg/irl-controller"
 FORMAT_VERSION = 2  # 2: the learner settings nested under config["learner"]
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
-
-
-def _features_times(sigma: np.ndarray, Wf: np.ndarray) -> np.ndarray:
-    """``Wf' sigma`` per run: (n, p) and (n, p, 3) -> (n, 3)."""
-    return times_gain(sigma, Wf)
 
 
 @dataclass(frozen=True)
@@ -131,6 +126,48 @@ def _vessel_terms(eta, nu, e, r0, r1, r2, P):
     return drift, jte, sigma
 
 
+@njit(cache=True)
+def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, jte, S,
+                        Minv, c, start, adapt):  # fmt: skip
+    """Per run: the identifier's step (state estimate and the sigma-modification law on the previous
+    step's data, skipped at the episode's first step), then the known part of V2 with the new
+    estimate: ``kg = 2 S inner``, ``inner = Gt theta + Gg J'e + Gh f_hat``, and
+    ``kv = theta' S (Gt theta + 2 Gg J'e + 2 Gh f_hat)``, ``f_hat = drift + Wf' sigma``.
+    ``c``: dt, observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Updates ``theta_hat`` and
+    ``Wf`` in place; returns ``(kg, kv)``."""
+    B, p = sigma.shape
+    dt, K, gain, leak, gt, gg, gh = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+    kg, kv = np.empty((B, 3)), np.empty(B)
+    dW = np.empty((p, 3))
+    resid, est, f_hat, inner, v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for b in range(B):
+        if start:
+            theta_hat[b] = theta[b]
+        else:
+            for j in range(3):
+                resid[j] = prev_theta[b, j] - theta_hat[b, j]
+            row_times(prev_sigma[b], Wf[b], est)
+            for j in range(3):
+                mt = Minv[j, 0] * prev_tau[b, 0] + Minv[j, 1] * prev_tau[b, 1] + Minv[j, 2] * prev_tau[b, 2]
+                theta_hat[b, j] += dt * (prev_drift[b, j] + est[j] + mt + K * resid[j])
+            if adapt:
+                identifier_row(prev_sigma[b], resid, Wf[b], gain, leak, dW)
+                for i in range(p):
+                    for j in range(3):
+                        Wf[b, i, j] += dt * dW[i, j]
+        row_times(sigma[b], Wf[b], f_hat)
+        for j in range(3):
+            f_hat[j] += drift[b, j]
+            inner[j] = gt * theta[b, j] + gg * jte[b, j] + gh * f_hat[j]
+            v[j] = gt * theta[b, j] + 2 * gg * jte[b, j] + 2 * gh * f_hat[j]
+        acc = 0.0
+        for j in range(3):
+            kg[b, j] = 2.0 * (S[j, 0] * inner[0] + S[j, 1] * inner[1] + S[j, 2] * inner[2])
+            acc += theta[b, j] * (S[j, 0] * v[0] + S[j, 1] * v[1] + S[j, 2] * v[2])
+        kv[b] = acc
+    return kg, kv
+
+
 class IRLController:
     """The online IRL Stackelberg leader for one vessel (see the module docstring).
 
@@ -161,6 +198,8 @@ class IRLController:
         self.S = 0.5 * (S + S.T)
         g1 = Weight(sc.gamma1)
         self._P = np.concatenate([self.Minv.ravel(), self.model.coefficients.array, g1.m.ravel(), [g1.diag]])
+        self._gains = np.array([self.dt, cfg.observer_gain, cfg.identifier_gain, cfg.identifier_leak, cfg.gamma_theta,
+                                cfg.gamma_gamma, cfg.gamma_h], dtype=np.float64)  # fmt: skip
         self.Wf = np.zeros((1, N_FEATURES, 3))
         self._initial = (self.learner.state_dict(), self.Wf.copy())
         rng = np.random.default_rng(cfg.probing_seed)
@@ -206,23 +245,13 @@ class IRLController:
         nu, e, theta = (np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))
         refs = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
         known_drift, Jt_e, sigma = _vessel_terms(eta, nu, e, *refs, self._P)
-        if self._prev is None:
-            self.theta_hat = theta.copy()
-        else:
-            p = self._prev
-            resid = p["theta"] - self.theta_hat
-            self.theta_hat = self.theta_hat + self.dt * (
-                p["known_drift"] + _features_times(p["sigma"], self.Wf) + times_gain(p["tau"], self.Minv.T)
-                + cfg.observer_gain * resid
-            )  # fmt: skip
-            if cfg.identifier_gain:
-                self.Wf = self.Wf + self.dt * identifier_law(p["sigma"], resid, self.Wf, cfg.identifier_gain,
-                                                             cfg.identifier_leak)  # fmt: skip
-        f_hat = known_drift + _features_times(sigma, self.Wf)
-        inner = cfg.gamma_theta * theta + cfg.gamma_gamma * Jt_e + cfg.gamma_h * f_hat
-        kg = times_gain(inner, 2.0 * self.S.T)  # 2 S inner
-        kv = (times_gain(cfg.gamma_theta * theta + 2 * cfg.gamma_gamma * Jt_e + 2 * cfg.gamma_h * f_hat, self.S.T)
-              * theta).sum(-1)  # fmt: skip
+        start = self._prev is None
+        if start:
+            self.theta_hat = np.empty((n, 3))
+        p = self._prev or {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": theta}  # unused at start
+        kg, kv = _estimate_and_known(theta, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"],
+                                     p["tau"], sigma, known_drift, Jt_e, self.S, self.Minv, self._gains, start,
+                                     bool(cfg.identifier_gain))  # fmt: skip
         if cfg.learning and self._prev is not None:
             p = self._prev
             self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),

@@ -257,7 +257,7 @@ class Simulator:
         g = self.grid
         k0 = int(k[0])
         if self.n == 1 and k0 < g.columns.shape[1]:
-            row = g.columns_t[k0 : k0 + 1]  # (1, 13)
+            row = g.columns_t[k0 : k0 + 1].copy()  # (1, 13), a copy: states must not share the cache
         else:
             row = np.ascontiguousarray(g.batch(k).T)
         return row[:, 0], row[:, 1:10], row[:, 10:13]
@@ -302,18 +302,30 @@ class Simulator:
         return s.obs[0].copy() if self.batch is None else s.obs
 
     def observation_and_info(self, s: SimState) -> tuple[np.ndarray, dict]:
+        if self.batch is None:
+            return self._info_single(s)
         return self.observation(s), self.info(s)
 
     def info(self, s: SimState) -> dict:
-        """The per-step info: arrays with a leading batch axis, or one vessel's values."""
-        d = {
+        """The per-step info: arrays with a leading batch axis (views of the state, which no later step
+        changes), or one vessel's values (views of one fresh copy of its row)."""
+        if self.batch is None:
+            return self._info_single(s)[1]
+        return {
             "t": s.t, "eta": s.eta, "nu": s.nu, "eta_ref": s.ref[:, 0:3], "eta_ref_dot": s.ref[:, 3:6],
             "eta_ref_ddot": s.ref[:, 6:9], "e": s.e, "theta": s.theta, "tau": s.tau, "tau_follower": s.tau_follower,
             "tau_env": s.tau_env, "current": s.current, "r1": s.r1, "r2": s.r2,
             "leader_saturated": s.leader_saturated, "follower_saturated": s.follower_saturated, "diverged": s.diverged,
         }  # fmt: skip
-        if self.batch is None:
-            d = {key: value[0] for key, value in d.items()}
-            d["t"], d["r1"], d["r2"], d["diverged"] = float(d["t"]), float(d["r1"]), float(d["r2"]), bool(d["diverged"])
-            return {key: value.copy() if isinstance(value, np.ndarray) else value for key, value in d.items()}
-        return {key: np.ascontiguousarray(value) for key, value in d.items()}
+
+    def _info_single(self, s: SimState) -> tuple[np.ndarray, dict]:
+        d = s.data[0].copy()  # one allocation: the observation and the info are views of it
+        r = s.ref[0].copy()
+        sat = d[26:33] != 0.0
+        info = {
+            "t": float(s.t[0]), "eta": d[0:3], "nu": d[3:6], "eta_ref": r[0:3], "eta_ref_dot": r[3:6],
+            "eta_ref_ddot": r[6:9], "e": d[6:9], "theta": d[12:15], "tau": d[15:18], "tau_follower": d[18:21],
+            "tau_env": d[21:24], "current": s.current[0].copy(), "r1": float(d[24]), "r2": float(d[25]),
+            "leader_saturated": sat[0:3], "follower_saturated": sat[3:6], "diverged": bool(sat[6]),
+        }  # fmt: skip
+        return d[33:47], info
