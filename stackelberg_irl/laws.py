@@ -176,7 +176,7 @@ def actor_law(Wa: np.ndarray, Wc: np.ndarray, gain, leak=0.0) -> np.ndarray:
     return -gain * (Wa - Wc) - leak * Wa
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def row_times(v, M, out):
     """``out = v @ M`` for one row (a fixed order of sums: the same numbers in any batch)."""
     for j in range(M.shape[1]):
@@ -186,7 +186,7 @@ def row_times(v, M, out):
             out[j] += v[i] * M[i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _policy_row(gp, g, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, dV, a, b):
     """One run: ``out = -1/2 (((dphi' Wa + kg) @ g) [@ A] [+ u @ cross]) @ Rinv_t`` (scratch ``dV``, ``a``, ``b``)."""
     k, n = gp.shape
@@ -255,7 +255,7 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) ->
                    _NONE2, _NONE2, False)  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _costs_row(x, u, w, Q, R, G, C):
     xq, ww, uw, uu = 0.0, 0.0, 0.0, 0.0
     for i in range(x.shape[0]):

@@ -67,7 +67,7 @@ def coriolis_damping_force(u, v, r, k):
     return c13 * r + d11 * u, c23 * r + d22 * v + d23 * r, -c13 * u - c23 * v + d32 * v + d33 * r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivative(x, y, psi, u, v, r, X, Y, N, vcx, vcy, k):
     """The equations for one vessel (floats; ``k`` the coefficient array of
     :class:`usv_envs.vessel.DynamicsCoefficients`): the six derivatives as a tuple.

@@ -80,13 +80,13 @@ def _form(W, x0, x1, x2, y0, y1, y2):
     return x0 * p + x1 * q + x2 * r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wrap(a):
     """An angle (rad) wrapped to (-pi, pi]."""
     return _PI - (_PI - a) % _TWO_PI
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def errors(x, y, psi, u, v, r, ref, G1, g1diag):
     """``(e, nu_d, theta)`` as three 3-tuples; ``ref`` the reference's 9 components, ``G1`` Gamma1."""
     ex = x - ref[0]
@@ -100,7 +100,7 @@ def errors(x, y, psi, u, v, r, ref, G1, g1diag):
     return (ex, ey, epsi), nud, (u - nud[0], v - nud[1], r - nud[2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag):
     """``nu_d_dot = J_dot' w + J' (-Gamma1 e_dot + eta_d_ddot)``, ``w = -Gamma1 e + eta_d_dot``,
     ``e_dot = J nu - eta_d_dot`` (method.md section 2)."""
@@ -117,7 +117,7 @@ def nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag):
     return (r * (-s * wx + c * wy) + c * zx + s * zy, r * (-c * wx - s * wy) - s * zx + c * zy, zr)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def costs(t0, t1, t2, u0, u1, u2, w0, w1, w2, Q, R, G, diag):
     """``r1 = pi_rd' G pi_rd + pi_rc' R pi_rd - theta' Q theta`` (follower, eq. 6) and
     ``r2 = theta' Q theta + pi_rc' R pi_rc`` (leader, eq. 7, without the optional Pi term);
@@ -134,7 +134,7 @@ def costs(t0, t1, t2, u0, u1, u2, w0, w1, w2, Q, R, G, diag):
     return r1, tq + _form(R, u0, u1, u2, u0, u1, u2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observation(out, e, theta, u, v, r, ref, psi):
     """Write the 14 observation components (:data:`OBS_NAMES`) into ``out``."""
     c = math.cos(psi)
