@@ -51,6 +51,8 @@ def _step_bars():
     bars: list[tqdm] = []
 
     def progress(label: str, steps: int):
+        if bars:
+            bars[-1].close()  # one bar at a time
         bars.append(_bar(steps, label))
         return lambda: bars[-1].update(1)
 
