@@ -1,6 +1,6 @@
 """stackelberg_irl: the integral-RL Stackelberg learner, its ground truth and the vessel controller.
 
-- :mod:`stackelberg_irl.laws`: basis and update laws as pure tensor functions;
+- :mod:`stackelberg_irl.laws`: basis and update laws as pure array functions (numpy, compiled loops);
 - :class:`StackelbergIRL`: critics and actors of both players for any control-affine
   system, batched over independent runs;
 - :mod:`stackelberg_irl.lq`: the model-based LQ game (:func:`solve_lq_game`) and the

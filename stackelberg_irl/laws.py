@@ -227,7 +227,7 @@ def _g3(g, B):
     return g if g.ndim == 3 else g[None]
 
 
-_NONE2 = np.zeros((1, 1))
+NONE2 = np.zeros((1, 1))  # a placeholder for an absent matrix argument of the compiled kernels
 
 
 def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> np.ndarray:
@@ -237,8 +237,8 @@ def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> np.nda
     (m, m), ``u`` (B, m) the leader's input, ``dV1 = dphi' Wa (+ known_grad)``.
     """
     B = grad_phi.shape[0]
-    kg = _NONE2 if known_grad is None else known_grad
-    return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, _NONE2, False, G_inv.T, u, cross, True)
+    kg = NONE2 if known_grad is None else known_grad
+    return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, NONE2, False, G_inv.T, u, cross, True)
 
 
 def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) -> np.ndarray:
@@ -249,10 +249,10 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) ->
     ``T = -1/2 G^-1 C'`` (method.md section 3: eq. 15 omits ``(I + T)'``).
     """
     B = grad_phi.shape[0]
-    kg = _NONE2 if known_grad is None else known_grad
-    A = _NONE2 if anticipation is None else anticipation  # (I + T)' g' dV, in row form
+    kg = NONE2 if known_grad is None else known_grad
+    A = NONE2 if anticipation is None else anticipation  # (I + T)' g' dV, in row form
     return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, A, anticipation is not None, R_inv.T,
-                   _NONE2, _NONE2, False)  # fmt: skip
+                   NONE2, NONE2, False)  # fmt: skip
 
 
 @njit(cache=True, inline="always")

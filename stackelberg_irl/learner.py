@@ -40,6 +40,7 @@ import numpy as np
 from usv_envs.validation import choice, matrix, number, positive_int
 
 from .laws import (
+    NONE2,
     actor_law,
     bellman_error,
     critic_law,
@@ -55,7 +56,6 @@ from .laws import (
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
 DTYPE = np.float64
-_NONE2 = np.zeros((1, 1))  # a placeholder for an absent matrix argument of the compiled kernels
 LEADER_MODES = ("stackelberg", "nash")
 CRITIC_MODES = ("gradient", "least_squares")
 
@@ -164,14 +164,17 @@ class StackelbergIRL:
         return self.act_with_gradient(x, g, known_grad)[:2]
 
     def act_with_gradient(self, x: np.ndarray, g: np.ndarray, known_grad: np.ndarray | None = None):
-        """``(u, w, dphi(x))``; reuses the last observed sample when ``x`` and ``known_grad`` are the very
-        arrays :meth:`observe` just received and no update happened since (the same numbers, computed once)."""
-        last = self._last
-        if last is not None and last["x"] is x and last["known_grad"] is known_grad:
-            return last["u"], last["w"], last["gp"]
+        """``(u, w, dphi(x))``."""
         gp = quadratic_features_gradient(x)
         u, w = self._policies(gp, g, known_grad)
         return u, w, gp
+
+    def last_sample_policies(self):
+        """``(u, w, dphi)`` at the state that the last :meth:`observe` ended on (its ``x1``, ``g1`` and
+        ``known1``), computed with the current weights; None when that call closed an interval (the
+        weights changed since) or nothing was observed. Saves recomputing them to act on that state."""
+        last = self._last
+        return None if last is None else (last["u"], last["w"], last["gp"])
 
     def follower_response(self, x: np.ndarray, g: np.ndarray, u: np.ndarray, grad_phi=None) -> np.ndarray:
         """The follower's actor response (eq. 11) to a given leader input ``u`` (B, m); ``grad_phi`` the
@@ -187,8 +190,8 @@ class StackelbergIRL:
     def _sample(self, x, g, known_value, known_grad):
         has_kg, has_A = known_grad is not None, self.anticipation is not None
         phi, gp, u, w, r1, r2, gpg, kgg = sample_terms(
-            x, g if g.ndim == 3 else g[None], self.W1a, self.W2a, known_grad if has_kg else _NONE2, has_kg,
-            self.anticipation if has_A else _NONE2, has_A, self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G,
+            x, g if g.ndim == 3 else g[None], self.W1a, self.W2a, known_grad if has_kg else NONE2, has_kg,
+            self.anticipation if has_A else NONE2, has_A, self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G,
         )  # fmt: skip
         if self.config.pi_coupling:
             # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
@@ -196,7 +199,7 @@ class StackelbergIRL:
             # leader's state weight, and no stabilizing solution exists for the paper's weights.
             r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
         kg = kgg if has_kg else None
-        return {"x": x, "phi": phi, "gp": gp, "gpg": gpg, "u": u, "w": w, "pi": u + w, "r1": r1, "r2": r2,
+        return {"x": x.copy(), "phi": phi, "gp": gp, "gpg": gpg, "u": u, "w": w, "pi": u + w, "r1": r1, "r2": r2,
                 "kv": known_value, "kg": kg, "known_grad": known_grad}  # fmt: skip
 
     # ------------------------------------------------------------------ data
@@ -227,7 +230,7 @@ class StackelbergIRL:
         has_kg = a["kg"] is not None
         interval_accumulate(self._corr, self._r1, self._r2, self._kcorr, a["gpg"], b["gpg"], a["pi"], b["pi"],
                             np.asarray(tau, dtype=DTYPE), a["r1"], b["r1"], a["r2"], b["r2"],
-                            a["kg"] if has_kg else _NONE2, b["kg"] if has_kg else _NONE2, has_kg, 0.5 * dt)  # fmt: skip
+                            a["kg"] if has_kg else NONE2, b["kg"] if has_kg else NONE2, has_kg, 0.5 * dt)  # fmt: skip
         self._last = b
         self._steps += 1
         if self._steps < self.config.interval_steps:

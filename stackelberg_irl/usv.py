@@ -47,7 +47,7 @@ from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write, check_format, load_torch
 from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
-from usv_envs.tracking import Weight, errors, nu_d_dot
+from usv_envs.tracking import Weight, nu_d_dot
 from usv_envs.validation import check_keys, number
 
 from .laws import identifier_row, row_times
@@ -98,11 +98,11 @@ class USVIRLConfig:
 
 
 @njit(cache=True)
-def _vessel_terms(eta, nu, e, r0, r1, r2, P):
-    """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model),
-    ``J(psi)' e`` and the identifier's features ``sigma = [1, z, z |z|]``, ``z = [theta, nu]``
-    (``theta`` read from ``e``'s row's tracking errors). ``P``: M^-1 (0:9), nominal coefficients
-    (9:32), Gamma1 (32:41), Gamma1 diagonal (41)."""
+def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
+    """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model,
+    ``nu_d_dot`` with the scenario's Gamma1), ``J(psi)' e`` and the identifier's features
+    ``sigma = [1, z, z |z|]``, ``z = [theta, nu]`` (``e`` and ``theta`` as the env reports them).
+    ``P``: M^-1 (0:9), nominal coefficients (9:32), Gamma1 (32:41), Gamma1 diagonal (41)."""
     n = eta.shape[0]
     Minv, k, G1, g1diag = P[0:9].reshape(3, 3), P[9:32], P[32:41].reshape(3, 3), P[41] != 0.0
     drift, jte, sigma = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, N_FEATURES))
@@ -110,7 +110,7 @@ def _vessel_terms(eta, nu, e, r0, r1, r2, P):
     for i in range(n):
         x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
         ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
-        _, _, th = errors(x, y, psi, u, v, r, ref, G1, g1diag)
+        th = theta[i]
         a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
         cd = coriolis_damping_force(u, v, r, k)
         for j in range(3):
@@ -244,7 +244,7 @@ class IRLController:
             raise ValueError(f"IRLController.act: {n} vessels, but this episode started with {self._n}; call reset()")
         nu, e, theta = (np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))
         refs = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
-        known_drift, Jt_e, sigma = _vessel_terms(eta, nu, e, *refs, self._P)
+        known_drift, Jt_e, sigma = _vessel_terms(eta, nu, e, theta, *refs, self._P)
         start = self._prev is None
         if start:
             self.theta_hat = np.empty((n, 3))
@@ -252,11 +252,13 @@ class IRLController:
         kg, kv = _estimate_and_known(theta, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"],
                                      p["tau"], sigma, known_drift, Jt_e, self.S, self.Minv, self._gains, start,
                                      bool(cfg.identifier_gain))  # fmt: skip
+        sampled = None
         if cfg.learning and self._prev is not None:
             p = self._prev
             self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),
                                  known1=(kv, kg))  # fmt: skip
-        u, w_u, gp = self.learner.act_with_gradient(theta, self.g, kg)
+            sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
+        u, w_u, gp = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kg)
         tau = u
         if cfg.probing:
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)

@@ -56,3 +56,39 @@ def test_the_float64_actor_is_the_sb3_policy(algo):
     ours = leader.policy.actor(obs)
     theirs, _ = leader.policy.policy.predict(obs.astype(np.float32), deterministic=True)
     np.testing.assert_allclose(np.clip(ours, -1, 1), np.clip(theirs, -1, 1), rtol=1e-4, atol=1e-5)
+
+
+def test_a_run_that_diverged_no_longer_matters_to_the_batch():
+    # after a run diverges its controller output is ignored (here NaN): the batch neither fails nor differs
+    cfg = yaml.safe_load(load_scenario("gusts").to_yaml())
+    cfg["horizon"], cfg["max_position_error"] = 3.0, 2.45
+    sc = load_scenario(cfg)
+
+    def push_then_nan(obs):
+        a = np.tile([-20.0, -20.0, 0.0], (len(obs), 1))
+        a[np.hypot(obs[:, 0], obs[:, 1]) > 2.45] = np.nan
+        return a
+
+    batch = rollouts(push_then_nan, sc, [0, 1])
+    for seed, run in zip([0, 1], batch):
+        alone = rollouts(push_then_nan, sc, [seed])[0]
+        assert run["diverged"] and alone["diverged"]
+        np.testing.assert_array_equal(run["eta"], alone["eta"])
+
+
+def test_the_single_vessel_info_is_the_batched_info_of_one_run():
+    from usv_envs.simulator import INFO_GETTERS, SCALARS, Simulator
+
+    sim = Simulator(short("gusts"))
+    s = sim.reset(np.random.default_rng(3))
+    s = sim.step(s, np.array([30.0, -2.0, 1.0]), np.array([1.0, 0.5, 0.2]))  # the leader saturates
+    obs, info = sim.observation_and_info(s)
+    np.testing.assert_array_equal(obs, s.obs[0])
+    assert set(info) == set(INFO_GETTERS)
+    for key, get in INFO_GETTERS.items():
+        want = get(s)[0]
+        if key in SCALARS:
+            assert info[key] == SCALARS[key](want) and type(info[key]) is SCALARS[key], key
+        else:
+            np.testing.assert_array_equal(info[key], want, err_msg=key)
+    assert info["leader_saturated"][0] and not info["follower_saturated"].any()

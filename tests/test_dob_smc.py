@@ -39,7 +39,7 @@ def test_observer_estimates_the_lumped_disturbance():
     nu = traj["nu"][-1]
     d_true = -damping_matrix(sc.vessel, nu) @ nu
     assert np.abs(d_true).max() > 0.4
-    np.testing.assert_allclose(ctrl.d_hat[0], d_true, atol=1e-3)  # a rollout is a batch (of one run here)
+    np.testing.assert_allclose(ctrl.d_hat, d_true, atol=1e-3)
 
 
 def test_observer_starts_at_zero_estimate():

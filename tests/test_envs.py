@@ -167,12 +167,12 @@ def test_time_grid_beyond_its_cache_gives_the_same_numbers(monkeypatch):
     from usv_envs.timegrid import TimeGrid
 
     sc = load_scenario("paper")
-    full = TimeGrid(sc.reference, [], sc.dt, scalar_rows=True)
+    full = TimeGrid(sc.reference, [], sc.dt)
     monkeypatch.setattr(TimeGrid, "MAX_CACHED", 100)
-    small = TimeGrid(sc.reference, [], sc.dt, scalar_rows=True)
-    assert len(small.rows) == 100
+    small = TimeGrid(sc.reference, [], sc.dt)
+    assert small.columns.shape[1] == 100
     for k in (5, 99, 100, 3000):
-        assert small.row(k) == full.row(k)
+        np.testing.assert_array_equal(small.batch(np.array([k])), full.batch(np.array([k])))
     ks = np.array([3, 150, 99, 4000])
     np.testing.assert_array_equal(small.batch(ks), full.batch(ks))
 
@@ -248,7 +248,7 @@ def test_info_disturbance_is_what_entered_the_dynamics():
     e1.reset(seed=1)
     e2.reset(seed=1)
     s1 = e1.sim_state
-    e2.sim_state = e2.sim_state.with_vessel(eta=s1.eta, nu=s1.nu)  # same (spread) initial state
+    e2.sim_state = e2.sim.with_vessel(e2.sim_state, eta=s1.eta, nu=s1.nu)  # same (spread) initial state
     for a in actions(50):
         _, _, _, _, info = e1.step({"leader": a, "follower": np.zeros(3)})
         tau_env = info["leader"]["tau_env"]
@@ -316,7 +316,7 @@ def test_divergence_terminates_with_a_flag():
     env.reset(seed=0)
     nu = env.sim_state.nu.copy()
     nu[0, 0] = np.nan
-    env.sim_state = env.sim_state.with_vessel(nu=nu)
+    env.sim_state = env.sim.with_vessel(env.sim_state, nu=nu)
     _, _, term, _, info = env.step(np.zeros(3))
     assert term and info["diverged"]
 

@@ -42,6 +42,7 @@ def ops_for(x: object) -> SimpleNamespace:
 _TWO_PI = 2.0 * math.pi
 
 
+@njit(cache=True)
 def wrap_angle(a):
     """Wrap an angle (float or array, rad) to the interval (-pi, pi]."""
     return math.pi - (math.pi - a) % _TWO_PI

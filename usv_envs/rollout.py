@@ -22,7 +22,7 @@ from gymnasium.utils import seeding
 from .actions import validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
-from .simulator import COLUMNS, INFO_KEYS, Simulator
+from .simulator import COLUMNS, INFO_GETTERS, INFO_KEYS, SCALARS, Simulator
 
 __all__ = [
     "METRIC_KEYS", "TRAJECTORY_KEYS", "late_rmse", "leader_cost", "rollout", "rollouts", "run_metrics",
@@ -36,24 +36,20 @@ METRIC_KEYS = ("t", "e", "tau", "leader_saturated", "r2")  # what run_metrics an
 
 
 class _Info(Mapping):
-    """The batched info of a state, read lazily (a controller reads a few keys of it each step)."""
+    """The info of a state, read lazily (a controller reads a few keys of it each step): the batched
+    values, or with ``run=i`` run ``i``'s alone (floats for :data:`usv_envs.simulator.SCALARS`)."""
 
-    __slots__ = ("s",)
-    _KEYS = {
-        "t": lambda s: s.t, "eta_ref": lambda s: s.ref[:, 0:3], "eta_ref_dot": lambda s: s.ref[:, 3:6],
-        "eta_ref_ddot": lambda s: s.ref[:, 6:9], "current": lambda s: s.current,
-    }  # fmt: skip
+    __slots__ = ("run", "s")
 
-    def __init__(self, s) -> None:
-        self.s = s
+    def __init__(self, s, run: int | None = None) -> None:
+        self.s, self.run = s, run
 
     def __getitem__(self, key):
-        get = self._KEYS.get(key)
-        if get is not None:
-            return get(self.s)
-        if key in COLUMNS:
-            return getattr(self.s, key)
-        raise KeyError(key)
+        v = INFO_GETTERS[key](self.s)
+        if self.run is None:
+            return v
+        v = v[self.run]
+        return SCALARS[key](v) if key in SCALARS else v
 
     def __iter__(self):
         return iter(INFO_KEYS)
@@ -62,12 +58,12 @@ class _Info(Mapping):
         return len(INFO_KEYS)
 
 
-def _batch_action(agent: str, action, n: int) -> np.ndarray:
-    """A controller's output as an (n, 3) float64 array, checked (:func:`usv_envs.actions.validate_action`)."""
-    a = np.asarray(action, dtype=np.float64)
-    if a.size == 3 * n and np.isfinite(a).all():
-        return a.reshape(n, 3)
-    return validate_action(agent, a.reshape(n, 3) if a.size == 3 * n else a, n)  # the named error
+def _as_actions(agent: str, action, n: int) -> np.ndarray:
+    """A controller's output as an (n, 3) float64 array (a wrong shape or dtype is the named error)."""
+    a = np.asarray(action)
+    if a.dtype.kind in "fiu" and a.size == 3 * n:
+        return a.astype(np.float64, copy=False).reshape(n, 3)
+    return validate_action(agent, a, n)
 
 
 def rollouts(
@@ -78,18 +74,22 @@ def rollouts(
     max_steps: int | None = None,
     on_step: Callable[[], object] | None = None,
     record: Sequence[str] = TRAJECTORY_KEYS,
+    single: bool = False,
 ) -> list[dict[str, np.ndarray]]:
     """One episode per seed, batched; returns per run arrays ``t`` (T+1,), ``eta``, ``nu``, ... (T+1, 3),
     ``r1``, ``r2``, ``leader_saturated`` (T+1, 3) and the scalar flag ``diverged``. Row 0 is the initial
     state; a run that diverges ends at the step that diverged. ``follower`` is a batched policy (or
     None); ``on_step()`` is called after every step (a progress bar). ``record``: the trajectory keys
     to keep (:data:`TRAJECTORY_KEYS`; ``t`` always): a large batch over a long horizon needs
-    ``n * steps * 8`` bytes per recorded component."""
+    ``n * steps * 8`` bytes per recorded component. The players see the batch (``obs`` (n, 14) and
+    the info with a leading batch axis), or with ``single`` (one seed) one vessel's (14,) and info."""
     sc = load_scenario(scenario)
     seeds = [int(s) for s in seeds]
     n = len(seeds)
     if n == 0:
         raise ValueError("rollouts: seeds must not be empty")
+    if single and n != 1:
+        raise ValueError(f"rollouts: single=True needs one seed, got {n}")
     policy, reset = as_policy(controller, "controller")
     if policy is None:
         raise ValueError("controller must not be None")
@@ -115,11 +115,15 @@ def rollouts(
     all_alive = True
     with np.errstate(invalid="ignore", over="ignore"):  # a diverged run's NaNs are not recorded
         for k in range(steps):
-            info = _Info(state)
-            u = _batch_action("leader", policy(state.obs, info), n)
-            if not all_alive:
+            obs, info = (state.obs[0], _Info(state, 0)) if single else (state.obs, _Info(state))
+            u = _as_actions("leader", policy(obs, info), n)
+            w = None if other is None else _as_actions("follower", other(obs, info), n)
+            if not all_alive:  # a diverged run is no longer recorded: its players' outputs are ignored
                 u = np.where(alive[:, None], u, 0.0)
-            w = None if other is None else _batch_action("follower", other(state.obs, info), n)
+                w = None if w is None else np.where(alive[:, None], w, 0.0)
+            u = validate_action("leader", u, n) if not np.isfinite(u).all() else u
+            if w is not None and not np.isfinite(w).all():
+                validate_action("follower", w, n)
             state = sim.step(state, u, w)
             data[k + 1], times[k + 1] = state.data[:, cols], state.t
             if with_ref:
@@ -158,8 +162,9 @@ def rollout(
     max_steps: int | None = None,
     on_step=None,
 ) -> dict[str, np.ndarray]:
-    """One episode (:func:`rollouts` with one seed)."""
-    return rollouts(controller, scenario, [seed], follower, max_steps, on_step)[0]
+    """One episode (:func:`rollouts` with one seed; the players see one vessel's observation and info,
+    as in :class:`usv_envs.env.USVStackelbergEnv`)."""
+    return rollouts(controller, scenario, [seed], follower, max_steps, on_step, single=True)[0]
 
 
 def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[str, float]:

@@ -34,7 +34,7 @@ from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight, costs, errors, observation
 
-__all__ = ["COLUMNS", "INFO_KEYS", "OBS_DIM", "WIDTH", "SimState", "Simulator"]
+__all__ = ["COLUMNS", "INFO_GETTERS", "INFO_KEYS", "OBS_DIM", "SCALARS", "WIDTH", "SimState", "Simulator"]
 
 
 PiTerm = Callable[[Sequence, Sequence, Sequence], object]
@@ -91,20 +91,18 @@ class SimState(NamedTuple):
     diverged = _column("diverged")
     obs = _column("obs")
 
-    def with_vessel(self, eta=None, nu=None) -> SimState:
-        """A copy with the vessel's pose and/or velocity replaced (the derived columns are not recomputed)."""
-        data = self.data.copy()
-        if eta is not None:
-            data[:, 0:3] = eta
-        if nu is not None:
-            data[:, 3:6] = nu
-        return self._replace(data=data)
 
-
-INFO_KEYS = (
-    "t", "eta", "nu", "eta_ref", "eta_ref_dot", "eta_ref_ddot", "e", "theta", "tau", "tau_follower",
-    "tau_env", "current", "r1", "r2", "leader_saturated", "follower_saturated", "diverged",
-)  # fmt: skip
+# the info of a state: key -> its value for every run (a leading batch axis)
+INFO_GETTERS = {
+    "t": lambda s: s.t, "eta": lambda s: s.eta, "nu": lambda s: s.nu, "eta_ref": lambda s: s.ref[:, 0:3],
+    "eta_ref_dot": lambda s: s.ref[:, 3:6], "eta_ref_ddot": lambda s: s.ref[:, 6:9], "e": lambda s: s.e,
+    "theta": lambda s: s.theta, "tau": lambda s: s.tau, "tau_follower": lambda s: s.tau_follower,
+    "tau_env": lambda s: s.tau_env, "current": lambda s: s.current, "r1": lambda s: s.r1, "r2": lambda s: s.r2,
+    "leader_saturated": lambda s: s.leader_saturated, "follower_saturated": lambda s: s.follower_saturated,
+    "diverged": lambda s: s.diverged,
+}  # fmt: skip
+INFO_KEYS = tuple(INFO_GETTERS)
+SCALARS = {"t": float, "r1": float, "r2": float, "diverged": bool}  # one vessel's scalar info values
 
 
 @njit(cache=True)
@@ -199,7 +197,7 @@ class Simulator:
         self.disturbances = sc.build_disturbances(n)
         time_only = [d for d in self.disturbances if d.time_only]
         self._forces = [d for d in self.disturbances if d.provides_force and not d.time_only]
-        self.grid = TimeGrid(sc.reference, time_only, sc.dt, scalar_rows=False)
+        self.grid = TimeGrid(sc.reference, time_only, sc.dt)
         currents = [d for d in self.disturbances if d.current() is not None]
         if len(currents) > 1:
             raise ValueError("scenario.disturbances: at most one 'current' entry is allowed")
@@ -268,6 +266,17 @@ class Simulator:
         vx, vy = self._current.current()
         return np.stack([np.broadcast_to(vx, (self.n,)), np.broadcast_to(vy, (self.n,))], axis=1)
 
+    def with_vessel(self, state: SimState, eta=None, nu=None) -> SimState:
+        """A copy of ``state`` with the vessel's pose and/or velocity replaced and the tracking errors,
+        divergence flag and observation recomputed for them."""
+        D = state.data.copy()
+        if eta is not None:
+            D[:, 0:3] = eta
+        if nu is not None:
+            D[:, 3:6] = nu
+        _observe(state.ref, self._G1, self._g1diag, self._max_err2, D)
+        return state._replace(data=D)
+
     def disturbance_force(self, state: SimState) -> np.ndarray:
         """The scenario's disturbance force at ``state`` (n, 3), held over the next step."""
         F = state.time_force
@@ -290,8 +299,11 @@ class Simulator:
         k = state.k + 1
         t, ref, time_force = self._grid(k)
         D = _step(state.data, lead, fol, tau_env, state.current, ref, self._P)
-        if self.pi_term is not None:
-            D[:, 25] += self.pi_term(tuple(state.theta.T), tuple(D[:, 15:18].T), tuple(D[:, 18:21].T))
+        if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
+            parts = [tuple(a.T) for a in (state.theta, D[:, 15:18], D[:, 18:21])]
+            if self.batch is None:
+                parts = [tuple(float(c[0]) for c in p) for p in parts]
+            D[:, 25] += self.pi_term(*parts)
         for d in self.disturbances:
             d.advance()
         return SimState(k, t, D, ref, self._current_now(), time_force)
@@ -311,14 +323,11 @@ class Simulator:
         changes), or one vessel's values (views of one fresh copy of its row)."""
         if self.batch is None:
             return self._info_single(s)[1]
-        return {
-            "t": s.t, "eta": s.eta, "nu": s.nu, "eta_ref": s.ref[:, 0:3], "eta_ref_dot": s.ref[:, 3:6],
-            "eta_ref_ddot": s.ref[:, 6:9], "e": s.e, "theta": s.theta, "tau": s.tau, "tau_follower": s.tau_follower,
-            "tau_env": s.tau_env, "current": s.current, "r1": s.r1, "r2": s.r2,
-            "leader_saturated": s.leader_saturated, "follower_saturated": s.follower_saturated, "diverged": s.diverged,
-        }  # fmt: skip
+        return {key: get(s) for key, get in INFO_GETTERS.items()}
 
     def _info_single(self, s: SimState) -> tuple[np.ndarray, dict]:
+        """``(obs, info)`` of one vessel: the values of :data:`INFO_GETTERS` for run 0 (floats for
+        :data:`SCALARS`), built from one copy of the row (tested equal)."""
         d = s.data[0].copy()  # one allocation: the observation and the info are views of it
         r = s.ref[0].copy()
         sat = d[26:33] != 0.0

@@ -19,13 +19,11 @@ class TimeGrid:
     CHUNK = 4096
     MAX_CACHED = 1 << 16
 
-    def __init__(self, reference, time_forces: list, dt: float, scalar_rows: bool) -> None:
+    def __init__(self, reference, time_forces: list, dt: float) -> None:
         self.reference = reference
         self.time_forces = time_forces
         self.dt = dt
-        self.scalar_rows = scalar_rows
         self.columns = np.empty((13, 0))
-        self.rows: list[list[float]] = []
         self._extend(self.CHUNK - 1)
 
     def compute(self, k: np.ndarray) -> np.ndarray:
@@ -48,16 +46,6 @@ class TimeGrid:
         block = self.compute(np.arange(n0, n1))
         self.columns = np.concatenate([self.columns, block], axis=1)
         self.columns_t = np.ascontiguousarray(self.columns.T)  # rows as (k, 13), for one-row lookups
-        if self.scalar_rows:
-            self.rows.extend(block.T.tolist())
-
-    def row(self, k: int) -> list[float]:
-        """Row ``k`` as 13 floats."""
-        if k >= len(self.rows):
-            self._extend(k)
-            if k >= len(self.rows):
-                return self.compute(np.array([k]))[:, 0].tolist()
-        return self.rows[k]
 
     def batch(self, k: np.ndarray) -> np.ndarray:
         """Rows ``k`` as a (13, n) array (a broadcast view when all runs are at the same step)."""

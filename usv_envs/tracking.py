@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
-from .frames import body_to_earth, earth_to_body
+from .frames import body_to_earth, earth_to_body, wrap_angle
 
 __all__ = [
     "OBS_DIM",
@@ -45,8 +45,6 @@ OBS_NAMES = (
     "cos_psi", "sin_psi",
 )  # fmt: skip
 OBS_DIM = len(OBS_NAMES)
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
 
 
 class Weight:
@@ -81,17 +79,11 @@ def _form(W, x0, x1, x2, y0, y1, y2):
 
 
 @njit(cache=True, inline="always")
-def wrap(a):
-    """An angle (rad) wrapped to (-pi, pi]."""
-    return _PI - (_PI - a) % _TWO_PI
-
-
-@njit(cache=True, inline="always")
 def errors(x, y, psi, u, v, r, ref, G1, g1diag):
     """``(e, nu_d, theta)`` as three 3-tuples; ``ref`` the reference's 9 components, ``G1`` Gamma1."""
     ex = x - ref[0]
     ey = y - ref[1]
-    epsi = wrap(psi - ref[2])
+    epsi = wrap_angle(psi - ref[2])
     c = math.cos(psi)
     s = math.sin(psi)
     g0, g1, g2 = apply(G1, g1diag, ex, ey, epsi)

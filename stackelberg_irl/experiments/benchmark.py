@@ -1,16 +1,18 @@
 """The robustness benchmark: every controller x scenario x seed (x model mismatch), one cell a run.
 
-A cell is independent and deterministic (the controller is built fresh, the env is
-seeded), so the cells can run anywhere: in a local process pool (``executor="local"``,
-the default, no Ray needed) or as Ray tasks (``executor="ray"``, on a running cluster
-given by ``address`` or a local one) with the same numbers either way.
+A cell is deterministic (the env is seeded, the controller starts fresh for its run), and
+the cells of one controller, scenario, variant and model run as one batch of their seeds
+(:func:`batches`, :func:`run_cells`), which gives each cell the numbers of running it
+alone. The batches can run anywhere: in a local process pool (``executor="local"``, the
+default, no Ray needed) or as Ray tasks (``executor="ray"``, on a running cluster given
+by ``address`` or a local one) with the same numbers either way.
 
 Model mismatch (``mismatch=True``) scales the *plant's* mass and damping by +-20 %
 while the controllers keep the scenario's nominal model.
 
 Adversarial robustness (``adversary_steps > 0``): for each controller and scenario a
 PPO follower within the follower's limits is trained against the leader and the
-leader's cost with and without it is compared (:mod:`stackelberg_irl.adversarial`).
+leader's cost with and without it is compared (:mod:`stackelberg_irl.experiments.adversarial`).
 
 Outputs of :func:`write_benchmark`: ``results.json`` (every run's metrics),
 ``report.md`` (a table per scenario and variant: mean, std and worst case over seeds
