@@ -36,6 +36,7 @@ from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write_text, check_format, load_json
 from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
+from usv_envs.simulator import step_kernel
 from usv_envs.tracking import Weight, errors, nu_d_dot
 from usv_envs.validation import check_keys, number, vector
 
@@ -102,6 +103,45 @@ def _act(eta, nu, r0, r1, r2, xi, w, start, P):
     return tau, d_hat, xi1, w1
 
 
+@njit(cache=True)
+def _episode(D, rows, P_sim, P, steps, cols):
+    """A whole episode of ``n`` vessels in compiled code: DOB-SMC (:func:`_act`) and the simulator
+    (:func:`usv_envs.simulator.step_kernel`) in turn, the same calls in the same order as a rollout's
+    Python loop. Returns the recorded columns ``cols`` of every step, each run's length and alive flag,
+    the observer state and the first step (or -1) at which a live run's command was not finite."""
+    n = D.shape[0]
+    out = np.zeros((steps + 1, n, cols.shape[0]))
+    for c in range(cols.shape[0]):
+        out[0, :, c] = D[:, cols[c]]
+    length = np.full(n, steps)
+    alive = np.ones(n, np.bool_)
+    xi, w, d_hat = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    zeros, cur = np.zeros((n, 3)), np.zeros((n, 2))
+    R0, R1, R2, REF1, ENV = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)), np.empty((n, 3))
+    for k in range(steps):
+        for i in range(n):
+            R0[i], R1[i], R2[i], ENV[i] = rows[k, 1:4], rows[k, 4:7], rows[k, 7:10], rows[k, 10:13]
+            REF1[i] = rows[k + 1, 1:10]
+        tau, d_hat, xi, w = _act(D[:, 0:3], D[:, 3:6], R0, R1, R2, xi, w, k == 0, P)
+        for i in range(n):
+            if not alive[i]:
+                tau[i] = 0.0
+            elif not (math.isfinite(tau[i, 0]) and math.isfinite(tau[i, 1]) and math.isfinite(tau[i, 2])):
+                return out, length, alive, xi, w, d_hat, k
+        D = step_kernel(D, tau, zeros, ENV, cur, REF1, P_sim)
+        for c in range(cols.shape[0]):
+            out[k + 1, :, c] = D[:, cols[c]]
+        any_alive = False
+        for i in range(n):
+            if alive[i] and D[i, 32] != 0.0:
+                length[i] = k + 1
+                alive[i] = False
+            any_alive = any_alive or alive[i]
+        if not any_alive:
+            break
+    return out, length, alive, xi, w, d_hat, -1
+
+
 class DOBSMC:
     """The DOB-SMC leader: ``reset()``, ``act(obs, info) -> tau``, ``save``/``load``.
 
@@ -162,6 +202,23 @@ class DOBSMC:
         tau, d_hat, self.xi, self._w = _act(eta, nu, *ref, xi, w, start, self._P)
         self.d_hat = d_hat[0] if single else d_hat
         return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
+
+    def episode(self, sim, state, steps: int, cols, single: bool = False):
+        """The rollout of ``steps`` steps from ``state`` in one compiled loop, when ``sim`` allows it
+        (:meth:`usv_envs.simulator.Simulator.compiled_inputs`), else None: ``(recorded columns
+        (steps + 1, n, len(cols)), lengths, alive, grid rows)``, the numbers of the step-by-step loop.
+        Starts this controller's episode (after :meth:`reset`); ``single``: one vessel's view (as ``act``
+        on one vessel's info leaves it)."""
+        inputs = sim.compiled_inputs(steps) if self.xi is None else None
+        if inputs is None:
+            return None
+        P_sim, rows = inputs
+        out, length, alive, self.xi, self._w, d_hat, bad = _episode(state.data, rows, P_sim, self._P, steps,
+                                                                    np.asarray(cols, dtype=np.int64))  # fmt: skip
+        self.d_hat = d_hat[0] if single else d_hat
+        if bad >= 0:
+            raise ValueError(f"DOBSMC.episode: the command at step {bad} is not finite")
+        return out, length, alive, rows
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:

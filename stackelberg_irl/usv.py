@@ -98,6 +98,19 @@ class USVIRLConfig:
 
 
 @njit(cache=True)
+def _saturate(a, lim):
+    """``clip(a, -lim, lim)`` per run and whether any component was clipped."""
+    out = np.empty_like(a)
+    clipped = False
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            v = min(max(a[i, j], -lim[j]), lim[j])
+            clipped = clipped or v != a[i, j]
+            out[i, j] = v
+    return out, clipped
+
+
+@njit(cache=True)
 def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
     """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model,
     ``nu_d_dot`` with the scenario's Gamma1), ``J(psi)' e`` and the identifier's features
@@ -263,14 +276,14 @@ class IRLController:
         if cfg.probing:
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
             tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
-        applied = np.clip(tau, -self.limits, self.limits)  # what the actuators will deliver
+        applied, clipped = _saturate(tau, self.limits)  # what the actuators will deliver
         # the follower's response to what the leader really applies, within its budget; the learner's
         # follower already answered u, the same numbers when nothing was added or clipped
-        if not cfg.probing and np.array_equal(applied, u):
+        if not cfg.probing and not clipped:
             w = w_u
         else:
             w = self.learner.follower_response(theta, self.g, applied, grad_phi=gp)
-        follower = np.clip(w, -self.follower_limits, self.follower_limits)
+        follower, _ = _saturate(w, self.follower_limits)
         self.last_follower = follower[0] if single else follower
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
         if self.record:

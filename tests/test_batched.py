@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 import yaml
 
+from baselines import DOBSMC
 from baselines.sb3_leaders import pretrained_path
 from stackelberg_irl.experiments import make_controller
 from usv_envs import load_scenario
 from usv_envs.rollout import rollouts
+from usv_envs.simulator import Simulator
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
@@ -92,3 +94,31 @@ def test_the_single_vessel_info_is_the_batched_info_of_one_run():
         else:
             np.testing.assert_array_equal(info[key], want, err_msg=key)
     assert info["leader_saturated"][0] and not info["follower_saturated"].any()
+
+
+class _StepByStep(DOBSMC):
+    episode = None  # no compiled episode: the Python loop of rollouts
+
+
+@pytest.mark.parametrize("max_error", [None, 2.45])  # 2.45 m: the runs leave the bound at different steps
+def test_dob_smcs_compiled_episode_is_the_step_by_step_loop(max_error):
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"], cfg["max_position_error"] = 4.0, max_error
+    cfg["initial"]["spread"] = {"eta": [0.3, 0.3, 0.2], "nu": [0.2, 0.1, 0.0]}  # seeds differ
+    sc = load_scenario(cfg)
+    ctrl = DOBSMC(sc)
+    assert ctrl.episode(Simulator(sc, 3), Simulator(sc, 3).reset([np.random.default_rng(0)] * 3), 5, [0]) is not None
+    for seeds in ([2], [0, 3, 5]):
+        fast, slow = rollouts(DOBSMC(sc), sc, seeds), rollouts(_StepByStep(sc), sc, seeds)
+        for a, b in zip(fast, slow):
+            assert a.keys() == b.keys() and bool(a["diverged"]) == bool(b["diverged"])
+            for key in a:
+                np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    if max_error is not None:
+        assert any(r["diverged"] for r in fast) and len({len(r["t"]) for r in fast}) > 1
+
+
+def test_a_state_dependent_disturbance_takes_the_step_by_step_loop():
+    sc = short("gusts")
+    assert Simulator(sc).compiled_inputs(10) is None
+    assert DOBSMC(sc).episode(Simulator(sc), Simulator(sc).reset(np.random.default_rng(0)), 10, [0]) is None

@@ -82,7 +82,12 @@ def rollouts(
     None); ``on_step()`` is called after every step (a progress bar). ``record``: the trajectory keys
     to keep (:data:`TRAJECTORY_KEYS`; ``t`` always): a large batch over a long horizon needs
     ``n * steps * 8`` bytes per recorded component. The players see the batch (``obs`` (n, 14) and
-    the info with a leading batch axis), or with ``single`` (one seed) one vessel's (14,) and info."""
+    the info with a leading batch axis), or with ``single`` (one seed) one vessel's (14,) and info.
+
+    A controller with an ``episode(sim, state, steps, cols, single)`` method (DOB-SMC) may run the whole
+    episode in one compiled loop when the scenario allows it (no follower, no state-dependent
+    disturbance): the same calls in the same order, so the same numbers (tested), without the
+    per-step Python (``on_step`` is then called once per step at the end)."""
     sc = load_scenario(scenario)
     seeds = [int(s) for s in seeds]
     n = len(seeds)
@@ -106,12 +111,23 @@ def rollouts(
     keys = [k for k in _RECORDED if k in record]
     cols = np.array([c for k in keys for c in range(*COLUMNS[k])], dtype=np.intp)
     with_ref = "eta_ref" in record
-    data = np.zeros((steps + 1, n, len(cols)))
-    times = np.zeros((steps + 1, n))
-    refs = np.zeros((steps + 1 if with_ref else 1, n, 3))
-    data[0], times[0], refs[0] = state.data[:, cols], state.t, state.ref[:, 0:3]
-    length = np.full(n, steps)
-    alive = np.ones(n, bool)
+    episode = getattr(controller, "episode", None)
+    compiled = None if other is not None or not callable(episode) else episode(sim, state, steps, cols, single)
+    if compiled is not None:  # the controller ran the whole episode in compiled code: the same numbers
+        data, length, alive, rows = compiled
+        times = np.broadcast_to(rows[:, 0:1], (steps + 1, n))
+        refs = np.broadcast_to(rows[:, None, 1:4], (steps + 1, n, 3))
+        if on_step is not None:
+            for _ in range(int(length.max())):
+                on_step()
+        steps = 0  # nothing left for the step-by-step loop
+    else:
+        data = np.zeros((steps + 1, n, len(cols)))
+        times = np.zeros((steps + 1, n))
+        refs = np.zeros((steps + 1 if with_ref else 1, n, 3))
+        data[0], times[0], refs[0] = state.data[:, cols], state.t, state.ref[:, 0:3]
+        length = np.full(n, steps)
+        alive = np.ones(n, bool)
     all_alive = True
     with np.errstate(invalid="ignore", over="ignore"):  # a diverged run's NaNs are not recorded
         for k in range(steps):

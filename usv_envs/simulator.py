@@ -34,7 +34,17 @@ from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight, costs, errors, observation
 
-__all__ = ["COLUMNS", "INFO_GETTERS", "INFO_KEYS", "OBS_DIM", "SCALARS", "WIDTH", "SimState", "Simulator"]
+__all__ = [
+    "COLUMNS",
+    "INFO_GETTERS",
+    "INFO_KEYS",
+    "OBS_DIM",
+    "SCALARS",
+    "WIDTH",
+    "SimState",
+    "Simulator",
+    "step_kernel",
+]
 
 
 PiTerm = Callable[[Sequence, Sequence, Sequence], object]
@@ -137,8 +147,9 @@ _WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2, _NP = 65, 66, 67, 68, 69, 70
 
 
 @njit(cache=True)
-def _step(D0, lead, fol, tau_env, cur, ref1, P):
-    """One step of ``n`` vessels from the packed record ``D0``; returns the next one (see :meth:`Simulator.step`)."""
+def step_kernel(D0, lead, fol, tau_env, cur, ref1, P):
+    """One step of ``n`` vessels from the packed record ``D0``; returns the next one (see :meth:`Simulator.step`).
+    A controller with a compiled episode loop calls it with :meth:`Simulator.compiled_inputs`'s ``P``."""
     n = D0.shape[0]
     k = P[0:23]
     lims = P[23:29].reshape(2, 3)
@@ -266,6 +277,16 @@ class Simulator:
         vx, vy = self._current.current()
         return np.stack([np.broadcast_to(vx, (self.n,)), np.broadcast_to(vy, (self.n,))], axis=1)
 
+    def compiled_inputs(self, steps: int):
+        """``(P, rows)`` for a controller that runs a whole episode in compiled code (e.g.
+        :meth:`baselines.DOBSMC.episode`): the constants of :func:`step_kernel` and the time grid's
+        rows ``(steps + 1, 13)`` from step 0 (``t``, the reference's nine components, the time-only
+        disturbance force). None when the episode needs Python between steps: a disturbance force
+        or a current that is not a function of time alone, or a Pi term."""
+        if self._forces or self._current is not None or self.pi_term is not None:
+            return None
+        return self._P, np.ascontiguousarray(self.grid.batch(np.arange(steps + 1)).T)
+
     def with_vessel(self, state: SimState, eta=None, nu=None) -> SimState:
         """A copy of ``state`` with the vessel's pose and/or velocity replaced and the tracking errors,
         divergence flag and observation recomputed for them."""
@@ -298,7 +319,7 @@ class Simulator:
         tau_env = self.disturbance_force(state)
         k = state.k + 1
         t, ref, time_force = self._grid(k)
-        D = _step(state.data, lead, fol, tau_env, state.current, ref, self._P)
+        D = step_kernel(state.data, lead, fol, tau_env, state.current, ref, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
             parts = [tuple(a.T) for a in (state.theta, D[:, 15:18], D[:, 18:21])]
             if self.batch is None:
