@@ -115,8 +115,8 @@ def rollouts(
     compiled = None if other is not None or not callable(episode) else episode(sim, state, steps, cols, single)
     if compiled is not None:  # the controller ran the whole episode in compiled code: the same numbers
         data, length, alive, rows = compiled
-        times = np.broadcast_to(rows[:, 0:1], (steps + 1, n))
-        refs = np.broadcast_to(rows[:, None, 1:4], (steps + 1, n, 3))
+        times = np.repeat(rows[:, 0:1], n, axis=1)  # every run is at the same step
+        refs = np.repeat(rows[:, None, 1:4], n, axis=1) if with_ref else None
         if on_step is not None:
             for _ in range(int(length.max())):
                 on_step()
