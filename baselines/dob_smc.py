@@ -36,7 +36,7 @@ from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write_text, check_format, load_json
 from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
-from usv_envs.simulator import step_kernel
+from usv_envs.simulator import DIVERGED, ETA, NU, step_kernel
 from usv_envs.tracking import Weight, errors, nu_d_dot
 from usv_envs.validation import check_keys, number, vector
 
@@ -80,14 +80,15 @@ def _act(eta, nu, r0, r1, r2, xi, w, start, P):
     for i in range(n):
         x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
         ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
+        k0m_nu = (K0M[0, 0] * u + K0M[0, 1] * v + K0M[0, 2] * r, K0M[1, 0] * u + K0M[1, 1] * v + K0M[1, 2] * r,
+                  K0M[2, 0] * u + K0M[2, 1] * v + K0M[2, 2] * r)  # K0 M nu  # fmt: skip
         for j in range(3):
-            k0m_nu = K0M[j, 0] * u + K0M[j, 1] * v + K0M[j, 2] * r
             if start:
-                xi1[i, j] = -k0m_nu  # d_hat(0) = 0
+                xi1[i, j] = -k0m_nu[j]  # d_hat(0) = 0
             else:
                 xi1[i, j] = (Phi[j, 0] * xi[i, 0] + Phi[j, 1] * xi[i, 1] + Phi[j, 2] * xi[i, 2]
                              + (Phi[j, 0] * w[i, 0] + Phi[j, 1] * w[i, 1] + Phi[j, 2] * w[i, 2]) - w[i, j])  # fmt: skip
-            d_hat[i, j] = xi1[i, j] + k0m_nu
+            d_hat[i, j] = xi1[i, j] + k0m_nu[j]
         # nominal C(nu) nu and D(nu) nu (no current)
         cd = coriolis_damping_force(u, v, r, k)
         e, _, s = errors(x, y, psi, u, v, r, ref, G1, g1diag)
@@ -99,7 +100,7 @@ def _act(eta, nu, r0, r1, r2, xi, w, start, P):
             cmd = cd[j] + (M[j, 0] * a[0] + M[j, 1] * a[1] + M[j, 2] * a[2]) - d_hat[i, j] - jte[j] - Ks[j] * s[j]
             tau[i, j] = cmd - eps[j] * sat
             applied = min(max(tau[i, j], -lim[j]), lim[j])  # what the actuators will deliver
-            w1[i, j] = -cd[j] + applied + (K0M[j, 0] * u + K0M[j, 1] * v + K0M[j, 2] * r)
+            w1[i, j] = -cd[j] + applied + k0m_nu[j]
     return tau, d_hat, xi1, w1
 
 
@@ -122,7 +123,7 @@ def _episode(D, rows, P_sim, P, steps, cols):
         for i in range(n):
             R0[i], R1[i], R2[i], ENV[i] = rows[k, 1:4], rows[k, 4:7], rows[k, 7:10], rows[k, 10:13]
             REF1[i] = rows[k + 1, 1:10]
-        tau, d_hat, xi, w = _act(D[:, 0:3], D[:, 3:6], R0, R1, R2, xi, w, k == 0, P)
+        tau, d_hat, xi, w = _act(D[:, ETA : ETA + 3], D[:, NU : NU + 3], R0, R1, R2, xi, w, k == 0, P)
         for i in range(n):
             if not alive[i]:
                 tau[i] = 0.0
@@ -133,7 +134,7 @@ def _episode(D, rows, P_sim, P, steps, cols):
             out[k + 1, :, c] = D[:, cols[c]]
         any_alive = False
         for i in range(n):
-            if alive[i] and D[i, 32] != 0.0:
+            if alive[i] and D[i, DIVERGED] != 0.0:
                 length[i] = k + 1
                 alive[i] = False
             any_alive = any_alive or alive[i]

@@ -29,14 +29,12 @@ __all__ = [
     "identifier_row",
     "interval_accumulate",
     "leader_policy",
-    "matrix_times",
     "matrix_to_weights",
     "quadratic_features",
     "quadratic_features_gradient",
     "row_times",
     "running_costs",
     "sample_terms",
-    "times_gain",
     "weights_to_matrix",
 ]
 
@@ -120,30 +118,6 @@ def gradient_times(grad_phi: np.ndarray, W: np.ndarray) -> np.ndarray:
             for i in range(n):
                 out[b, i] += grad_phi[b, p, i] * w
     return out
-
-
-@njit(cache=True)
-def _times_gain3(v, g):
-    B, n = v.shape
-    m = g.shape[2]
-    out = np.zeros((B, m))
-    for b in range(B):
-        gb = g[b if g.shape[0] > 1 else 0]
-        for i in range(n):
-            for j in range(m):
-                out[b, j] += v[b, i] * gb[i, j]
-    return out
-
-
-def matrix_times(M: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``M v`` per run: (B, k, m) and (B, m) -> (B, k) (a compiled loop, batch-invariant)."""
-    return _times_gain3(v, M.transpose(0, 2, 1))
-
-
-def times_gain(v: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """``v @ g`` row by row (``g' v`` as columns): (B, n) and ``g`` (n, m) or (B, n, m) -> (B, m).
-    A compiled loop per row (the same numbers for a row whatever the batch size; BLAS's are not)."""
-    return _times_gain3(v, g if g.ndim == 3 else g[None])
 
 
 def bellman_error(W: np.ndarray, regressor: np.ndarray, cost_integral: np.ndarray, known=None) -> np.ndarray:

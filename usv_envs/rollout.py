@@ -22,7 +22,7 @@ from gymnasium.utils import seeding
 from .actions import validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
-from .simulator import COLUMNS, INFO_GETTERS, INFO_KEYS, SCALARS, Simulator
+from .simulator import COLUMNS, DIVERGED, INFO_GETTERS, INFO_KEYS, SCALARS, Simulator
 
 __all__ = [
     "METRIC_KEYS", "TRAJECTORY_KEYS", "late_rmse", "leader_cost", "rollout", "rollouts", "run_metrics",
@@ -146,7 +146,7 @@ def rollouts(
                 refs[k + 1] = state.ref[:, 0:3]
             if on_step is not None:
                 on_step()
-            if state.data[:, 32].any():
+            if state.data[:, DIVERGED].any():
                 ended = state.diverged & alive
                 length[ended] = k + 1
                 alive &= ~ended

@@ -56,8 +56,12 @@ COLUMNS = {
     "tau_follower": (18, 21), "tau_env": (21, 24), "r1": (24, 25), "r2": (25, 26), "leader_saturated": (26, 29),
     "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47),
 }  # fmt: skip
-WIDTH = 47
+WIDTH = max(b for _, b in COLUMNS.values())
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
+# the first column of each block, as int globals (numba freezes them as constants in the kernels)
+ETA, NU, E, NU_D, THETA = (COLUMNS[k][0] for k in ("eta", "nu", "e", "nu_d", "theta"))
+TAU, TAU_F, TAU_ENV, R1, R2 = (COLUMNS[k][0] for k in ("tau", "tau_follower", "tau_env", "r1", "r2"))
+LSAT, FSAT, DIVERGED, OBS = (COLUMNS[k][0] for k in ("leader_saturated", "follower_saturated", "diverged", "obs"))
 
 
 def _column(name: str):
@@ -122,16 +126,15 @@ def _observe(ref, G1, g1diag, max_err2, D):
         x0, x1, x2, x3, x4, x5 = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
         ei, ni, ti = errors(x0, x1, x2, x3, x4, x5, ref[i], G1, g1diag)
         for j in range(3):
-            D[i, 6 + j], D[i, 9 + j], D[i, 12 + j] = ei[j], ni[j], ti[j]
+            D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
         total = x0 + x1 + x2 + x3 + x4 + x5
-        D[i, 32] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
-        observation(D[i, 33:47], ei, ti, x3, x4, x5, ref[i], x2)
+        D[i, DIVERGED] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
+        observation(D[i, OBS:WIDTH], ei, ti, x3, x4, x5, ref[i], x2)
 
 
 @njit(cache=True)
-def _saturate(a, lim, D, col):
-    """``a`` (n, 3) saturated at ``lim`` into ``D[:, col:col+3]``, the flags into the matching flag columns."""
-    flag = 26 if col == 15 else 29
+def _saturate(a, lim, D, col, flag):
+    """``a`` (n, 3) saturated at ``lim`` into ``D[:, col:col+3]``, the flags into ``D[:, flag:flag+3]``."""
     for i in range(a.shape[0]):
         for j in range(3):
             v, m = a[i, j], lim[j]
@@ -156,17 +159,19 @@ def step_kernel(D0, lead, fol, tau_env, cur, ref1, P):
     W = P[29:56].reshape(3, 3, 3)
     G1 = P[56:65].reshape(3, 3)
     wdiag, g1diag = P[_WDIAG] != 0.0, P[_G1DIAG] != 0.0
-    D = np.empty((n, 47))
-    _saturate(lead, lims[0], D, 15)
-    _saturate(fol, lims[1], D, 18)
+    D = np.empty((n, WIDTH))
+    _saturate(lead, lims[0], D, TAU, LSAT)
+    _saturate(fol, lims[1], D, TAU_F, FSAT)
     tau = np.empty((n, 3))
     for i in range(n):
-        D[i, 24], D[i, 25] = costs(D0[i, 12], D0[i, 13], D0[i, 14], D[i, 15], D[i, 16], D[i, 17], D[i, 18],
-                                   D[i, 19], D[i, 20], W[0], W[1], W[2], wdiag)  # fmt: skip
+        D[i, R1], D[i, R2] = costs(D0[i, THETA], D0[i, THETA + 1], D0[i, THETA + 2], D[i, TAU], D[i, TAU + 1],
+                                   D[i, TAU + 2], D[i, TAU_F], D[i, TAU_F + 1], D[i, TAU_F + 2], W[0], W[1], W[2],
+                                   wdiag)  # fmt: skip
         for j in range(3):
-            D[i, 21 + j] = tau_env[i, j]
-            tau[i, j] = D[i, 15 + j] + D[i, 18 + j] + tau_env[i, j]
-    D[:, 0:6] = integrate_vessels(D0[:, 0:6], tau, cur, k, P[_DT], int(P[_SUBSTEPS]), int(P[_METHOD]))
+            D[i, TAU_ENV + j] = tau_env[i, j]
+            tau[i, j] = D[i, TAU + j] + D[i, TAU_F + j] + tau_env[i, j]
+    D[:, ETA : NU + 3] = integrate_vessels(D0[:, ETA : NU + 3], tau, cur, k, P[_DT], int(P[_SUBSTEPS]),
+                                         int(P[_METHOD]))  # fmt: skip
     _observe(ref1, G1, g1diag, P[_MAXERR2], D)
     return D
 
@@ -183,22 +188,19 @@ class Simulator:
         self.dt = sc.dt
         self.integrator = integrator(sc.integrator)
         self.substeps = sc.substeps
-        self._k = sc.vessel.coefficients.array
         weights = [Weight(w) for w in (sc.Q, sc.R, sc.G)]
-        self._W = np.array([w.m for w in weights])
-        self._wdiag = all(w.diag for w in weights)
         g1 = Weight(sc.gamma1)
         self._G1, self._g1diag = g1.m, g1.diag
         self.act_limits = tuple(float(x) for x in sc.actuator_limits)
         self.fol_limits = tuple(float(x) for x in sc.follower_limits)
         self._max_err2 = math.inf if sc.max_position_error is None else sc.max_position_error**2
         self._P = np.zeros(_NP)
-        self._P[0:23] = self._k
+        self._P[0:23] = sc.vessel.coefficients.array
         self._P[23:29] = np.array([self.act_limits, self.fol_limits]).ravel()
-        self._P[29:56] = self._W.ravel()
+        self._P[29:56] = np.array([w.m for w in weights]).ravel()
         self._P[56:65] = self._G1.ravel()
         self._P[[_WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2]] = (
-            self._wdiag,
+            all(w.diag for w in weights),
             self._g1diag,
             self.dt,
             self.substeps,
@@ -245,18 +247,18 @@ class Simulator:
         if state is None:
             x, k = np.zeros((self.n, 6)), np.zeros(self.n, dtype=np.int64)
         else:
-            x, k = state.data[:, 0:6].copy(), state.k.copy()
+            x, k = state.data[:, ETA : NU + 3].copy(), state.k.copy()
         for i in idx:
             x[i] = self._initial_state(rng[i])
             for d in self.disturbances:
                 d.reset(rng[i], i)
             k[i] = 0
         D = np.zeros((self.n, WIDTH))
-        D[:, 0:6] = x
+        D[:, ETA : NU + 3] = x
         if state is not None:  # the runs that go on keep their last step's forces, costs and flags
             keep = np.ones(self.n, bool)
             keep[idx] = False
-            D[keep, 15:32] = state.data[keep, 15:32]
+            D[keep, TAU:DIVERGED] = state.data[keep, TAU:DIVERGED]
         t, ref, time_force = self._grid(k)
         _observe(ref, self._G1, self._g1diag, self._max_err2, D)
         return SimState(k, t, D, ref, self._current_now(), time_force)
@@ -292,9 +294,9 @@ class Simulator:
         divergence flag and observation recomputed for them."""
         D = state.data.copy()
         if eta is not None:
-            D[:, 0:3] = eta
+            D[:, ETA : ETA + 3] = eta
         if nu is not None:
-            D[:, 3:6] = nu
+            D[:, NU : NU + 3] = nu
         _observe(state.ref, self._G1, self._g1diag, self._max_err2, D)
         return state._replace(data=D)
 
@@ -321,10 +323,10 @@ class Simulator:
         t, ref, time_force = self._grid(k)
         D = step_kernel(state.data, lead, fol, tau_env, state.current, ref, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
-            parts = [tuple(a.T) for a in (state.theta, D[:, 15:18], D[:, 18:21])]
+            parts = [tuple(a.T) for a in (state.theta, D[:, TAU : TAU + 3], D[:, TAU_F : TAU_F + 3])]
             if self.batch is None:
                 parts = [tuple(float(c[0]) for c in p) for p in parts]
-            D[:, 25] += self.pi_term(*parts)
+            D[:, R2] += self.pi_term(*parts)
         for d in self.disturbances:
             d.advance()
         return SimState(k, t, D, ref, self._current_now(), time_force)
@@ -350,12 +352,13 @@ class Simulator:
         """``(obs, info)`` of one vessel: the values of :data:`INFO_GETTERS` for run 0 (floats for
         :data:`SCALARS`), built from one copy of the row (tested equal)."""
         d = s.data[0].copy()  # one allocation: the observation and the info are views of it
+        sat = d[LSAT : DIVERGED + 1] != 0.0  # the three flag blocks are adjacent
         r = s.ref[0].copy()
-        sat = d[26:33] != 0.0
         info = {
-            "t": float(s.t[0]), "eta": d[0:3], "nu": d[3:6], "eta_ref": r[0:3], "eta_ref_dot": r[3:6],
-            "eta_ref_ddot": r[6:9], "e": d[6:9], "theta": d[12:15], "tau": d[15:18], "tau_follower": d[18:21],
-            "tau_env": d[21:24], "current": s.current[0].copy(), "r1": float(d[24]), "r2": float(d[25]),
-            "leader_saturated": sat[0:3], "follower_saturated": sat[3:6], "diverged": bool(sat[6]),
+            "t": float(s.t[0]), "eta": d[ETA : ETA + 3], "nu": d[NU : NU + 3], "eta_ref": r[0:3],
+            "eta_ref_dot": r[3:6], "eta_ref_ddot": r[6:9], "e": d[E : E + 3], "theta": d[THETA : THETA + 3],
+            "tau": d[TAU : TAU + 3], "tau_follower": d[TAU_F : TAU_F + 3], "tau_env": d[TAU_ENV : TAU_ENV + 3],
+            "current": s.current[0].copy(), "r1": float(d[R1]), "r2": float(d[R2]), "leader_saturated": sat[0:3],
+            "follower_saturated": sat[3:6], "diverged": bool(sat[6]),
         }  # fmt: skip
-        return d[33:47], info
+        return d[OBS:WIDTH], info
