@@ -8,7 +8,8 @@ relative Frobenius errors of the learned P (leader, follower) and K_leader.
 Speed, in-process after imports and one warm-up (numba's compiled kernels load from
 its cache), beside Gymnasium's Pendulum-v1 in the same process: one 100 s paper run of
 the online IRL leader and of DOB-SMC (10,000 steps each), and IRL online learning
-throughput (vessel-steps/s, learning included) at N = 1, 64, 1024 runs in one batch.
+throughput (vessel-steps/s, learning included) at N = 1, 64, 1024 runs in one batch: the median
+of three timings, each scaled by a Pendulum-v1 timing taken just before it.
 
     python scripts/bench_learner.py --out results/bench_learner.json
 """
@@ -73,7 +74,11 @@ def speed(sizes) -> dict:
     before = pendulum_rate()
     irl = paper_run(lambda: IRLController("paper"))
     dob = paper_run(lambda: DOBSMC("paper"))
-    rates = {n: irl_throughput(n, max(50, min(2000, 400_000 // n))) for n in sizes}
+    rates, scaled = {}, {}
+    for n in sizes:  # three alternations of Pendulum and the batch: each ratio from neighbouring timings
+        pairs = [(pendulum_rate(10_000), irl_throughput(n, max(50, min(2000, 400_000 // n)))) for _ in range(3)]
+        rates[n] = float(np.median([r for _, r in pairs]))
+        scaled[n] = float(np.median([r / pend * 60_000 for pend, r in pairs]))
     after = pendulum_rate()
     ref = 0.5 * (before + after)
     scale = ref / 60_000  # the targets are stated for Pendulum-v1 at 60k steps/s
@@ -82,6 +87,7 @@ def speed(sizes) -> dict:
         "irl_paper_run_s": irl, "irl_paper_run_s_at_pendulum_60k": irl * scale,
         "dob_smc_paper_run_s": dob, "dob_smc_paper_run_s_at_pendulum_60k": dob * scale,
         "irl_vessel_steps_per_s": {str(n): r for n, r in rates.items()},
+        "irl_vessel_steps_per_s_at_pendulum_60k": {str(n): r for n, r in scaled.items()},
         "targets": {"irl_paper_run_s_at_pendulum_60k": 1.0, "dob_smc_paper_run_s_at_pendulum_60k": 0.2,
                     "irl_vessel_steps_per_s_at_1024": 500_000},
     }  # fmt: skip
@@ -89,7 +95,7 @@ def speed(sizes) -> dict:
     print(f"IRL paper run      {irl:8.3f} s   ({irl * scale:.3f} s at Pendulum 60k; target 1 s)")
     print(f"DOB-SMC paper run  {dob:8.3f} s   ({dob * scale:.3f} s at Pendulum 60k; target 0.2 s)")
     for n, r in rates.items():
-        print(f"IRL learning, N={n:<5d} {r:12,.0f} vessel-steps/s")
+        print(f"IRL learning, N={n:<5d} {r:12,.0f} vessel-steps/s ({scaled[n]:,.0f} at Pendulum 60k)")
     return out
 
 

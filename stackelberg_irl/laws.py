@@ -160,27 +160,62 @@ def row_times(v, M, out):
             out[j] += v[i] * M[i, j]
 
 
-@njit(cache=True, inline="always")
-def _policy_row(gp, g, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, dV, a, b):
-    """One run: ``out = -1/2 (((dphi' Wa + kg) @ g) [@ A] [+ u @ cross]) @ Rinv_t`` (scratch ``dV``, ``a``, ``b``)."""
-    k, n = gp.shape
-    m = g.shape[1]
-    for i in range(n):
+# The row kernels take whole batch arrays and a row index (not one row's views: making views costs
+# more than these 3x3 sums in a compiled loop).
+
+
+@njit(cache=True)
+def _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, o):
+    """Run ``r``: ``gpg[o] = dphi g`` (k, m) and ``kgg[o] = kg @ g`` (m,) (``g3`` shared by every run
+    when it has one row); the fixed order of sums every policy below uses, so a batch and a run
+    alone give the same numbers."""
+    _, k, n = gp.shape
+    m = g3.shape[2]
+    gi = r if g3.shape[0] > 1 else 0
+    for p in range(k):
+        for j in range(m):
+            acc = 0.0
+            for i in range(n):
+                acc += gp[r, p, i] * g3[gi, i, j]
+            gpg[o, p, j] = acc
+    if has_kg:
+        ki = r if kg.shape[0] > 1 else 0
+        for j in range(m):
+            acc = 0.0
+            for i in range(n):
+                acc += kg[ki, i] * g3[gi, i, j]
+            kgg[o, j] = acc
+
+
+@njit(cache=True)
+def _policy_row(gpg, o, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, a, b):
+    """Run ``r``: ``out[r] = -1/2 ((Wa' dphi g + kg g) [@ A] [+ u @ cross]) @ Rinv_t`` (``gpg[o]``,
+    ``kgg[o]`` from :func:`_dphi_g_row`; scratch ``a``, ``b``)."""
+    _, k, m = gpg.shape
+    for j in range(m):
         acc = 0.0
         for p in range(k):
-            acc += gp[p, i] * Wa[p]
-        dV[i] = acc + kg[i] if has_kg else acc
-    row_times(dV, g, a)
+            acc += Wa[r, p] * gpg[o, p, j]
+        a[j] = acc + kgg[o, j] if has_kg else acc
     if has_A:
-        row_times(a, A, b)
-        a[:] = b
-    if has_cross:
-        row_times(u_cross, cross, b)
         for j in range(m):
-            a[j] += b[j]
-    row_times(a, Rinv_t, b)
+            acc = 0.0
+            for i in range(m):
+                acc += a[i] * A[i, j]
+            b[j] = acc
+        for j in range(m):
+            a[j] = b[j]
+    if has_cross:
+        for j in range(m):
+            acc = 0.0
+            for i in range(m):
+                acc += u_cross[r, i] * cross[i, j]
+            a[j] += acc
     for j in range(m):
-        out[j] = -0.5 * b[j]
+        acc = 0.0
+        for i in range(m):
+            acc += a[i] * Rinv_t[i, j]
+        out[r, j] = -0.5 * acc
 
 
 @njit(cache=True)
@@ -189,10 +224,10 @@ def _policy(gp, g3, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross)
     B, k, n = gp.shape
     m = g3.shape[2]
     out = np.empty((B, m))
-    dV, a, b = np.empty(n), np.empty(m), np.empty(m)
+    gpg, kgg, a, b = np.empty((1, k, m)), np.empty((1, m)), np.empty(m), np.empty(m)
     for r in range(B):
-        _policy_row(gp[r], g3[r if g3.shape[0] > 1 else 0], Wa[r], kg[r if has_kg else 0], has_kg, A, has_A,
-                    Rinv_t, u_cross[r if has_cross else 0], cross, has_cross, out[r], dV, a, b)  # fmt: skip
+        _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, 0)
+        _policy_row(gpg, 0, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, a, b)
     return out
 
 
@@ -267,17 +302,12 @@ def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R,
     u, w = np.empty((B, m)), np.empty((B, m))
     r1, r2 = np.empty(B), np.empty(B)
     gpg, kgg = np.empty((B, k, m)), np.empty((B, m))
-    dV, a, b = np.empty(n), np.empty(m), np.empty(m)
+    a, b = np.empty(m), np.empty(m)
     for r in range(B):
-        g = g3[r if g3.shape[0] > 1 else 0]
-        kr = kg[r if has_kg else 0]
-        _policy_row(gp[r], g, W2a[r], kr, has_kg, A, has_A, Rinv_t, u[r], C, False, u[r], dV, a, b)
-        _policy_row(gp[r], g, W1a[r], kr, False, A, False, Ginv_t, u[r], C, True, w[r], dV, a, b)
+        _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, r)
+        _policy_row(gpg, r, W2a, r, kgg, has_kg, A, has_A, Rinv_t, u, C, False, u, a, b)
+        _policy_row(gpg, r, W1a, r, kgg, False, A, False, Ginv_t, u, C, True, w, a, b)
         r1[r], r2[r] = _costs_row(x[r], u[r], w[r], Q, R, G, C)
-        for p in range(k):
-            row_times(gp[r, p], g, gpg[r, p])
-        if has_kg:
-            row_times(kr, g, kgg[r])
     return phi, gp, u, w, r1, r2, gpg, kgg
 
 

@@ -271,18 +271,18 @@ class IRLController:
             self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),
                                  known1=(kv, kg))  # fmt: skip
             sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
-        u, w_u, gp = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kg)
+        u, w_u, _ = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kg)
         tau = u
         if cfg.probing:
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
             tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
         applied, clipped = _saturate(tau, self.limits)  # what the actuators will deliver
-        # the follower's response to what the leader really applies, within its budget; the learner's
-        # follower already answered u, the same numbers when nothing was added or clipped
+        # the follower's response to what the leader really applies, within its budget: eq. 11 is affine
+        # in the leader's input with slope T, and the learner's follower already answered u
         if not cfg.probing and not clipped:
             w = w_u
         else:
-            w = self.learner.follower_response(theta, self.g, applied, grad_phi=gp)
+            w = w_u + (applied - u) @ self.learner.T.T
         follower, _ = _saturate(w, self.follower_limits)
         self.last_follower = follower[0] if single else follower
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
