@@ -188,14 +188,16 @@ def _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, o):
 
 
 @njit(cache=True)
-def _policy_row(gpg, o, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, a, b):
+def _policy_row(gpg, o, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, K, x, has_gain, out, a, b):
     """Run ``r``: ``out[r] = -1/2 ((Wa' dphi g + kg g) [@ A] [+ u @ cross]) @ Rinv_t`` (``gpg[o]``,
-    ``kgg[o]`` from :func:`_dphi_g_row`; scratch ``a``, ``b``)."""
+    ``kgg[o]`` from :func:`_dphi_g_row`; scratch ``a``, ``b``). With ``has_gain`` the actor's term
+    ``Wa' dphi g`` is replaced by a direct linear law: ``out[r] = K[r] x[r] - 1/2 (kg g [@ A]) @ Rinv_t``."""
     _, k, m = gpg.shape
     for j in range(m):
         acc = 0.0
-        for p in range(k):
-            acc += Wa[r, p] * gpg[o, p, j]
+        if not has_gain:
+            for p in range(k):
+                acc += Wa[r, p] * gpg[o, p, j]
         a[j] = acc + kgg[o, j] if has_kg else acc
     if has_A:
         for j in range(m):
@@ -216,10 +218,20 @@ def _policy_row(gpg, o, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, ha
         for i in range(m):
             acc += a[i] * Rinv_t[i, j]
         out[r, j] = -0.5 * acc
+    if has_gain:
+        for j in range(m):
+            acc = 0.0
+            for i in range(x.shape[1]):
+                acc += K[r, j, i] * x[r, i]
+            out[r, j] += acc
+
+
+NONE3 = np.zeros((1, 1, 1))  # placeholders for absent arguments of the compiled kernels
+NONE2 = np.zeros((1, 1))
 
 
 @njit(cache=True)
-def _policy(gp, g3, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross):
+def _policy(gp, g3, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, K, x, has_gain):
     """:func:`_policy_row` for each run (``g3`` (B, n, m), or (1, n, m) for every run)."""
     B, k, n = gp.shape
     m = g3.shape[2]
@@ -227,16 +239,14 @@ def _policy(gp, g3, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross)
     gpg, kgg, a, b = np.empty((1, k, m)), np.empty((1, m)), np.empty(m), np.empty(m)
     for r in range(B):
         _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, 0)
-        _policy_row(gpg, 0, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, out, a, b)
+        _policy_row(gpg, 0, Wa, r, kgg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, K, x, has_gain, out,
+                    a, b)  # fmt: skip
     return out
 
 
 def _g3(g, B):
     """``g`` as (B, n, m), or (1, n, m) shared by every run (a view, no copy)."""
     return g if g.ndim == 3 else g[None]
-
-
-NONE2 = np.zeros((1, 1))  # a placeholder for an absent matrix argument of the compiled kernels
 
 
 def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> np.ndarray:
@@ -247,21 +257,25 @@ def follower_policy(grad_phi, g, Wa, G_inv, cross, u, known_grad=None) -> np.nda
     """
     B = grad_phi.shape[0]
     kg = NONE2 if known_grad is None else known_grad
-    return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, NONE2, False, G_inv.T, u, cross, True)
+    return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, NONE2, False, G_inv.T, u, cross, True, NONE3,
+                   NONE2, False)  # fmt: skip
 
 
-def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None) -> np.ndarray:
+def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None, gain=None, x=None) -> np.ndarray:
     """The leader's input from ``dV2 = dphi' Wa (+ known_grad)``.
 
     ``nash`` (``anticipation=None``): the paper's eq. 15, ``u = -1/2 R^-1 g' dV2``.
     ``stackelberg``: ``u = -1/2 R^-1 (I + T)' g' dV2`` with the follower's reaction slope
     ``T = -1/2 G^-1 C'`` (method.md section 3: eq. 15 omits ``(I + T)'``).
+    ``commitment`` (``gain`` (B, m, n) given, with the state ``x``): a direct linear law
+    ``u = gain x - 1/2 R^-1 g' known_grad`` (the actor ``Wa`` is not used).
     """
     B = grad_phi.shape[0]
     kg = NONE2 if known_grad is None else known_grad
     A = NONE2 if anticipation is None else anticipation  # (I + T)' g' dV, in row form
+    has_gain = gain is not None
     return _policy(grad_phi, _g3(g, B), Wa, kg, known_grad is not None, A, anticipation is not None, R_inv.T,
-                   NONE2, NONE2, False)  # fmt: skip
+                   NONE2, NONE2, False, gain if has_gain else NONE3, x if has_gain else NONE2, has_gain)  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -290,9 +304,9 @@ def running_costs(x, u, w, Q, R, G, C):
 
 
 @njit(cache=True)
-def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R, G):
+def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R, G, K, has_gain):
     """Everything the learner needs at one sample, per run, in one pass: ``phi(x)``, ``dphi(x)``, the
-    leader's input ``u`` (:func:`leader_policy`), the follower's response ``w`` to it
+    leader's input ``u`` (:func:`leader_policy`; ``K`` its direct gain when ``has_gain``), the follower's response ``w`` to it
     (:func:`follower_policy`), the costs (:func:`running_costs`), ``dphi g`` and ``kg @ g``."""
     B, n = x.shape
     k = n * (n + 1) // 2
@@ -305,8 +319,8 @@ def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R,
     a, b = np.empty(m), np.empty(m)
     for r in range(B):
         _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, r)
-        _policy_row(gpg, r, W2a, r, kgg, has_kg, A, has_A, Rinv_t, u, C, False, u, a, b)
-        _policy_row(gpg, r, W1a, r, kgg, False, A, False, Ginv_t, u, C, True, w, a, b)
+        _policy_row(gpg, r, W2a, r, kgg, has_kg, A, has_A, Rinv_t, u, C, False, K, x, has_gain, u, a, b)
+        _policy_row(gpg, r, W1a, r, kgg, False, A, False, Ginv_t, u, C, True, K, x, False, w, a, b)
         r1[r], r2[r] = _costs_row(x[r], u[r], w[r], Q, R, G, C)
     return phi, gp, u, w, r1, r2, gpg, kgg
 

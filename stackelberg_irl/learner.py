@@ -29,6 +29,14 @@ Critic updates (``IRLConfig.critic``):
 - ``"least_squares"``: policy iteration (Vrabie and Lewis 2009): the critics solve the
   interval Bellman equations of ``ls_intervals`` intervals by least squares, then the
   actors take the critics' weights (the ``k_a -> infinity`` limit of the actor law).
+
+Leader modes (``IRLConfig.leader``): ``nash`` (eq. 15) and ``stackelberg`` (feedback
+Stackelberg: the leader's actor anticipates the follower's instantaneous reaction) improve
+the leader's actor from its critic. ``commitment``: the leader's policy is a direct linear
+gain ``u = K x`` (:attr:`StackelbergIRL.K2`, set by :meth:`set_leader_gain`); the leader's
+critic only evaluates it (its cost against the follower's learned best response) and the
+gain is improved from outside, by descending that learned cost
+(:func:`stackelberg_irl.lq.learn_lq_commitment`).
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from usv_envs.validation import choice, matrix, number, positive_int
 
 from .laws import (
     NONE2,
+    NONE3,
     actor_law,
     bellman_error,
     critic_law,
@@ -56,7 +65,7 @@ from .laws import (
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
 DTYPE = np.float64
-LEADER_MODES = ("stackelberg", "nash")
+LEADER_MODES = ("stackelberg", "nash", "commitment")
 CRITIC_MODES = ("gradient", "least_squares")
 
 
@@ -64,7 +73,7 @@ CRITIC_MODES = ("gradient", "least_squares")
 class IRLConfig:
     """Learner settings; the gains default to the paper's (section 4)."""
 
-    leader: str = "stackelberg"  # "stackelberg" (anticipates the follower) or "nash" (eq. 15)
+    leader: str = "stackelberg"  # "stackelberg" (anticipates the follower), "nash" (eq. 15) or "commitment"
     critic: str = "gradient"  # "gradient" (eqs. 29, 37) or "least_squares" (policy iteration)
     interval_steps: int = 10  # Delta = interval_steps * dt
     k1c: float = 0.94  # follower critic gain
@@ -118,6 +127,7 @@ class StackelbergIRL:
         batch: int = 1,
         leader_weights=None,
         follower_weights=None,
+        leader_gain=None,
     ) -> None:
         self.n, self.m, self.batch = n, m, batch
         self.k = n * (n + 1) // 2
@@ -133,6 +143,10 @@ class StackelbergIRL:
         self.G_inv = np.linalg.inv(self.G)
         self.T = -0.5 * self.G_inv @ self.C.T  # follower's reaction slope dw/du
         self.anticipation = np.eye(m) + self.T if self.config.leader == "stackelberg" else None
+        self.commitment = self.config.leader == "commitment"
+        if leader_gain is not None and not self.commitment:
+            raise ValueError("leader_gain is for the commitment leader mode only")
+        self.K2 = self._gain(leader_gain) if self.commitment else None
         self.W1c = self._init(follower_weights)
         self.W1a = self.W1c.copy()
         self.W2c = self._init(leader_weights)
@@ -141,6 +155,26 @@ class StackelbergIRL:
         self.iterations = 0  # least-squares policy evaluations done
         self._reset_interval()
         self._ls_rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def _gain(self, K) -> np.ndarray:
+        shape = (self.batch, self.m, self.n)
+        if K is None:
+            return np.zeros(shape)
+        t = np.asarray(K, dtype=DTYPE)
+        if t.shape == shape[1:]:
+            t = np.broadcast_to(t, shape)
+        if t.shape != shape or not np.all(np.isfinite(t)):
+            raise ValueError(f"leader gain must be finite with shape {shape[1:]} or {shape}, got {tuple(t.shape)}")
+        return t.copy()
+
+    def set_leader_gain(self, K) -> None:
+        """The commitment leader's new gain ``u = K x`` ((m, n) or (batch, m, n)); the open interval and
+        the least-squares data of the old gain are dropped (the follower keeps its weights)."""
+        if not self.commitment:
+            raise ValueError("set_leader_gain: the leader mode is not commitment")
+        self.K2 = self._gain(K)
+        self._reset_interval()
+        self._ls_rows.clear()
 
     def _init(self, W) -> np.ndarray:
         if W is None:
@@ -166,7 +200,7 @@ class StackelbergIRL:
     def act_with_gradient(self, x: np.ndarray, g: np.ndarray, known_grad: np.ndarray | None = None):
         """``(u, w, dphi(x))``."""
         gp = quadratic_features_gradient(x)
-        u, w = self._policies(gp, g, known_grad)
+        u, w = self._policies(x, gp, g, known_grad)
         return u, w, gp
 
     def last_sample_policies(self):
@@ -182,8 +216,8 @@ class StackelbergIRL:
         gp = quadratic_features_gradient(x) if grad_phi is None else grad_phi
         return follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
 
-    def _policies(self, gp, g, known_grad):
-        u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad)
+    def _policies(self, x, gp, g, known_grad):
+        u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad, self.K2, x)
         w = follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
         return u, w
 
@@ -192,6 +226,7 @@ class StackelbergIRL:
         phi, gp, u, w, r1, r2, gpg, kgg = sample_terms(
             x, g if g.ndim == 3 else g[None], self.W1a, self.W2a, known_grad if has_kg else NONE2, has_kg,
             self.anticipation if has_A else NONE2, has_A, self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G,
+            self.K2 if self.commitment else NONE3, self.commitment,
         )  # fmt: skip
         if self.config.pi_coupling:
             # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
@@ -255,7 +290,8 @@ class StackelbergIRL:
             self.W1a = self.W1a + delta * actor_law(self.W1a, self.W1c, c.k1a, c.actor_leak)
             # ... then the leader's, with the follower fixed
             self.W2c = self.W2c + delta * critic_law(self.W2c, reg, self.last_errors[1], c.k2c)
-            self.W2a = self.W2a + delta * actor_law(self.W2a, self.W2c, c.k2a, c.actor_leak)
+            if not self.commitment:  # a commitment leader's critic only evaluates its gain
+                self.W2a = self.W2a + delta * actor_law(self.W2a, self.W2c, c.k2a, c.actor_leak)
         else:
             self._ls_rows.append((reg, r1, r2 if known is None else r2 + known))
             if len(self._ls_rows) >= self.config.ls_intervals:
@@ -270,7 +306,8 @@ class StackelbergIRL:
         self.W1c = np.stack([np.linalg.lstsq(reg[i], b1[i], rcond=None)[0] for i in range(self.batch)])
         self.W1a = self.W1c.copy()  # follower improves first, against the current leader ...
         self.W2c = np.stack([np.linalg.lstsq(reg[i], b2[i], rcond=None)[0] for i in range(self.batch)])
-        self.W2a = self.W2c.copy()  # ... then the leader, anticipating the follower
+        if not self.commitment:  # a commitment leader's critic only evaluates its gain
+            self.W2a = self.W2c.copy()  # ... then the leader, anticipating the follower
         self._ls_rows.clear()
         self.iterations += 1
 
@@ -290,15 +327,18 @@ class StackelbergIRL:
         gP2 = g.T @ P2a  # (B, m, n)
         if self.anticipation is not None:
             gP2 = self.anticipation.T @ gP2
-        Ku = -self.R_inv @ gP2
+        Ku = self.K2.copy() if self.commitment else -self.R_inv @ gP2
         Kw = self.T @ Ku - self.G_inv @ (g.T @ P1a)
         return Ku, Kw
 
     def state_dict(self) -> dict:
-        return {
+        out = {
             "W1c": self.W1c.copy(), "W1a": self.W1a.copy(), "W2c": self.W2c.copy(), "W2a": self.W2a.copy(),
             "intervals": self.intervals, "iterations": self.iterations,
         }  # fmt: skip
+        if self.commitment:
+            out["K2"] = self.K2.copy()
+        return out
 
     def load_state_dict(self, state: dict) -> None:
         for name in ("W1c", "W1a", "W2c", "W2a"):
@@ -306,6 +346,11 @@ class StackelbergIRL:
             if not isinstance(t, np.ndarray) or t.shape != (self.batch, self.k) or t.dtype != DTYPE:
                 raise ValueError(f"weights {name}: expected a float64 array of shape ({self.batch}, {self.k})")
             setattr(self, name, t.copy())
+        if self.commitment:
+            K = state.get("K2")
+            if not isinstance(K, np.ndarray) or K.shape != (self.batch, self.m, self.n) or K.dtype != DTYPE:
+                raise ValueError(f"leader gain K2: expected a float64 array of shape ({self.batch}, {self.m}, {self.n})")
+            self.K2 = K.copy()
         self.intervals = int(state["intervals"])
         self.iterations = int(state["iterations"])
         self._reset_interval()

@@ -19,6 +19,15 @@ Leader: ``stackelberg`` minimizes its Hamiltonian with ``w`` replaced by that re
 With ``Ku``, ``Kw = T Ku + Kwx`` and ``Ac = A + B (Ku + Kw)``, each ``P_i`` solves
 ``Ac' P_i + P_i Ac + Q_i + Ku' R_i Ku + Kw' G_i Kw + Ku' N_i Kw + Kw' N_i' Ku = 0``.
 
+``commitment`` (method.md section 3) is the leader-optimal linear feedback commitment: the
+leader picks its whole gain ``K`` knowing that the follower best-responds to ``u = K x``
+(:func:`follower_best_response`: the follower's Riccati equation with ``u = K x``
+substituted, a cross term ``K' N_1``), and minimizes its own cost ``trace(P_2(K))``
+(:func:`leader_cost`: ``x0 ~ N(0, I)``, a Lyapunov equation on the resulting closed loop).
+That bilevel problem is non-convex in ``K``; it is solved by BFGS from the Nash and the
+feedback-Stackelberg gains, keeping the best, so its leader cost is never above either by
+construction (each is a feasible commitment whose best response is that mode's follower).
+
 The coupled equations are solved by a damped fixed-point iteration (Lyapunov solves)
 from the leader's LQR solution, polished by Newton's method (``scipy.optimize.root``);
 the result is checked for small residuals and a Hurwitz ``Ac``, and a clear error is
@@ -31,12 +40,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
-from scipy.optimize import root
+from scipy.optimize import minimize, root
 
-from usv_envs.validation import matrix
+from usv_envs.validation import matrix, number, positive_int
 from usv_envs.vessel import damping_matrix
 
-from .learner import LEADER_MODES, IRLConfig, StackelbergIRL
+from .learner import IRLConfig, StackelbergIRL
+
+EQUILIBRIUM_MODES = ("stackelberg", "nash")  # coupled equations (game_gains)
+LQ_MODES = (*EQUILIBRIUM_MODES, "commitment")
 
 __all__ = [
     "LQGameSolution",
@@ -44,7 +56,10 @@ __all__ = [
     "PlayerCost",
     "game_gains",
     "learn_lq_game",
+    "follower_best_response",
+    "learn_lq_commitment",
     "learn_lq_games",
+    "leader_cost",
     "paper_costs",
     "solve_lq_game",
     "solve_lq_game_general",
@@ -91,8 +106,8 @@ def paper_costs(Q, R, G, cross=None, m: int | None = None, n: int | None = None)
 
 def game_gains(B, P_follower, P_leader, follower: PlayerCost, leader: PlayerCost, mode: str = "stackelberg"):
     """``(Ku, Kw, T, Kwx)`` of the players' stationarity conditions for given values."""
-    if mode not in LEADER_MODES:
-        raise ValueError(f"leader must be one of {LEADER_MODES}, got {mode!r}")
+    if mode not in EQUILIBRIUM_MODES:
+        raise ValueError(f"leader must be one of {EQUILIBRIUM_MODES}, got {mode!r}")
     m = B.shape[1]
     G1inv = np.linalg.inv(follower.G)
     T = -G1inv @ follower.N.T
@@ -139,10 +154,12 @@ def solve_lq_game_general(
     n, m = B.shape
     if A.shape != (n, n):
         raise ValueError(f"A must be {n}x{n} to match B ({n}x{m}), got {A.shape}")
-    if mode not in LEADER_MODES:
-        raise ValueError(f"leader must be one of {LEADER_MODES}, got {mode!r}")
+    if mode not in LQ_MODES:
+        raise ValueError(f"leader must be one of {LQ_MODES}, got {mode!r}")
     if np.min(np.linalg.eigvalsh(0.5 * (follower.G + follower.G.T))) <= 0:
         raise ValueError("the follower's input weight G must be positive definite (its best response is a minimum)")
+    if mode == "commitment":
+        return _commitment(A, B, follower, leader)
 
     # start: the leader's LQR value against no follower, then a damped fixed point
     try:
@@ -189,6 +206,76 @@ def solve_lq_game_general(
     return LQGameSolution(P2, P1, Ku, Kw, eig, mode)
 
 
+def follower_best_response(A, B, K, follower: PlayerCost) -> tuple[np.ndarray, np.ndarray]:
+    """``(P_1, Kw)``: the follower's best response ``w = Kw x`` to the leader's law ``u = K x``.
+
+    With ``u = K x`` substituted the follower solves an LQR problem with a cross term,
+    ``min int x' (Q_1 + K' R_1 K) x + w' G_1 w + 2 x' K' N_1 w`` on ``x_dot = (A + B K) x + B w``:
+    its stabilizing Riccati solution (``scipy.linalg.solve_continuous_are`` with ``s = K' N_1``).
+
+    Raises:
+        NoStabilizingSolution: when the follower's Riccati equation has no stabilizing
+            solution for this ``K`` (the follower can destabilize the loop: an infeasible commitment).
+    """
+    A, B, K = (np.asarray(a, dtype=float) for a in (A, B, K))
+    a = A + B @ K
+    q = follower.Q + K.T @ follower.R @ K
+    S = K.T @ follower.N
+    try:
+        P1 = solve_continuous_are(a, B, q, follower.G, s=S)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise NoStabilizingSolution(f"the follower's Riccati equation has no stabilizing solution for K: {exc}") from None
+    Kw = -np.linalg.solve(follower.G, B.T @ P1 + S.T)
+    eig = np.linalg.eigvals(a + B @ Kw)
+    if not np.all(np.isfinite(P1)) or np.max(eig.real) >= 0:
+        raise NoStabilizingSolution(f"the follower's best response to K does not stabilize the loop: eigenvalues {eig}")
+    return 0.5 * (P1 + P1.T), Kw
+
+
+def leader_cost(A, B, K, Kw, leader: PlayerCost) -> np.ndarray:
+    """``P_2``: the leader's value ``x' P_2 x`` of the loop ``u = K x``, ``w = Kw x`` (a Lyapunov
+    equation; the loop must be Hurwitz). ``trace(P_2)`` is its expected cost for ``x0 ~ N(0, I)``."""
+    A, B, K, Kw = (np.asarray(a, dtype=float) for a in (A, B, K, Kw))
+    Ac = A + B @ (K + Kw)
+    if np.max(np.linalg.eigvals(Ac).real) >= 0:
+        raise NoStabilizingSolution("leader_cost: the closed loop is not Hurwitz")
+    P2 = solve_continuous_lyapunov(Ac.T, -_value_rhs(leader, K, Kw))
+    return 0.5 * (P2 + P2.T)
+
+
+def _commitment_cost(A, B, K, follower, leader) -> float:
+    try:
+        _, Kw = follower_best_response(A, B, K, follower)
+        return float(np.trace(leader_cost(A, B, K, Kw, leader)))
+    except NoStabilizingSolution:
+        return np.inf
+
+
+def _commitment(A, B, follower: PlayerCost, leader: PlayerCost) -> LQGameSolution:
+    """The leader-optimal linear commitment (module docstring), from the Nash and feedback-Stackelberg gains."""
+    n, m = B.shape
+    starts = []
+    for mode in EQUILIBRIUM_MODES:
+        try:
+            starts.append(solve_lq_game_general(A, B, follower, leader, mode).K_leader)
+        except NoStabilizingSolution:
+            pass
+    if not starts:
+        raise NoStabilizingSolution("commitment: neither the nash nor the stackelberg game has a stabilizing solution "
+                                    "to start from")  # fmt: skip
+    best_K, best = None, np.inf
+    for K0 in starts:
+        j0 = _commitment_cost(A, B, K0, follower, leader)
+        res = minimize(lambda k: _commitment_cost(A, B, k.reshape(m, n), follower, leader), K0.ravel(),
+                       method="BFGS", options={"gtol": 1e-9 * (1.0 + abs(j0)), "maxiter": 2000})  # fmt: skip
+        for K, j in ((res.x.reshape(m, n), float(res.fun)), (K0, j0)):  # never worse than the start
+            if np.isfinite(j) and j < best:
+                best_K, best = K, j
+    P1, Kw = follower_best_response(A, B, best_K, follower)
+    P2 = leader_cost(A, B, best_K, Kw, leader)
+    return LQGameSolution(P2, P1, best_K, Kw, np.linalg.eigvals(A + B @ (best_K + Kw)), "commitment")
+
+
 def solve_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg") -> LQGameSolution:
     """The model-based equilibrium of the paper's game (method.md section 5).
 
@@ -199,7 +286,9 @@ def solve_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg") -> LQG
         R: leader-input weight.
         G: follower-input weight.
         cross: the follower's cross weight on ``u' C w`` (default ``R``, as in the paper).
-        leader: ``"stackelberg"`` (anticipates the follower's reaction) or ``"nash"`` (eq. 15).
+        leader: ``"stackelberg"`` (feedback Stackelberg: anticipates the follower's instantaneous
+            reaction), ``"nash"`` (eq. 15) or ``"commitment"`` (the leader-optimal linear feedback
+            commitment against the follower's best response; module docstring).
 
     Raises:
         NoStabilizingSolution: (a ``ValueError``) when no stabilizing solution is found.
@@ -259,7 +348,10 @@ def learn_lq_games(
     (a sum of five sinusoids per input with random frequencies in [0.5, 10] rad/s and
     amplitude ``noise``). The initial policy is zero (stabilizing for a Hurwitz ``A``;
     pass ``leader_weights`` otherwise). With ``critic="gradient"`` the paper's online
-    laws run for ``iterations * ls_intervals`` intervals instead.
+    laws run for ``iterations * ls_intervals`` intervals instead. ``leader="commitment"``
+    evaluates given leader gains (``leader_gain``, (m, n) or one per seed): the follower
+    learns its best response, the leader's critic that gain's cost against it; see
+    :func:`learn_lq_commitment` for the leader's own improvement.
 
     Returns one :class:`LQGameSolution` per seed; ``closed_loop_eigenvalues`` are
     computed by the harness from ``A`` for reporting.
@@ -272,12 +364,13 @@ def learn_lq_games(
     cfg = IRLConfig(leader=leader, critic=critic, interval_steps=interval_steps, ls_intervals=ls_intervals, **{
         k: v for k, v in config.items() if k in _LAW_OPTIONS
     })  # fmt: skip
-    extra = set(config) - set(_LAW_OPTIONS) - {"leader_weights", "follower_weights"}
+    extra = set(config) - set(_LAW_OPTIONS) - {"leader_weights", "follower_weights", "leader_gain"}
     if extra:
         raise ValueError(f"learn_lq_game: unknown options {sorted(extra)}")
     learner = StackelbergIRL(
         n, m, Q, R, G, cross, cfg, batch=nb,
         leader_weights=config.get("leader_weights"), follower_weights=config.get("follower_weights"),
+        leader_gain=config.get("leader_gain"),
     )  # fmt: skip
     Phi, Gam = _zoh(A, B, dt)
     g = B
@@ -323,3 +416,56 @@ def learn_lq_games(
 def learn_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg", seed: int = 0, **options) -> LQGameSolution:
     """The game's equilibrium learned model-free by the IRL learner (see :func:`learn_lq_games`)."""
     return learn_lq_games(A, B, Q, R, G, cross, leader, seeds=(seed,), **options)[0]
+
+
+def learn_lq_commitment(
+    A, B, Q, R, G, cross=None, seed: int = 0, steps: int = 30, rel_step: float = 1e-3, tol: float = 1e-7,
+    **options,
+) -> LQGameSolution:
+    """The leader-optimal linear commitment learned model-free (method.md section 3).
+
+    Two time scales. Inner (fast): for a fixed leader gain ``K`` the follower learns its best
+    response by IRL policy iteration and the leader's critic learns ``P_2(K)`` against it
+    (:func:`learn_lq_games` with ``leader="commitment"``), so the leader's cost
+    ``J(K) = trace(P_2(K))`` is a learned number. Outer (slow): zeroth-order gradient descent on
+    ``J`` (central finite differences of the learned cost, step ``rel_step (1 + |K|)`` per entry,
+    all ``2 m n`` perturbed gains learned as one batch with common random data), with a
+    backtracking line search whose candidate steps are also learned as one batch. Starts from
+    the learned Nash gain (a feasible commitment); a step is taken only when the learned cost
+    decreases, so the result is never worse than that start as learned. Stops after ``steps``
+    outer steps or when no step decreases ``J`` by more than ``tol`` relative.
+
+    Returns an :class:`LQGameSolution` with ``leader="commitment"``: the final gain, the
+    follower's learned best response and both learned values.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    n, m = B.shape
+    number("learn_lq_commitment.rel_step", rel_step, positive=True)
+    positive_int("learn_lq_commitment.steps", steps)
+    K = learn_lq_game(A, B, Q, R, G, cross, "nash", seed=seed, **options).K_leader
+
+    def learned(Ks):
+        sols = learn_lq_games(A, B, Q, R, G, cross, "commitment", seeds=[seed] * len(Ks), leader_gain=np.stack(Ks),
+                              **options)  # fmt: skip
+        return sols, np.array([np.trace(s.P_leader) if np.all(np.isfinite(s.P_leader)) else np.inf for s in sols])
+
+    sols, J = learned([K])
+    best, J0 = sols[0], J[0]
+    for _ in range(steps):
+        h = rel_step * (1.0 + np.abs(K).max())
+        E = [np.zeros((m, n)) for _ in range(m * n)]
+        for i, e in enumerate(E):
+            e.flat[i] = h
+        _, Jd = learned([K + e for e in E] + [K - e for e in E])
+        grad = ((Jd[: m * n] - Jd[m * n :]) / (2 * h)).reshape(m, n)
+        if not np.all(np.isfinite(grad)) or np.abs(grad).max() == 0:
+            break
+        alphas = np.abs(K).max() / np.abs(grad).max() * 0.5 ** np.arange(1, 13)  # trial steps, one batch
+        cand, Jc = learned([K - a * grad for a in alphas])
+        i = int(np.argmin(Jc))
+        if not Jc[i] < J0 * (1 - tol):
+            break
+        K, best, J0 = K - alphas[i] * grad, cand[i], Jc[i]
+    eig = np.linalg.eigvals(A + B @ (best.K_leader + best.K_follower))
+    return LQGameSolution(best.P_leader, best.P_follower, best.K_leader, best.K_follower, eig, "commitment")

@@ -2,11 +2,16 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.linalg import block_diag, solve_continuous_are
 
 from stackelberg_irl.lq import (
     NoStabilizingSolution,
     PlayerCost,
+    follower_best_response,
+    leader_cost,
+    learn_lq_commitment,
     learn_lq_game,
     learn_lq_games,
     paper_costs,
@@ -133,3 +138,98 @@ def test_runs_in_a_batch_equal_runs_one_at_a_time():
         alone = learn_lq_game(A_TV, B_TV, **TV, seed=seed, iterations=4)
         np.testing.assert_allclose(sol.P_leader, alone.P_leader, rtol=1e-10, atol=1e-12)
     assert not np.array_equal(both[0].P_leader, both[1].P_leader)
+
+
+# ---------------------------------------------------------------- commitment (method.md section 3)
+def nominal_model():
+    return np.zeros((3, 3)), np.linalg.inv(cybership2().mass_matrix)
+
+
+@pytest.mark.parametrize(
+    "system, expected",
+    [("test_vector", (2.786504, 2.776872, 2.775059)), ("cybership2", (211.779841, 210.365838, 208.4427)),
+     ("nominal", (307.461706, 305.822448, 302.249614))],
+)  # fmt: skip
+def test_commitment_is_the_leaders_best_and_reproduces_method_md(system, expected):
+    (A, B), w = {"test_vector": ((A_TV, B_TV), TV), "cybership2": (cs2_linearization(), CS2),
+                 "nominal": (nominal_model(), CS2)}[system]  # fmt: skip
+    costs = {m: np.trace(solve_lq_game(A, B, **w, leader=m).P_leader) for m in ("stackelberg", "nash", "commitment")}
+    np.testing.assert_allclose([costs["stackelberg"], costs["nash"], costs["commitment"]], expected, rtol=2e-6)
+    assert costs["commitment"] <= costs["nash"] <= costs["stackelberg"]
+
+
+def test_a_modes_equilibrium_follower_is_the_best_response_to_its_leader():
+    # ground truth for the commitment's inner problem: the follower's Riccati equation with u = K x
+    for mode in ("nash", "stackelberg"):
+        s = solve_lq_game(A_TV, B_TV, **TV, leader=mode)
+        follower, leader = paper_costs(**TV, m=1, n=2)
+        P1, Kw = follower_best_response(A_TV, B_TV, s.K_leader, follower)
+        np.testing.assert_allclose(Kw, s.K_follower, atol=1e-9)
+        np.testing.assert_allclose(P1, s.P_follower, atol=1e-9)
+        np.testing.assert_allclose(leader_cost(A_TV, B_TV, s.K_leader, Kw, leader), s.P_leader, atol=1e-9)
+
+
+def test_the_commitment_gain_is_a_stationary_point_of_the_leaders_cost():
+    s = solve_lq_game(A_TV, B_TV, **TV, leader="commitment")
+    follower, leader = paper_costs(**TV, m=1, n=2)
+
+    def J(K):
+        return np.trace(leader_cost(A_TV, B_TV, K, follower_best_response(A_TV, B_TV, K, follower)[1], leader))
+
+    h = 1e-5
+    grad = [(J(s.K_leader + h * e) - J(s.K_leader - h * e)) / (2 * h) for e in np.eye(2).reshape(2, 1, 2)]
+    np.testing.assert_allclose(grad, 0.0, atol=1e-5)
+    assert s.leader == "commitment" and np.all(s.closed_loop_eigenvalues.real < 0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000))
+def test_commitment_is_never_worse_than_nash_or_feedback_stackelberg_on_random_stable_systems(seed):
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(2, 4)), int(rng.integers(1, 3))
+    X = rng.normal(size=(n, n))
+    A = X - (np.max(np.linalg.eigvals(X).real) + rng.uniform(0.2, 2.0)) * np.eye(n)  # Hurwitz
+    B = rng.normal(size=(n, m))
+    w = dict(Q=np.eye(n) * rng.uniform(0.5, 5), R=rng.uniform(0.5, 2), G=rng.uniform(2, 6), cross=rng.uniform(0, 1))
+    costs = {}
+    for mode in ("stackelberg", "nash"):
+        try:
+            costs[mode] = np.trace(solve_lq_game(A, B, **w, leader=mode).P_leader)
+        except NoStabilizingSolution:
+            pass
+    if not costs:
+        with pytest.raises(NoStabilizingSolution):
+            solve_lq_game(A, B, **w, leader="commitment")
+        return
+    c = np.trace(solve_lq_game(A, B, **w, leader="commitment").P_leader)
+    for mode, v in costs.items():
+        assert c <= v * (1 + 1e-12), mode
+
+
+def test_the_learned_commitment_reaches_the_model_based_one_on_the_test_vector():
+    exact = solve_lq_game(A_TV, B_TV, **TV, leader="commitment")
+    learned = learn_lq_commitment(A_TV, B_TV, **TV, seed=0)
+    assert abs(np.trace(learned.P_leader) / np.trace(exact.P_leader) - 1) < 0.01  # the bound; measured 5e-7
+    assert rel(learned.K_leader, exact.K_leader) < 0.01
+    nash = np.trace(solve_lq_game(A_TV, B_TV, **TV, leader="nash").P_leader)
+    assert np.trace(learned.P_leader) < nash  # the learned gain moved past Nash toward the commitment
+
+
+def test_commitment_learner_modes_and_errors():
+    from stackelberg_irl.learner import IRLConfig, StackelbergIRL
+
+    with pytest.raises(ValueError, match="commitment leader mode only"):
+        StackelbergIRL(2, 1, 1.0, 1.0, 4.0, leader_gain=np.zeros((1, 2)))
+    lrn = StackelbergIRL(2, 1, 1.0, 1.0, 4.0, config=IRLConfig(leader="commitment"), batch=2)
+    with pytest.raises(ValueError, match="leader gain must be finite"):
+        lrn.set_leader_gain(np.full((1, 2), np.nan))
+    K = np.array([[-0.5, -1.0]])
+    lrn.set_leader_gain(K)
+    x = np.array([[1.0, 2.0], [0.5, -1.0]])
+    u, w = lrn.act(x, B_TV)
+    np.testing.assert_allclose(u, x @ K.T, atol=1e-15)  # u = K x
+    np.testing.assert_allclose(w, u @ lrn.T.T, atol=1e-15)  # the untrained follower's eq. 11: w = T u
+    state = lrn.state_dict()
+    np.testing.assert_array_equal(state["K2"], np.stack([K, K]))
+    with pytest.raises(ValueError, match="not commitment"):
+        StackelbergIRL(2, 1, 1.0, 1.0, 4.0).set_leader_gain(K)
