@@ -34,7 +34,9 @@ from .experiments.model_free import FOLLOWERS, train_model_free
 from .experiments.paper import reproduce_paper
 from .experiments.simulate import SIMULATE_CONTROLLERS, simulate
 from .experiments.sweep import execute_sweep, plan_sweep, write_sweep
+from .learner import LEADER_MODES
 from .training import train_irl
+from .usv import VALUE_SPLITS
 
 
 def _bar(total: int, desc: str, unit: str = "step") -> tqdm:
@@ -91,7 +93,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise ValueError("train irl: --steps, --follower and --hyperparams are for ppo and sac; use --episodes")
         sc = load_scenario(args.scenario)
         with _bar(args.episodes * sc.horizon_steps, f"train irl on {sc.name}") as bar:
-            train_irl(sc, args.episodes, args.seed, args.out, args.leader, args.resume, on_step=lambda: bar.update(1))
+            train_irl(sc, args.episodes, args.seed, args.out, args.leader, args.resume, on_step=lambda: bar.update(1),
+                      probing=args.probing, value_split=args.value_split)  # fmt: skip
         out = Path(args.out)
         print(f"wrote {out / 'model.pt'}, {out / 'progress.csv'}, checkpoints in {out / 'checkpoints'}")
         return 0
@@ -197,7 +200,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", default="paper", help=scenario_help)
     s.add_argument("--seed", type=int, default=0, help="seed; irl episode i runs env seed SEED+i (default: 0)")
     s.add_argument("--episodes", type=int, default=5, help="irl: number of episodes (default: 5)")
-    s.add_argument("--leader", choices=("stackelberg", "nash"), default="stackelberg", help="irl: leader mode")
+    s.add_argument("--leader", choices=LEADER_MODES, default="stackelberg",
+                   help="irl: leader mode (default: stackelberg)")  # fmt: skip
+    s.add_argument("--probing", type=float, default=0.0,
+                   help="irl: exploration amplitude in N of the training episodes (default: 0)")  # fmt: skip
+    s.add_argument("--value-split", choices=VALUE_SPLITS, default="learned-feedback",
+                   help="irl: the leader's value decomposition (default: learned-feedback)")  # fmt: skip
     s.add_argument("--resume", help="irl: continue from a checkpoint written by an earlier run")
     s.add_argument("--steps", type=int, help="ppo/sac: env steps (default: the hyperparameter file's n_timesteps)")
     s.add_argument("--follower", choices=FOLLOWERS, default="none",

@@ -306,8 +306,9 @@ def running_costs(x, u, w, Q, R, G, C):
 @njit(cache=True)
 def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R, G, K, has_gain):
     """Everything the learner needs at one sample, per run, in one pass: ``phi(x)``, ``dphi(x)``, the
-    leader's input ``u`` (:func:`leader_policy`; ``K`` its direct gain when ``has_gain``), the follower's response ``w`` to it
-    (:func:`follower_policy`), the costs (:func:`running_costs`), ``dphi g`` and ``kg @ g``."""
+    leader's input ``u`` (:func:`leader_policy`; ``K`` its direct gain when ``has_gain``), the
+    follower's response ``w`` to it (:func:`follower_policy`), the costs (:func:`running_costs`),
+    ``dphi g`` and ``kg @ g``."""
     B, n = x.shape
     k = n * (n + 1) // 2
     m = g3.shape[2]

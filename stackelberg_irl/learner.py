@@ -82,6 +82,9 @@ class IRLConfig:
     k2a: float = 0.62  # leader actor gain
     actor_leak: float = 0.0  # k_a2 in the actor law
     ls_intervals: int = 40  # intervals per least-squares policy evaluation
+    ls_ridge: float = 0.0  # Tikhonov weight toward the previous critic, relative to the data's largest singular value^2
+    definite_values: bool = False  # reject a leader critic that is not positive definite, a follower's not negative
+    ls_actor_step: float = 1.0  # least squares: actors move this fraction toward the critics (1: policy iteration)
     pi_coupling: float = 0.0  # lambda of the paper's Pi term in r2, lambda * x' dV1 (0: off, see below)
 
     def __post_init__(self) -> None:
@@ -90,8 +93,13 @@ class IRLConfig:
         positive_int("IRLConfig.interval_steps", self.interval_steps)
         positive_int("IRLConfig.ls_intervals", self.ls_intervals)
         number("IRLConfig.pi_coupling", self.pi_coupling)
-        for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak"):
+        for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak", "ls_ridge"):
             number(f"IRLConfig.{name}", getattr(self, name), nonneg=True)
+        step = number("IRLConfig.ls_actor_step", self.ls_actor_step, positive=True)
+        if step > 1.0:
+            raise ValueError(f"IRLConfig.ls_actor_step must be in (0, 1], got {self.ls_actor_step!r}")
+        if not isinstance(self.definite_values, bool):
+            raise ValueError(f"IRLConfig.definite_values must be true or false, got {self.definite_values!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -153,6 +161,7 @@ class StackelbergIRL:
         self.W2a = self.W2c.copy()
         self.intervals = 0  # intervals closed so far
         self.iterations = 0  # least-squares policy evaluations done
+        self.rejected = 0  # critic updates rejected by definite_values (summed over runs and players)
         self._reset_interval()
         self._ls_rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -303,13 +312,44 @@ class StackelbergIRL:
         reg = np.stack([r[0] for r in self._ls_rows], axis=1)  # (B, N, k)
         b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
-        self.W1c = np.stack([np.linalg.lstsq(reg[i], b1[i], rcond=None)[0] for i in range(self.batch)])
-        self.W1a = self.W1c.copy()  # follower improves first, against the current leader ...
-        self.W2c = np.stack([np.linalg.lstsq(reg[i], b2[i], rcond=None)[0] for i in range(self.batch)])
+        W1c = np.stack([self._solve(reg[i], b1[i], self.W1c[i]) for i in range(self.batch)])
+        if self.config.definite_values:
+            # with Q > 0 the follower's value of any response at least as good as none (w = 0: -int theta'Q theta)
+            # is negative definite: a run whose new follower value is not keeps its old one
+            ok = np.linalg.eigvalsh(weights_to_matrix(W1c, self.n)).max(axis=1) < 0
+            self.rejected += int((~ok).sum())
+            W1c[~ok] = self.W1c[~ok]
+        self.W1c = W1c
+        beta = self.config.ls_actor_step  # 1: the actors take the critics (policy iteration); < 1: damped
+        self.W1a = self.W1c.copy() if beta == 1.0 else self.W1a + beta * (self.W1c - self.W1a)  # follower first ...
+        W2c = np.stack([self._solve(reg[i], b2[i], self.W2c[i]) for i in range(self.batch)])
+        if self.config.definite_values:  # a run whose new leader value is not positive definite keeps its old one
+            ok = np.linalg.eigvalsh(weights_to_matrix(W2c, self.n)).min(axis=1) > 0
+            self.rejected += int((~ok).sum())
+            W2c[~ok] = self.W2c[~ok]
+        self.W2c = W2c
         if not self.commitment:  # a commitment leader's critic only evaluates its gain
-            self.W2a = self.W2c.copy()  # ... then the leader, anticipating the follower
+            # ... then the leader, against the improved follower
+            self.W2a = self.W2c.copy() if beta == 1.0 else self.W2a + beta * (self.W2c - self.W2a)
         self._ls_rows.clear()
         self.iterations += 1
+
+    def _solve(self, reg, b, prev):
+        """One run's critic from its stacked interval equations ``reg W = b``: least squares, or with
+        ``ls_ridge`` > 0 Tikhonov-regularized toward the previous critic ``prev``,
+        ``min |reg W - b|^2 + lam |W - prev|^2``, ``lam = ls_ridge * s_max^2`` (``s_max`` the
+        regressor's largest singular value): directions the data do not excite keep their old value.
+        Data that are not finite (a run that blew up) give NaN weights."""
+        if not (np.all(np.isfinite(reg)) and np.all(np.isfinite(b))):
+            return np.full(self.k, np.nan)  # this run's data blew up: no value (the caller sees NaN weights)
+        ridge = self.config.ls_ridge
+        if ridge == 0.0:
+            return np.linalg.lstsq(reg, b, rcond=None)[0]
+        s_max = np.linalg.norm(reg, 2)
+        lam = ridge * s_max * s_max
+        if lam == 0.0:
+            return prev.copy()
+        return np.linalg.solve(reg.T @ reg + lam * np.eye(self.k), reg.T @ b + lam * prev)
 
     def discard_interval(self) -> None:
         """Drop the open interval (e.g. after a reset of the simulated state)."""
@@ -349,7 +389,8 @@ class StackelbergIRL:
         if self.commitment:
             K = state.get("K2")
             if not isinstance(K, np.ndarray) or K.shape != (self.batch, self.m, self.n) or K.dtype != DTYPE:
-                raise ValueError(f"leader gain K2: expected a float64 array of shape ({self.batch}, {self.m}, {self.n})")
+                shape = (self.batch, self.m, self.n)
+                raise ValueError(f"leader gain K2: expected a float64 array of shape {shape}")
             self.K2 = K.copy()
         self.intervals = int(state["intervals"])
         self.iterations = int(state["iterations"])

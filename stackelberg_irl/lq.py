@@ -224,7 +224,8 @@ def follower_best_response(A, B, K, follower: PlayerCost) -> tuple[np.ndarray, n
     try:
         P1 = solve_continuous_are(a, B, q, follower.G, s=S)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise NoStabilizingSolution(f"the follower's Riccati equation has no stabilizing solution for K: {exc}") from None
+        msg = f"the follower's Riccati equation has no stabilizing solution for K: {exc}"
+        raise NoStabilizingSolution(msg) from None
     Kw = -np.linalg.solve(follower.G, B.T @ P1 + S.T)
     eig = np.linalg.eigvals(a + B @ Kw)
     if not np.all(np.isfinite(P1)) or np.max(eig.real) >= 0:
@@ -419,7 +420,17 @@ def learn_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg", seed: 
 
 
 def learn_lq_commitment(
-    A, B, Q, R, G, cross=None, seed: int = 0, steps: int = 30, rel_step: float = 1e-3, tol: float = 1e-7,
+    A,
+    B,
+    Q,
+    R,
+    G,
+    cross=None,
+    seed: int = 0,
+    steps: int = 40,
+    rel_step: float = 1e-3,
+    tol: float = 1e-7,
+    trust: float = 0.1,
     **options,
 ) -> LQGameSolution:
     """The leader-optimal linear commitment learned model-free (method.md section 3).
@@ -430,9 +441,11 @@ def learn_lq_commitment(
     ``J(K) = trace(P_2(K))`` is a learned number. Outer (slow): zeroth-order gradient descent on
     ``J`` (central finite differences of the learned cost, step ``rel_step (1 + |K|)`` per entry,
     all ``2 m n`` perturbed gains learned as one batch with common random data), with a
-    backtracking line search whose candidate steps are also learned as one batch. Starts from
+    backtracking line search whose candidate steps (at most ``trust`` times ``|K|``) are also
+    learned as one batch. Starts from
     the learned Nash gain (a feasible commitment); a step is taken only when the learned cost
-    decreases, so the result is never worse than that start as learned. Stops after ``steps``
+    decreases, so the result is never worse than that start as learned. A gain whose learned
+    leader value is not finite and positive definite counts as infeasible (infinite cost). Stops after ``steps``
     outer steps or when no step decreases ``J`` by more than ``tol`` relative.
 
     Returns an :class:`LQGameSolution` with ``leader="commitment"``: the final gain, the
@@ -442,13 +455,23 @@ def learn_lq_commitment(
     B = np.atleast_2d(np.asarray(B, dtype=float))
     n, m = B.shape
     number("learn_lq_commitment.rel_step", rel_step, positive=True)
+    number("learn_lq_commitment.trust", trust, positive=True)
     positive_int("learn_lq_commitment.steps", steps)
     K = learn_lq_game(A, B, Q, R, G, cross, "nash", seed=seed, **options).K_leader
 
+    def cost(s: LQGameSolution) -> float:
+        # a learned leader value that is not finite and positive definite (Q > 0) marks a gain whose loop the
+        # data show unstable or the follower's best response undefined: an infeasible commitment
+        P = s.P_leader
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(s.P_follower))):
+            return np.inf
+        return float(np.trace(P)) if np.linalg.eigvalsh(0.5 * (P + P.T)).min() > 0 else np.inf
+
     def learned(Ks):
-        sols = learn_lq_games(A, B, Q, R, G, cross, "commitment", seeds=[seed] * len(Ks), leader_gain=np.stack(Ks),
-                              **options)  # fmt: skip
-        return sols, np.array([np.trace(s.P_leader) if np.all(np.isfinite(s.P_leader)) else np.inf for s in sols])
+        with np.errstate(all="ignore"):
+            sols = learn_lq_games(A, B, Q, R, G, cross, "commitment", seeds=[seed] * len(Ks),
+                                  leader_gain=np.stack(Ks), **options)  # fmt: skip
+        return sols, np.array([cost(s) for s in sols])
 
     sols, J = learned([K])
     best, J0 = sols[0], J[0]
@@ -461,7 +484,9 @@ def learn_lq_commitment(
         grad = ((Jd[: m * n] - Jd[m * n :]) / (2 * h)).reshape(m, n)
         if not np.all(np.isfinite(grad)) or np.abs(grad).max() == 0:
             break
-        alphas = np.abs(K).max() / np.abs(grad).max() * 0.5 ** np.arange(1, 13)  # trial steps, one batch
+        # trial steps, one batch, within a trust region (a step changes K by at most trust * |K|): a learned
+        # value is only as good as its data, and far steps can land near the edge of the feasible set
+        alphas = trust * np.linalg.norm(K) / np.linalg.norm(grad) * 0.5 ** np.arange(12)
         cand, Jc = learned([K - a * grad for a in alphas])
         i = int(np.argmin(Jc))
         if not Jc[i] < J0 * (1 - tol):

@@ -13,6 +13,7 @@ import csv
 import json
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,14 +23,14 @@ from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
-from .learner import IRLConfig
 from .usv import IRLController, USVIRLConfig, read_checkpoint
 
 __all__ = ["PROGRESS_COLUMNS", "checkpoint_meta", "train_irl"]
 
 PROGRESS_COLUMNS = (
-    "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
-    "saturation_fraction", "diverged", "norm_W1c", "norm_W1a", "norm_W2c", "norm_W2a",
+    "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading", "iae",
+    "max_position_error", "control_energy", "saturation_fraction", "diverged", "norm_W1c", "norm_W1a", "norm_W2c",
+    "norm_W2a",
 )  # fmt: skip
 
 
@@ -49,9 +50,14 @@ def train_irl(
     leader: str = "stackelberg",
     resume: str | Path | None = None,
     on_step: Callable[[], object] | None = None,
+    probing: float = 0.0,
+    value_split: str = "learned-feedback",
+    on_episode: Callable[[IRLController], object] | None = None,
 ) -> IRLController:
     """Train for ``episodes`` episodes (see the module docstring); returns the trained controller,
-    also written to ``out/model.pt``."""
+    also written to ``out/model.pt``. ``probing`` (N): the exploration amplitude of the training
+    episodes (:class:`USVIRLConfig`); the saved model keeps it, and it acts only while learning.
+    ``on_episode(controller)`` is called after each episode (its weights kept)."""
     sc = load_scenario(scenario)
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
@@ -65,7 +71,9 @@ def train_irl(
             raise ValueError(f"--resume {resume} was trained with --seed {meta.get('seed')}, not {seed}")
         start = int(meta["episode"]) + 1
     else:
-        ctrl = IRLController(sc, USVIRLConfig(learner=IRLConfig(leader=leader)))
+        base = USVIRLConfig()
+        ctrl = IRLController(sc, replace(base, learner=replace(base.learner, leader=leader), probing=probing,
+                                         value_split=value_split))  # fmt: skip
     run_name = f"{sc.name}__irl__{seed}__{time.strftime('%Y%m%d-%H%M%S')}"
     atomic_write_text(
         out / "config.json",
@@ -82,6 +90,8 @@ def train_irl(
             ctrl.reset()
             traj = rollout(ctrl, sc, seed=seed + ep, on_step=on_step)
             ctrl.end_episode()
+            if on_episode is not None:
+                on_episode(ctrl)
             norms = {f"norm_{k}": float(np.linalg.norm(getattr(ctrl.learner, k))) for k in ("W1c", "W1a", "W2c", "W2a")}
             row = {**run_metrics(traj), **norms}
             w.writerow([ep, seed + ep, *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])

@@ -10,25 +10,54 @@ Per environment step (:meth:`IRLController.act`):
    lumped unknown (unmodeled damping and external disturbance):
    ``theta_hat_dot = f_hat + g tau + K (theta - theta_hat)`` and the sigma-modification law
    :func:`~stackelberg_irl.laws.identifier_law`; ``sigma(z) = [1, z, z |z|]``, ``z = [theta, nu]``.
-2. **Leader value decomposition** (eq. 31): ``V2 = Gt theta' S theta + 2 Gg theta' S J' e
-   + 2 Gh theta' S f_hat + E`` with ``E = W2' phi(theta)`` learned. ``S`` is chosen so that
-   the known part's input is exactly ``-g^-1 (Gt theta + Gg J' e + Gh f_hat)`` in both
-   leader modes, ``S = g'^-1 A^-1 R g^-1`` with ``A = (I + T)'`` (stackelberg) or ``I`` (nash):
-   a backstepping law that cancels the identified dynamics and the ``e``-``theta`` coupling
-   (``V = e'e/2 + theta'theta/2`` decreases). ``Gt = 2.2`` is the paper's; ``Gg = Gh = 1``
-   and this metric ``S`` are reconstructed (illegible in the OCR).
-3. **Players**: the leader acts (:func:`~stackelberg_irl.laws.leader_policy` with the known
-   gradient), the follower responds (eq. 11). The follower is the learner's model of the
-   worst-case disturbance; the plant receives the leader's force and the scenario's real
-   disturbances. The IRL correction treats the unapplied follower as off-policy data.
-   :attr:`IRLController.last_follower` is the follower's response to the force the leader
-   actually applied, within the scenario's ``follower_limits`` (plotted as pi_rd).
-4. **Learning** online with the paper's gains (eqs. 29, 37, 38) over intervals of
-   ``interval_steps`` steps, leader-first alternating updates.
+2. **Leader value decomposition** (eq. 31, ``USVIRLConfig.value_split``):
+
+   - ``"learned-feedback"`` (the default; method.md section 4, "How to split V2"): the known
+     part cancels what is structurally known, ``u_known = -M (Gg J'e + Gh f_hat)`` (the
+     identified dynamics and the ``e``-``theta`` coupling), and the whole feedback on
+     ``theta`` comes from the learned critic and actor, ``v = -1/2 R^-1 A g' dphi' W2a``. The
+     learner sees the canceled system: its input is what was applied beyond the cancellation
+     of ``f_hat`` (``-M J'e`` is then an input it sees, corrected off-policy), so after
+     cancellation ``theta_dot ~ g (v + w)`` (``A = 0``) and its value is the analytic game of
+     :func:`canceled_game` (the ground truth, :func:`value_error`). The learner starts from a
+     weak stabilizing prior, ``v = -prior_gain M theta`` (``prior_gain = 0.5`` 1/s: a 2 s
+     velocity-error time constant), as its initial actor and critic weights. The commitment
+     leader (``learner.leader = "commitment"``) applies a direct gain ``v = K theta`` starting
+     from the commitment gain of :func:`canceled_game` (the same model the cancellation uses),
+     with its critics evaluating it online; its gain is not improved online on the vessel
+     (:func:`stackelberg_irl.lq.learn_lq_commitment` is the model-free improvement, for the
+     linear-quadratic game).
+   - ``"backstepping"`` (the 0.2 default): ``V2 = Gt theta' S theta + 2 Gg theta' S J' e +
+     2 Gh theta' S f_hat + E`` with the metric ``S = g'^-1 A^-1 R g^-1`` chosen so that the
+     known part's input is exactly the backstepping law ``-M (Gt theta + Gg J'e + Gh f_hat)``
+     (``Gt = 2.2``, the paper's) and only a residual ``E = W2' phi(theta)`` is learned: a valid
+     controller in which the learning supplies about 1 % of the command.
+
+   ``Gg = Gh = 1`` and both metrics are reconstructed (illegible in the OCR).
+3. **Players**: the leader acts (:func:`~stackelberg_irl.laws.leader_policy`), the follower
+   responds (eq. 11). The follower is the learner's model of the worst-case disturbance; the
+   plant receives the leader's force and the scenario's real disturbances. The IRL correction
+   treats the unapplied follower as off-policy data. :attr:`IRLController.last_follower` is the
+   follower's response to the leader's input as the learner sees it, within the scenario's
+   ``follower_limits`` (plotted as pi_rd).
+4. **Learning** online over intervals of ``interval_steps`` steps, follower first, then the
+   leader. The vessel's default is least-squares policy iteration (Vrabie and Lewis 2009) over
+   ``ls_intervals`` intervals, made to converge and stay converged on one trajectory without
+   persistent excitation: the critics' least squares are Tikhonov-regularized toward the
+   previous critic (``ls_ridge``, relative to the data's largest singular value squared:
+   directions the data do not excite keep their value instead of drifting), and a critic
+   update of the wrong sign is rejected (``definite_values``: with ``Q > 0`` the leader's value
+   of a stabilizing policy is positive definite, and the follower's value of any response at
+   least as good as none is negative definite, so such an update keeps the previous value; a
+   projection onto the admissible set). The paper's normalized-gradient laws (eqs. 29, 37, 38) remain available
+   (``critic="gradient"``, with ``actor_leak``). Excitation (``probing``, a sum of four
+   sinusoids per axis, off by default) acts only while learning; the off-policy correction
+   removes its bias; ``train irl --probing`` uses it in training episodes.
 
 The controller implements the project's interface: ``reset()``, ``act(obs, info)``,
 ``save(path)``, ``load(path)``; ``learning=False`` freezes the actor and critic weights
-(a pre-trained controller), ``True`` keeps learning (warm start after :meth:`load`). The
+(a pre-trained controller, or with the initial weights the ``irl-no-learning`` ablation),
+``True`` keeps learning (warm start after :meth:`load`). The
 identifier adapts in both cases: it is an estimator of time-varying disturbances, not a
 policy (``identifier_gain=0`` freezes it too).
 """
@@ -48,16 +77,18 @@ from usv_envs.files import atomic_write, check_format, load_torch
 from usv_envs.frames import earth_to_body
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, nu_d_dot
-from usv_envs.validation import check_keys, number
+from usv_envs.validation import check_keys, choice, matrix, number
 
-from .laws import identifier_row, row_times
+from .laws import identifier_row, matrix_to_weights, row_times, weights_to_matrix
 from .learner import IRLConfig, StackelbergIRL
+from .lq import solve_lq_game
 
-__all__ = ["IRLController", "USVIRLConfig"]
+__all__ = ["IRLController", "USVIRLConfig", "canceled_game", "value_error"]
 
 FORMAT = "usv-stackelberg/irl-controller"
-FORMAT_VERSION = 2  # 2: the learner settings nested under config["learner"]
+FORMAT_VERSION = 3  # 2: the learner settings nested under config["learner"]; 3: value_split (2 and 1: backstepping)
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
+VALUE_SPLITS = ("learned-feedback", "backstepping")
 
 
 @dataclass(frozen=True)
@@ -65,8 +96,11 @@ class USVIRLConfig:
     """Settings of the vessel controller. The learner's own settings (leader mode, critic law, gains,
     interval) are one :class:`~stackelberg_irl.learner.IRLConfig`, defined there once."""
 
-    learner: IRLConfig = IRLConfig()  # the paper's gains k1c, k1a, k2c, k2a; Delta = 10 dt
-    gamma_theta: float = 2.2  # Gamma_theta, the paper's
+    # least-squares policy iteration, regularized and sign-checked (module docstring, step 4)
+    learner: IRLConfig = IRLConfig(critic="least_squares", ls_ridge=1e-4, definite_values=True)
+    value_split: str = "learned-feedback"  # or "backstepping" (module docstring, step 2)
+    prior_gain: float = 0.5  # learned-feedback: the initial policy's theta gain, v = -prior_gain M theta (1/s)
+    gamma_theta: float = 2.2  # Gamma_theta, the paper's (the backstepping split's theta gain)
     gamma_gamma: float = 1.0  # Gamma_gamma (reconstructed)
     gamma_h: float = 1.0  # Gamma_h (reconstructed)
     identifier_gain: float = 200.0  # Gamma_f (of the normalized law)
@@ -84,6 +118,18 @@ class USVIRLConfig:
             number(f"USVIRLConfig.{name}", getattr(self, name), nonneg=True)
         if not isinstance(self.learning, bool):
             raise ValueError(f"USVIRLConfig.learning must be true or false, got {self.learning!r}")
+        choice("USVIRLConfig.value_split", self.value_split, VALUE_SPLITS)
+        number("USVIRLConfig.prior_gain", self.prior_gain, nonneg=True)
+        if self.value_split == "learned-feedback":
+            if self.prior_gain <= 0:
+                raise ValueError(f"USVIRLConfig.prior_gain must be > 0 with value_split 'learned-feedback' (the "
+                                 f"initial policy v = -prior_gain M theta must stabilize the canceled system), got "
+                                 f"{self.prior_gain!r}")  # fmt: skip
+        else:
+            if self.learner.leader == "commitment":
+                raise ValueError("USVIRLConfig: the commitment leader needs value_split 'learned-feedback' (its "
+                                 "gain acts on theta; the backstepping split has no learned feedback to commit "
+                                 "to)")  # fmt: skip
 
     def to_dict(self) -> dict:
         """Plain values (the learner's settings nested under ``learner``)."""
@@ -141,16 +187,17 @@ def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
 
 @njit(cache=True)
 def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, jte, S,
-                        Minv, c, start, adapt):  # fmt: skip
+                        M, Minv, c, start, adapt):  # fmt: skip
     """Per run: the identifier's step (state estimate and the sigma-modification law on the previous
     step's data, skipped at the episode's first step), then the known part of V2 with the new
     estimate: ``kg = 2 S inner``, ``inner = Gt theta + Gg J'e + Gh f_hat``, and
     ``kv = theta' S (Gt theta + 2 Gg J'e + 2 Gh f_hat)``, ``f_hat = drift + Wf' sigma``.
-    ``c``: dt, observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Updates ``theta_hat`` and
-    ``Wf`` in place; returns ``(kg, kv)``."""
+    ``c``: dt, observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Also the cancellation
+    ``u_known = -M (Gg J'e + Gh f_hat)`` of the learned-feedback split. Updates ``theta_hat`` and
+    ``Wf`` in place; returns ``(kg, kv, u_known)``."""
     B, p = sigma.shape
     dt, K, gain, leak, gt, gg, gh = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
-    kg, kv = np.empty((B, 3)), np.empty(B)
+    kg, kv, uk, uf = np.empty((B, 3)), np.empty(B), np.empty((B, 3)), np.empty((B, 3))
     dW = np.empty((p, 3))
     resid, est, f_hat, inner, v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for b in range(B):
@@ -177,8 +224,12 @@ def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift
         for j in range(3):
             kg[b, j] = 2.0 * (S[j, 0] * inner[0] + S[j, 1] * inner[1] + S[j, 2] * inner[2])
             acc += theta[b, j] * (S[j, 0] * v[0] + S[j, 1] * v[1] + S[j, 2] * v[2])
+            resid[j] = gg * jte[b, j] + gh * f_hat[j]
         kv[b] = acc
-    return kg, kv
+        for j in range(3):
+            uk[b, j] = -(M[j, 0] * resid[0] + M[j, 1] * resid[1] + M[j, 2] * resid[2])
+            uf[b, j] = -gh * (M[j, 0] * f_hat[0] + M[j, 1] * f_hat[1] + M[j, 2] * f_hat[2])
+    return kg, kv, uk, uf
 
 
 class IRLController:
@@ -189,11 +240,14 @@ class IRLController:
         config: :class:`USVIRLConfig`.
         record: keep per-step histories (weights, identifier norm, both players' inputs)
             in :attr:`history` for plots.
+        leader_gain: the commitment leader's starting gain on theta, (3, 3) (default: the
+            commitment gain of :func:`canceled_game`).
     """
 
     name = "irl"
 
-    def __init__(self, scenario: str | Scenario | dict = "paper", config: USVIRLConfig | None = None, record=False):
+    def __init__(self, scenario: str | Scenario | dict = "paper", config: USVIRLConfig | None = None, record=False,
+                 leader_gain=None):  # fmt: skip
         self.scenario = sc = load_scenario(scenario)
         self.config = cfg = config or USVIRLConfig()
         self.record = record
@@ -204,11 +258,15 @@ class IRLController:
         self.dt = sc.dt
         self.limits = np.array(sc.actuator_limits)
         self.follower_limits = np.array(sc.follower_limits)
-        self.learner = self._learner(1)
         self.g = self.Minv
-        ant = np.eye(3) if cfg.learner.leader == "nash" else (np.eye(3) + self.learner.T).T
+        self.split = cfg.value_split
+        if leader_gain is not None and cfg.learner.leader != "commitment":
+            raise ValueError("IRLController: leader_gain is for the commitment leader mode only")
+        self._leader_init = self._initial_leader() if leader_gain is None else {"leader_gain": leader_gain}
+        self.learner = self._learner(1)
+        ant = np.eye(3) if cfg.learner.leader != "stackelberg" else (np.eye(3) + self.learner.T).T
         S = M.T @ np.linalg.solve(ant, sc.R) @ M
-        self.S = 0.5 * (S + S.T)
+        self.S = 0.5 * (S + S.T)  # the backstepping split's metric
         g1 = Weight(sc.gamma1)
         self._P = np.concatenate([self.Minv.ravel(), self.model.coefficients.array, g1.m.ravel(), [g1.diag]])
         self._gains = np.array([self.dt, cfg.observer_gain, cfg.identifier_gain, cfg.identifier_leak, cfg.gamma_theta,
@@ -220,9 +278,26 @@ class IRLController:
         self._probe_p = rng.uniform(0.0, 2 * np.pi, size=(4, 3))
         self.reset()
 
+    def _initial_leader(self) -> dict:
+        """The leader's starting point. Backstepping split: zero weights (the known part is the whole
+        law). Learned-feedback split: the prior ``v = -prior_gain M theta`` as the actor's (and critic's)
+        weights, ``P0 = prior_gain M A^-1 R M`` with ``A = (I + T)'`` (stackelberg) or ``I`` (nash), so
+        that ``-1/2 R^-1 A g' dV`` is that law; the commitment leader starts from the commitment gain
+        of the nominal canceled game (``A = 0``, ``B = g``: the model the controller already uses)."""
+        cfg, sc, M = self.config, self.scenario, self.M
+        if self.split == "backstepping":
+            return {}
+        mode = cfg.learner.leader
+        if mode == "commitment":
+            return {"leader_gain": canceled_game(sc, "commitment").K_leader}
+        R, G = matrix("R", sc.R, 3), matrix("G", sc.G, 3)
+        ant = np.eye(3) if mode == "nash" else (np.eye(3) - 0.5 * np.linalg.solve(G, R.T)).T  # (I + T)
+        P0 = cfg.prior_gain * M @ np.linalg.solve(ant, R) @ M
+        return {"leader_weights": matrix_to_weights(0.5 * (P0 + P0.T))}
+
     def _learner(self, batch: int) -> StackelbergIRL:
         sc = self.scenario
-        return StackelbergIRL(3, 3, sc.Q, sc.R, sc.G, sc.R, self.config.learner, batch=batch)
+        return StackelbergIRL(3, 3, sc.Q, sc.R, sc.G, sc.R, self.config.learner, batch=batch, **self._leader_init)
 
     # ------------------------------------------------------------------ interface
     def reset(self) -> None:
@@ -232,7 +307,8 @@ class IRLController:
         self._prev = None
         self.theta_hat = None
         self.last_follower = np.zeros(3)
-        self.history: dict[str, list] = {k: [] for k in ("t", "W1c", "W1a", "W2c", "W2a", "Wf_norm", "pi_rc", "pi_rd")}
+        keys = ("t", "W1c", "W1a", "W2c", "W2a", "Wf_norm", "pi_rc", "pi_rd", "tau_learner")
+        self.history: dict[str, list] = {k: [] for k in keys}
 
     def _start(self, n: int) -> None:
         state, Wf = self._initial
@@ -262,30 +338,39 @@ class IRLController:
         if start:
             self.theta_hat = np.empty((n, 3))
         p = self._prev or {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": theta}  # unused at start
-        kg, kv = _estimate_and_known(theta, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"],
-                                     p["tau"], sigma, known_drift, Jt_e, self.S, self.Minv, self._gains, start,
-                                     bool(cfg.identifier_gain))  # fmt: skip
+        kg, kv, u_known, u_f = _estimate_and_known(
+            theta, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"], p["tau"], sigma, known_drift,
+            Jt_e, self.S, self.M, self.Minv, self._gains, start, bool(cfg.identifier_gain),
+        )  # fmt: skip
+        backstepping = self.split == "backstepping"
+        kgrad = kg if backstepping else None  # the learned-feedback split gives the learner the canceled system
         sampled = None
         if cfg.learning and self._prev is not None:
             p = self._prev
-            self.learner.observe(p["theta"], p["tau"], theta, self.g, dt=self.dt, known0=(p["kv"], p["kg"]),
-                                 known1=(kv, kg))  # fmt: skip
+            known = ((p["kv"], p["kg"]), (kv, kg)) if backstepping else (None, None)
+            self.learner.observe(p["theta"], p["tau_learner"], theta, self.g, dt=self.dt, known0=known[0],
+                                 known1=known[1])  # fmt: skip
             sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
-        u, w_u, _ = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kg)
+        v, w_v, _ = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kgrad)
+        u = v if backstepping else u_known + v
         tau = u
-        if cfg.probing:
+        if cfg.probing and cfg.learning:  # exploration is part of learning: a frozen controller does not probe
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
             tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
         applied, clipped = _saturate(tau, self.limits)  # what the actuators will deliver
-        # the follower's response to what the leader really applies, within its budget: eq. 11 is affine
-        # in the leader's input with slope T, and the learner's follower already answered u
-        if not cfg.probing and not clipped:
-            w = w_u
+        # the learner's input, held over the step: with the learned-feedback split, what was applied beyond
+        # the cancellation of f_hat (the coupling -M J'e is then an input it sees, off-policy)
+        tau_learner = applied if backstepping else applied - u_f
+        # the follower's response to the leader's input as the learner sees it, within the follower's budget:
+        # eq. 11 is affine in that input with slope T, and the learner's follower already answered v
+        if backstepping and not (cfg.probing and cfg.learning) and not clipped:
+            w = w_v
         else:
-            w = w_u + (applied - u) @ self.learner.T.T
+            w = w_v + (tau_learner - v) @ self.learner.T.T
         follower, _ = _saturate(w, self.follower_limits)
         self.last_follower = follower[0] if single else follower
-        self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
+        self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg,
+                      "tau_learner": tau_learner}  # fmt: skip
         if self.record:
             h = self.history
             h["t"].append(float(np.asarray(info["t"]).reshape(-1)[0]))
@@ -293,6 +378,7 @@ class IRLController:
                 h[name].append(getattr(self.learner, name)[0].copy())
             h["Wf_norm"].append(float(np.linalg.norm(self.Wf[0])))
             h["pi_rc"].append(applied[0].copy())
+            h["tau_learner"].append(tau_learner[0].copy())  # the leader's input as the learner sees it
             h["pi_rd"].append(follower[0].copy())
         return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 
@@ -356,6 +442,28 @@ class IRLController:
         return ctrl
 
 
+def canceled_game(scenario, leader: str = "stackelberg"):
+    """The analytic game of the learned-feedback split (method.md section 4): after the cancellation
+    the velocity-error system is ``theta_dot ~ g (v + w)``, ``A = 0``, ``B = g = M^-1`` of the
+    scenario's nominal model, with the scenario's weights (cross weight ``R``). Returns the
+    :class:`~stackelberg_irl.lq.LQGameSolution` of that leader mode: the ground truth of what the
+    online learner reaches on the vessel."""
+    sc = load_scenario(scenario)
+    g = np.linalg.inv(sc.nominal.mass_matrix)
+    return solve_lq_game(np.zeros((3, 3)), g, sc.Q, sc.R, sc.G, sc.R, leader)
+
+
+def value_error(ctrl: IRLController) -> np.ndarray:
+    """Per run, the relative Frobenius error of the leader's learned value ``P2`` (``W2c`` through
+    method.md's ``W -> P`` convention) against :func:`canceled_game`'s analytic ``P_leader``."""
+    if ctrl.split != "learned-feedback":
+        raise ValueError("value_error: the backstepping split learns a residual on top of its known part, not the "
+                         "value of the canceled game; use value_split='learned-feedback'")  # fmt: skip
+    exact = canceled_game(ctrl.scenario, ctrl.config.learner.leader).P_leader
+    P2 = weights_to_matrix(ctrl.learner.W2c, 3)
+    return np.linalg.norm(P2 - exact, axis=(1, 2)) / np.linalg.norm(exact)
+
+
 def atomic_torch_save(payload: dict, path: str | Path) -> None:
     """``torch.save`` to a temporary file in the same folder, then rename over ``path``."""
     atomic_write(path, lambda tmp: torch.save(payload, tmp))
@@ -366,10 +474,16 @@ _LEARNER_KEYS = ("leader", "interval_steps", "k1c", "k1a", "k2c", "k2a", "pi_cou
 
 def read_checkpoint(path: str | Path) -> dict:
     """The payload of an IRL controller file, checked (``weights_only`` load, format and version).
-    Version 1 files (flat learner settings) are read by nesting them under ``learner``."""
+    Version 1 files (flat learner settings) are read by nesting them under ``learner``; versions 1 and 2
+    (before the value split was a setting) ran the backstepping split with the gradient critic, which
+    their missing keys are given."""
     payload = load_torch(path)
-    if isinstance(payload, dict) and payload.get("format") == FORMAT and payload.get("version") == 1:
-        flat = dict(payload.get("config") or {})
-        learner = {k: flat.pop(k) for k in _LEARNER_KEYS if k in flat}
-        payload = {**payload, "version": FORMAT_VERSION, "config": {**flat, "learner": learner}}
+    if isinstance(payload, dict) and payload.get("format") == FORMAT and payload.get("version") in (1, 2):
+        cfg = dict(payload.get("config") or {})
+        if payload["version"] == 1:
+            cfg["learner"] = {k: cfg.pop(k) for k in _LEARNER_KEYS if k in cfg}
+        if isinstance(cfg.get("learner"), dict):
+            cfg["learner"] = {"critic": "gradient", **cfg["learner"]}
+        cfg.setdefault("value_split", "backstepping")
+        payload = {**payload, "version": FORMAT_VERSION, "config": cfg}
     return check_format(payload, path, FORMAT, FORMAT_VERSION)

@@ -7,7 +7,7 @@ import yaml
 
 from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
-from stackelberg_irl.usv import IRLController, USVIRLConfig
+from stackelberg_irl.usv import IRLController, USVIRLConfig, canceled_game, value_error
 from usv_envs import load_scenario
 from usv_envs.rollout import rollout, tracking_metrics
 
@@ -32,30 +32,36 @@ def test_online_irl_tracks_the_paper_reference(paper_irl):
     assert m["max_position_error"] < 0.05
 
 
-def test_weights_converge_during_the_episode(paper_irl):
+def test_weights_stay_put_without_excitation(paper_irl):
+    # one online episode without probing: the regularized, sign-checked least squares keep the critics from
+    # drifting (method.md: without leakage or projection they drift) and the weights end finite
     ctrl, _ = paper_irl
     for name in ("W1c", "W2c", "W2a"):
         w = np.asarray(ctrl.history[name])
+        assert np.isfinite(w).all()
         late = np.abs(w[-1] - w[5000]).max()  # last 50 s
         assert late < 0.02 * max(1.0, np.abs(w[-1]).max()), name
-        assert np.abs(w[-1]).max() > 0.1  # they learned something
+    P2 = weights_to_matrix(ctrl.learner.W2c, 3)[0]
+    P1 = weights_to_matrix(ctrl.learner.W1c, 3)[0]
+    assert np.linalg.eigvalsh(P2).min() > 0 and np.linalg.eigvalsh(P1).max() < 0  # definite_values holds
     assert np.isfinite(ctrl.history["Wf_norm"]).all() and ctrl.history["Wf_norm"][-1] > 0
 
 
-def test_follower_is_eq_11_to_the_applied_leader_force(paper_irl):
+def test_follower_is_eq_11_to_the_leaders_input_as_the_learner_sees_it(paper_irl):
     # w = -1/2 G^-1 (g' dV1 + C' u), dV1 = 2 P1 theta with P1 from the follower's actor weights, g = M^-1
-    # of the nominal model, C = R, u the applied leader force; clipped only where it exceeds the budget
+    # of the nominal model, C = R, u the leader's input beyond the cancellation of f_hat (the learned-feedback
+    # split's learner input); clipped only where it exceeds the budget
     ctrl, traj = paper_irl
     sc = load_scenario("paper")
     g = np.linalg.inv(sc.nominal.mass_matrix)
     P1 = weights_to_matrix(np.asarray(ctrl.history["W1a"]), 3)
     theta = traj["theta"][: len(P1)]
-    u = np.asarray(ctrl.history["pi_rc"])
+    u = np.asarray(ctrl.history["tau_learner"])
     eq11 = -0.5 * (np.einsum("ij,kjl,kl->ki", g.T, 2 * P1, theta) + u @ sc.R) @ np.linalg.inv(sc.G).T
     pi_rd = np.asarray(ctrl.history["pi_rd"])
     lim = np.array(sc.follower_limits)
     inside = np.abs(eq11) < lim
-    assert inside.mean() > 0.99  # on this run the follower's budget is almost never binding
+    assert inside.mean() > 0.9
     np.testing.assert_allclose(pi_rd[inside], eq11[inside], rtol=1e-9, atol=1e-9)
     outside = np.sign(eq11) * lim
     np.testing.assert_array_equal(pi_rd[~inside], outside[~inside])
@@ -69,13 +75,13 @@ def test_same_seed_same_weights_and_reset_restarts():
     for name in ("W1c", "W1a", "W2c", "W2a"):
         assert np.array_equal(getattr(a.learner, name), getattr(b.learner, name))
     a.reset()
-    a._start(1)  # the first act of an episode starts it from the starting weights
-    assert np.count_nonzero(a.learner.W2a) == 0
+    a._start(1)  # the first act of an episode starts it from the starting weights (the prior)
+    np.testing.assert_array_equal(a.learner.W2a, IRLController(sc).learner.W2a)
 
 
 def test_save_load_frozen_and_warm_start(tmp_path):
-    sc = short()
-    ctrl = IRLController(sc)
+    sc = short(horizon=20.0)
+    ctrl = IRLController(sc, USVIRLConfig(probing=2.0))  # probing acts only while learning
     rollout(ctrl, sc, seed=0)
     ctrl.end_episode()
     path = tmp_path / "irl.pt"
@@ -139,3 +145,119 @@ def test_pi_coupling_adds_the_followers_costate_to_the_leaders_cost():
     r_on = on._sample(x, g, None, None)["r2"]
     r_off = off._sample(x, g, None, None)["r2"]
     np.testing.assert_allclose(r_on - r_off, 0.5 * 2 * (x @ P1 @ x.T)[0], rtol=1e-12)
+
+
+# ---------------------------------------------------------------- the value split and the leader modes (issue 10)
+def test_the_learned_feedback_prior_is_v_equal_minus_k_M_theta_in_every_mode():
+    sc = load_scenario("paper")
+    M = sc.nominal.mass_matrix
+    theta = np.array([[0.3, -0.2, 0.1], [1.0, 0.5, -0.4]])
+    for mode in ("nash", "stackelberg"):
+        cfg = USVIRLConfig(prior_gain=0.7, learner=IRLConfig(leader=mode, critic="least_squares"))
+        ctrl = IRLController(sc, cfg)
+        ctrl._start(2)
+        v, _ = ctrl.learner.act(theta, ctrl.g)
+        np.testing.assert_allclose(v, -0.7 * theta @ M.T, rtol=1e-12, atol=1e-12)
+
+
+def test_the_commitment_leader_applies_the_canceled_games_commitment_gain():
+    sc = load_scenario("paper")
+    ctrl = IRLController(sc, USVIRLConfig(learner=IRLConfig(leader="commitment", critic="least_squares")))
+    K = canceled_game(sc, "commitment").K_leader
+    np.testing.assert_allclose(ctrl.learner.K2[0], K, atol=1e-12)
+    theta = np.array([[0.3, -0.2, 0.1]])
+    v, _ = ctrl.learner.act(theta, ctrl.g)
+    np.testing.assert_allclose(v, theta @ K.T, atol=1e-12)
+    traj = rollout(ctrl, short(), seed=0)
+    assert not traj["diverged"]
+
+
+def test_canceled_game_is_the_lq_game_with_a_zero_drift():
+    from stackelberg_irl.lq import solve_lq_game
+
+    sc = load_scenario("calm")
+    g = np.linalg.inv(sc.nominal.mass_matrix)
+    exact = solve_lq_game(np.zeros((3, 3)), g, sc.Q, sc.R, sc.G, sc.R, "nash")
+    np.testing.assert_allclose(canceled_game(sc, "nash").P_leader, exact.P_leader)
+    np.testing.assert_allclose(np.diag(exact.P_leader), [126.53, 165.76, 13.54], atol=0.01)  # method.md section 4
+
+
+def test_value_error_is_zero_for_the_analytic_value_and_refuses_the_backstepping_split():
+    sc = short("calm")
+    ctrl = IRLController(sc, USVIRLConfig(learner=IRLConfig(leader="nash", critic="least_squares")))
+    ctrl.learner.W2c = matrix_to_weights(canceled_game(sc, "nash").P_leader)[None]
+    np.testing.assert_allclose(value_error(ctrl), 0.0, atol=1e-12)
+    with pytest.raises(ValueError, match="backstepping split learns a residual"):
+        value_error(IRLController(sc, USVIRLConfig(value_split="backstepping")))
+
+
+def test_one_online_episode_with_probing_learns_the_canceled_games_value_on_calm():
+    # ground truth on the vessel: from the prior (value error 0.25), one 100 s episode of the default
+    # least-squares policy iteration, Nash leader, with 2 N probing reaches the analytic P of the canceled game
+    # (measured 0.065); without probing the data excite too little and the value stays at the prior's
+    base = USVIRLConfig()
+    cfg = USVIRLConfig(probing=2.0, learner=IRLConfig(**{**base.learner.to_dict(), "leader": "nash"}))
+    ctrl = IRLController("calm", cfg)
+    before = value_error(ctrl)[0]
+    traj = rollout(ctrl, "calm", seed=0)
+    assert not traj["diverged"]
+    assert before > 0.25 and value_error(ctrl)[0] < 0.10
+
+
+def _first_command(split: str):
+    """The first command on ``calm`` (nominal model M and C, no damping) and its known-answer parts."""
+    from usv_envs.dynamics import vessel_derivative
+    from usv_envs.env import USVStackelbergEnv
+    from usv_envs.frames import rotation
+    from usv_envs.tracking import virtual_control_derivative
+
+    sc = load_scenario("calm")
+    env = USVStackelbergEnv(sc)
+    obs, info = env.reset(seed=0)
+    ctrl = IRLController(sc, USVIRLConfig(value_split=split, learning=False))
+    tau = ctrl.act(obs, info)
+    M = sc.nominal.mass_matrix
+    ref = [*info["eta_ref"], *info["eta_ref_dot"], *info["eta_ref_ddot"]]
+    drift = np.array(vessel_derivative(0.0, [*info["eta"], *info["nu"]], [0.0, 0.0, 0.0], sc.nominal)[3:])
+    f = drift - np.array(virtual_control_derivative(info["eta"], info["nu"], ref, sc.gamma1))
+    jte = rotation(info["eta"][2]).T @ np.asarray(info["e"])  # J(psi)' e
+    return tau, M, np.asarray(info["theta"]), jte, f
+
+
+def test_the_first_commands_are_the_known_laws_of_both_splits():
+    # backstepping (the 0.2 controller): -M (2.2 theta + J'e + f_hat); learned-feedback: the cancellation
+    # -M (J'e + f_hat) plus the prior -0.5 M theta; f_hat = the nominal drift at the first step (Wf = 0)
+    tau, M, theta, jte, f = _first_command("backstepping")
+    np.testing.assert_allclose(tau, -M @ (2.2 * theta + jte + f), rtol=1e-9)
+    tau, M, theta, jte, f = _first_command("learned-feedback")
+    np.testing.assert_allclose(tau, -M @ (jte + f) - 0.5 * M @ theta, rtol=1e-9)
+
+
+def test_old_checkpoints_load_as_the_backstepping_split(tmp_path):
+    ctrl = IRLController(short(), USVIRLConfig(value_split="backstepping"))
+    payload = ctrl.state()
+    payload["version"] = 2
+    cfg = payload["config"]
+    del cfg["value_split"], cfg["prior_gain"]
+    for key in ("critic", "ls_ridge", "definite_values", "ls_actor_step"):
+        del cfg["learner"][key]
+    path = tmp_path / "v2.pt"
+    torch.save(payload, path)
+    old = IRLController.load(path)
+    assert old.config.value_split == "backstepping" and old.config.learner.critic == "gradient"
+    assert old.config.learner.ls_ridge == 0.0 and not old.config.learner.definite_values
+
+
+def test_bad_value_split_settings_are_clear_errors():
+    with pytest.raises(ValueError, match="value_split"):
+        USVIRLConfig(value_split="magic")
+    with pytest.raises(ValueError, match="prior_gain must be > 0"):
+        USVIRLConfig(prior_gain=0.0)
+    with pytest.raises(ValueError, match="commitment leader needs value_split"):
+        USVIRLConfig(value_split="backstepping", learner=IRLConfig(leader="commitment"))
+    with pytest.raises(ValueError, match="leader_gain is for the commitment"):
+        IRLController("paper", leader_gain=np.eye(3))
+    with pytest.raises(ValueError, match="ls_actor_step"):
+        IRLConfig(ls_actor_step=1.5)
+    with pytest.raises(ValueError, match="definite_values"):
+        IRLConfig(definite_values=1)

@@ -32,7 +32,7 @@ __all__ = [
 # a trajectory's arrays: name -> columns of SimState.data (flags as bools)
 _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
 TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
-METRIC_KEYS = ("t", "e", "tau", "leader_saturated", "r2")  # what run_metrics and leader_cost read
+METRIC_KEYS = ("t", "e", "tau", "leader_saturated", "r2")  # what run_metrics (J2 included) reads
 
 
 class _Info(Mapping):
@@ -208,11 +208,16 @@ def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[st
 
 
 def run_metrics(traj: dict) -> dict[str, Any]:
-    """The evaluation metrics of one run (:func:`tracking_metrics` over the whole run), plus
-    ``rmse_position_after_10s`` (None for a run that ends before 10 s)."""
+    """The evaluation metrics of one run (:func:`tracking_metrics` over the whole run), the leader's
+    game cost ``J2`` (:func:`leader_cost`), and ``rmse_position_after_10s`` / ``_after_30s`` (None for
+    a run that ends before then)."""
     m = tracking_metrics(traj)
-    late = traj["t"][-1] >= 10.0
-    m["rmse_position_after_10s"] = tracking_metrics(traj, after=10.0)["rmse_position"] if late else None
+    m["J2"] = leader_cost(traj)
+    for after in (10, 30):
+        late = traj["t"][-1] >= after
+        m[f"rmse_position_after_{after}s"] = (
+            tracking_metrics(traj, after=float(after))["rmse_position"] if late else None
+        )
     return m
 
 

@@ -57,8 +57,8 @@ VARIANTS = {
     "damping-20%": (1.0, 0.8),
 }
 LOWER_IS_BETTER = (
-    "rmse_position", "rmse_position_after_10s", "rmse_heading", "iae", "max_position_error", "control_energy",
-    "saturation_fraction",
+    "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading", "iae",
+    "max_position_error", "control_energy", "saturation_fraction",
 )  # fmt: skip
 
 

@@ -9,7 +9,7 @@ for a built-in scenario (``baselines/pretrained``). Every controller implements
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from baselines import DOBSMC
@@ -17,7 +17,7 @@ from baselines.sb3_leaders import SB3Leader, pretrained_path
 from usv_envs.controller import Controller
 from usv_envs.scenario import Scenario, load_scenario
 
-from ..usv import IRLController
+from ..usv import IRLController, USVIRLConfig
 
 __all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "make_controller"]
 
@@ -43,11 +43,29 @@ def _sb3_load(algo: str) -> Callable[[str, Scenario], Controller]:
     return load
 
 
+def _irl(name: str, description: str, **settings) -> ControllerSpec:
+    """An IRL variant: the default :class:`USVIRLConfig` with ``settings`` (``leader`` goes to the learner).
+    A saved model keeps its own settings, except that ``learning=False`` variants load frozen."""
+    leader = settings.pop("leader", None)
+    base = USVIRLConfig()
+    cfg = replace(base, learner=base.learner if leader is None else replace(base.learner, leader=leader), **settings)
+    frozen = False if cfg.learning is False else None
+    return ControllerSpec(name, description, lambda sc: IRLController(sc, cfg),
+                          lambda path, sc: IRLController.load(path, learning=frozen, scenario=sc))  # fmt: skip
+
+
 REGISTRY: dict[str, ControllerSpec] = {
     spec.name: spec
     for spec in (
-        ControllerSpec("irl", "online Stackelberg IRL (stackelberg_irl.usv.IRLController), learning from zero",
-                       IRLController, lambda path, sc: IRLController.load(path, scenario=sc)),
+        _irl("irl", "online IRL, feedback Stackelberg leader (stackelberg_irl.usv.IRLController; learned-feedback "
+             "split from the prior)"),
+        _irl("irl-nash", "online IRL, Nash leader (the paper's eq. 15)", leader="nash"),
+        _irl("irl-commitment", "IRL with the commitment leader: the nominal game's commitment gain, critics online",
+             leader="commitment"),
+        _irl("irl-no-learning", "the irl controller with its actor-critic learning off (the prior and the "
+             "identifier alone)", learning=False),
+        _irl("irl-backstepping", "IRL with the backstepping value split (known part = a complete backstepping law, "
+             "the learned residual on top; the 0.2 default)", value_split="backstepping"),
         ControllerSpec("dob-smc", "disturbance observer + sliding-mode control (baselines.DOBSMC)",
                        DOBSMC, lambda path, sc: DOBSMC.load(path, scenario=sc)),
         ControllerSpec("ppo", "a trained Stable-Baselines3 PPO leader (baselines.sb3_leaders)", None, _sb3_load("ppo")),

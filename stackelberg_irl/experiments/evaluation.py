@@ -19,7 +19,8 @@ from usv_envs.scenario import load_scenario
 __all__ = ["METRICS", "evaluate", "parse_seeds", "summarize"]
 
 METRICS = (
-    "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy", "saturation_fraction", "diverged",
+    "J2", "rmse_position", "rmse_position_after_30s",
+    "rmse_heading", "iae", "max_position_error", "control_energy", "saturation_fraction", "diverged",
 )  # fmt: skip
 
 

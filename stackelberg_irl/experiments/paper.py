@@ -1,10 +1,10 @@
 """The paper reproduction (Meng et al. 2025, section 4, as reconstructed in method.md section 7).
 
-:func:`reproduce_paper` runs the online IRL leader, DOB-SMC and the learning ablation
-``irl-no-learning`` (the same IRL controller with its actor-critic learning off) on the
-``paper`` scenario, and writes the analogues of figures 2-6, ``metrics.json`` and
-``metrics.md``. Every setting in the notes is read from the objects that ran, so the
-report cannot drift from the code.
+:func:`reproduce_paper` runs the online IRL leader, DOB-SMC, the learning ablation
+``irl-no-learning`` (the same IRL controller with its actor-critic learning off), the other
+leader modes and the backstepping split (:data:`ABLATIONS`) on the ``paper`` scenario, and
+writes the analogues of figures 2-6, ``metrics.json`` and ``metrics.md``. Every setting in
+the notes is read from the objects that ran, so the report cannot drift from the code.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 from baselines import DOBSMC
@@ -21,14 +21,19 @@ from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
 from ..usv import IRLController
+from .controllers import make_controller
 from .plots import paper_figures
 from .report import markdown_table
 
-__all__ = ["METRIC_LABELS", "metrics_markdown", "reproduce_paper"]
+__all__ = ["ABLATIONS", "METRIC_LABELS", "metrics_markdown", "reproduce_paper"]
+
+ABLATIONS = ("irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping")  # run beside irl and dob-smc
 
 METRIC_LABELS = (
+    ("J2", "leader's game cost J2 = int r2 dt"),
     ("rmse_position", "position RMSE (m)"),
     ("rmse_position_after_10s", "position RMSE after 10 s (m)"),
+    ("rmse_position_after_30s", "position RMSE after 30 s (m)"),
     ("rmse_heading", "heading RMSE (rad)"),
     ("iae", "IAE of the position error (m s)"),
     ("max_position_error", "maximum position error (m)"),
@@ -53,7 +58,7 @@ def _settings(obj) -> str:
 def reproduce_paper(
     out: str | Path = "results/paper", seed: int = 0, progress: Callable[[str, int], Callable[[], object]] | None = None
 ) -> tuple[str, list[Path]]:
-    """Run the three controllers and write the outputs; returns ``(metrics.md text, written paths)``.
+    """Run the controllers and write the outputs; returns ``(metrics.md text, written paths)``.
 
     ``progress(label, steps)`` may return a per-step callback (a progress bar) for each run.
     """
@@ -62,9 +67,10 @@ def reproduce_paper(
     out.mkdir(parents=True, exist_ok=True)
     irl = IRLController(sc, record=True)
     dob = DOBSMC(sc)
-    frozen = IRLController(sc, replace(irl.config, learning=False))  # the ablation: learning off
+    runs = {"irl": irl, "dob-smc": dob}
+    runs.update({name: make_controller(name, sc) for name in ABLATIONS})
     trajs, metrics, wall = {}, {}, {}
-    for name, ctrl in (("irl", irl), ("dob-smc", dob), ("irl-no-learning", frozen)):
+    for name, ctrl in runs.items():
         ctrl.reset()
         on_step = progress(f"paper / {name}", sc.horizon_steps) if progress else None
         t0 = time.perf_counter()
@@ -72,30 +78,35 @@ def reproduce_paper(
         wall[name] = time.perf_counter() - t0
         metrics[name] = run_metrics(trajs[name])
     figures = paper_figures({k: trajs[k] for k in ("irl", "dob-smc")}, irl.history, out)
+    settings = {name: ({"gains": asdict(c.gains)} if name == "dob-smc" else {"config": c.config.to_dict()})
+                for name, c in runs.items()}  # fmt: skip
     result = {
         "scenario": "paper",
         "seed": seed,
         **metrics,
-        "settings": {
-            "irl": {"config": irl.config.to_dict(), "wall_time_s": wall["irl"]},
-            "dob-smc": {"gains": asdict(dob.gains), "wall_time_s": wall["dob-smc"]},
-            "irl-no-learning": {"config": frozen.config.to_dict(), "wall_time_s": wall["irl-no-learning"]},
-        },
+        "settings": {name: {**settings[name], "wall_time_s": wall[name]} for name in runs},
     }
     atomic_write_text(out / "metrics.json", json.dumps(result, indent=2, default=float) + "\n")
     cfg = irl.config
     limits = ", ".join(f"{x:g}" for x in sc.actuator_limits)
+    change = metrics["irl"]["J2"] / metrics["irl-no-learning"]["J2"] - 1.0
     notes = [
         f"Paper scenario as reconstructed in method.md section 7 (plant damping = the paper's Delta, nominal model "
         f"M and C only, actuator limits {limits} N, N, N m), seed {seed}; command: usv-stackelberg reproduce-paper "
         f"--out {out}.",
-        f"IRL: online from zero weights; learner {_settings(asdict(cfg.learner))}; Gamma1 = {sc.config['gamma1']}, "
-        f"Gamma_theta = {cfg.gamma_theta}, Gamma_gamma = {cfg.gamma_gamma}, Gamma_h = {cfg.gamma_h}; identifier gain "
-        f"{cfg.identifier_gain}, leak {cfg.identifier_leak}, observer gain {cfg.observer_gain} (reconstructed).",
+        f"IRL: value split {cfg.value_split} (the known part cancels the identified dynamics and the e-theta "
+        f"coupling; the feedback on theta is learned, starting from the prior v = -{cfg.prior_gain:g} M theta), "
+        f"online on one episode; learner {_settings(asdict(cfg.learner))}; Gamma1 = {sc.config['gamma1']}, "
+        f"Gamma_gamma = {cfg.gamma_gamma}, Gamma_h = {cfg.gamma_h}; identifier gain {cfg.identifier_gain}, leak "
+        f"{cfg.identifier_leak}, observer gain {cfg.observer_gain}; probing {cfg.probing:g} N (reconstructed).",
         f"DOB-SMC: {_settings(asdict(dob.gains))} (method.md section 6).",
-        "irl-no-learning: the IRL controller with its actor-critic learning off (zero weights), i.e. the known value "
-        "part (backstepping on the identified dynamics) and the identifier alone. Compare it with irl to see what "
-        "the learned residual contributes on this scenario.",
+        f"irl-no-learning: the irl controller with its actor-critic learning off (the prior and the identifier alone). "
+        f"J2 with learning is {100 * change:+.2f} % of it on this scenario: within one episode and without probing the "
+        f"learning changes little (README, What the learning does).",
+        "irl-nash, irl-commitment: the other leader modes (the paper's eq. 15; the commitment gain of the canceled "
+        "nominal game with critics online). irl-backstepping: the 0.2 value split, whose known part is a complete "
+        "backstepping law with the paper's Gamma_theta = "
+        f"{runs['irl-backstepping'].config.gamma_theta}.",
     ]
     md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
     atomic_write_text(out / "metrics.md", md)
