@@ -14,8 +14,9 @@ Sections (every number of the README's "What the learning does" tables):
 - ``fixed_gains``: J2 on ``paper`` of fixed feedback laws ``v = -k M theta`` and of the canceled
   game's LQ gains (no learning): how much any theta feedback can change J2.
 - ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N) on ``paper``
-  and ``calm``: J2 and weight norms per episode, the settling checks, and the learned leader value
-  against the analytic P of the canceled game after the first and the last episode.
+  and ``calm``: J2 and weight norms per episode, the settling checks, the learned leader value
+  against the analytic P of the canceled game after the first and the last episode, and J2 of
+  the trained policy run frozen (no probing) beside the prior's.
 
     python scripts/bench_irl_vessel.py --out results/bench_irl_vessel.json
 """
@@ -144,6 +145,9 @@ def training(scenario: str, episodes: int, probing: float, seed: int) -> dict:
 
         ctrl = train_irl(scenario, episodes, seed, tmp, probing=probing, on_episode=after_first)
         rows = list(np.genfromtxt(Path(tmp) / "progress.csv", delimiter=",", names=True))
+        frozen = IRLController.load(Path(tmp) / "model.pt", learning=False)  # the trained policy, no probing
+        trained = _metrics(rollout(frozen, scenario, seed=seed))
+    prior = _metrics(rollout(make_controller("irl-no-learning", scenario), scenario, seed=seed))
     J2 = np.array([r["J2"] for r in rows])
     norms = np.array([[r[f"norm_{k}"] for k in ("W1c", "W1a", "W2c", "W2a")] for r in rows])
     last = slice(max(0, episodes - 10), episodes)
@@ -154,10 +158,12 @@ def training(scenario: str, episodes: int, probing: float, seed: int) -> dict:
         "last_J2_not_above_first": bool(J2[-1] <= J2[0]),
         "value_error_after_first_episode": first["value_error"],
         "value_error_after_last_episode": float(value_error(ctrl)[0]),
+        "trained_frozen": trained, "prior_frozen": prior,
     }  # fmt: skip
     print(f"train {scenario}: J2 {J2[0]:.1f} -> {J2[-1]:.1f}, last-10 spread {out['last10_J2_spread']:.4f}, weight "
           f"change {out['last10_weight_norm_change']:.4f}; value error {out['value_error_after_first_episode']:.3f} "
-          f"(1 episode) -> {out['value_error_after_last_episode']:.3f}", flush=True)  # fmt: skip
+          f"(1 episode) -> {out['value_error_after_last_episode']:.3f}; frozen, seed {seed}: J2 trained "
+          f"{trained['J2']:.1f} vs prior {prior['J2']:.1f}", flush=True)  # fmt: skip
     return out
 
 

@@ -84,6 +84,7 @@ class IRLConfig:
     ls_intervals: int = 40  # intervals per least-squares policy evaluation
     ls_ridge: float = 0.0  # Tikhonov weight toward the previous critic, relative to the data's largest singular value^2
     definite_values: bool = False  # reject a leader critic that is not positive definite, a follower's not negative
+    ls_min_excitation: float = 0.0  # skip a window whose regressor's s_min / s_max is below this (not exciting)
     ls_actor_step: float = 1.0  # least squares: actors move this fraction toward the critics (1: policy iteration)
     pi_coupling: float = 0.0  # lambda of the paper's Pi term in r2, lambda * x' dV1 (0: off, see below)
 
@@ -93,7 +94,7 @@ class IRLConfig:
         positive_int("IRLConfig.interval_steps", self.interval_steps)
         positive_int("IRLConfig.ls_intervals", self.ls_intervals)
         number("IRLConfig.pi_coupling", self.pi_coupling)
-        for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak", "ls_ridge"):
+        for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak", "ls_ridge", "ls_min_excitation"):
             number(f"IRLConfig.{name}", getattr(self, name), nonneg=True)
         step = number("IRLConfig.ls_actor_step", self.ls_actor_step, positive=True)
         if step > 1.0:
@@ -162,6 +163,7 @@ class StackelbergIRL:
         self.intervals = 0  # intervals closed so far
         self.iterations = 0  # least-squares policy evaluations done
         self.rejected = 0  # critic updates rejected by definite_values (summed over runs and players)
+        self.unexcited = 0  # least-squares windows skipped by ls_min_excitation (summed over runs)
         self._reset_interval()
         self._ls_rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -313,6 +315,16 @@ class StackelbergIRL:
         b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
         W1c = np.stack([self._solve(reg[i], b1[i], self.W1c[i]) for i in range(self.batch)])
+        W2c = np.stack([self._solve(reg[i], b2[i], self.W2c[i]) for i in range(self.batch)])
+        if self.config.ls_min_excitation > 0:
+            # a window whose data do not excite every direction of the basis (relative to its strongest one)
+            # determines the values only in part: such a run keeps both critics (its policies do not change)
+            with np.errstate(invalid="ignore"):
+                s = np.linalg.svd(reg, compute_uv=False)  # (B, k), descending
+                ratio = s[:, -1] / s[:, 0]
+            weak = ~(ratio >= self.config.ls_min_excitation)
+            self.unexcited += int(weak.sum())
+            W1c[weak], W2c[weak] = self.W1c[weak], self.W2c[weak]
         if self.config.definite_values:
             # with Q > 0 the follower's value of any response at least as good as none (w = 0: -int theta'Q theta)
             # is negative definite: a run whose new follower value is not keeps its old one
@@ -322,7 +334,6 @@ class StackelbergIRL:
         self.W1c = W1c
         beta = self.config.ls_actor_step  # 1: the actors take the critics (policy iteration); < 1: damped
         self.W1a = self.W1c.copy() if beta == 1.0 else self.W1a + beta * (self.W1c - self.W1a)  # follower first ...
-        W2c = np.stack([self._solve(reg[i], b2[i], self.W2c[i]) for i in range(self.batch)])
         if self.config.definite_values:  # a run whose new leader value is not positive definite keeps its old one
             ok = np.linalg.eigvalsh(weights_to_matrix(W2c, self.n)).min(axis=1) > 0
             self.rejected += int((~ok).sum())

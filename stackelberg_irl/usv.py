@@ -17,8 +17,12 @@ Per environment step (:meth:`IRLController.act`):
      identified dynamics and the ``e``-``theta`` coupling), and the whole feedback on
      ``theta`` comes from the learned critic and actor, ``v = -1/2 R^-1 A g' dphi' W2a``. The
      learner sees the canceled system: its input is what was applied beyond the cancellation
-     of ``f_hat`` (``-M J'e`` is then an input it sees, corrected off-policy), so after
-     cancellation ``theta_dot ~ g (v + w)`` (``A = 0``) and its value is the analytic game of
+     of ``f_hat`` (``-M J'e`` is then an input it sees, corrected off-policy) plus the part of
+     ``f`` the identifier has not absorbed yet, as its observer estimates it,
+     ``M K (theta - theta_hat)`` (``residual_input``; without it the exogenous, time-varying
+     residual biases the interval Bellman equations: on ``paper`` the learned yaw value
+     collapsed from 13.6 to 0.2 and J2 quadrupled). So after cancellation
+     ``theta_dot ~ g (v + w)`` (``A = 0``) and its value is the analytic game of
      :func:`canceled_game` (the ground truth, :func:`value_error`). The learner starts from a
      weak stabilizing prior, ``v = -prior_gain M theta`` (``prior_gain = 0.5`` 1/s: a 2 s
      velocity-error time constant), as its initial actor and critic weights. The commitment
@@ -97,9 +101,11 @@ class USVIRLConfig:
     interval) are one :class:`~stackelberg_irl.learner.IRLConfig`, defined there once."""
 
     # least-squares policy iteration, regularized and sign-checked (module docstring, step 4)
-    learner: IRLConfig = IRLConfig(critic="least_squares", ls_ridge=1e-4, definite_values=True)
+    learner: IRLConfig = IRLConfig(critic="least_squares", ls_ridge=1e-4, definite_values=True, ls_min_excitation=2e-4)
     value_split: str = "learned-feedback"  # or "backstepping" (module docstring, step 2)
     prior_gain: float = 0.5  # learned-feedback: the initial policy's theta gain, v = -prior_gain M theta (1/s)
+    residual_input: bool = True  # learned-feedback: the identifier's observer residual M K (theta - theta_hat) is
+    # part of the learner's input (module docstring, step 2)
     gamma_theta: float = 2.2  # Gamma_theta, the paper's (the backstepping split's theta gain)
     gamma_gamma: float = 1.0  # Gamma_gamma (reconstructed)
     gamma_h: float = 1.0  # Gamma_h (reconstructed)
@@ -116,8 +122,9 @@ class USVIRLConfig:
         for name in ("gamma_theta", "gamma_gamma", "gamma_h", "identifier_gain", "identifier_leak", "observer_gain",
                      "probing"):  # fmt: skip
             number(f"USVIRLConfig.{name}", getattr(self, name), nonneg=True)
-        if not isinstance(self.learning, bool):
-            raise ValueError(f"USVIRLConfig.learning must be true or false, got {self.learning!r}")
+        for name in ("learning", "residual_input"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"USVIRLConfig.{name} must be true or false, got {getattr(self, name)!r}")
         choice("USVIRLConfig.value_split", self.value_split, VALUE_SPLITS)
         number("USVIRLConfig.prior_gain", self.prior_gain, nonneg=True)
         if self.value_split == "learned-feedback":
@@ -361,6 +368,10 @@ class IRLController:
         # the learner's input, held over the step: with the learned-feedback split, what was applied beyond
         # the cancellation of f_hat (the coupling -M J'e is then an input it sees, off-policy)
         tau_learner = applied if backstepping else applied - u_f
+        if cfg.residual_input and not backstepping:
+            # the disturbance the identifier has not absorbed yet, as its observer estimates it, is an input
+            # the learner sees: the canceled system stays theta_dot ~ g (v + w) while the identifier adapts
+            tau_learner = tau_learner + (cfg.observer_gain * (theta - self.theta_hat)) @ self.M.T
         # the follower's response to the leader's input as the learner sees it, within the follower's budget:
         # eq. 11 is affine in that input with slope T, and the learner's follower already answered v
         if backstepping and not (cfg.probing and cfg.learning) and not clipped:

@@ -233,3 +233,44 @@ def test_commitment_learner_modes_and_errors():
     np.testing.assert_array_equal(state["K2"], np.stack([K, K]))
     with pytest.raises(ValueError, match="not commitment"):
         StackelbergIRL(2, 1, 1.0, 1.0, 4.0).set_leader_gain(K)
+
+
+def test_least_squares_safeguards_keep_the_critics_when_the_data_cannot_determine_them():
+    # data along one direction of x (no excitation of the cross terms): a window with s_min / s_max below
+    # ls_min_excitation leaves both critics as they were; the same data without the check change them
+    from stackelberg_irl.learner import IRLConfig, StackelbergIRL
+
+    def run(cfg):
+        lrn = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, 0.6, cfg, leader_weights=[2.0, 0.0, 2.0])
+        start = (lrn.W1c.copy(), lrn.W2c.copy())
+        x = np.array([[1.0, 1.0]])
+        for _ in range(cfg.interval_steps * cfg.ls_intervals):
+            u, w = lrn.act(x, B_TV)
+            x1 = x * 0.99  # a state that only shrinks along [1, 1]
+            lrn.observe(x, u + w, x1, B_TV)
+            x = x1
+        return lrn, start
+
+    base = dict(critic="least_squares", interval_steps=2, ls_intervals=5)
+    lrn, (W1, W2) = run(IRLConfig(**base, ls_min_excitation=1e-3))
+    assert lrn.iterations == 1 and lrn.unexcited == 1
+    np.testing.assert_array_equal(lrn.W1c, W1)
+    np.testing.assert_array_equal(lrn.W2c, W2)
+    lrn, (W1, W2) = run(IRLConfig(**base))
+    assert not np.array_equal(lrn.W2c, W2)
+
+
+def test_definite_values_keep_a_leader_value_of_the_wrong_sign_and_accept_a_follower_value_of_the_right_one():
+    from stackelberg_irl.learner import IRLConfig, StackelbergIRL
+
+    cfg = IRLConfig(critic="least_squares", definite_values=True, ls_intervals=6)
+    lrn = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, 0.6, cfg)
+    before = lrn.W2c.copy()
+    reg = np.random.default_rng(0).normal(size=(6, 1, 3))  # six intervals' regressors (batch 1, k = 3)
+    minus_I = np.array([-1.0, 0.0, -1.0])  # the weights of P = -I
+    # rows (regressor, int r1, int r2); each critic solves regressor W = -int r, here exactly W = -I for both
+    lrn._ls_rows = [(r, r @ minus_I * -1.0, r @ minus_I * -1.0) for r in reg]
+    lrn._least_squares_update()
+    np.testing.assert_allclose(lrn.W1c[0], minus_I, atol=1e-9)  # negative definite: a follower value, accepted
+    np.testing.assert_array_equal(lrn.W2c, before)  # not positive definite: not a leader value, kept the old one
+    assert lrn.rejected == 1

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from stackelberg_irl.cli import main
+from stackelberg_irl.experiments.controllers import CONTROLLERS, make_controller
 from usv_envs.rollout import tracking_metrics
 
 
@@ -68,9 +69,9 @@ def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
     for i, name in enumerate(("trajectories", "errors", "weights", "identifier", "inputs"), start=2):
         assert (out / f"fig{i}_{name}.png").stat().st_size > 20_000
     metrics = json.loads((out / "metrics.json").read_text())
-    keys = {"rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
-            "saturation_fraction", "diverged", "rmse_position_after_10s"}  # fmt: skip
-    for ctrl in ("irl", "dob-smc"):
+    keys = {"J2", "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
+            "saturation_fraction", "diverged", "rmse_position_after_10s", "rmse_position_after_30s"}  # fmt: skip
+    for ctrl in ("irl", "dob-smc", "irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping"):
         assert keys <= set(metrics[ctrl]) and metrics[ctrl]["diverged"] is False
     assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc"]["rmse_position_after_10s"]
     md = (out / "metrics.md").read_text()
@@ -126,6 +127,35 @@ def test_evaluate_writes_the_documented_json(tmp_path, capsys):
     assert main(["evaluate", "--controller", "irl", "--model", str(model / "model.pt"), "--scenario", sc,
                  "--seeds", "0,1", "--json", str(out)]) == 0  # fmt: skip
     assert len(json.loads(out.read_text())["runs"]) == 2
+
+
+@pytest.mark.parametrize("name", [c for c in CONTROLLERS if c not in ("ppo", "sac")])
+def test_every_controller_name_evaluates_with_j2_and_simulates(name, tmp_path):
+    # J2 of each run is the leader's game cost int r2 dt of that run (checked against the trajectory)
+    from usv_envs.rollout import leader_cost, rollout
+
+    sc = _short_yaml(tmp_path)
+    out = tmp_path / "eval.json"
+    assert main(["evaluate", "--controller", name, "--scenario", sc, "--seeds", "0", "--json", str(out)]) == 0
+    run = json.loads(out.read_text())["runs"][0]
+    assert run["J2"] == pytest.approx(leader_cost(rollout(make_controller(name, sc), sc, seed=0)), rel=1e-12)
+    assert main(["simulate", "--controller", name, "--scenario", sc, "--out", str(tmp_path / "sim")]) == 0
+    assert "J2" in json.loads((tmp_path / "sim" / "metrics.json").read_text())
+
+
+def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
+    import csv
+
+    sc = _short_yaml(tmp_path)
+    out = tmp_path / "c"
+    assert main(["train", "irl", "--scenario", sc, "--episodes", "2", "--leader", "commitment", "--probing", "1.0",
+                 "--out", str(out)]) == 0  # fmt: skip
+    rows = list(csv.DictReader(open(out / "progress.csv")))
+    assert len(rows) == 2 and all(float(r["J2"]) > 0 for r in rows)
+    from stackelberg_irl.usv import IRLController
+
+    ctrl = IRLController.load(out / "model.pt")
+    assert ctrl.config.learner.leader == "commitment" and ctrl.config.probing == 1.0
 
 
 @pytest.mark.parametrize(

@@ -57,7 +57,7 @@ __all__ = [
     "virtual_control_derivative",
 ]
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def register_envs() -> None:

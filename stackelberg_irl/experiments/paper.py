@@ -101,8 +101,8 @@ def reproduce_paper(
         f"{cfg.identifier_leak}, observer gain {cfg.observer_gain}; probing {cfg.probing:g} N (reconstructed).",
         f"DOB-SMC: {_settings(asdict(dob.gains))} (method.md section 6).",
         f"irl-no-learning: the irl controller with its actor-critic learning off (the prior and the identifier alone). "
-        f"J2 with learning is {100 * change:+.2f} % of it on this scenario: within one episode and without probing the "
-        f"learning changes little (README, What the learning does).",
+        f"J2 with learning differs from it by {100 * change:+.2f} % on this scenario: within one episode and without "
+        f"probing the learning changes little (README, What the learning does).",
         "irl-nash, irl-commitment: the other leader modes (the paper's eq. 15; the commitment gain of the canceled "
         "nominal game with critics online). irl-backstepping: the 0.2 value split, whose known part is a complete "
         "backstepping law with the paper's Gamma_theta = "

@@ -71,7 +71,7 @@ def paper_figures(trajs: dict[str, dict], history: dict[str, list], out: Path) -
     titles = {
         "W1c": "follower critic W1c",
         "W1a": "follower actor W1a",
-        "W2c": "leader critic W2c (residual E)",
+        "W2c": "leader critic W2c (E: the value, or the backstepping split's residual)",
         "W2a": "leader actor W2a",
     }
     for ax, key in zip(axes.flat, ("W1c", "W1a", "W2c", "W2a")):
