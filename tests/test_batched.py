@@ -39,6 +39,7 @@ def test_a_batch_equals_its_runs_alone(controller, scenario):
 def test_a_diverged_run_ends_while_the_others_go_on():
     cfg = yaml.safe_load(load_scenario("gusts").to_yaml())
     cfg["horizon"], cfg["max_position_error"] = 3.0, 2.45  # starts 2.43 m off: some seeds leave the bound
+    cfg["randomize"] = {"eta": [0.0, 0.0, 0.0]}  # the fixed start (the disturbance scale and offset still vary)
     sc = load_scenario(cfg)
     runs = rollouts(lambda obs: np.tile([-20.0, -20.0, 0.0], (len(obs), 1)), sc, [0, 1])
     for run in runs:
@@ -64,6 +65,7 @@ def test_a_run_that_diverged_no_longer_matters_to_the_batch():
     # after a run diverges its controller output is ignored (here NaN): the batch neither fails nor differs
     cfg = yaml.safe_load(load_scenario("gusts").to_yaml())
     cfg["horizon"], cfg["max_position_error"] = 3.0, 2.45
+    cfg["randomize"] = {"eta": [0.0, 0.0, 0.0]}  # the fixed start: the bound is left during the run
     sc = load_scenario(cfg)
 
     def push_then_nan(obs):
@@ -104,7 +106,7 @@ class _StepByStep(DOBSMC):
 def test_dob_smcs_compiled_episode_is_the_step_by_step_loop(max_error):
     cfg = yaml.safe_load(load_scenario("paper").to_yaml())
     cfg["horizon"], cfg["max_position_error"] = 4.0, max_error
-    cfg["initial"]["spread"] = {"eta": [0.3, 0.3, 0.2], "nu": [0.2, 0.1, 0.0]}  # seeds differ
+    cfg["randomize"] = {"eta": [0.3, 0.3, 0.2], "nu": [0.2, 0.1, 0.0], "time_offset": 0.0, "disturbance_scale": 0.0}
     sc = load_scenario(cfg)
     ctrl = DOBSMC(sc)
     assert ctrl.episode(Simulator(sc, 3), Simulator(sc, 3).reset([np.random.default_rng(0)] * 3), 5, [0]) is not None

@@ -14,7 +14,8 @@ from usv_envs.vessel import damping_matrix
 
 @pytest.fixture(scope="module")
 def paper_run():
-    return rollout(DOBSMC("paper"), "paper", seed=0)
+    sc = load_scenario("paper").without_randomization()  # method.md's experiment: the paper's start and phases
+    return rollout(DOBSMC(sc), sc, seed=0)
 
 
 def test_dob_smc_settles_and_tracks_the_paper_reference(paper_run):

@@ -26,8 +26,8 @@ RANDOM = {
     "initial": {
         "eta": [-1.0, -1.0, 0.0],
         "nu": [0.3, 0.0, 0.0],
-        "spread": {"eta": [0.5, 0.5, 0.2], "nu": [0.1, 0.0, 0.0]},
     },
+    "randomize": {"eta": [0.5, 0.5, 0.2], "nu": [0.1, 0.0, 0.0], "time_offset": 2.0, "disturbance_scale": 0.3},
     "reference": {"type": "circle", "radius": 4.0, "speed": 0.3},
     "disturbances": [
         {"type": "sinusoid", "amplitude": [-2.0, 1.0, -0.5], "omega": 1.0},

@@ -197,9 +197,10 @@ def test_one_online_episode_with_probing_learns_the_canceled_games_value_on_calm
     # (measured 0.065); without probing the data excite too little and the value stays at the prior's
     base = USVIRLConfig()
     cfg = USVIRLConfig(probing=2.0, learner=IRLConfig(**{**base.learner.to_dict(), "leader": "nash"}))
-    ctrl = IRLController("calm", cfg)
+    sc = load_scenario("calm").without_randomization()  # the paper's start (seeds of the built-in vary it)
+    ctrl = IRLController(sc, cfg)
     before = value_error(ctrl)[0]
-    traj = rollout(ctrl, "calm", seed=0)
+    traj = rollout(ctrl, sc, seed=0)
     assert not traj["diverged"]
     assert before > 0.25 and value_error(ctrl)[0] < 0.10
 

@@ -93,6 +93,11 @@ def _with(**changes):
         (_with(horizon=10.005), r"horizon"),
         (_with(max_position_error=0.0), r"max_position_error"),
         (_with(disturbances=[{"type": "waves", "hs": 0.1, "tp": 1.0, "colour": 1}]), r"disturbances\[waves\]"),
+        (_with(initial__spread={"eta": [0.1, 0.1, 0.0]}), r"initial\.spread moved to scenario\.randomize"),
+        (_with(randomize={"disturbance_scale": 1.0}), r"randomize\.disturbance_scale must be in \[0, 1\)"),
+        (_with(randomize={"time_offset": -1.0}), r"randomize\.time_offset"),
+        (_with(randomize={"eta": [0.1, -0.1, 0.0]}), r"randomize\.eta"),
+        (_with(randomize={"phase": 1.0}), r"randomize: unknown keys \['phase'\]"),
     ],
 )
 def test_invalid_scenarios_fail_at_construction_naming_the_field(cfg, match):
@@ -120,3 +125,65 @@ def test_scenario_round_trips_through_yaml(tmp_path):
     again = load_scenario(path)
     assert again.disturbances == sc.disturbances
     np.testing.assert_array_equal(again.Q, sc.Q)
+
+
+# ---------------------------------------------------------------- randomize: seeds are real repetitions
+def _randomized(offset=3.0, scale=0.25):
+    return load_scenario({
+        "name": "r", "vessel": {"damping": "paper"}, "nominal": {"damping": "none"}, "horizon": 2.0,
+        "initial": {"eta": [-1.0, -1.0, 0.0], "nu": [0.3, 0.0, 0.0]},
+        "randomize": {"eta": [0.5, 0.5, 0.2], "nu": [0.1, 0.1, 0.05], "time_offset": offset,
+                      "disturbance_scale": scale},
+        "reference": {"type": "paper"},
+        "disturbances": [{"type": "sinusoid", "amplitude": [-7.5, 2.6, -3.0], "omega": [1.0, 1.1, 1.0]}],
+    })  # fmt: skip
+
+
+def test_randomize_shifts_the_exogenous_signals_and_scales_the_forces_per_run():
+    # known answer: run i sees the reference and the sinusoids at t + offset_i (on the step grid), the force
+    # times scale_i, while its own clock t starts at 0
+    from usv_envs.simulator import Simulator
+
+    sc = _randomized()
+    sim = Simulator(sc, 4)
+    state = sim.reset([np.random.default_rng(s) for s in range(4)])
+    for _ in range(7):
+        state = sim.step(state, None, None)
+    off, scale = sim._offset, sim._scale
+    assert len(set(off.tolist())) == 4 and np.all((0 <= off) & (off <= 300)) and np.all(np.abs(scale - 1) <= 0.25)
+    np.testing.assert_allclose(state.t, 7 * sc.dt)
+    t = (7 + off) * sc.dt
+    ref = np.stack(sc.reference(t), axis=1)
+    np.testing.assert_allclose(state.ref, ref, rtol=1e-12, atol=1e-12)
+    force = np.stack([-7.5 * np.sin(t), 2.6 * np.sin(1.1 * t), -3.0 * np.sin(t)], axis=1) * scale[:, None]
+    np.testing.assert_allclose(state.time_force, force, rtol=1e-12, atol=1e-12)
+
+
+def test_randomize_draws_the_initial_state_within_its_spread_and_repeats_per_seed():
+    from usv_envs.simulator import Simulator
+
+    sc = _randomized()
+    a = Simulator(sc, 3).reset([np.random.default_rng(s) for s in (0, 1, 2)])
+    b = Simulator(sc, 3).reset([np.random.default_rng(s) for s in (0, 1, 2)])
+    np.testing.assert_array_equal(a.data, b.data)  # same seeds, same draws
+    assert len({tuple(r) for r in a.eta.round(12)}) == 3
+    assert np.all(np.abs(a.eta - [-1.0, -1.0, 0.0]) <= [0.5, 0.5, 0.2])
+    assert np.all(np.abs(a.nu - [0.3, 0.0, 0.0]) <= [0.1, 0.1, 0.05])
+    fixed = sc.without_randomization()
+    assert not fixed.randomized and sc.randomized
+    c = Simulator(fixed, 2).reset([np.random.default_rng(s) for s in (0, 1)])
+    np.testing.assert_array_equal(c.data[0], c.data[1])
+
+
+def test_every_builtin_randomizes_its_seeds():
+    from baselines import DOBSMC
+    from usv_envs.rollout import rollouts, run_metrics
+
+    for name in BUILTIN_SCENARIOS:
+        sc = load_scenario(name)
+        assert sc.randomized, name
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"] = 5.0
+    runs = rollouts(DOBSMC(cfg), cfg, list(range(10)))
+    J2 = [run_metrics(r)["J2"] for r in runs]
+    assert np.std(J2) > 0 and len(set(J2)) == 10  # the seeds of `paper` are ten different episodes

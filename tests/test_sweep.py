@@ -17,7 +17,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::UserWarning"
 
 @pytest.fixture(scope="module")
 def short(tmp_path_factory):
-    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg = yaml.safe_load(load_scenario("paper").without_randomization().to_yaml())  # a fixed task for the schedulers
     cfg["horizon"] = 2.0
     path = tmp_path_factory.mktemp("sc") / "short.yaml"
     path.write_text(yaml.safe_dump(cfg))

@@ -13,7 +13,8 @@ field.
     nominal: {damping: none}           # what model-based controllers are told; unset keys = vessel's
     integrator: {method: rk4, dt: 0.01, substeps: 1}
     horizon: 100.0                     # s
-    initial: {eta: [-1.41, -1.98, 0.0], nu: [0.5, 0.0, 0.0], spread: {eta: [0, 0, 0], nu: [0, 0, 0]}}
+    initial: {eta: [-1.41, -1.98, 0.0], nu: [0.5, 0.0, 0.0]}
+    randomize: {eta: [0.5, 0.5, 0.2], nu: [0.1, 0.1, 0.05], time_offset: 6.0, disturbance_scale: 0.2}
     reference: {type: paper}
     disturbances: [{type: sinusoid, amplitude: [-7.5, 0.0, -3.0], omega: 1.0}]
     actuator_limits: [20.0, 20.0, 10.0]   # N, N, N m (leader)
@@ -22,8 +23,13 @@ field.
     gamma1: 2.9                           # virtual-control gain Gamma1 (same forms)
     max_position_error: 50.0              # m; optional, past it an episode ends as diverged
 
-``initial.spread`` (optional) draws the initial state uniformly in
-``eta +- spread.eta`` and ``nu +- spread.nu`` from the environment's generator.
+``randomize`` (optional; all zero by default) makes each seed a different episode, drawn from
+the environment's generator at reset: the initial state uniformly in ``eta +- randomize.eta`` and
+``nu +- randomize.nu``; a time offset of the exogenous signals (the reference and the time-only
+disturbances are evaluated at ``t + offset``, the offset drawn on the step grid in
+``[0, time_offset]`` s: the reference's phase and the sinusoids' phases); and a scale of every
+disturbance force, uniform in ``1 +- disturbance_scale``. Waves, gusts and currents draw their own
+phases and noise from the same generator. (``initial.spread`` of 0.2 is ``randomize.eta`` / ``.nu``.)
 """
 
 from __future__ import annotations
@@ -58,7 +64,7 @@ def _defaults() -> dict:
 
 def resolve(config: Mapping[str, Any]) -> dict:
     """``config`` over the defaults: a section that is a mapping in both (``vessel``, ``initial``,
-    ``initial.spread``, ...) is merged key by key, anything else replaces the default."""
+    ``randomize``, ...) is merged key by key, anything else replaces the default."""
     out = _defaults()
     for key, value in config.items():
         base = out.get(key)
@@ -99,8 +105,10 @@ class Scenario:
     horizon: float  # s
     eta0: tuple[float, float, float]
     nu0: tuple[float, float, float]
-    spread_eta: tuple[float, float, float]
-    spread_nu: tuple[float, float, float]
+    spread_eta: tuple[float, float, float]  # randomize.eta
+    spread_nu: tuple[float, float, float]  # randomize.nu
+    time_offset_steps: int  # randomize.time_offset, in steps
+    disturbance_scale: float  # randomize.disturbance_scale
     reference: Reference
     disturbances: tuple[dict, ...]  # validated configs; built per env by build_disturbances
     actuator_limits: tuple[float, float, float]
@@ -137,12 +145,21 @@ class Scenario:
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
             raise ValueError(f"scenario.horizon ({horizon}) must be a whole number of steps of dt = {dt}")
 
-        init = check_keys("scenario.initial", cfg["initial"], {"eta", "nu", "spread"})
+        if isinstance(cfg["initial"], Mapping) and "spread" in cfg["initial"]:
+            raise ValueError("scenario.initial.spread moved to scenario.randomize (randomize: {eta: [...], nu: [...]})")
+        init = check_keys("scenario.initial", cfg["initial"], {"eta", "nu"})
         eta0 = vector("scenario.initial.eta", init["eta"])
         nu0 = vector("scenario.initial.nu", init["nu"])
-        spread = check_keys("scenario.initial.spread", init["spread"], {"eta", "nu"})
-        spread_eta = vector("scenario.initial.spread.eta", spread["eta"], nonneg=True)
-        spread_nu = vector("scenario.initial.spread.nu", spread["nu"], nonneg=True)
+        rnd = check_keys("scenario.randomize", cfg["randomize"], {"eta", "nu", "time_offset", "disturbance_scale"})
+        spread_eta = vector("scenario.randomize.eta", rnd["eta"], nonneg=True, scalar_ok=True)
+        spread_nu = vector("scenario.randomize.nu", rnd["nu"], nonneg=True, scalar_ok=True)
+        offset = number("scenario.randomize.time_offset", rnd["time_offset"], nonneg=True)
+        if offset > 1e6:
+            raise ValueError(f"scenario.randomize.time_offset must be at most 1e6 s, got {offset!r}")
+        scale = number("scenario.randomize.disturbance_scale", rnd["disturbance_scale"], nonneg=True)
+        if scale >= 1.0:
+            raise ValueError(f"scenario.randomize.disturbance_scale must be in [0, 1) (a force scale 1 +- it), "
+                             f"got {scale!r}")  # fmt: skip
 
         try:
             reference = make_reference(cfg["reference"])
@@ -168,9 +185,18 @@ class Scenario:
         return cls(
             name=name, vessel=vessel, nominal=nominal, integrator=method, dt=dt, substeps=substeps,
             horizon=horizon, eta0=eta0, nu0=nu0, spread_eta=spread_eta, spread_nu=spread_nu,
-            reference=reference, disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act,
+            time_offset_steps=int(round(offset / dt)), disturbance_scale=scale, reference=reference, disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act,
             follower_limits=fol, Q=Q, R=R, G=G, gamma1=gamma1, max_position_error=mpe, config=cfg,
         )  # fmt: skip
+
+    @property
+    def randomized(self) -> bool:
+        """Whether seeds give different episodes through ``randomize`` (disturbances may too)."""
+        return bool(any(self.spread_eta) or any(self.spread_nu) or self.time_offset_steps or self.disturbance_scale)
+
+    def without_randomization(self) -> Scenario:
+        """This scenario with its ``randomize`` section off (e.g. the paper's exact experiment)."""
+        return Scenario.from_dict({**self.config, "randomize": {}})
 
     def build_disturbances(self, batch: int | None = None) -> list:
         """Fresh disturbance objects for one environment (``batch=None``) or a batch."""

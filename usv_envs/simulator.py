@@ -217,6 +217,8 @@ class Simulator:
         self._current = currents[0] if currents else None
         self._zeros3 = np.zeros((n, 3))  # no force (the kernels only read it)
         self._no_current = np.zeros((n, 2))
+        self._offset = np.zeros(n, dtype=np.int64)  # per run: steps of the exogenous signals' time offset
+        self._scale = np.ones(n)  # per run: the disturbance forces' scale
 
     # ------------------------------------------------------------------ reset
     def _initial_state(self, rng: np.random.Generator) -> list[float]:
@@ -237,7 +239,8 @@ class Simulator:
         ``rng`` is a list of per-run generators indexed like the batch, ``indices`` the runs to restart
         (all if None) and ``state`` the state the other runs keep.
 
-        Draw order per run: the initial-state spread, then each disturbance in order.
+        Draw order per run: the initial-state spread, the time offset and the disturbance scale
+        (each only when the scenario's ``randomize`` asks for it), then each disturbance in order.
         """
         if self.batch is None:
             rng, indices, state = [rng], None, None
@@ -248,8 +251,13 @@ class Simulator:
             x, k = np.zeros((self.n, 6)), np.zeros(self.n, dtype=np.int64)
         else:
             x, k = state.data[:, ETA : NU + 3].copy(), state.k.copy()
+        sc = self.scenario
         for i in idx:
             x[i] = self._initial_state(rng[i])
+            if sc.time_offset_steps:
+                self._offset[i] = rng[i].integers(0, sc.time_offset_steps + 1)
+            if sc.disturbance_scale:
+                self._scale[i] = rng[i].uniform(1.0 - sc.disturbance_scale, 1.0 + sc.disturbance_scale)
             for d in self.disturbances:
                 d.reset(rng[i], i)
             k[i] = 0
@@ -264,13 +272,20 @@ class Simulator:
         return SimState(k, t, D, ref, self._current_now(), time_force)
 
     def _grid(self, k):
-        """``(t, ref (n, 9), time_force (n, 3))`` at steps ``k``, as contiguous arrays."""
+        """``(t, ref (n, 9), time_force (n, 3))`` at steps ``k``, as contiguous arrays: the reference and
+        the time-only force at each run's ``k + offset``, scaled by its disturbance scale (``randomize``)."""
         g = self.grid
-        k0 = int(k[0])
+        sc = self.scenario
+        kk = k + self._offset if sc.time_offset_steps else k
+        k0 = int(kk[0])
         if self.n == 1 and k0 < g.columns.shape[1]:
             row = g.columns_t[k0 : k0 + 1].copy()  # (1, 13), a copy: states must not share the cache
         else:
-            row = np.ascontiguousarray(g.batch(k).T)
+            row = np.ascontiguousarray(g.batch(kk).T)
+        if sc.time_offset_steps:
+            row[:, 0] = k * self.dt  # the episode's own time
+        if sc.disturbance_scale:
+            row[:, 10:13] *= self._scale[:, None]
         return row[:, 0], row[:, 1:10], row[:, 10:13]
 
     def _current_now(self) -> np.ndarray:
@@ -287,7 +302,20 @@ class Simulator:
         or a current that is not a function of time alone, or a Pi term."""
         if self._forces or self._current is not None or self.pi_term is not None:
             return None
-        return self._P, np.ascontiguousarray(self.grid.batch(np.arange(steps + 1)).T)
+        if np.ptp(self._offset) or np.ptp(self._scale):  # the runs see different exogenous signals
+            return None
+        k = np.arange(steps + 1)
+        return self._P, self._grid_rows(k)
+
+    def _grid_rows(self, k: np.ndarray) -> np.ndarray:
+        """The grid rows ``(len(k), 13)`` that every run of this batch sees (one offset and scale)."""
+        sc = self.scenario
+        rows = np.ascontiguousarray(self.grid.batch(k + self._offset[0]).T)
+        if sc.time_offset_steps:
+            rows[:, 0] = k * self.dt
+        if sc.disturbance_scale:
+            rows[:, 10:13] *= self._scale[0]
+        return rows
 
     def with_vessel(self, state: SimState, eta=None, nu=None) -> SimState:
         """A copy of ``state`` with the vessel's pose and/or velocity replaced and the tracking errors,
@@ -302,15 +330,16 @@ class Simulator:
 
     def disturbance_force(self, state: SimState) -> np.ndarray:
         """The scenario's disturbance force at ``state`` (n, 3), held over the next step."""
-        F = state.time_force
+        F = state.time_force  # already scaled (randomize.disturbance_scale)
         if self._forces:
             F = F.copy()
             eta, nu = tuple(state.eta.T), tuple(state.nu.T)
+            s = self._scale if self.scenario.disturbance_scale else 1.0
             for d in self._forces:
                 fx, fy, fn = d.force(state.t, eta, nu)
-                F[:, 0] += fx
-                F[:, 1] += fy
-                F[:, 2] += fn
+                F[:, 0] += s * fx
+                F[:, 1] += s * fy
+                F[:, 2] += s * fn
         return F
 
     def step(self, state: SimState, leader, follower) -> SimState:

@@ -62,7 +62,7 @@ def reproduce_paper(
 
     ``progress(label, steps)`` may return a per-step callback (a progress bar) for each run.
     """
-    sc = load_scenario("paper")
+    sc = load_scenario("paper").without_randomization()  # the paper's exact experiment (its seeds randomize)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     irl = IRLController(sc, record=True)
@@ -92,8 +92,8 @@ def reproduce_paper(
     change = metrics["irl"]["J2"] / metrics["irl-no-learning"]["J2"] - 1.0
     notes = [
         f"Paper scenario as reconstructed in method.md section 7 (plant damping = the paper's Delta, nominal model "
-        f"M and C only, actuator limits {limits} N, N, N m), seed {seed}; command: usv-stackelberg reproduce-paper "
-        f"--out {out}.",
+        f"M and C only, actuator limits {limits} N, N, N m), with its randomize section off (the paper's initial "
+        f"state and disturbance phases), seed {seed}; command: usv-stackelberg reproduce-paper --out {out}.",
         f"IRL: value split {cfg.value_split} (the known part cancels the identified dynamics and the e-theta "
         f"coupling; the feedback on theta is learned, starting from the prior v = -{cfg.prior_gain:g} M theta), "
         f"online on one episode; learner {_settings(asdict(cfg.learner))}; Gamma1 = {sc.config['gamma1']}, "

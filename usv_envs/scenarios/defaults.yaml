@@ -9,7 +9,11 @@ horizon: 100.0                        # s
 initial:
   eta: [0.0, 0.0, 0.0]                # x, y, psi
   nu: [0.0, 0.0, 0.0]                 # u, v, r
-  spread: {eta: [0.0, 0.0, 0.0], nu: [0.0, 0.0, 0.0]}   # uniform +- spread, drawn from the env's seed
+randomize:                            # per seed, from the env's generator (usv_envs.scenario docstring)
+  eta: [0.0, 0.0, 0.0]                # initial pose uniform in initial.eta +- this
+  nu: [0.0, 0.0, 0.0]                 # initial velocity uniform in initial.nu +- this
+  time_offset: 0.0                    # s: reference and time-only disturbances at t + U[0, this] (step grid)
+  disturbance_scale: 0.0              # every disturbance force times U[1 - this, 1 + this]
 disturbances: []
 actuator_limits: [20.0, 20.0, 10.0]   # N, N, N m (leader); above the paper's disturbances (not in the paper)
 follower_limits: [10.0, 10.0, 5.0]    # N, N, N m (follower)

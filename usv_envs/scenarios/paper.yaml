@@ -6,6 +6,7 @@ name: paper
 vessel: {damping: paper}               # plant damping: the paper's uncertainty matrix Delta(nu)
 nominal: {damping: none}               # the controllers know M and C only
 initial: {eta: [-1.41, -1.98, 0.0], nu: [0.5, 0.0, 0.0]}
+randomize: {eta: [0.5, 0.5, 0.2], nu: [0.1, 0.1, 0.05], time_offset: 6.0, disturbance_scale: 0.2}  # per seed
 reference: {type: paper}
 disturbances:
   - {type: sinusoid, amplitude: [-7.5, 2.6, -3.0], omega: [1.0, 1.1, 1.0], phase: [0, 0, 0], bias: [0, 0, 0]}
