@@ -48,7 +48,9 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True)
 class DOBSMCGains:
-    """Diagonal gains. Defaults: the ones method.md section 6 reports working on CyberShip II."""
+    """Diagonal gains. The field defaults are the ones method.md section 6 reports working on
+    CyberShip II (:meth:`paper`, the ``dob-smc-paper`` preset); :class:`DOBSMC` defaults to
+    :meth:`matched`, the IRL loop's gains."""
 
     gamma1: tuple[float, float, float] = (0.5, 0.5, 0.5)  # virtual-control gain Gamma1 (1/s)
     K: tuple[float, float, float] = (2.0, 2.0, 1.0)  # surface gain (N s/m, N s/m, N m s)
@@ -61,6 +63,24 @@ class DOBSMCGains:
             value = vector(f"DOBSMCGains.{name}", getattr(self, name), nonneg=True, scalar_ok=True)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "phi", number("DOBSMCGains.phi", self.phi, positive=True))
+
+    @classmethod
+    def paper(cls) -> DOBSMCGains:
+        """method.md section 6's gains: Gamma1 = 0.5, K = (2, 2, 1), eps = (0.3, 0.3, 0.1), phi = 0.05,
+        K0 = 10 (settles the paper scenario in about 25 s)."""
+        return cls()
+
+    @classmethod
+    def matched(cls, scenario="paper", theta_gain: float = 2.2, observer_gain: float = 10.0) -> DOBSMCGains:
+        """The IRL loop's gains on ``scenario``: the scenario's Gamma1 (the IRL controller's virtual
+        control), the surface gain ``K = theta_gain * diag(M)`` of the nominal mass matrix (the paper's
+        Gamma_theta = 2.2 of the backstepping law, ``-Gamma_theta M theta``), and the observer bandwidth of
+        the IRL identifier's state observer (10 1/s); ``eps`` and ``phi`` as in :meth:`paper`."""
+        sc = load_scenario(scenario)
+        theta_gain = number("DOBSMCGains.matched.theta_gain", theta_gain, positive=True)
+        observer_gain = number("DOBSMCGains.matched.observer_gain", observer_gain, positive=True)
+        return cls(gamma1=tuple(np.diag(sc.gamma1)), K=tuple(theta_gain * np.diag(sc.nominal.mass_matrix)),
+                   K0=(observer_gain,) * 3)  # fmt: skip
 
 
 # P: M (0:9), K0 M (9:18), Phi (18:27), K (27:30), eps (30:33), limits (33:36), nominal coefficients (36:59),
@@ -149,14 +169,15 @@ class DOBSMC:
     Args:
         scenario: a scenario (name, path, dict or object); its nominal model, ``dt``,
             reference and actuator limits are used.
-        gains: :class:`DOBSMCGains`.
+        gains: :class:`DOBSMCGains` (default: :meth:`DOBSMCGains.matched` for this scenario; method.md's
+            gains are :meth:`DOBSMCGains.paper`).
     """
 
     name = "dob-smc"
 
     def __init__(self, scenario: str | Scenario | dict = "paper", gains: DOBSMCGains | None = None) -> None:
         self.scenario = load_scenario(scenario)
-        self.gains = gains or DOBSMCGains()
+        self.gains = gains or DOBSMCGains.matched(self.scenario)
         g = self.gains
         self.model = self.scenario.nominal
         self.M = self.model.mass_matrix

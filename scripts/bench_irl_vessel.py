@@ -13,8 +13,9 @@ Sections (every number of the README's "What the learning does" tables):
   online episode on every built-in scenario: J2 and the position RMSE after 30 s.
 - ``fixed_gains``: J2 on ``paper`` of fixed feedback laws ``v = -k M theta`` and of the canceled
   game's LQ gains (no learning): how much any theta feedback can change J2.
-- ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N) on ``paper``
-  and ``calm``: J2 and weight norms per episode, the settling checks, the learned leader value
+- ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N) on ``paper``,
+  ``calm`` and ``waves`` (``training_without_residual_input``: ``paper`` and ``calm`` with
+  ``residual_input`` off): J2 and weight norms per episode, the settling checks, the learned leader value
   against the analytic P of the canceled game after the first and the last episode, and J2 of
   the trained policy run frozen (no probing) beside the prior's.
 
@@ -136,14 +137,15 @@ def fixed_gains(seed: int) -> dict:
     return out
 
 
-def training(scenario: str, episodes: int, probing: float, seed: int) -> dict:
+def training(scenario: str, episodes: int, probing: float, seed: int, residual_input: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         first = {}
 
         def after_first(ctrl):
             first.setdefault("value_error", float(value_error(ctrl)[0]))
 
-        ctrl = train_irl(scenario, episodes, seed, tmp, probing=probing, on_episode=after_first)
+        cfg = replace(USVIRLConfig(), probing=probing, residual_input=residual_input)
+        ctrl = train_irl(scenario, episodes, seed, tmp, on_episode=after_first, config=cfg)
         rows = list(np.genfromtxt(Path(tmp) / "progress.csv", delimiter=",", names=True))
         frozen = IRLController.load(Path(tmp) / "model.pt", learning=False)  # the trained policy, no probing
         trained = _metrics(rollout(frozen, scenario, seed=seed))
@@ -155,12 +157,13 @@ def training(scenario: str, episodes: int, probing: float, seed: int) -> dict:
         "episodes": episodes, "probing_N": probing, "J2": J2.tolist(), "weight_norms_W1c_W1a_W2c_W2a": norms.tolist(),
         "last10_J2_spread": float(np.ptp(J2[last]) / np.mean(J2[last])),
         "last10_weight_norm_change": float(np.max(np.ptp(norms[last], axis=0) / np.mean(norms[last], axis=0))),
-        "last_J2_not_above_first": bool(J2[-1] <= J2[0]),
+        "last_J2_not_above_first": bool(J2[-1] <= J2[0]), "max_J2": float(J2.max()), "residual_input": residual_input,
         "value_error_after_first_episode": first["value_error"],
         "value_error_after_last_episode": float(value_error(ctrl)[0]),
         "trained_frozen": trained, "prior_frozen": prior,
     }  # fmt: skip
-    print(f"train {scenario}: J2 {J2[0]:.1f} -> {J2[-1]:.1f}, last-10 spread {out['last10_J2_spread']:.4f}, weight "
+    print(f"train {scenario} (residual input {residual_input}): J2 {J2[0]:.1f} -> {J2[-1]:.1f} (max {J2.max():.1f}), "
+          f"last-10 spread {out['last10_J2_spread']:.4f}, weight "
           f"change {out['last10_weight_norm_change']:.4f}; value error {out['value_error_after_first_episode']:.3f} "
           f"(1 episode) -> {out['value_error_after_last_episode']:.3f}; frozen, seed {seed}: J2 trained "
           f"{trained['J2']:.1f} vs prior {prior['J2']:.1f}", flush=True)  # fmt: skip
@@ -181,7 +184,9 @@ def main() -> None:
         "vessel_modes": vessel_modes(args.seed),
         "ablation": ablation(args.seed),
         "fixed_gains": fixed_gains(args.seed),
-        "training": {sc: training(sc, args.episodes, args.probing, args.seed) for sc in ("paper", "calm")},
+        "training": {sc: training(sc, args.episodes, args.probing, args.seed) for sc in ("paper", "calm", "waves")},
+        "training_without_residual_input": {sc: training(sc, args.episodes, args.probing, args.seed, False)
+                                            for sc in ("paper", "calm")},
     }  # fmt: skip
     result["wall_time_s"] = time.perf_counter() - t0
     out = Path(args.out)

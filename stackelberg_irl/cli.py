@@ -91,6 +91,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.algo == "irl":
         if args.steps is not None or args.follower != "none" or args.hyperparams is not None:
             raise ValueError("train irl: --steps, --follower and --hyperparams are for ppo and sac; use --episodes")
+    elif args.probing != 0.0 or args.value_split != "learned-feedback" or args.leader != "stackelberg":
+        raise ValueError(f"train {args.algo}: --leader, --probing and --value-split are for irl")
+    if args.algo == "irl":
         sc = load_scenario(args.scenario)
         with _bar(args.episodes * sc.horizon_steps, f"train irl on {sc.name}") as bar:
             train_irl(sc, args.episodes, args.seed, args.out, args.leader, args.resume, on_step=lambda: bar.update(1),
@@ -218,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
     s.add_argument("--controller", required=True, choices=CONTROLLERS, help=", ".join(CONTROLLERS))
-    s.add_argument("--model", help="a saved controller (without it: IRL learns online from scratch, ppo/sac use "
+    s.add_argument("--model", help="a saved controller (without it: IRL learns online from its prior, ppo/sac use "
                    "the leader shipped for a built-in scenario)")  # fmt: skip
     s.add_argument("--scenario", default="paper", help=scenario_help)
     s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
@@ -227,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("benchmark", help="controllers x scenarios x seeds: results.json, report.md, plots")
     s.add_argument("--controllers", default="irl,dob-smc,ppo,sac",
-                   help="comma list of " + ", ".join(CONTROLLERS) + " (default: all)")  # fmt: skip
+                   help="comma list of " + ", ".join(CONTROLLERS) + " (default: irl,dob-smc,ppo,sac)")  # fmt: skip
     s.add_argument("--scenarios", default="paper,waves,current,gusts", help="comma list of names or YAML paths")
     s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")
     s.add_argument("--model", action="append",

@@ -96,6 +96,9 @@ class IRLConfig:
         number("IRLConfig.pi_coupling", self.pi_coupling)
         for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak", "ls_ridge", "ls_min_excitation"):
             number(f"IRLConfig.{name}", getattr(self, name), nonneg=True)
+        if self.ls_min_excitation >= 1.0:
+            raise ValueError(f"IRLConfig.ls_min_excitation must be in [0, 1) (a ratio of singular values), got "
+                             f"{self.ls_min_excitation!r}")  # fmt: skip
         step = number("IRLConfig.ls_actor_step", self.ls_actor_step, positive=True)
         if step > 1.0:
             raise ValueError(f"IRLConfig.ls_actor_step must be in (0, 1], got {self.ls_actor_step!r}")
@@ -316,28 +319,31 @@ class StackelbergIRL:
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
         W1c = np.stack([self._solve(reg[i], b1[i], self.W1c[i]) for i in range(self.batch)])
         W2c = np.stack([self._solve(reg[i], b2[i], self.W2c[i]) for i in range(self.batch)])
+        finite = np.isfinite(reg).all(axis=(1, 2))  # a run whose data blew up got NaN weights from _solve
+        weak = np.zeros(self.batch, dtype=bool)
         if self.config.ls_min_excitation > 0:
             # a window whose data do not excite every direction of the basis (relative to its strongest one)
             # determines the values only in part: such a run keeps both critics (its policies do not change)
-            with np.errstate(invalid="ignore"):
-                s = np.linalg.svd(reg, compute_uv=False)  # (B, k), descending
-                ratio = s[:, -1] / s[:, 0]
-            weak = ~(ratio >= self.config.ls_min_excitation)
+            s = np.linalg.svd(reg[finite], compute_uv=False)  # (runs, k), descending
+            weak[finite] = ~(s[:, -1] >= self.config.ls_min_excitation * s[:, 0])
             self.unexcited += int(weak.sum())
             W1c[weak], W2c[weak] = self.W1c[weak], self.W2c[weak]
+        check = finite & ~weak  # the runs whose critics were solved from this window
         if self.config.definite_values:
             # with Q > 0 the follower's value of any response at least as good as none (w = 0: -int theta'Q theta)
             # is negative definite: a run whose new follower value is not keeps its old one
-            ok = np.linalg.eigvalsh(weights_to_matrix(W1c, self.n)).max(axis=1) < 0
-            self.rejected += int((~ok).sum())
-            W1c[~ok] = self.W1c[~ok]
+            bad = np.zeros(self.batch, dtype=bool)
+            bad[check] = np.linalg.eigvalsh(weights_to_matrix(W1c[check], self.n)).max(axis=1) >= 0
+            self.rejected += int(bad.sum())
+            W1c[bad] = self.W1c[bad]
         self.W1c = W1c
         beta = self.config.ls_actor_step  # 1: the actors take the critics (policy iteration); < 1: damped
         self.W1a = self.W1c.copy() if beta == 1.0 else self.W1a + beta * (self.W1c - self.W1a)  # follower first ...
         if self.config.definite_values:  # a run whose new leader value is not positive definite keeps its old one
-            ok = np.linalg.eigvalsh(weights_to_matrix(W2c, self.n)).min(axis=1) > 0
-            self.rejected += int((~ok).sum())
-            W2c[~ok] = self.W2c[~ok]
+            bad = np.zeros(self.batch, dtype=bool)
+            bad[check] = np.linalg.eigvalsh(weights_to_matrix(W2c[check], self.n)).min(axis=1) <= 0
+            self.rejected += int(bad.sum())
+            W2c[bad] = self.W2c[bad]
         self.W2c = W2c
         if not self.commitment:  # a commitment leader's critic only evaluates its gain
             # ... then the leader, against the improved follower

@@ -29,8 +29,8 @@ __all__ = ["PROGRESS_COLUMNS", "checkpoint_meta", "train_irl"]
 
 PROGRESS_COLUMNS = (
     "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading", "iae",
-    "max_position_error", "control_energy", "saturation_fraction", "diverged", "norm_W1c", "norm_W1a", "norm_W2c",
-    "norm_W2a",
+    "max_position_error", "control_energy", "saturation_fraction", "settling_time", "saturated_time", "diverged",
+    "norm_W1c", "norm_W1a", "norm_W2c", "norm_W2a",
 )  # fmt: skip
 
 
@@ -53,11 +53,13 @@ def train_irl(
     probing: float = 0.0,
     value_split: str = "learned-feedback",
     on_episode: Callable[[IRLController], object] | None = None,
+    config: USVIRLConfig | None = None,
 ) -> IRLController:
     """Train for ``episodes`` episodes (see the module docstring); returns the trained controller,
     also written to ``out/model.pt``. ``probing`` (N): the exploration amplitude of the training
     episodes (:class:`USVIRLConfig`); the saved model keeps it, and it acts only while learning.
-    ``on_episode(controller)`` is called after each episode (its weights kept)."""
+    ``on_episode(controller)`` is called after each episode (its weights kept). ``config``: the whole
+    controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only)."""
     sc = load_scenario(scenario)
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
@@ -65,15 +67,26 @@ def train_irl(
     out.mkdir(parents=True, exist_ok=True)
     start = 0
     if resume:
+        if config is not None:
+            raise ValueError("train_irl: a resumed run keeps its saved configuration; config is for a fresh run")
         ctrl = IRLController.load(resume, learning=True, scenario=sc)
         meta = checkpoint_meta(resume)
         if meta.get("seed") != seed:
             raise ValueError(f"--resume {resume} was trained with --seed {meta.get('seed')}, not {seed}")
+        saved = ctrl.config
+        for flag, given, kept in (("--leader", leader, saved.learner.leader), ("--probing", probing, saved.probing),
+                                  ("--value-split", value_split, saved.value_split)):  # fmt: skip
+            if given != kept:
+                raise ValueError(f"--resume {resume} trains with {flag} {kept!r} (its saved settings), not {given!r}")
         start = int(meta["episode"]) + 1
     else:
         base = USVIRLConfig()
-        ctrl = IRLController(sc, replace(base, learner=replace(base.learner, leader=leader), probing=probing,
-                                         value_split=value_split))  # fmt: skip
+        if config is None:
+            config = replace(base, learner=replace(base.learner, leader=leader), probing=probing,
+                             value_split=value_split)  # fmt: skip
+        elif (leader, probing, value_split) != ("stackelberg", 0.0, "learned-feedback"):
+            raise ValueError("train_irl: pass leader, probing and value_split inside config, not beside it")
+        ctrl = IRLController(sc, config)
     run_name = f"{sc.name}__irl__{seed}__{time.strftime('%Y%m%d-%H%M%S')}"
     atomic_write_text(
         out / "config.json",
@@ -81,11 +94,18 @@ def train_irl(
     )
     csv_path = out / "progress.csv"
     new_csv = not csv_path.exists() or start == 0
+    header = ["episode", "env_seed", *PROGRESS_COLUMNS]
+    if not new_csv:
+        with open(csv_path, newline="") as f:
+            first = next(csv.reader(f), None)
+        if first != header:
+            raise ValueError(f"{csv_path}: its columns are not this version's ({', '.join(header)}); resume into a "
+                             f"fresh --out folder, or move the old progress.csv away")  # fmt: skip
     writer = SummaryWriter(log_dir=str(out / "tensorboard" / run_name))
     with open(csv_path, "w" if new_csv else "a", newline="") as f:
         w = csv.writer(f)
         if new_csv:
-            w.writerow(["episode", "env_seed", *PROGRESS_COLUMNS])
+            w.writerow(header)
         for ep in range(start, episodes):
             ctrl.reset()
             traj = rollout(ctrl, sc, seed=seed + ep, on_step=on_step)
@@ -97,7 +117,10 @@ def train_irl(
             w.writerow([ep, seed + ep, *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])
             f.flush()
             for k, v in row.items():
-                if v is not None:
+                if isinstance(v, list):  # per axis (peak_command, peak_force)
+                    for axis, x in zip("XYN", v):
+                        writer.add_scalar(f"train/{k}_{axis}", float(x), ep)
+                elif v is not None:
                     writer.add_scalar(f"train/{k}", float(v), ep)
             ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra={"episode": ep, "seed": seed})
             ctrl.save(out / "last.pt", extra={"episode": ep, "seed": seed})

@@ -85,7 +85,7 @@ from usv_envs.validation import check_keys, choice, matrix, number
 
 from .laws import identifier_row, matrix_to_weights, row_times, weights_to_matrix
 from .learner import IRLConfig, StackelbergIRL
-from .lq import solve_lq_game
+from .lq import NoStabilizingSolution, follower_best_response, leader_cost, paper_costs, solve_lq_game
 
 __all__ = ["IRLController", "USVIRLConfig", "canceled_game", "value_error"]
 
@@ -199,9 +199,9 @@ def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift
     step's data, skipped at the episode's first step), then the known part of V2 with the new
     estimate: ``kg = 2 S inner``, ``inner = Gt theta + Gg J'e + Gh f_hat``, and
     ``kv = theta' S (Gt theta + 2 Gg J'e + 2 Gh f_hat)``, ``f_hat = drift + Wf' sigma``.
-    ``c``: dt, observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Also the cancellation
-    ``u_known = -M (Gg J'e + Gh f_hat)`` of the learned-feedback split. Updates ``theta_hat`` and
-    ``Wf`` in place; returns ``(kg, kv, u_known)``."""
+    ``c``: dt, observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Also the learned-feedback
+    split's cancellation ``u_known = -M (Gg J'e + Gh f_hat)`` and ``u_f = -M f_hat`` (what the learner's
+    input is measured from). Updates ``theta_hat`` and ``Wf`` in place; returns ``(kg, kv, u_known, u_f)``."""
     B, p = sigma.shape
     dt, K, gain, leak, gt, gg, gh = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
     kg, kv, uk, uf = np.empty((B, 3)), np.empty(B), np.empty((B, 3)), np.empty((B, 3))
@@ -235,7 +235,7 @@ def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift
         kv[b] = acc
         for j in range(3):
             uk[b, j] = -(M[j, 0] * resid[0] + M[j, 1] * resid[1] + M[j, 2] * resid[2])
-            uf[b, j] = -gh * (M[j, 0] * f_hat[0] + M[j, 1] * f_hat[1] + M[j, 2] * f_hat[2])
+            uf[b, j] = -(M[j, 0] * f_hat[0] + M[j, 1] * f_hat[1] + M[j, 2] * f_hat[2])
     return kg, kv, uk, uf
 
 
@@ -269,7 +269,11 @@ class IRLController:
         self.split = cfg.value_split
         if leader_gain is not None and cfg.learner.leader != "commitment":
             raise ValueError("IRLController: leader_gain is for the commitment leader mode only")
-        self._leader_init = self._initial_leader() if leader_gain is None else {"leader_gain": leader_gain}
+        if leader_gain is None:
+            self._leader_init = self._initial_leader()
+        else:
+            self._leader_init = {"leader_gain": leader_gain,
+                                 "leader_weights": matrix_to_weights(_gain_value(sc, leader_gain))}  # fmt: skip
         self.learner = self._learner(1)
         ant = np.eye(3) if cfg.learner.leader != "stackelberg" else (np.eye(3) + self.learner.T).T
         S = M.T @ np.linalg.solve(ant, sc.R) @ M
@@ -296,7 +300,8 @@ class IRLController:
             return {}
         mode = cfg.learner.leader
         if mode == "commitment":
-            return {"leader_gain": canceled_game(sc, "commitment").K_leader}
+            K = canceled_game(sc, "commitment").K_leader
+            return {"leader_gain": K, "leader_weights": matrix_to_weights(_gain_value(sc, K))}
         R, G = matrix("R", sc.R, 3), matrix("G", sc.G, 3)
         ant = np.eye(3) if mode == "nash" else (np.eye(3) - 0.5 * np.linalg.solve(G, R.T)).T  # (I + T)
         P0 = cfg.prior_gain * M @ np.linalg.solve(ant, R) @ M
@@ -460,19 +465,45 @@ def canceled_game(scenario, leader: str = "stackelberg"):
     :class:`~stackelberg_irl.lq.LQGameSolution` of that leader mode: the ground truth of what the
     online learner reaches on the vessel."""
     sc = load_scenario(scenario)
+    M = sc.nominal.mass_matrix
+    key = (M.tobytes(), sc.Q.tobytes(), sc.R.tobytes(), sc.G.tobytes(), leader)
+    if key not in _CANCELED:  # the commitment's search takes about a second: once per model and weights
+        _CANCELED[key] = solve_lq_game(np.zeros((3, 3)), np.linalg.inv(M), sc.Q, sc.R, sc.G, sc.R, leader)
+    return _CANCELED[key]
+
+
+_CANCELED: dict = {}
+
+
+def _gain_value(scenario, K) -> np.ndarray:
+    """``P2`` of the leader's gain ``v = K theta`` in the canceled game against the follower's best response,
+    or, for a gain the follower's best response could destabilize (no stabilizing Riccati solution), against
+    no follower (``w = 0``)."""
+    sc = load_scenario(scenario)
     g = np.linalg.inv(sc.nominal.mass_matrix)
-    return solve_lq_game(np.zeros((3, 3)), g, sc.Q, sc.R, sc.G, sc.R, leader)
+    follower, leader = paper_costs(sc.Q, sc.R, sc.G, sc.R, m=3, n=3)
+    A = np.zeros((3, 3))
+    try:
+        Kw = follower_best_response(A, g, K, follower)[1]
+    except NoStabilizingSolution:
+        Kw = np.zeros((3, 3))
+    return leader_cost(A, g, K, Kw, leader)
 
 
 def value_error(ctrl: IRLController) -> np.ndarray:
     """Per run, the relative Frobenius error of the leader's learned value ``P2`` (``W2c`` through
-    method.md's ``W -> P`` convention) against :func:`canceled_game`'s analytic ``P_leader``."""
+    method.md's ``W -> P`` convention) against its analytic value in :func:`canceled_game`: the game's
+    ``P_leader`` of the leader mode, or for the commitment leader the value of the gain it applies
+    against the follower's best response."""
     if ctrl.split != "learned-feedback":
         raise ValueError("value_error: the backstepping split learns a residual on top of its known part, not the "
                          "value of the canceled game; use value_split='learned-feedback'")  # fmt: skip
-    exact = canceled_game(ctrl.scenario, ctrl.config.learner.leader).P_leader
     P2 = weights_to_matrix(ctrl.learner.W2c, 3)
-    return np.linalg.norm(P2 - exact, axis=(1, 2)) / np.linalg.norm(exact)
+    if ctrl.learner.commitment:
+        exact = np.stack([_gain_value(ctrl.scenario, K) for K in ctrl.learner.K2])
+    else:
+        exact = canceled_game(ctrl.scenario, ctrl.config.learner.leader).P_leader[None]
+    return np.linalg.norm(P2 - exact, axis=(1, 2)) / np.linalg.norm(exact, axis=(1, 2))
 
 
 def atomic_torch_save(payload: dict, path: str | Path) -> None:

@@ -23,10 +23,11 @@ def short(name, horizon=3.0):
 SEEDS = [4, 0, 7]
 
 
-@pytest.mark.parametrize("controller", ["irl", "dob-smc", "ppo", "sac"])
+@pytest.mark.parametrize("controller", ["irl", "irl-commitment", "dob-smc", "ppo", "sac"])
 @pytest.mark.parametrize("scenario", ["gusts", "waves"])  # random disturbances: the seeds matter
 def test_a_batch_equals_its_runs_alone(controller, scenario):
-    sc = short(scenario)
+    # IRL over 9 s: two least-squares windows (4 s each) close, so the updates and their safeguards run
+    sc = short(scenario, 9.0 if controller.startswith("irl") else 3.0)
     kw = {"model": pretrained_path(controller, scenario)} if controller in ("ppo", "sac") else {}
     batch = rollouts(make_controller(controller, sc, **kw), sc, SEEDS)
     for seed, run in zip(SEEDS, batch):

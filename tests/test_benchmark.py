@@ -45,13 +45,27 @@ def test_benchmark_2x2x2_end_to_end(tmp_path, scenarios, capsys):
         assert (out / png).stat().st_size > 10_000
 
 
-def test_report_marks_the_best_mean():
-    summary = {"s": {"nominal": {
-        "a": {"runs": 2, "rmse_position": {"mean": 1.0, "std": 0.1, "worst": 1.1}},
-        "b": {"runs": 2, "rmse_position": {"mean": 2.0, "std": 0.2, "worst": 2.2}},
-    }}}  # fmt: skip
+def test_report_marks_the_best_mean_and_what_is_significant():
+    # three paired seeds: b is worse than a by 1.0 on every seed (significant); c differs from a by +-0.5
+    # around zero (not significant, a dagger)
+    from stackelberg_irl.experiments.benchmark import _summary, bootstrap_ci
+
+    runs = []
+    for seed, (a, b, c) in enumerate([(1.0, 2.0, 1.5), (2.0, 3.0, 1.5), (3.0, 4.0, 3.0)]):
+        for name, v in (("a", a), ("b", b), ("c", c)):
+            runs.append({"scenario_name": "s", "variant": "nominal", "controller": name, "seed": seed,
+                         "rmse_position": v, "diverged": False, "peak_command": [v, 2 * v, 3 * v]})  # fmt: skip
+    summary = _summary(runs)
+    cell = summary["s"]["nominal"]["a"]["rmse_position"]
+    assert cell["mean"] == pytest.approx(2.0) and cell["values"] == [1.0, 2.0, 3.0]
+    assert cell["ci95"] == list(bootstrap_ci([1.0, 2.0, 3.0])) and 1.0 <= cell["ci95"][0] < 2.0 < cell["ci95"][1] <= 3.0
+    assert summary["s"]["nominal"]["b"]["peak_command_Y"]["mean"] == pytest.approx(6.0)
     md = report_markdown(summary, "cmd")
-    assert "| rmse_position | **1 +- 0.1 (1.1)** | 2 +- 0.2 (2.2) |" in md
+    row = next(line for line in md.splitlines() if line.startswith("| position RMSE (m) |"))
+    a, b, c = (x.strip() for x in row.strip("|").split("|")[1:])
+    assert a.startswith("**2 [") and "†" not in b and c.endswith("†")
+    assert "| peak commanded sway force (N) |" in md and "## What this shows" in md
+    assert bootstrap_ci([4.0, 4.0]) == (4.0, 4.0) and bootstrap_ci([1.0, 5.0]) == bootstrap_ci([1.0, 5.0])
 
 
 def test_mismatch_scales_the_plant_not_the_nominal_model():

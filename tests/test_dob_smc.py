@@ -15,7 +15,7 @@ from usv_envs.vessel import damping_matrix
 @pytest.fixture(scope="module")
 def paper_run():
     sc = load_scenario("paper").without_randomization()  # method.md's experiment: the paper's start and phases
-    return rollout(DOBSMC(sc), sc, seed=0)
+    return rollout(DOBSMC(sc, DOBSMCGains.paper()), sc, seed=0)
 
 
 def test_dob_smc_settles_and_tracks_the_paper_reference(paper_run):
@@ -46,7 +46,7 @@ def test_observer_estimates_the_lumped_disturbance():
 def test_observer_starts_at_zero_estimate():
     # with xi(0) = -K0 M nu(0) the first command has no observer spike: it is the command of d_hat = 0,
     # within the actuator limits before any saturation (the env's saturation flags stay off)
-    ctrl = DOBSMC("paper")
+    ctrl = DOBSMC("paper", DOBSMCGains.paper())  # method.md's gains (the matched ones saturate at once)
     traj = rollout(ctrl, "paper", seed=0, max_steps=1)
     assert not traj["leader_saturated"][1].any()
     ctrl.reset()
@@ -60,7 +60,8 @@ def test_observer_starts_at_zero_estimate():
 
 def test_the_observer_matters(paper_run):
     # without it (K0 -> 0) the error is several times larger (method.md section 6)
-    no_dob = rollout(DOBSMC("paper", DOBSMCGains(K0=1e-9)), "paper", seed=0)
+    sc = load_scenario("paper").without_randomization()
+    no_dob = rollout(DOBSMC(sc, DOBSMCGains(K0=1e-9)), sc, seed=0)
     with_dob = tracking_metrics(paper_run, after=30.0)["rmse_position"]
     assert tracking_metrics(no_dob, after=30.0)["rmse_position"] > 3 * with_dob
 
@@ -89,3 +90,18 @@ def test_invalid_gains_are_rejected():
         DOBSMCGains(K=(1.0, -1.0, 1.0))
     with pytest.raises(ValueError, match="phi"):
         DOBSMCGains(phi=0.0)
+
+
+def test_the_matched_default_is_the_irl_loops_gains_and_holds_the_paper_scenario_within_1_cm():
+    sc = load_scenario("paper")
+    g = DOBSMC(sc).gains
+    np.testing.assert_allclose(g.gamma1, np.diag(sc.gamma1))  # the IRL controller's virtual control
+    np.testing.assert_allclose(g.K, 2.2 * np.diag(sc.nominal.mass_matrix))  # Gamma_theta M
+    assert g.K0 == (10.0, 10.0, 10.0) and DOBSMCGains.paper() == DOBSMCGains()
+    from usv_envs.rollout import rollouts, run_metrics
+
+    runs = [run_metrics(r) for r in rollouts(DOBSMC(sc), sc, list(range(5)))]
+    late = [r["rmse_position_after_30s"] for r in runs]
+    assert max(late) <= 0.01 and np.std(late) > 0  # measured 0.0027 +- 0.0003 m
+    with pytest.raises(ValueError, match="theta_gain"):
+        DOBSMCGains.matched(sc, theta_gain=0.0)

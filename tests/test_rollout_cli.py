@@ -23,6 +23,29 @@ def _traj(n=101, dt=0.1):
     return {"t": t, "e": e, "tau": tau, "leader_saturated": sat, "diverged": np.asarray(False)}
 
 
+def test_run_metrics_transient_on_known_signals():
+    from usv_envs.rollout import run_metrics, settling_time
+
+    traj = _traj()
+    n = len(traj["t"])
+    traj["r2"] = np.full(n, 2.0)  # J2 = 2 * 10 s
+    traj["tau_command"] = np.zeros((n, 3))
+    traj["tau_command"][1:, 0] = 1.0
+    traj["tau_command"][5, :] = [50.0, -60.0, 3.0]  # a command far above the force applied
+    pos = np.hypot(traj["e"][:, 0], traj["e"][:, 1])
+    m = run_metrics(traj)
+    assert m["J2"] == pytest.approx(20.0)
+    assert m["peak_command"] == [50.0, 60.0, 3.0] and m["peak_force"] == [1.0, 2.0, 2.0]
+    assert m["saturated_time"] == pytest.approx(25 * 0.1)  # 25 saturated steps of dt = 0.1 s
+    assert m["settling_time"] is None and settling_time(traj, threshold=6.0) == 0.0  # 5 m throughout
+    e = traj["e"].copy()
+    e[:, 0], e[:, 1] = np.where(traj["t"] < 4.0, 1.0, 0.05), 0.0  # 1 m, then 5 cm from t = 4 s on
+    e[62, 0] = 0.2  # one excursion above 0.1 m at t = 6.2 s: settled from 6.3 s
+    assert settling_time({**traj, "e": e}) == pytest.approx(6.3)
+    assert m["rmse_position_after_30s"] is None  # a 10 s run has no steady state after 30 s
+    assert pos.max() == pytest.approx(5.0)
+
+
 def test_tracking_metrics_on_known_signals():
     m = tracking_metrics(_traj())
     assert m["rmse_position"] == pytest.approx(5.0)
@@ -71,9 +94,12 @@ def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
     metrics = json.loads((out / "metrics.json").read_text())
     keys = {"J2", "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
             "saturation_fraction", "diverged", "rmse_position_after_10s", "rmse_position_after_30s"}  # fmt: skip
-    for ctrl in ("irl", "dob-smc", "irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping"):
+    for ctrl in ("irl", "dob-smc-paper", "irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping",
+                 "dob-smc"):  # fmt: skip
         assert keys <= set(metrics[ctrl]) and metrics[ctrl]["diverged"] is False
-    assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc"]["rmse_position_after_10s"]
+    # the paper's claim holds against its own comparison (method.md's gains), not against the matched DOB-SMC
+    assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc-paper"]["rmse_position_after_10s"]
+    assert metrics["dob-smc"]["rmse_position_after_30s"] < metrics["irl"]["rmse_position_after_30s"]
     md = (out / "metrics.md").read_text()
     assert "| position RMSE after 10 s (m) |" in md and "dob-smc" in md
 

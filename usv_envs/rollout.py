@@ -23,16 +23,18 @@ from .actions import validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
 from .simulator import COLUMNS, DIVERGED, INFO_GETTERS, INFO_KEYS, SCALARS, Simulator
+from .validation import number
 
 __all__ = [
-    "METRIC_KEYS", "TRAJECTORY_KEYS", "late_rmse", "leader_cost", "rollout", "rollouts", "run_metrics",
-    "tracking_metrics",
+    "METRIC_KEYS", "SETTLING_THRESHOLD", "TRAJECTORY_KEYS", "late_rmse", "leader_cost", "rollout", "rollouts",
+    "run_metrics", "settling_time", "tracking_metrics",
 ]  # fmt: skip
 
 # a trajectory's arrays: name -> columns of SimState.data (flags as bools)
-_RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
+_RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_command", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
 TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
-METRIC_KEYS = ("t", "e", "tau", "leader_saturated", "r2")  # what run_metrics (J2 included) reads
+METRIC_KEYS = ("t", "e", "tau", "tau_command", "leader_saturated", "r2")  # what run_metrics (J2 included) reads
+SETTLING_THRESHOLD = 0.1  # m: the position error a run must stay below to count as settled
 
 
 class _Info(Mapping):
@@ -207,17 +209,40 @@ def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[st
     }
 
 
-def run_metrics(traj: dict) -> dict[str, Any]:
-    """The evaluation metrics of one run (:func:`tracking_metrics` over the whole run), the leader's
-    game cost ``J2`` (:func:`leader_cost`), and ``rmse_position_after_10s`` / ``_after_30s`` (None for
-    a run that ends before then)."""
+def settling_time(traj: dict, threshold: float = SETTLING_THRESHOLD) -> float | None:
+    """The first time (s) after which the position error stays at or below ``threshold`` (m) to the
+    end of the run, or None if it does not settle (it ends above the threshold)."""
+    threshold = number("settling_time.threshold", threshold, positive=True)
+    pos = np.hypot(traj["e"][:, 0], traj["e"][:, 1])
+    above = np.flatnonzero(pos > threshold)
+    if not len(above):
+        return float(traj["t"][0])
+    last = int(above[-1])
+    return None if last == len(pos) - 1 else float(traj["t"][last + 1])
+
+
+def run_metrics(traj: dict, settling_threshold: float = SETTLING_THRESHOLD) -> dict[str, Any]:
+    """The evaluation metrics of one run: :func:`tracking_metrics` over the whole run; the leader's
+    game cost ``J2`` (:func:`leader_cost`); the steady state, ``rmse_position_after_10s`` / ``_after_30s``
+    and ``rmse_heading_after_30s`` (None for a run that ends before then); the transient,
+    ``settling_time`` (:func:`settling_time`, s, None if never), ``peak_command`` and ``peak_force``
+    (per axis, the largest commanded and applied leader force, N, N, N m: a command far above the
+    limits is a controller that relies on saturation) and ``saturated_time`` (s with any axis
+    saturated)."""
     m = tracking_metrics(traj)
     m["J2"] = leader_cost(traj)
     for after in (10, 30):
         late = traj["t"][-1] >= after
-        m[f"rmse_position_after_{after}s"] = (
-            tracking_metrics(traj, after=float(after))["rmse_position"] if late else None
-        )
+        steady = tracking_metrics(traj, after=float(after)) if late else None
+        m[f"rmse_position_after_{after}s"] = None if steady is None else steady["rmse_position"]
+        if after == 30:
+            m["rmse_heading_after_30s"] = None if steady is None else steady["rmse_heading"]
+    t = traj["t"]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    m["settling_time"] = settling_time(traj, settling_threshold)
+    m["peak_command"] = np.abs(traj["tau_command"][1:]).max(axis=0).tolist() if len(t) > 1 else [0.0] * 3
+    m["peak_force"] = np.abs(traj["tau"][1:]).max(axis=0).tolist() if len(t) > 1 else [0.0] * 3
+    m["saturated_time"] = float(np.sum(np.any(traj["leader_saturated"][1:], axis=1)) * dt)
     return m
 
 

@@ -185,8 +185,9 @@ class Scenario:
         return cls(
             name=name, vessel=vessel, nominal=nominal, integrator=method, dt=dt, substeps=substeps,
             horizon=horizon, eta0=eta0, nu0=nu0, spread_eta=spread_eta, spread_nu=spread_nu,
-            time_offset_steps=int(round(offset / dt)), disturbance_scale=scale, reference=reference, disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act,
-            follower_limits=fol, Q=Q, R=R, G=G, gamma1=gamma1, max_position_error=mpe, config=cfg,
+            time_offset_steps=int(round(offset / dt)), disturbance_scale=scale, reference=reference,
+            disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act, follower_limits=fol, Q=Q, R=R, G=G,
+            gamma1=gamma1, max_position_error=mpe, config=cfg,
         )  # fmt: skip
 
     @property
@@ -195,7 +196,7 @@ class Scenario:
         return bool(any(self.spread_eta) or any(self.spread_nu) or self.time_offset_steps or self.disturbance_scale)
 
     def without_randomization(self) -> Scenario:
-        """This scenario with its ``randomize`` section off (e.g. the paper's exact experiment)."""
+        """The same scenario with its ``randomize`` section off (e.g. the paper's exact experiment)."""
         return Scenario.from_dict({**self.config, "randomize": {}})
 
     def build_disturbances(self, batch: int | None = None) -> list:

@@ -54,7 +54,7 @@ PiTerm = Callable[[Sequence, Sequence, Sequence], object]
 COLUMNS = {
     "eta": (0, 3), "nu": (3, 6), "e": (6, 9), "nu_d": (9, 12), "theta": (12, 15), "tau": (15, 18),
     "tau_follower": (18, 21), "tau_env": (21, 24), "r1": (24, 25), "r2": (25, 26), "leader_saturated": (26, 29),
-    "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47),
+    "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47), "tau_command": (47, 50),
 }  # fmt: skip
 WIDTH = max(b for _, b in COLUMNS.values())
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
@@ -62,6 +62,8 @@ _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
 ETA, NU, E, NU_D, THETA = (COLUMNS[k][0] for k in ("eta", "nu", "e", "nu_d", "theta"))
 TAU, TAU_F, TAU_ENV, R1, R2 = (COLUMNS[k][0] for k in ("tau", "tau_follower", "tau_env", "r1", "r2"))
 LSAT, FSAT, DIVERGED, OBS = (COLUMNS[k][0] for k in ("leader_saturated", "follower_saturated", "diverged", "obs"))
+TAU_CMD = COLUMNS["tau_command"][0]
+OBS_END = COLUMNS["obs"][1]
 
 
 def _column(name: str):
@@ -104,6 +106,7 @@ class SimState(NamedTuple):
     follower_saturated = _column("follower_saturated")
     diverged = _column("diverged")
     obs = _column("obs")
+    tau_command = _column("tau_command")
 
 
 # the info of a state: key -> its value for every run (a leading batch axis)
@@ -129,7 +132,7 @@ def _observe(ref, G1, g1diag, max_err2, D):
             D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
         total = x0 + x1 + x2 + x3 + x4 + x5
         D[i, DIVERGED] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
-        observation(D[i, OBS:WIDTH], ei, ti, x3, x4, x5, ref[i], x2)
+        observation(D[i, OBS:OBS_END], ei, ti, x3, x4, x5, ref[i], x2)
 
 
 @njit(cache=True)
@@ -162,6 +165,7 @@ def step_kernel(D0, lead, fol, tau_env, cur, ref1, P):
     D = np.empty((n, WIDTH))
     _saturate(lead, lims[0], D, TAU, LSAT)
     _saturate(fol, lims[1], D, TAU_F, FSAT)
+    D[:, TAU_CMD : TAU_CMD + 3] = lead  # the leader's command before the actuators saturate it
     tau = np.empty((n, 3))
     for i in range(n):
         D[i, R1], D[i, R2] = costs(D0[i, THETA], D0[i, THETA + 1], D0[i, THETA + 2], D[i, TAU], D[i, TAU + 1],
@@ -267,6 +271,7 @@ class Simulator:
             keep = np.ones(self.n, bool)
             keep[idx] = False
             D[keep, TAU:DIVERGED] = state.data[keep, TAU:DIVERGED]
+            D[keep, TAU_CMD : TAU_CMD + 3] = state.data[keep, TAU_CMD : TAU_CMD + 3]
         t, ref, time_force = self._grid(k)
         _observe(ref, self._G1, self._g1diag, self._max_err2, D)
         return SimState(k, t, D, ref, self._current_now(), time_force)
@@ -390,4 +395,4 @@ class Simulator:
             "current": s.current[0].copy(), "r1": float(d[R1]), "r2": float(d[R2]), "leader_saturated": sat[0:3],
             "follower_saturated": sat[3:6], "diverged": bool(sat[6]),
         }  # fmt: skip
-        return d[OBS:WIDTH], info
+        return d[OBS:OBS_END], info

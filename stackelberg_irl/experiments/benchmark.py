@@ -39,7 +39,7 @@ from usv_envs.scenario import load_scenario
 
 from .adversarial import adversarial_robustness
 from .controllers import CONTROLLERS, make_controller
-from .evaluation import summarize
+from .evaluation import flat_metrics, summarize
 from .executors import EXECUTORS, map_local, ray_session
 from .plots import benchmark_plots
 from .report import markdown_table
@@ -57,9 +57,22 @@ VARIANTS = {
     "damping-20%": (1.0, 0.8),
 }
 LOWER_IS_BETTER = (
-    "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading", "iae",
-    "max_position_error", "control_energy", "saturation_fraction",
+    "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading",
+    "rmse_heading_after_30s", "settling_time", "iae", "max_position_error", "peak_command_X", "peak_command_Y",
+    "peak_command_N", "saturated_time", "control_energy", "saturation_fraction",
 )  # fmt: skip
+METRIC_LABELS = {
+    "J2": "leader's cost J2 = int r2 dt", "rmse_position": "position RMSE (m)",
+    "rmse_position_after_10s": "position RMSE after 10 s (m)",
+    "rmse_position_after_30s": "position RMSE after 30 s (m)",
+    "rmse_heading": "heading RMSE (rad)", "rmse_heading_after_30s": "heading RMSE after 30 s (rad)",
+    "settling_time": "settling time to 0.1 m (s)", "iae": "IAE of the position error (m s)",
+    "max_position_error": "peak position error (m)", "peak_command_X": "peak commanded surge force (N)",
+    "peak_command_Y": "peak commanded sway force (N)", "peak_command_N": "peak commanded yaw moment (N m)",
+    "saturated_time": "time saturated (s)", "control_energy": "control energy, int |tau|^2 (N^2 s)",
+    "saturation_fraction": "fraction of steps saturated", "diverged": "diverged runs",
+}  # fmt: skip
+BOOTSTRAP_RESAMPLES = 2000
 
 
 @dataclass(frozen=True)
@@ -116,6 +129,9 @@ def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
         if cell.keep_path:
             step = max(1, len(traj["t"]) // 500)
             out["path"] = {"xy": traj["eta"][::step, :2].tolist(), "ref": traj["eta_ref"][::step, :2].tolist()}
+            early = traj["t"] <= 30.0  # the transient, every step
+            out["transient"] = {"t": traj["t"][early].tolist(),
+                                "error": np.hypot(traj["e"][early, 0], traj["e"][early, 1]).tolist()}  # fmt: skip
     return outs
 
 
@@ -263,30 +279,80 @@ def sample_efficiency_markdown(rows: list[dict]) -> str:
     return intro + table + "\n"
 
 
+def bootstrap_ci(values, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> tuple[float, float]:
+    """The percentile bootstrap 95 % confidence interval of the mean of ``values`` (a fixed seed: the
+    same numbers every run); ``(mean, mean)`` for one value or identical values."""
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2 or np.ptp(v) == 0:
+        return float(v.mean()), float(v.mean())
+    idx = np.random.default_rng(seed).integers(0, len(v), size=(resamples, len(v)))
+    lo, hi = np.percentile(v[idx].mean(axis=1), [2.5, 97.5])
+    return float(lo), float(hi)
+
+
 def _summary(results: list[dict]) -> dict:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
         if "adversarial" in r:
             continue
-        groups.setdefault((r["scenario_name"], r["variant"], r["controller"]), []).append(r)
+        groups.setdefault((r["scenario_name"], r["variant"], r["controller"]), []).append(flat_metrics(r))
     out = {}
     for (sc, var, ctrl), runs in groups.items():
         stats = summarize(runs, keys=(*LOWER_IS_BETTER, "diverged"), skip=())
-        stats = {k: {"mean": v["mean"], "std": v["std"], "worst": v["max"]} for k, v in stats.items()}
-        out.setdefault(sc, {}).setdefault(var, {})[ctrl] = {"runs": len(runs), **stats}
+        cell = {"runs": len(runs), "seeds": [r["seed"] for r in runs]}
+        for k, v in stats.items():
+            values = [r[k] for r in runs if r.get(k) is not None]
+            lo, hi = bootstrap_ci(values)
+            cell[k] = {"mean": v["mean"], "std": v["std"], "worst": v["max"], "ci95": [lo, hi], "n": len(values),
+                       "values": values}  # fmt: skip
+        out.setdefault(sc, {}).setdefault(var, {})[ctrl] = cell
     return out
+
+
+def significantly_worse(best: dict, other: dict, seed: int = 0) -> bool | None:
+    """Whether ``other`` is worse than ``best`` on a metric beyond chance: the percentile bootstrap 95 % CI
+    of the mean paired difference (the same seeds) excludes 0. None when the runs cannot be paired."""
+    if best["n"] != other["n"] or best["n"] < 2:
+        return None
+    d = np.asarray(other["values"]) - np.asarray(best["values"])
+    lo, hi = bootstrap_ci(d, seed=seed)
+    return bool(lo > 0)
 
 
 def _cell_text(stats: dict, key: str, runs: int) -> str:
     if key == "diverged":
         return f"{int(round(stats['mean'] * runs))} of {runs}"
-    return f"{stats['mean']:.4g} +- {stats['std']:.2g} ({stats['worst']:.4g})"
+    lo, hi = stats["ci95"]
+    settled = "" if stats["n"] == runs else f", {stats['n']} of {runs} settled"
+    return f"{stats['mean']:.4g} [{lo:.3g}, {hi:.3g}]{settled}"
+
+
+def _findings(ctrls: dict) -> list[str]:
+    """The "what this shows" sentences of one table, generated from its numbers."""
+    out = []
+    for key, what, unit in (("rmse_position_after_30s", "steady-state position RMSE", " m"),
+                            ("J2", "leader's game cost J2", ""), ("settling_time", "settling time", " s")):  # fmt: skip
+        means = {n: c[key]["mean"] for n, c in ctrls.items() if key in c}
+        if len(means) < 2:
+            continue
+        best = min(means, key=means.get)
+        ties = [n for n in means if n != best and significantly_worse(ctrls[best][key], ctrls[n][key]) is False]
+        tie = f" (not significantly better than {', '.join(ties)})" if ties else ""
+        others = ", ".join(f"{n} {means[n]:.4g}" for n in means if n != best)
+        out.append(f"lowest {what}: {best}, {means[best]:.4g}{unit}{tie}; {others}")
+    return out
 
 
 def report_markdown(summary: dict, command: str) -> str:
-    """A table per scenario and variant; the best mean of each metric in bold."""
+    """A table per scenario and variant (units in the row labels): mean and bootstrap 95 % CI over seeds;
+    the best mean bold, a dagger on means not significantly worse than it (paired bootstrap over the same
+    seeds); then what the numbers show and what they do not."""
     lines = ["# Benchmark report", "", f"Command: `{command}`", "",
-             "Each cell: mean +- std over seeds (worst case). Lower is better; the best mean is bold.", ""]  # fmt: skip
+             "Each cell: mean [percentile bootstrap 95 % CI of the mean] over seeds. Lower is better; the best "
+             "mean is **bold**; a dagger marks a mean that is not significantly worse than the best (the 95 % CI "
+             "of the mean paired difference over the same seeds contains 0). Settling time averages the runs "
+             "that settled.", ""]  # fmt: skip
+    shows = []
     for sc, variants in summary.items():
         for var, ctrls in variants.items():
             names = list(ctrls)
@@ -295,13 +361,28 @@ def report_markdown(summary: dict, command: str) -> str:
                 means = {n: ctrls[n][key]["mean"] for n in names if key in ctrls[n]}
                 if not means:
                     continue
-                best = min(means.values()) if key != "diverged" and len(names) > 1 else None
+                best = min(means, key=means.get) if key != "diverged" and len(names) > 1 else None
                 cells = []
                 for n in names:
-                    text = "n/a" if key not in ctrls[n] else _cell_text(ctrls[n][key], key, ctrls[n]["runs"])
-                    cells.append(f"**{text}**" if best is not None and means.get(n) == best else text)
-                rows.append([key, *cells])
+                    if key not in ctrls[n]:
+                        cells.append("n/a")
+                        continue
+                    text = _cell_text(ctrls[n][key], key, ctrls[n]["runs"])
+                    if best is not None and n == best:
+                        text = f"**{text}**"
+                    elif best is not None and significantly_worse(ctrls[best][key], ctrls[n][key]) is False:
+                        text += " †"
+                    cells.append(text)
+                rows.append([METRIC_LABELS.get(key, key), *cells])
             lines += [f"## {sc} / {var}", "", markdown_table(["metric", *names], rows), ""]
+            shows += [f"- {sc} / {var}: {f}" for f in _findings(ctrls)]
+    lines += ["## What this shows", "", *shows, "", "## What it does not show", "",
+              "- Anything outside these scenarios, seeds and variants: each seed draws the initial state, the "
+              "exogenous signals' time offset and the disturbance scale of its scenario's randomize section.",
+              "- A tuned-against-tuned ranking unless every controller was tuned with the same budget (dob-smc uses "
+              "gains matched to the IRL loop, dob-smc-paper method.md's; the shipped PPO and SAC leaders were "
+              "trained on the unrandomized built-ins with one seed each).",
+              "- Worst-case robustness: see the adversarial table when --adversary-steps is set.", ""]  # fmt: skip
     return "\n".join(lines)
 
 

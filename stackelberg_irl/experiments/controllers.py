@@ -12,11 +12,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from baselines import DOBSMC
+from baselines import DOBSMC, DOBSMCGains
 from baselines.sb3_leaders import SB3Leader, pretrained_path
 from usv_envs.controller import Controller
 from usv_envs.scenario import Scenario, load_scenario
 
+from ..learner import IRLConfig
 from ..usv import IRLController, USVIRLConfig
 
 __all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "make_controller"]
@@ -48,7 +49,8 @@ def _irl(name: str, description: str, **settings) -> ControllerSpec:
     A saved model keeps its own settings, except that ``learning=False`` variants load frozen."""
     leader = settings.pop("leader", None)
     base = USVIRLConfig()
-    cfg = replace(base, learner=base.learner if leader is None else replace(base.learner, leader=leader), **settings)
+    learner = settings.pop("learner", base.learner)
+    cfg = replace(base, learner=learner if leader is None else replace(learner, leader=leader), **settings)
     frozen = False if cfg.learning is False else None
     return ControllerSpec(name, description, lambda sc: IRLController(sc, cfg),
                           lambda path, sc: IRLController.load(path, learning=frozen, scenario=sc))  # fmt: skip
@@ -64,10 +66,13 @@ REGISTRY: dict[str, ControllerSpec] = {
              leader="commitment"),
         _irl("irl-no-learning", "the irl controller with its actor-critic learning off (the prior and the "
              "identifier alone)", learning=False),
-        _irl("irl-backstepping", "IRL with the backstepping value split (known part = a complete backstepping law, "
-             "the learned residual on top; the 0.2 default)", value_split="backstepping"),
-        ControllerSpec("dob-smc", "disturbance observer + sliding-mode control (baselines.DOBSMC)",
-                       DOBSMC, lambda path, sc: DOBSMC.load(path, scenario=sc)),
+        _irl("irl-backstepping", "the 0.2 IRL controller: the backstepping value split (known part = a complete "
+             "backstepping law, a learned residual on top) with the paper's gradient laws",
+             value_split="backstepping", learner=IRLConfig()),
+        ControllerSpec("dob-smc", "disturbance observer + sliding-mode control (baselines.DOBSMC), gains matched to "
+                       "the IRL loop (DOBSMCGains.matched)", DOBSMC, lambda path, sc: DOBSMC.load(path, scenario=sc)),
+        ControllerSpec("dob-smc-paper", "DOB-SMC with method.md section 6's gains (DOBSMCGains.paper)",
+                       lambda sc: DOBSMC(sc, DOBSMCGains.paper()), lambda path, sc: DOBSMC.load(path, scenario=sc)),
         ControllerSpec("ppo", "a trained Stable-Baselines3 PPO leader (baselines.sb3_leaders)", None, _sb3_load("ppo")),
         ControllerSpec("sac", "a trained Stable-Baselines3 SAC leader (baselines.sb3_leaders)", None, _sb3_load("sac")),
     )

@@ -16,7 +16,7 @@ import numpy as np
 from usv_envs.rollout import METRIC_KEYS, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
-__all__ = ["METRICS", "evaluate", "parse_seeds", "summarize"]
+__all__ = ["METRICS", "evaluate", "flat_metrics", "parse_seeds", "summarize"]
 
 METRICS = (
     "J2", "rmse_position", "rmse_position_after_30s",
@@ -24,8 +24,22 @@ METRICS = (
 )  # fmt: skip
 
 
+def flat_metrics(run: dict) -> dict:
+    """A run's metrics with the per-axis lists (``peak_command``, ``peak_force``) as ``key_X``, ``key_Y``,
+    ``key_N``."""
+    out = {}
+    for k, v in run.items():
+        if isinstance(v, list) and len(v) == 3 and all(isinstance(x, (int, float)) for x in v):
+            out.update({f"{k}_{a}": float(x) for a, x in zip("XYN", v)})
+        else:
+            out[k] = v
+    return out
+
+
 def summarize(runs: list[dict], keys=None, skip=("seed", "diverged")) -> dict[str, dict]:
-    """Mean, std, min and max over ``runs`` of each numeric key (None values left out)."""
+    """Mean, std, min and max over ``runs`` of each numeric key (None values left out; per-axis lists
+    as ``key_X``, ``key_Y``, ``key_N``, :func:`flat_metrics`)."""
+    runs = [flat_metrics(r) for r in runs]
     out = {}
     for key in keys or runs[0]:
         if key in skip:

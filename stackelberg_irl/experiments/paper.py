@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-from baselines import DOBSMC
+from baselines import DOBSMC, DOBSMCGains
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
@@ -27,7 +27,7 @@ from .report import markdown_table
 
 __all__ = ["ABLATIONS", "METRIC_LABELS", "metrics_markdown", "reproduce_paper"]
 
-ABLATIONS = ("irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping")  # run beside irl and dob-smc
+ABLATIONS = ("irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping", "dob-smc")  # beside the two
 
 METRIC_LABELS = (
     ("J2", "leader's game cost J2 = int r2 dt"),
@@ -66,8 +66,8 @@ def reproduce_paper(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     irl = IRLController(sc, record=True)
-    dob = DOBSMC(sc)
-    runs = {"irl": irl, "dob-smc": dob}
+    dob = DOBSMC(sc, DOBSMCGains.paper())  # the paper's comparison: method.md section 6's gains
+    runs = {"irl": irl, "dob-smc-paper": dob}
     runs.update({name: make_controller(name, sc) for name in ABLATIONS})
     trajs, metrics, wall = {}, {}, {}
     for name, ctrl in runs.items():
@@ -77,8 +77,8 @@ def reproduce_paper(
         trajs[name] = rollout(ctrl, sc, seed=seed, on_step=on_step)
         wall[name] = time.perf_counter() - t0
         metrics[name] = run_metrics(trajs[name])
-    figures = paper_figures({k: trajs[k] for k in ("irl", "dob-smc")}, irl.history, out)
-    settings = {name: ({"gains": asdict(c.gains)} if name == "dob-smc" else {"config": c.config.to_dict()})
+    figures = paper_figures({"irl": trajs["irl"], "dob-smc": trajs["dob-smc-paper"]}, irl.history, out)
+    settings = {name: ({"gains": asdict(c.gains)} if name.startswith("dob-smc") else {"config": c.config.to_dict()})
                 for name, c in runs.items()}  # fmt: skip
     result = {
         "scenario": "paper",
@@ -99,7 +99,8 @@ def reproduce_paper(
         f"online on one episode; learner {_settings(asdict(cfg.learner))}; Gamma1 = {sc.config['gamma1']}, "
         f"Gamma_gamma = {cfg.gamma_gamma}, Gamma_h = {cfg.gamma_h}; identifier gain {cfg.identifier_gain}, leak "
         f"{cfg.identifier_leak}, observer gain {cfg.observer_gain}; probing {cfg.probing:g} N (reconstructed).",
-        f"DOB-SMC: {_settings(asdict(dob.gains))} (method.md section 6).",
+        f"dob-smc-paper (the paper's comparison, figures 2-6): {_settings(asdict(dob.gains))} (method.md section 6). "
+        f"dob-smc: the same controller with the IRL loop's gains ({_settings(asdict(runs['dob-smc'].gains))}).",
         f"irl-no-learning: the irl controller with its actor-critic learning off (the prior and the identifier alone). "
         f"J2 with learning differs from it by {100 * change:+.2f} % on this scenario: within one episode and without "
         f"probing the learning changes little (README, What the learning does).",

@@ -7,11 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from usv_envs.rollout import late_rmse
-
 __all__ = ["benchmark_plots", "paper_figures", "trajectory_plot"]
 
-LABELS = {"irl": "Stackelberg IRL", "dob-smc": "DOB-SMC"}
+LABELS = {"irl": "Stackelberg IRL", "dob-smc": "DOB-SMC (method.md gains)"}
 
 
 def _plt():
@@ -111,8 +109,15 @@ def paper_figures(trajs: dict[str, dict], history: dict[str, list], out: Path) -
     return paths
 
 
+def _steady(run: dict) -> float:
+    """Position RMSE after 30 s, or of the whole run when it is shorter."""
+    late = run.get("rmse_position_after_30s")
+    return float(run["rmse_position"] if late is None else late)
+
+
 def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
-    """Distributions of the position RMSE after 10 s per scenario, and the first seed's paths."""
+    """Distributions of the position RMSE after 30 s per scenario, the first seed's paths and its first 30 s
+    (the position error: the transient a steady-state number hides)."""
     plt = _plt()
 
     paths = []
@@ -121,11 +126,11 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
     fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
     for ax, sc in zip(axes[0], scenarios):
         sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
-        data = [[late_rmse(r) for r in sel if r["controller"] == c] for c in controllers]
+        data = [[_steady(r) for r in sel if r["controller"] == c] for c in controllers]
         ax.boxplot(data, tick_labels=controllers)
         ax.set_yscale("log")
         ax.set_title(sc)
-        ax.set_ylabel("position RMSE after 10 s (m)")
+        ax.set_ylabel("position RMSE after 30 s (m)")
         ax.grid(alpha=0.3)
     fig.tight_layout()
     paths.append(out / "error_distributions.png")
@@ -150,6 +155,23 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
         ax.grid(alpha=0.3)
     fig.tight_layout()
     paths.append(out / "trajectories.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.2 * len(scenarios)), squeeze=False)
+    for ax, sc in zip(axes[:, 0], scenarios):
+        for r in results:
+            if r["scenario_name"] == sc and "transient" in r and r["variant"] == "nominal":
+                ax.plot(
+                    r["transient"]["t"], r["transient"]["error"], lw=1.0, label=f"{r['controller']} (seed {r['seed']})"
+                )
+        ax.set_yscale("log")
+        ax.set_title(f"{sc}: the first 30 s")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("position error (m)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "transients.png")
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
     return paths
