@@ -13,11 +13,11 @@ Sections (every number of the README's "What the learning does" tables):
   online episode on every built-in scenario: J2 and the position RMSE after 30 s.
 - ``fixed_gains``: J2 on ``paper`` of fixed feedback laws ``v = -k M theta`` and of the canceled
   game's LQ gains (no learning): how much any theta feedback can change J2.
-- ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N) on ``paper``,
-  ``calm`` and ``waves`` (``training_without_residual_input``: ``paper`` and ``calm`` with
-  ``residual_input`` off): J2 and weight norms per episode, the settling checks, the learned leader value
-  against the analytic P of the canceled game after the first and the last episode, and J2 of
-  the trained policy run frozen (no probing) beside the prior's.
+- ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N, env seeds 0..:
+  randomized episodes) on ``paper``, ``calm`` and ``waves`` (``training_without_residual_input``:
+  ``paper`` and ``calm`` with ``residual_input`` off): after each episode the weights run frozen on a
+  held-out seed (J2 of the policy, comparable across episodes) and the learned leader value is
+  compared with the analytic P of the canceled game; the settling checks over the last 10 episodes.
 
     python scripts/bench_irl_vessel.py --out results/bench_irl_vessel.json
 """
@@ -137,36 +137,48 @@ def fixed_gains(seed: int) -> dict:
     return out
 
 
+EVAL_SEED = 10_000  # the held-out episode every training stage is evaluated on (training uses seeds 0..)
+
+
+def _frozen(ctrl: IRLController) -> IRLController:
+    """The controller's current weights, frozen (no learning, no probing)."""
+    frozen = IRLController(ctrl.scenario, replace(ctrl.config, learning=False))
+    frozen.learner.load_state_dict(ctrl.learner.state_dict())
+    frozen.Wf = ctrl.Wf.copy()
+    frozen._initial = (frozen.learner.state_dict(), frozen.Wf.copy())
+    frozen.reset()
+    return frozen
+
+
 def training(scenario: str, episodes: int, probing: float, seed: int, residual_input: bool = True) -> dict:
+    """``episodes`` training episodes (env seeds ``seed + i``: randomized episodes); after each, the weights
+    are evaluated frozen on the held-out seed :data:`EVAL_SEED`, so J2 compares policies, not episodes."""
+    evals, errors = [], []
+
+    def after_episode(ctrl):
+        errors.append(float(value_error(ctrl)[0]))
+        evals.append(_metrics(rollout(_frozen(ctrl), scenario, seed=EVAL_SEED))["J2"])
+
     with tempfile.TemporaryDirectory() as tmp:
-        first = {}
-
-        def after_first(ctrl):
-            first.setdefault("value_error", float(value_error(ctrl)[0]))
-
         cfg = replace(USVIRLConfig(), probing=probing, residual_input=residual_input)
-        ctrl = train_irl(scenario, episodes, seed, tmp, on_episode=after_first, config=cfg)
+        train_irl(scenario, episodes, seed, tmp, on_episode=after_episode, config=cfg)
         rows = list(np.genfromtxt(Path(tmp) / "progress.csv", delimiter=",", names=True))
-        frozen = IRLController.load(Path(tmp) / "model.pt", learning=False)  # the trained policy, no probing
-        trained = _metrics(rollout(frozen, scenario, seed=seed))
-    prior = _metrics(rollout(make_controller("irl-no-learning", scenario), scenario, seed=seed))
-    J2 = np.array([r["J2"] for r in rows])
+    prior = _metrics(rollout(make_controller("irl-no-learning", scenario), scenario, seed=EVAL_SEED))["J2"]
+    J2 = np.array(evals)
     norms = np.array([[r[f"norm_{k}"] for k in ("W1c", "W1a", "W2c", "W2a")] for r in rows])
     last = slice(max(0, episodes - 10), episodes)
     out = {
-        "episodes": episodes, "probing_N": probing, "J2": J2.tolist(), "weight_norms_W1c_W1a_W2c_W2a": norms.tolist(),
-        "last10_J2_spread": float(np.ptp(J2[last]) / np.mean(J2[last])),
+        "episodes": episodes, "probing_N": probing, "residual_input": residual_input, "eval_seed": EVAL_SEED,
+        "eval_J2": J2.tolist(), "prior_eval_J2": prior, "training_episode_J2": [float(r["J2"]) for r in rows],
+        "weight_norms_W1c_W1a_W2c_W2a": norms.tolist(), "value_error": errors,
+        "last10_eval_J2_spread": float(np.ptp(J2[last]) / np.mean(J2[last])),
         "last10_weight_norm_change": float(np.max(np.ptp(norms[last], axis=0) / np.mean(norms[last], axis=0))),
-        "last_J2_not_above_first": bool(J2[-1] <= J2[0]), "max_J2": float(J2.max()), "residual_input": residual_input,
-        "value_error_after_first_episode": first["value_error"],
-        "value_error_after_last_episode": float(value_error(ctrl)[0]),
-        "trained_frozen": trained, "prior_frozen": prior,
+        "last_eval_J2_not_above_first": bool(J2[-1] <= J2[0]),
     }  # fmt: skip
-    print(f"train {scenario} (residual input {residual_input}): J2 {J2[0]:.1f} -> {J2[-1]:.1f} (max {J2.max():.1f}), "
-          f"last-10 spread {out['last10_J2_spread']:.4f}, weight "
-          f"change {out['last10_weight_norm_change']:.4f}; value error {out['value_error_after_first_episode']:.3f} "
-          f"(1 episode) -> {out['value_error_after_last_episode']:.3f}; frozen, seed {seed}: J2 trained "
-          f"{trained['J2']:.1f} vs prior {prior['J2']:.1f}", flush=True)  # fmt: skip
+    print(f"train {scenario} (residual input {residual_input}): eval J2 (seed {EVAL_SEED}) prior {prior:.1f}, "
+          f"after episode 1 {J2[0]:.1f}, last {J2[-1]:.1f}; last-10 spread {out['last10_eval_J2_spread']:.4f}, "
+          f"weight change {out['last10_weight_norm_change']:.4f}; value error {errors[0]:.3f} (1 episode) -> "
+          f"{errors[-1]:.3f} (min {min(errors):.3f})", flush=True)  # fmt: skip
     return out
 
 

@@ -27,6 +27,7 @@ from baselines.sb3_leaders import load_hyperparams
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import BUILTIN_SCENARIOS, describe_builtins, load_scenario
 
+from .experiments.adversarial import ADVERSARY_OBJECTIVES
 from .experiments.benchmark import benchmark
 from .experiments.controllers import CONTROLLERS, make_controller
 from .experiments.evaluation import evaluate, parse_seeds
@@ -160,6 +161,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
             [s.strip() for s in args.scenarios.split(",") if s.strip()],
             parse_seeds(args.seeds), args.out, _models(args.model), args.mismatch, args.adversary_steps,
             args.executor, args.workers, args.address, args.sample_efficiency, args.target, command, on_cells,
+            args.adversary_objective,
         )  # fmt: skip
     finally:
         for b in bars:
@@ -239,6 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mismatch", action="store_true", help="also run the plant with mass and damping +-20 %%")
     s.add_argument("--adversary-steps", type=int, default=0,
                    help="train a PPO worst-case follower this long against each leader (default: 0, off)")  # fmt: skip
+    s.add_argument("--adversary-objective", choices=ADVERSARY_OBJECTIVES, default="leader-cost",
+                   help="what that follower maximizes: the leader's cost J2 (default) or minimizes its own r1 "
+                   "(follower-cost, the paper's follower)")  # fmt: skip
     s.add_argument("--sample-efficiency", action="store_true",
                    help="also report the env steps each controller needs to reach --target on paper")  # fmt: skip
     s.add_argument("--target", type=float, default=0.1, help="position-RMSE target in m (default: 0.1)")

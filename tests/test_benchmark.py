@@ -113,6 +113,7 @@ def test_adversarial_robustness_cells(tmp_path, scenarios):
     a = adv[0]["adversarial"]
     assert a["cost_ratio"] == pytest.approx(a["leader_cost_adversarial"] / a["leader_cost"])
     assert a["follower_energy"] > 0  # the adversary pushed
+    assert a["objective"] == "leader-cost"  # the default: it maximizes the leader's J2
     # the unattacked cost is the tracking run's J2
     from baselines import DOBSMC
 
@@ -146,3 +147,18 @@ def test_sample_efficiency_reads_the_learning_curve(tmp_path):
     ppo, dob = rows
     assert ppo["budget"] >= 256 and ppo["steps"] == 128  # any RMSE is under 100 m: the first evaluation hits
     assert dob["steps"] == 999 and dob["note"] == "steps within one online episode"  # the first full window
+
+
+def test_the_worst_case_follower_is_rewarded_with_the_leaders_cost():
+    from baselines import DOBSMC
+    from stackelberg_irl.experiments.adversarial import LeaderCostReward, adversarial_robustness
+    from usv_envs.env import USVStackelbergEnv
+
+    sc = load_scenario("paper")
+    env = LeaderCostReward(USVStackelbergEnv(sc, agent="follower", leader=DOBSMC(sc)), sc.dt)
+    env.reset(seed=0)
+    for action in ([5.0, -5.0, 1.0], [0.0, 0.0, 0.0]):
+        _, reward, _, _, info = env.step(np.array(action))
+        assert reward == pytest.approx(info["r2"] * sc.dt) and reward > 0  # +r2 dt, not the follower's -r1 dt
+    with pytest.raises(ValueError, match="adversary objective"):
+        adversarial_robustness(lambda: DOBSMC(sc), sc, steps=1, objective="chaos")

@@ -2,9 +2,11 @@
 
 For a leader (any controller with ``reset``/``act``), a PPO follower is trained on the
 follower's view of ``USVStackelberg-v0`` (its forces bounded by the scenario's
-``follower_limits``, its reward ``-r1 dt``: it gains from tracking error and pays for
-effort, the paper's eq. 6) while the leader plays as it would in deployment (an online
-learner keeps learning, from its starting weights each episode). The leader is then
+``follower_limits``) while the leader plays as it would in deployment (an online learner
+keeps learning, from its starting weights each episode). Its reward (``objective``):
+``"leader-cost"`` (the default, the true worst case for the leader): ``+r2 dt``, it maximizes
+the leader's cost J2; ``"follower-cost"``: ``-r1 dt``, the paper's follower (eq. 6), which
+gains from tracking error but pays for its effort, so it is not the leader's worst case. The leader is then
 evaluated with and without the trained adversary on the same seed; the ratio of its
 cost ``J2 = int r2 dt`` is the game-theoretic measure of how exploitable it is.
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.callbacks import BaseCallback
@@ -29,20 +32,47 @@ from baselines.sb3_leaders import (
 from usv_envs.env import USVStackelbergEnv
 from usv_envs.rollout import leader_cost, rollout, run_metrics
 from usv_envs.scenario import load_scenario
+from usv_envs.validation import choice
 
-__all__ = ["adversarial_robustness"]
+__all__ = ["ADVERSARY_OBJECTIVES", "LeaderCostReward", "adversarial_robustness"]
+
+ADVERSARY_OBJECTIVES = ("leader-cost", "follower-cost")
+
+
+class LeaderCostReward(gym.Wrapper):
+    """The follower env's reward replaced by the leader's running cost ``r2 dt``: a follower trained on it
+    maximizes the leader's cost J2 (within its force limits)."""
+
+    def __init__(self, env: gym.Env, dt: float) -> None:
+        super().__init__(env)
+        self.dt = float(dt)
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        return obs, float(info["r2"]) * self.dt, terminated, truncated, info
 
 
 def adversarial_robustness(
-    make_leader: Callable[[], object], scenario, seed: int = 0, steps: int = 20_000, on_steps=None
+    make_leader: Callable[[], object],
+    scenario,
+    seed: int = 0,
+    steps: int = 20_000,
+    on_steps=None,
+    objective: str = "leader-cost",
 ) -> dict:
     """Train a PPO adversary (``baselines/hyperparams/ppo_adversary.yml``) for ``steps`` env steps
-    against ``make_leader()``; compare the leader's cost."""
+    against ``make_leader()`` on ``objective`` (module docstring); compare the leader's cost."""
     sc = load_scenario(scenario)
     if steps < 1:
         raise ValueError(f"adversary steps must be >= 1, got {steps}")
+    choice("adversary objective", objective, ADVERSARY_OBJECTIVES)
     leader = make_leader()
-    venv = DummyVecEnv([lambda: TimeLimit(USVStackelbergEnv(sc, agent="follower", leader=leader), sc.horizon_steps)])
+
+    def make_env():
+        env = TimeLimit(USVStackelbergEnv(sc, agent="follower", leader=leader), sc.horizon_steps)
+        return LeaderCostReward(env, sc.dt) if objective == "leader-cost" else env
+
+    venv = DummyVecEnv([make_env])
     venv.seed(seed)
     hp = load_adversary_hyperparams()
     env = wrap_env(venv, hp)
@@ -63,6 +93,7 @@ def adversarial_robustness(
     return {
         "seed": seed,
         "adversary_steps": steps,
+        "objective": objective,
         "leader_cost": j_nom,
         "leader_cost_adversarial": j_adv,
         "cost_ratio": j_adv / j_nom if j_nom > 0 else float("inf"),

@@ -36,8 +36,9 @@ from baselines.sb3_leaders import pretrained_path
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import METRIC_KEYS, rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
+from usv_envs.validation import choice
 
-from .adversarial import adversarial_robustness
+from .adversarial import ADVERSARY_OBJECTIVES, adversarial_robustness
 from .controllers import CONTROLLERS, make_controller
 from .evaluation import flat_metrics, summarize
 from .executors import EXECUTORS, map_local, ray_session
@@ -86,6 +87,7 @@ class Cell:
     model: str | None = None
     keep_path: bool = False  # return the x-y path too (for the plots)
     adversary_steps: int = 0  # > 0: an adversarial-robustness cell (a PPO follower trained this long)
+    adversary_objective: str = "leader-cost"  # what that follower maximizes (adversarial.ADVERSARY_OBJECTIVES)
 
 
 def _variant_scenario(name: str, variant: str):
@@ -114,13 +116,16 @@ def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
     sc = _variant_scenario(first.scenario, first.variant)
     outs = []
     for cell in cells:
-        out = {k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps")}
+        out = {
+            k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps", "adversary_objective")
+        }
         out["scenario_name"] = load_scenario(cell.scenario).name
         outs.append(out)
     if first.adversary_steps:
         make = lambda: make_controller(first.controller, sc, first.model)  # noqa: E731
         for cell, out in zip(cells, outs):
-            out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps)
+            out["adversarial"] = adversarial_robustness(make, sc, cell.seed, cell.adversary_steps,
+                                                        objective=cell.adversary_objective)  # fmt: skip
         return outs
     keep = (*METRIC_KEYS, "eta", "eta_ref") if any(c.keep_path for c in cells) else METRIC_KEYS
     trajs = rollouts(make_controller(first.controller, sc, first.model), sc, [c.seed for c in cells], record=keep)
@@ -154,7 +159,8 @@ def batches(cells: list[Cell]) -> list[tuple[Cell, ...]]:
     return [tuple(g) for g in groups.values()]
 
 
-def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adversary_steps=0) -> list[Cell]:
+def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adversary_steps=0,
+               adversary_objective="leader-cost") -> list[Cell]:  # fmt: skip
     """The grid in a fixed order (controller, scenario, variant, seed), then with ``adversary_steps``
     one adversarial-robustness cell per controller and scenario (first seed)."""
     models = dict(models or {})
@@ -184,8 +190,9 @@ def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adver
         for seed in seeds
     ]
     if adversary_steps:
-        cells += [Cell(c, s, int(first), model=chosen[c, s], adversary_steps=int(adversary_steps))
-                  for c in controllers for s in scenarios]  # fmt: skip
+        choice("--adversary-objective", adversary_objective, ADVERSARY_OBJECTIVES)
+        cells += [Cell(c, s, int(first), model=chosen[c, s], adversary_steps=int(adversary_steps),
+                       adversary_objective=adversary_objective) for c in controllers for s in scenarios]  # fmt: skip
     return cells
 
 
@@ -412,15 +419,17 @@ def write_benchmark(
 def adversarial_markdown(rows: list[dict]) -> str:
     """The adversarial-robustness table: the leader's cost with and without a trained worst-case follower."""
     table = markdown_table(
-        ["scenario", "controller", "adversary steps", "J2", "J2 attacked", "cost ratio", "position RMSE", "attacked"],
-        [[r["scenario_name"], r["controller"], str(a["adversary_steps"]), a["leader_cost"],
+        ["scenario", "controller", "adversary objective", "adversary steps", "J2", "J2 attacked", "cost ratio",
+         "position RMSE (m)", "attacked (m)"],
+        [[r["scenario_name"], r["controller"], a["objective"], str(a["adversary_steps"]), a["leader_cost"],
           a["leader_cost_adversarial"], f"{a['cost_ratio']:.3g}", a["rmse_position"], a["rmse_position_adversarial"]]
          for r in rows for a in [r["adversarial"]]],
     )  # fmt: skip
     return (
         "## Adversarial robustness\n\nA PPO follower within the scenario's follower_limits is trained against each "
-        "leader, which is then evaluated with and without it (same seed). cost ratio = J2 with the adversary / J2 "
-        "without.\n\n" + table + "\n"
+        "leader, which is then evaluated with and without it (same seed). Objective leader-cost: the follower "
+        "maximizes the leader's J2 (the worst case); follower-cost: it minimizes its own r1 (the paper's follower). "
+        "cost ratio = J2 with the adversary / J2 without.\n\n" + table + "\n"
     )
 
 
@@ -439,6 +448,7 @@ def benchmark(
     target: float = 0.1,
     command: str = "",
     on_cells: Callable[[int], Callable[[], None]] | None = None,
+    adversary_objective: str = "leader-cost",
 ) -> list[Path]:
     """Build the grid, run it, optionally measure sample efficiency (steps to a position-RMSE
     ``target`` in m), write everything into ``out``.
@@ -448,7 +458,7 @@ def benchmark(
     if not target > 0:
         raise ValueError(f"--target must be > 0, got {target}")
     models = dict(models or {})
-    cells = make_cells(controllers, scenarios, seeds, models, mismatch, adversary_steps)
+    cells = make_cells(controllers, scenarios, seeds, models, mismatch, adversary_steps, adversary_objective)
     t0 = time.perf_counter()
     results = run_benchmark(cells, executor, workers, address, on_result=on_cells(len(cells)) if on_cells else None)
     settings = {"executor": executor, "workers": workers, "cells": len(cells), "wall_time_s": time.perf_counter() - t0}
