@@ -132,10 +132,7 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
         ax.set_title(sc)
         ax.set_ylabel("position RMSE after 30 s (m)")
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "error_distributions.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    _save(plt, fig, paths, out / "error_distributions.png")
     fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.6 * len(scenarios)), squeeze=False)
     for ax, sc in zip(axes[:, 0], scenarios):
         drawn_ref = False
@@ -148,33 +145,33 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
                 drawn_ref = True
             xy = np.asarray(r["path"]["xy"])
             ax.plot(xy[:, 0], xy[:, 1], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")
-        ax.set_title(sc)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "trajectories.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+        _label(ax, sc, "x (m)", "y (m)")
+    _save(plt, fig, paths, out / "trajectories.png")
     fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.2 * len(scenarios)), squeeze=False)
     for ax, sc in zip(axes[:, 0], scenarios):
         for r in results:
             if r["scenario_name"] == sc and "transient" in r and r["variant"] == "nominal":
-                ax.plot(
-                    r["transient"]["t"], r["transient"]["error"], lw=1.0, label=f"{r['controller']} (seed {r['seed']})"
-                )
+                tr = r["transient"]
+                ax.plot(tr["t"], tr["error"], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")
         ax.set_yscale("log")
-        ax.set_title(f"{sc}: the first 30 s")
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("position error (m)")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "transients.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+        _label(ax, f"{sc}: the first 30 s", "t (s)", "position error (m)")
+    _save(plt, fig, paths, out / "transients.png")
     return paths
+
+
+def _label(ax, title: str, xlabel: str, ylabel: str) -> None:
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+def _save(plt, fig, paths: list, path: Path) -> None:
+    fig.tight_layout()
+    paths.append(path)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def trajectory_plot(traj, sc, label, path: Path) -> None:
