@@ -25,6 +25,7 @@ import numpy as np
 from _bench import machine, pendulum_rate
 
 from baselines import DOBSMC
+from stackelberg_irl.experiments.controllers import make_controller
 from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
 from stackelberg_irl.usv import IRLController
 from usv_envs import cybership2
@@ -73,6 +74,7 @@ def speed(sizes) -> dict:
     paper_run(lambda: DOBSMC("paper"), 50)
     before = pendulum_rate()
     irl = paper_run(lambda: IRLController("paper"))
+    irl_bs = paper_run(lambda: make_controller("irl-backstepping", "paper"))  # the 0.2 controller
     dob = paper_run(lambda: DOBSMC("paper"))
     rates, scaled = {}, {}
     for n in sizes:  # three alternations of Pendulum and the batch: each ratio from neighbouring timings
@@ -85,6 +87,7 @@ def speed(sizes) -> dict:
     out = {
         "pendulum_v1_steps_per_s": {"before": before, "after": after, "mean": ref},
         "irl_paper_run_s": irl, "irl_paper_run_s_at_pendulum_60k": irl * scale,
+        "irl_backstepping_paper_run_s": irl_bs, "irl_backstepping_paper_run_s_at_pendulum_60k": irl_bs * scale,
         "dob_smc_paper_run_s": dob, "dob_smc_paper_run_s_at_pendulum_60k": dob * scale,
         "irl_vessel_steps_per_s": {str(n): r for n, r in rates.items()},
         "irl_vessel_steps_per_s_at_pendulum_60k": {str(n): r for n, r in scaled.items()},
@@ -93,6 +96,7 @@ def speed(sizes) -> dict:
     }  # fmt: skip
     print(f"Pendulum-v1        {ref:10,.0f} steps/s (before {before:,.0f}, after {after:,.0f})")
     print(f"IRL paper run      {irl:8.3f} s   ({irl * scale:.3f} s at Pendulum 60k; target 1 s)")
+    print(f"irl-backstepping   {irl_bs:8.3f} s   ({irl_bs * scale:.3f} s at Pendulum 60k)")
     print(f"DOB-SMC paper run  {dob:8.3f} s   ({dob * scale:.3f} s at Pendulum 60k; target 0.2 s)")
     for n, r in rates.items():
         print(f"IRL learning, N={n:<5d} {r:12,.0f} vessel-steps/s ({scaled[n]:,.0f} at Pendulum 60k)")

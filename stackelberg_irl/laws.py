@@ -16,8 +16,10 @@ paper's 6 terms for ``x`` in R^3), so ``V = W' phi(x) = x' P x`` with
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 __all__ = [
     "actor_law",
@@ -279,16 +281,17 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None, ga
 
 
 @njit(cache=True, inline="always")
-def _costs_row(x, u, w, Q, R, G, C):
+def _costs_row(x, u, w, r, Q, R, G, C):
+    """Run ``r``'s costs (batch arrays and a row index, like the policy rows)."""
     xq, ww, uw, uu = 0.0, 0.0, 0.0, 0.0
-    for i in range(x.shape[0]):
-        for j in range(x.shape[0]):
-            xq += x[i] * Q[i, j] * x[j]
-    for i in range(u.shape[0]):
-        for j in range(u.shape[0]):
-            ww += w[i] * G[i, j] * w[j]
-            uw += u[i] * C[i, j] * w[j]
-            uu += u[i] * R[i, j] * u[j]
+    for i in range(x.shape[1]):
+        for j in range(x.shape[1]):
+            xq += x[r, i] * Q[i, j] * x[r, j]
+    for i in range(u.shape[1]):
+        for j in range(u.shape[1]):
+            ww += w[r, i] * G[i, j] * w[r, j]
+            uw += u[r, i] * C[i, j] * w[r, j]
+            uu += u[r, i] * R[i, j] * u[r, j]
     return ww + uw - xq, xq + uu
 
 
@@ -299,16 +302,16 @@ def running_costs(x, u, w, Q, R, G, C):
     B = x.shape[0]
     r1, r2 = np.empty(B), np.empty(B)
     for b in range(B):
-        r1[b], r2[b] = _costs_row(x[b], u[b], w[b], Q, R, G, C)
+        r1[b], r2[b] = _costs_row(x, u, w, b, Q, R, G, C)
     return r1, r2
 
 
-@njit(cache=True)
-def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R, G, K, has_gain):
+def _sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R, G, K, has_gain):
     """Everything the learner needs at one sample, per run, in one pass: ``phi(x)``, ``dphi(x)``, the
     leader's input ``u`` (:func:`leader_policy`; ``K`` its direct gain when ``has_gain``), the
     follower's response ``w`` to it (:func:`follower_policy`), the costs (:func:`running_costs`),
-    ``dphi g`` and ``kg @ g``."""
+    ``dphi g`` and ``kg @ g``. The runs are independent (``prange``: the parallel build splits them over
+    threads, each run's arithmetic unchanged)."""
     B, n = x.shape
     k = n * (n + 1) // 2
     m = g3.shape[2]
@@ -317,13 +320,39 @@ def sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R,
     u, w = np.empty((B, m)), np.empty((B, m))
     r1, r2 = np.empty(B), np.empty(B)
     gpg, kgg = np.empty((B, k, m)), np.empty((B, m))
-    a, b = np.empty(m), np.empty(m)
-    for r in range(B):
+    for rr in prange(B):
+        r = np.int64(rr)  # prange's index is unsigned: the helpers' "r if ... else 0" needs one int type
+        a, b = np.empty(m), np.empty(m)
         _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, r)
         _policy_row(gpg, r, W2a, r, kgg, has_kg, A, has_A, Rinv_t, u, C, False, K, x, has_gain, u, a, b)
         _policy_row(gpg, r, W1a, r, kgg, False, A, False, Ginv_t, u, C, True, K, x, False, w, a, b)
-        r1[r], r2[r] = _costs_row(x[r], u[r], w[r], Q, R, G, C)
+        r1[r], r2[r] = _costs_row(x, u, w, r, Q, R, G, C)
     return phi, gp, u, w, r1, r2, gpg, kgg
+
+
+PARALLEL_RUNS = 256  # from this many runs on, a batch kernel splits them over threads (numba.prange)
+
+
+def batch_kernel(fn):
+    """``fn`` (a loop over independent runs with ``prange``; its first argument has the runs on axis 0)
+    compiled twice: serial, and parallel over threads for :data:`PARALLEL_RUNS` runs or more. Each run is
+    computed by the same code alone either way, so the numbers do not depend on the batch (tested). The
+    parallel build is a separately named function, so numba's on-disk cache keeps the two apart."""
+    serial = njit(cache=True)(fn)
+    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel", fn.__defaults__,
+                              fn.__closure__)  # fmt: skip
+    twin.__qualname__ = fn.__qualname__ + "_parallel"
+    parallel = njit(cache=True, parallel=True)(twin)
+
+    def call(*args):
+        return (parallel if args[0].shape[0] >= PARALLEL_RUNS else serial)(*args)
+
+    call.serial, call.parallel = serial, parallel
+    call.__doc__, call.__name__ = fn.__doc__, fn.__name__.lstrip("_")
+    return call
+
+
+sample_terms = batch_kernel(_sample_terms)
 
 
 def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:

@@ -74,7 +74,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from numba import njit
+from numba import njit, prange
 
 from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write, check_format, load_torch
@@ -83,7 +83,7 @@ from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, nu_d_dot
 from usv_envs.validation import check_keys, choice, matrix, number
 
-from .laws import identifier_row, matrix_to_weights, row_times, weights_to_matrix
+from .laws import NONE2, batch_kernel, identifier_row, matrix_to_weights, row_times, weights_to_matrix
 from .learner import IRLConfig, StackelbergIRL
 from .lq import NoStabilizingSolution, follower_best_response, leader_cost, paper_costs, solve_lq_game
 
@@ -151,19 +151,6 @@ class USVIRLConfig:
 
 
 @njit(cache=True)
-def _saturate(a, lim):
-    """``clip(a, -lim, lim)`` per run and whether any component was clipped."""
-    out = np.empty_like(a)
-    clipped = False
-    for i in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            v = min(max(a[i, j], -lim[j]), lim[j])
-            clipped = clipped or v != a[i, j]
-            out[i, j] = v
-    return out, clipped
-
-
-@njit(cache=True)
 def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
     """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model,
     ``nu_d_dot`` with the scenario's Gamma1), ``J(psi)' e`` and the identifier's features
@@ -192,9 +179,8 @@ def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
     return drift, jte, sigma
 
 
-@njit(cache=True)
-def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, jte, S,
-                        M, Minv, c, start, adapt):  # fmt: skip
+def _estimate_and_known_runs(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, jte,
+                             S, M, Minv, c, start, adapt):  # fmt: skip
     """Per run: the identifier's step (state estimate and the sigma-modification law on the previous
     step's data, skipped at the episode's first step), then the known part of V2 with the new
     estimate: ``kg = 2 S inner``, ``inner = Gt theta + Gg J'e + Gh f_hat``, and
@@ -205,9 +191,10 @@ def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift
     B, p = sigma.shape
     dt, K, gain, leak, gt, gg, gh = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
     kg, kv, uk, uf = np.empty((B, 3)), np.empty(B), np.empty((B, 3)), np.empty((B, 3))
-    dW = np.empty((p, 3))
-    resid, est, f_hat, inner, v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    for b in range(B):
+    for bb in prange(B):
+        b = np.int64(bb)
+        dW = np.empty((p, 3))
+        resid, est, f_hat, inner, v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         if start:
             theta_hat[b] = theta[b]
         else:
@@ -237,6 +224,45 @@ def _estimate_and_known(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift
             uk[b, j] = -(M[j, 0] * resid[0] + M[j, 1] * resid[1] + M[j, 2] * resid[2])
             uf[b, j] = -(M[j, 0] * f_hat[0] + M[j, 1] * f_hat[1] + M[j, 2] * f_hat[2])
     return kg, kv, uk, uf
+
+
+_estimate_and_known = batch_kernel(_estimate_and_known_runs)
+
+
+@njit(cache=True)
+def _compose(v, w_v, u_known, u_f, theta, theta_hat, probe, has_probe, P, backstepping, residual):
+    """Per run, from the learner's leader input ``v`` and its follower's answer ``w_v``: the command ``tau``
+    (``v``, or ``u_known + v`` with the learned-feedback split, plus probing), the force the actuators
+    deliver (``tau`` saturated), the learner's input held over the step (the applied force, or with the
+    learned-feedback split what was applied beyond the cancellation of ``f_hat`` plus, with ``residual``,
+    the identifier observer's residual ``M K (theta - theta_hat)``) and the follower's response to that
+    input within its limits (eq. 11 is affine in the leader's input with slope ``T``:
+    ``w = w_v + (tau_learner - v) T'``; exactly ``w_v`` where nothing was added or clipped).
+    ``P``: M (0:9), T (9:18), limits (18:21), follower limits (21:24), observer gain (24)."""
+    n = v.shape[0]
+    M, T, lim, flim, K = P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:21], P[21:24], P[24]
+    tau, applied, tl, fol = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    r, d = np.empty(3), np.empty(3)
+    for b in range(n):
+        for j in range(3):
+            c = v[b, j] if backstepping else u_known[b, j] + v[b, j]
+            if has_probe:
+                c += probe[b, j]
+            tau[b, j] = c
+            applied[b, j] = min(max(c, -lim[j]), lim[j])
+            r[j] = K * (theta[b, j] - theta_hat[b, j])
+        for j in range(3):
+            x = applied[b, j]
+            if not backstepping:
+                x -= u_f[b, j]
+                if residual:
+                    x += M[j, 0] * r[0] + M[j, 1] * r[1] + M[j, 2] * r[2]
+            tl[b, j] = x
+            d[j] = x - v[b, j]
+        for j in range(3):
+            w = w_v[b, j] + (T[j, 0] * d[0] + T[j, 1] * d[1] + T[j, 2] * d[2])
+            fol[b, j] = min(max(w, -flim[j]), flim[j])
+    return tau, applied, tl, fol
 
 
 class IRLController:
@@ -282,6 +308,8 @@ class IRLController:
         self._P = np.concatenate([self.Minv.ravel(), self.model.coefficients.array, g1.m.ravel(), [g1.diag]])
         self._gains = np.array([self.dt, cfg.observer_gain, cfg.identifier_gain, cfg.identifier_leak, cfg.gamma_theta,
                                 cfg.gamma_gamma, cfg.gamma_h], dtype=np.float64)  # fmt: skip
+        self._compose_P = np.concatenate([M.ravel(), self.learner.T.ravel(), self.limits, self.follower_limits,
+                                          [cfg.observer_gain]]).astype(np.float64)  # fmt: skip
         self.Wf = np.zeros((1, N_FEATURES, 3))
         self._initial = (self.learner.state_dict(), self.Wf.copy())
         rng = np.random.default_rng(cfg.probing_seed)
@@ -364,26 +392,14 @@ class IRLController:
                                  known1=known[1])  # fmt: skip
             sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
         v, w_v, _ = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kgrad)
-        u = v if backstepping else u_known + v
-        tau = u
+        probe = NONE2
         if cfg.probing and cfg.learning:  # exploration is part of learning: a frozen controller does not probe
             t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
-            tau = tau + cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
-        applied, clipped = _saturate(tau, self.limits)  # what the actuators will deliver
-        # the learner's input, held over the step: with the learned-feedback split, what was applied beyond
-        # the cancellation of f_hat (the coupling -M J'e is then an input it sees, off-policy)
-        tau_learner = applied if backstepping else applied - u_f
-        if cfg.residual_input and not backstepping:
-            # the disturbance the identifier has not absorbed yet, as its observer estimates it, is an input
-            # the learner sees: the canceled system stays theta_dot ~ g (v + w) while the identifier adapts
-            tau_learner = tau_learner + (cfg.observer_gain * (theta - self.theta_hat)) @ self.M.T
-        # the follower's response to the leader's input as the learner sees it, within the follower's budget:
-        # eq. 11 is affine in that input with slope T, and the learner's follower already answered v
-        if backstepping and not (cfg.probing and cfg.learning) and not clipped:
-            w = w_v
-        else:
-            w = w_v + (tau_learner - v) @ self.learner.T.T
-        follower, _ = _saturate(w, self.follower_limits)
+            probe = cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
+        tau, applied, tau_learner, follower = _compose(
+            v, w_v, u_known, u_f, theta, self.theta_hat, probe, probe is not NONE2, self._compose_P, backstepping,
+            cfg.residual_input,
+        )  # fmt: skip
         self.last_follower = follower[0] if single else follower
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg,
                       "tau_learner": tau_learner}  # fmt: skip

@@ -107,3 +107,23 @@ def test_bad_learner_configuration_is_rejected():
         StackelbergIRL(2, 1, np.eye(2), 1.0, -1.0)
     with pytest.raises(ValueError, match="initial weights"):
         StackelbergIRL(2, 1, np.eye(2), 1.0, 1.0, leader_weights=np.zeros(4))
+
+
+def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
+    # sample_terms splits many runs over threads (numba.prange); every run must get the numbers of the
+    # serial kernel, bit for bit, so a large batch equals its runs alone
+    from stackelberg_irl import laws
+
+    rng = np.random.default_rng(3)
+    B = laws.PARALLEL_RUNS + 7
+    args = (rng.normal(size=(B, 3)), rng.normal(size=(B, 3, 3)), rng.normal(size=(B, 6)), rng.normal(size=(B, 6)),
+            rng.normal(size=(B, 3)), True, rng.normal(size=(3, 3)), True, np.eye(3) * 2.6, np.eye(3) * 1.1,
+            np.eye(3) * 0.38, np.eye(3) * 20.3, np.eye(3) * 0.38, np.eye(3) * 0.89, rng.normal(size=(B, 3, 3)),
+            False)  # fmt: skip
+    fast = laws.sample_terms.parallel(*args)
+    slow = laws.sample_terms.serial(*args)
+    for a, b in zip(fast, slow):
+        np.testing.assert_array_equal(a, b)
+    one = laws.sample_terms.serial(*(a[5:6] if isinstance(a, np.ndarray) and a.shape[:1] == (B,) else a for a in args))
+    for a, b in zip(fast, one):
+        np.testing.assert_array_equal(a[5:6], b)

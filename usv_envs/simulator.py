@@ -285,6 +285,8 @@ class Simulator:
         k0 = int(kk[0])
         if self.n == 1 and k0 < g.columns.shape[1]:
             row = g.columns_t[k0 : k0 + 1].copy()  # (1, 13), a copy: states must not share the cache
+        elif sc.time_offset_steps and int(kk.max()) < g.columns.shape[1]:
+            row = g.columns_t[kk]  # (n, 13): one gathered row per run (a copy)
         else:
             row = np.ascontiguousarray(g.batch(kk).T)
         if sc.time_offset_steps:
