@@ -44,6 +44,10 @@ def test_weights_stay_put_without_excitation(paper_irl):
     P2 = weights_to_matrix(ctrl.learner.W2c, 3)[0]
     P1 = weights_to_matrix(ctrl.learner.W1c, 3)[0]
     assert np.linalg.eigvalsh(P2).min() > 0 and np.linalg.eigvalsh(P1).max() < 0  # definite_values holds
+    # it did learn: the exciting windows of the transient updated the critics (the rest were skipped)
+    lrn = ctrl.learner
+    assert lrn.iterations == 24 and 0 < lrn.iterations - lrn.unexcited and lrn.unexcited > 0
+    assert not np.array_equal(ctrl.history["W2c"][-1], ctrl.history["W2c"][0])
     assert np.isfinite(ctrl.history["Wf_norm"]).all() and ctrl.history["Wf_norm"][-1] > 0
 
 
