@@ -20,8 +20,9 @@ Per environment step (:meth:`IRLController.act`):
      of ``f_hat`` (``-M J'e`` is then an input it sees, corrected off-policy) plus the part of
      ``f`` the identifier has not absorbed yet, as its observer estimates it,
      ``M K (theta - theta_hat)`` (``residual_input``; without it the exogenous, time-varying
-     residual biases the interval Bellman equations: on ``paper`` the learned yaw value
-     collapsed from 13.6 to 0.2 and J2 quadrupled). So after cancellation
+     residual biases the interval Bellman equations: 30 training episodes with 1 N probing drove
+     the value error to 1.5 on ``paper`` and 19.9 on ``calm``, against 0.10 and 0.87 with it;
+     ``scripts/bench_irl_vessel.py``). So after cancellation
      ``theta_dot ~ g (v + w)`` (``A = 0``) and its value is the analytic game of
      :func:`canceled_game` (the ground truth, :func:`value_error`). The learner starts from a
      weak stabilizing prior, ``v = -prior_gain M theta`` (``prior_gain = 0.5`` 1/s: a 2 s
@@ -53,8 +54,10 @@ Per environment step (:meth:`IRLController.act`):
    update of the wrong sign is rejected (``definite_values``: with ``Q > 0`` the leader's value
    of a stabilizing policy is positive definite, and the follower's value of any response at
    least as good as none is negative definite, so such an update keeps the previous value; a
-   projection onto the admissible set). The paper's normalized-gradient laws (eqs. 29, 37, 38) remain available
-   (``critic="gradient"``, with ``actor_leak``). Excitation (``probing``, a sum of four
+   projection onto the admissible set), and a window whose regressor does not excite every basis
+   direction (``ls_min_excitation``, a ratio of singular values) leaves both critics as they were.
+   The paper's normalized-gradient laws (eqs. 29, 37, 38) remain available (``critic="gradient"``,
+   with ``actor_leak``). Excitation (``probing``, a sum of four
    sinusoids per axis, off by default) acts only while learning; the off-policy correction
    removes its bias; ``train irl --probing`` uses it in training episodes.
 
