@@ -46,26 +46,46 @@ def test_benchmark_2x2x2_end_to_end(tmp_path, scenarios, capsys):
 
 
 def test_report_marks_the_best_mean_and_what_is_significant():
-    # three paired seeds: b is worse than a by 1.0 on every seed (significant); c differs from a by +-0.5
-    # around zero (not significant, a dagger)
-    from stackelberg_irl.experiments.benchmark import _summary, bootstrap_ci
+    # five paired seeds: b is worse than a by 1.0 on every seed (p = 1/32, significant); c differs from a by
+    # +-0.5 (not significant: a dagger). A sixth seed only b has must not be paired with anything.
+    from stackelberg_irl.experiments.benchmark import _summary, bootstrap_ci, paired_p_value, significantly_worse
 
     runs = []
-    for seed, (a, b, c) in enumerate([(1.0, 2.0, 1.5), (2.0, 3.0, 1.5), (3.0, 4.0, 3.0)]):
+    rows = [(1.0, 2.0, 1.5), (2.0, 3.0, 1.5), (3.0, 4.0, 3.5), (4.0, 5.0, 3.5), (5.0, 6.0, 5.0)]
+    for seed, (a, b, c) in enumerate(rows):
         for name, v in (("a", a), ("b", b), ("c", c)):
             runs.append({"scenario_name": "s", "variant": "nominal", "controller": name, "seed": seed,
                          "rmse_position": v, "diverged": False, "peak_command": [v, 2 * v, 3 * v]})  # fmt: skip
     summary = _summary(runs)
     cell = summary["s"]["nominal"]["a"]["rmse_position"]
-    assert cell["mean"] == pytest.approx(2.0) and cell["values"] == [1.0, 2.0, 3.0]
-    assert cell["ci95"] == list(bootstrap_ci([1.0, 2.0, 3.0])) and 1.0 <= cell["ci95"][0] < 2.0 < cell["ci95"][1] <= 3.0
-    assert summary["s"]["nominal"]["b"]["peak_command_Y"]["mean"] == pytest.approx(6.0)
+    assert cell["mean"] == pytest.approx(3.0) and cell["values"] == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert cell["ci95"] == list(bootstrap_ci(cell["values"])) and 1.0 <= cell["ci95"][0] < 3.0 < cell["ci95"][1] <= 5
+    assert summary["s"]["nominal"]["b"]["peak_command_Y"]["mean"] == pytest.approx(8.0)
     md = report_markdown(summary, "cmd")
     row = next(line for line in md.splitlines() if line.startswith("| position RMSE (m) |"))
     a, b, c = (x.strip() for x in row.strip("|").split("|")[1:])
-    assert a.startswith("**2 [") and "†" not in b and c.endswith("†")
+    assert a.startswith("**3 [") and "†" not in b and c.endswith("†")
     assert "| peak commanded sway force (N) |" in md and "## What this shows" in md
-    assert bootstrap_ci([4.0, 4.0]) == (4.0, 4.0) and bootstrap_ci([1.0, 5.0]) == bootstrap_ci([1.0, 5.0])
+    # the exact sign-flip test: all-positive differences on n seeds have p = 2^-n
+    assert paired_p_value([1.0, 1.0, 1.0]) == pytest.approx(1 / 8) and paired_p_value([1.0] * 5) == pytest.approx(
+        1 / 32
+    )
+    assert paired_p_value([1.0, -1.0, 1.0, -1.0]) > 0.5
+    # pairing by seed: values on different seeds are not paired
+    x = {"values": [1.0, 2.0, 3.0], "seeds": [0, 1, 2]}
+    y = {"values": [9.0, 9.0, 9.0], "seeds": [3, 4, 5]}
+    assert significantly_worse(x, y) is None
+    assert bootstrap_ci([4.0, 4.0]) == (4.0, 4.0)
+
+
+def test_settling_time_of_a_diverged_run_is_none():
+    from usv_envs.rollout import settling_time
+
+    t = np.arange(5) * 0.1
+    e = np.zeros((5, 3))
+    e[-1, 0] = np.nan
+    assert settling_time({"t": t, "e": e, "diverged": np.asarray(True)}) is None
+    assert settling_time({"t": t, "e": e, "diverged": np.asarray(False)}) is None  # NaN is not "below"
 
 
 def test_mismatch_scales_the_plant_not_the_nominal_model():

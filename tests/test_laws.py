@@ -127,3 +127,26 @@ def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
     one = laws.sample_terms.serial(*(a[5:6] if isinstance(a, np.ndarray) and a.shape[:1] == (B,) else a for a in args))
     for a, b in zip(fast, one):
         np.testing.assert_array_equal(a[5:6], b)
+
+
+def test_the_parallel_identifier_kernel_gives_each_run_the_serial_numbers():
+    from stackelberg_irl import laws
+    from stackelberg_irl.usv import _estimate_and_known
+
+    rng = np.random.default_rng(5)
+    B, p = laws.PARALLEL_RUNS + 3, 13
+    M = np.array([[25.8, 0, 0], [0, 33.8, 1.0948], [0, 1.0948, 2.76]])
+
+    def r(*shape):
+        return rng.normal(size=(B, *shape))
+
+    # theta; then prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, J'e, S, M, M^-1, gains, start, adapt
+    fixed = (r(3), r(3), r(p), r(3), r(3), r(p), r(3), r(3), np.eye(3) * 0.4, M, np.linalg.inv(M),
+             np.array([0.01, 10.0, 200.0, 1e-3, 2.2, 1.0, 1.0]), False, True)  # fmt: skip
+    theta_hat, Wf = rng.normal(size=(B, 3)), rng.normal(size=(B, p, 3))
+    outs = []
+    for fn in (_estimate_and_known.parallel, _estimate_and_known.serial):
+        th, W = theta_hat.copy(), Wf.copy()  # updated in place
+        outs.append((*fn(fixed[0], th, W, *fixed[1:]), th, W))
+    for a, b in zip(*outs):
+        np.testing.assert_array_equal(a, b)

@@ -211,10 +211,12 @@ def tracking_metrics(traj: dict[str, np.ndarray], after: float = 0.0) -> dict[st
 
 def settling_time(traj: dict, threshold: float = SETTLING_THRESHOLD) -> float | None:
     """The first time (s) after which the position error stays at or below ``threshold`` (m) to the
-    end of the run, or None if it does not settle (it ends above the threshold)."""
+    end of the run, or None if it does not settle (it ends above the threshold, or diverged)."""
     threshold = number("settling_time.threshold", threshold, positive=True)
+    if bool(traj["diverged"]):
+        return None
     pos = np.hypot(traj["e"][:, 0], traj["e"][:, 1])
-    above = np.flatnonzero(pos > threshold)
+    above = np.flatnonzero(~(pos <= threshold))  # NaN counts as above
     if not len(above):
         return float(traj["t"][0])
     last = int(above[-1])

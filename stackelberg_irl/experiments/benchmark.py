@@ -308,30 +308,49 @@ def _summary(results: list[dict]) -> dict:
         stats = summarize(runs, keys=(*LOWER_IS_BETTER, "diverged"), skip=())
         cell = {"runs": len(runs), "seeds": [r["seed"] for r in runs]}
         for k, v in stats.items():
-            values = [r[k] for r in runs if r.get(k) is not None]
+            kept = [r for r in runs if r.get(k) is not None]
+            values = [r[k] for r in kept]
             lo, hi = bootstrap_ci(values)
             cell[k] = {"mean": v["mean"], "std": v["std"], "worst": v["max"], "ci95": [lo, hi], "n": len(values),
-                       "values": values}  # fmt: skip
+                       "values": values, "seeds": [r["seed"] for r in kept]}  # fmt: skip
         out.setdefault(sc, {}).setdefault(var, {})[ctrl] = cell
     return out
 
 
-def significantly_worse(best: dict, other: dict, seed: int = 0) -> bool | None:
-    """Whether ``other`` is worse than ``best`` on a metric beyond chance: the percentile bootstrap 95 % CI
-    of the mean paired difference (the same seeds) excludes 0. None when the runs cannot be paired."""
-    if best["n"] != other["n"] or best["n"] < 2:
+def paired_p_value(d, resamples: int = 20_000, seed: int = 0) -> float:
+    """One-sided p-value that the mean of the paired differences ``d`` is > 0 by chance: the sign-flip
+    permutation test (exact, all ``2^n`` sign patterns, for up to 14 pairs; a fixed-seed sample of
+    ``resamples`` patterns beyond). Exact at any number of seeds, unlike a bootstrap interval, which
+    covers too little at 3-10 seeds."""
+    d = np.asarray(d, dtype=float)
+    n = len(d)
+    if n <= 14:
+        signs = 1.0 - 2.0 * ((np.arange(2**n)[:, None] >> np.arange(n)) & 1)
+    else:
+        signs = np.random.default_rng(seed).choice([-1.0, 1.0], size=(resamples, n))
+    means = (signs * d).mean(axis=1)
+    return float(np.mean(means >= d.mean() - 1e-12 * max(1.0, abs(d.mean()))))
+
+
+def significantly_worse(best: dict, other: dict, level: float = 0.05) -> bool | None:
+    """Whether ``other`` is worse than ``best`` on a metric beyond chance (one-sided, ``level``): the
+    sign-flip permutation test of the paired differences on the seeds both have a value for. None when
+    fewer than 3 seeds pair up (no test)."""
+    a = dict(zip(best["seeds"], best["values"]))
+    b = dict(zip(other["seeds"], other["values"]))
+    common = sorted(set(a) & set(b))
+    if len(common) < 3:
         return None
-    d = np.asarray(other["values"]) - np.asarray(best["values"])
-    lo, hi = bootstrap_ci(d, seed=seed)
-    return bool(lo > 0)
+    d = np.array([b[s] - a[s] for s in common])
+    return paired_p_value(d) < level
 
 
 def _cell_text(stats: dict, key: str, runs: int) -> str:
     if key == "diverged":
         return f"{int(round(stats['mean'] * runs))} of {runs}"
     lo, hi = stats["ci95"]
-    settled = "" if stats["n"] == runs else f", {stats['n']} of {runs} settled"
-    return f"{stats['mean']:.4g} [{lo:.3g}, {hi:.3g}]{settled}"
+    counted = "" if stats["n"] == runs else f", over the {stats['n']} of {runs} runs with a value"
+    return f"{stats['mean']:.4g} [{lo:.3g}, {hi:.3g}]{counted}"
 
 
 def _findings(ctrls: dict) -> list[str]:
@@ -339,14 +358,19 @@ def _findings(ctrls: dict) -> list[str]:
     out = []
     for key, what, unit in (("rmse_position_after_30s", "steady-state position RMSE", " m"),
                             ("J2", "leader's game cost J2", ""), ("settling_time", "settling time", " s")):  # fmt: skip
-        means = {n: c[key]["mean"] for n, c in ctrls.items() if key in c}
-        if len(means) < 2:
+        # only controllers with a value in every run compete (a run that never settles, or ends before
+        # 30 s, must not make a mean look better); the others are listed with their count
+        full = {n: c[key]["mean"] for n, c in ctrls.items() if key in c and c[key]["n"] == c["runs"]}
+        partial = [f"{n} ({c[key]['n'] if key in c else 0} of {c['runs']} runs with a value)" for n, c in ctrls.items()
+                   if n not in full]  # fmt: skip
+        if len(full) < 2:
             continue
-        best = min(means, key=means.get)
-        ties = [n for n in means if n != best and significantly_worse(ctrls[best][key], ctrls[n][key]) is False]
+        best = min(full, key=full.get)
+        ties = [n for n in full if n != best and significantly_worse(ctrls[best][key], ctrls[n][key]) is False]
         tie = f" (not significantly better than {', '.join(ties)})" if ties else ""
-        others = ", ".join(f"{n} {means[n]:.4g}" for n in means if n != best)
-        out.append(f"lowest {what}: {best}, {means[best]:.4g}{unit}{tie}; {others}")
+        others = ", ".join(f"{n} {full[n]:.4g}" for n in full if n != best)
+        rest = f"; not ranked: {', '.join(partial)}" if partial else ""
+        out.append(f"lowest {what}: {best}, {full[best]:.4g}{unit}{tie}; {others}{rest}")
     return out
 
 
@@ -355,10 +379,13 @@ def report_markdown(summary: dict, command: str) -> str:
     the best mean bold, a dagger on means not significantly worse than it (paired bootstrap over the same
     seeds); then what the numbers show and what they do not."""
     lines = ["# Benchmark report", "", f"Command: `{command}`", "",
-             "Each cell: mean [percentile bootstrap 95 % CI of the mean] over seeds. Lower is better; the best "
-             "mean is **bold**; a dagger marks a mean that is not significantly worse than the best (the 95 % CI "
-             "of the mean paired difference over the same seeds contains 0). Settling time averages the runs "
-             "that settled.", ""]  # fmt: skip
+             "Each cell: mean [percentile bootstrap 95 % CI of the mean] over seeds (at 3-10 seeds such an "
+             "interval covers less than 95 %: read it as a spread). Lower is better; the best mean is **bold**; a "
+             "dagger marks a mean that is not significantly worse than the best (one-sided sign-flip permutation "
+             "test of the paired differences on the same seeds, p >= 0.05; no mark with fewer than 3 paired seeds, "
+             "and with fewer than 5 no difference can be significant; "
+             "many metrics are tested, so expect some chance marks). A mean over fewer runs than the table's "
+             "(settling time: the runs that settled) says so.", ""]  # fmt: skip
     shows = []
     for sc, variants in summary.items():
         for var, ctrls in variants.items():

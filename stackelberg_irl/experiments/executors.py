@@ -15,6 +15,9 @@ EXECUTORS = ("local", "ray")
 
 def _worker_init() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import numba
+
+    numba.set_num_threads(1)  # the pool is the parallelism: no threads inside a worker's batch kernels
 
 
 @contextmanager
