@@ -456,6 +456,7 @@ def learn_lq_commitment(
     n, m = B.shape
     number("learn_lq_commitment.rel_step", rel_step, positive=True)
     number("learn_lq_commitment.trust", trust, positive=True)
+    number("learn_lq_commitment.tol", tol, nonneg=True)
     positive_int("learn_lq_commitment.steps", steps)
     K = learn_lq_game(A, B, Q, R, G, cross, "nash", seed=seed, **options).K_leader
 

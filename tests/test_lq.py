@@ -233,6 +233,9 @@ def test_commitment_learner_modes_and_errors():
     np.testing.assert_array_equal(state["K2"], np.stack([K, K]))
     with pytest.raises(ValueError, match="not commitment"):
         StackelbergIRL(2, 1, 1.0, 1.0, 4.0).set_leader_gain(K)
+    for bad, match in ((dict(tol=-1.0), "tol"), (dict(trust=0.0), "trust"), (dict(steps=0), "steps")):
+        with pytest.raises(ValueError, match=f"learn_lq_commitment.{match}"):
+            learn_lq_commitment(A_TV, B_TV, **TV, **bad)
 
 
 def test_least_squares_safeguards_keep_the_critics_when_the_data_cannot_determine_them():
