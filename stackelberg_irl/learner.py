@@ -224,12 +224,6 @@ class StackelbergIRL:
         last = self._last
         return None if last is None else (last["u"], last["w"], last["gp"])
 
-    def follower_response(self, x: np.ndarray, g: np.ndarray, u: np.ndarray, grad_phi=None) -> np.ndarray:
-        """The follower's actor response (eq. 11) to a given leader input ``u`` (B, m); ``grad_phi`` the
-        features' gradient at ``x`` if the caller has it."""
-        gp = quadratic_features_gradient(x) if grad_phi is None else grad_phi
-        return follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
-
     def _policies(self, x, gp, g, known_grad):
         u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad, self.K2, x)
         w = follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)

@@ -57,6 +57,7 @@ __all__ = [
     "game_gains",
     "learn_lq_game",
     "follower_best_response",
+    "gain_value",
     "learn_lq_commitment",
     "learn_lq_games",
     "leader_cost",
@@ -244,10 +245,16 @@ def leader_cost(A, B, K, Kw, leader: PlayerCost) -> np.ndarray:
     return 0.5 * (P2 + P2.T)
 
 
+def gain_value(A, B, K, follower: PlayerCost, leader: PlayerCost) -> np.ndarray:
+    """``P_2`` of the leader's law ``u = K x`` against the follower's best response to it (what a
+    commitment to ``K`` costs the leader). Raises :class:`NoStabilizingSolution` when that response
+    does not exist."""
+    return leader_cost(A, B, K, follower_best_response(A, B, K, follower)[1], leader)
+
+
 def _commitment_cost(A, B, K, follower, leader) -> float:
     try:
-        _, Kw = follower_best_response(A, B, K, follower)
-        return float(np.trace(leader_cost(A, B, K, Kw, leader)))
+        return float(np.trace(gain_value(A, B, K, follower, leader)))
     except NoStabilizingSolution:
         return np.inf
 

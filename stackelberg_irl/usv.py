@@ -88,7 +88,7 @@ from usv_envs.validation import check_keys, choice, matrix, number
 
 from .laws import NONE2, batch_kernel, identifier_row, matrix_to_weights, row_times, weights_to_matrix
 from .learner import IRLConfig, StackelbergIRL
-from .lq import NoStabilizingSolution, follower_best_response, leader_cost, paper_costs, solve_lq_game
+from .lq import NoStabilizingSolution, gain_value, leader_cost, paper_costs, solve_lq_game
 
 __all__ = ["IRLController", "USVIRLConfig", "canceled_game", "value_error"]
 
@@ -503,10 +503,9 @@ def _gain_value(scenario, K) -> np.ndarray:
     follower, leader = paper_costs(sc.Q, sc.R, sc.G, sc.R, m=3, n=3)
     A = np.zeros((3, 3))
     try:
-        Kw = follower_best_response(A, g, K, follower)[1]
+        return gain_value(A, g, K, follower, leader)
     except NoStabilizingSolution:
-        Kw = np.zeros((3, 3))
-    return leader_cost(A, g, K, Kw, leader)
+        return leader_cost(A, g, K, np.zeros((3, 3)), leader)
 
 
 def value_error(ctrl: IRLController) -> np.ndarray:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy import stats
 
 from baselines.sb3_leaders import pretrained_path
 from usv_envs.files import atomic_write_text
@@ -287,14 +288,14 @@ def sample_efficiency_markdown(rows: list[dict]) -> str:
 
 
 def bootstrap_ci(values, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> tuple[float, float]:
-    """The percentile bootstrap 95 % confidence interval of the mean of ``values`` (a fixed seed: the
-    same numbers every run); ``(mean, mean)`` for one value or identical values."""
+    """The percentile bootstrap 95 % confidence interval of the mean of ``values``
+    (``scipy.stats.bootstrap``, a fixed seed: the same numbers every run); ``(mean, mean)`` for one value or
+    identical values."""
     v = np.asarray(values, dtype=float)
     if len(v) < 2 or np.ptp(v) == 0:
         return float(v.mean()), float(v.mean())
-    idx = np.random.default_rng(seed).integers(0, len(v), size=(resamples, len(v)))
-    lo, hi = np.percentile(v[idx].mean(axis=1), [2.5, 97.5])
-    return float(lo), float(hi)
+    ci = stats.bootstrap((v,), np.mean, n_resamples=resamples, method="percentile", random_state=seed)
+    return float(ci.confidence_interval.low), float(ci.confidence_interval.high)
 
 
 def _summary(results: list[dict]) -> dict:
@@ -319,17 +320,13 @@ def _summary(results: list[dict]) -> dict:
 
 def paired_p_value(d, resamples: int = 20_000, seed: int = 0) -> float:
     """One-sided p-value that the mean of the paired differences ``d`` is > 0 by chance: the sign-flip
-    permutation test (exact, all ``2^n`` sign patterns, for up to 14 pairs; a fixed-seed sample of
-    ``resamples`` patterns beyond). Exact at any number of seeds, unlike a bootstrap interval, which
-    covers too little at 3-10 seeds."""
+    permutation test (``scipy.stats.permutation_test`` on one sample: exact over all ``2^n`` sign patterns
+    while they number at most ``resamples``, a fixed-seed sample beyond). Exact at any number of seeds,
+    unlike a bootstrap interval, which covers too little at 3-10 seeds."""
     d = np.asarray(d, dtype=float)
-    n = len(d)
-    if n <= 14:
-        signs = 1.0 - 2.0 * ((np.arange(2**n)[:, None] >> np.arange(n)) & 1)
-    else:
-        signs = np.random.default_rng(seed).choice([-1.0, 1.0], size=(resamples, n))
-    means = (signs * d).mean(axis=1)
-    return float(np.mean(means >= d.mean() - 1e-12 * max(1.0, abs(d.mean()))))
+    test = stats.permutation_test((d,), np.mean, permutation_type="samples", alternative="greater",
+                                  n_resamples=resamples, random_state=seed)  # fmt: skip
+    return float(test.pvalue)
 
 
 def significantly_worse(best: dict, other: dict, level: float = 0.05) -> bool | None:
