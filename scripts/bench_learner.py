@@ -8,7 +8,8 @@ relative Frobenius errors of the learned P (leader, follower) and K_leader.
 Speed, in-process after imports and one warm-up (numba's compiled kernels load from
 its cache), beside Gymnasium's Pendulum-v1 in the same process: one 100 s paper run of
 the online IRL leader and of DOB-SMC (10,000 steps each), and IRL online learning
-throughput (vessel-steps/s, learning included) at N = 1, 64, 1024 runs in one batch: the median
+throughput (vessel-steps/s, learning and the critics' least-squares solves included) at N = 1, 64, 1024
+runs in one batch, over at least 1,000 steps: the median
 of three timings, each scaled by a Pendulum-v1 timing taken just before it.
 
     python scripts/bench_learner.py --out results/bench_learner.json
@@ -61,6 +62,12 @@ def paper_run(make, steps=None) -> float:
     return best
 
 
+def throughput_steps(n: int) -> int:
+    """Steps of a throughput timing: at least 1,000 (2.5 least-squares windows of the default learner,
+    40 intervals of 10 steps, so the critics' solves are timed too), up to 2,000 or 400k vessel-steps."""
+    return max(1000, min(2000, 400_000 // n))
+
+
 def irl_throughput(n: int, steps: int) -> float:
     """Vessel-steps/s of online IRL learning on ``n`` paper runs in one batch."""
     rollouts(IRLController("paper"), "paper", list(range(n)), max_steps=5, record=())  # warm-up (compiled kernels)
@@ -78,7 +85,7 @@ def speed(sizes) -> dict:
     dob = paper_run(lambda: DOBSMC("paper"))
     rates, scaled = {}, {}
     for n in sizes:  # three alternations of Pendulum and the batch: each ratio from neighbouring timings
-        pairs = [(pendulum_rate(10_000), irl_throughput(n, max(50, min(2000, 400_000 // n)))) for _ in range(3)]
+        pairs = [(pendulum_rate(10_000), irl_throughput(n, throughput_steps(n))) for _ in range(3)]
         rates[n] = float(np.median([r for _, r in pairs]))
         scaled[n] = float(np.median([r / pend * 60_000 for pend, r in pairs]))
     after = pendulum_rate()

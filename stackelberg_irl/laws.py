@@ -16,10 +16,10 @@ paper's 6 terms for ``x`` in R^3), so ``V = W' phi(x) = x' P x`` with
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 from numba import njit, prange
+
+from usv_envs.kernels import batch_kernel
 
 __all__ = [
     "actor_law",
@@ -328,28 +328,6 @@ def _sample_terms(x, g3, W1a, W2a, kg, has_kg, A, has_A, Rinv_t, Ginv_t, C, Q, R
         _policy_row(gpg, r, W1a, r, kgg, False, A, False, Ginv_t, u, C, True, K, x, False, w, a, b)
         r1[r], r2[r] = _costs_row(x, u, w, r, Q, R, G, C)
     return phi, gp, u, w, r1, r2, gpg, kgg
-
-
-PARALLEL_RUNS = 256  # from this many runs on, a batch kernel splits them over threads (numba.prange)
-
-
-def batch_kernel(fn):
-    """``fn`` (a loop over independent runs with ``prange``; its first argument has the runs on axis 0)
-    compiled twice: serial, and parallel over threads for :data:`PARALLEL_RUNS` runs or more. Each run is
-    computed by the same code alone either way, so the numbers do not depend on the batch (tested). The
-    parallel build is a separately named function, so numba's on-disk cache keeps the two apart."""
-    serial = njit(cache=True)(fn)
-    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel", fn.__defaults__,
-                              fn.__closure__)  # fmt: skip
-    twin.__qualname__ = fn.__qualname__ + "_parallel"
-    parallel = njit(cache=True, parallel=True)(twin)
-
-    def call(*args):
-        return (parallel if args[0].shape[0] >= PARALLEL_RUNS else serial)(*args)
-
-    call.serial, call.parallel = serial, parallel
-    call.__doc__, call.__name__ = fn.__doc__, fn.__name__.lstrip("_")
-    return call
 
 
 sample_terms = batch_kernel(_sample_terms)

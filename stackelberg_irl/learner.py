@@ -311,15 +311,13 @@ class StackelbergIRL:
         reg = np.stack([r[0] for r in self._ls_rows], axis=1)  # (B, N, k)
         b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
-        W1c = np.stack([self._solve(reg[i], b1[i], self.W1c[i]) for i in range(self.batch)])
-        W2c = np.stack([self._solve(reg[i], b2[i], self.W2c[i]) for i in range(self.batch)])
-        finite = np.isfinite(reg).all(axis=(1, 2))  # a run whose data blew up got NaN weights from _solve
+        W1c, W2c, s = self._solve(reg, b1, b2)
+        finite = ~np.isnan(s[:, 0])  # a run whose data blew up got NaN weights from _solve
         weak = np.zeros(self.batch, dtype=bool)
         if self.config.ls_min_excitation > 0:
             # a window whose data do not excite every direction of the basis (relative to its strongest one)
             # determines the values only in part: such a run keeps both critics (its policies do not change)
-            s = np.linalg.svd(reg[finite], compute_uv=False)  # (runs, k), descending
-            weak[finite] = ~(s[:, -1] >= self.config.ls_min_excitation * s[:, 0])
+            weak[finite] = ~(s[finite, -1] >= self.config.ls_min_excitation * s[finite, 0])
             self.unexcited += int(weak.sum())
             W1c[weak], W2c[weak] = self.W1c[weak], self.W2c[weak]
         check = finite & ~weak  # the runs whose critics were solved from this window
@@ -345,22 +343,33 @@ class StackelbergIRL:
         self._ls_rows.clear()
         self.iterations += 1
 
-    def _solve(self, reg, b, prev):
-        """One run's critic from its stacked interval equations ``reg W = b``: least squares, or with
-        ``ls_ridge`` > 0 Tikhonov-regularized toward the previous critic ``prev``,
+    def _solve(self, reg, b1, b2):
+        """Both critics of every run from its stacked interval equations ``reg W = b`` ((B, N, k), (B, N)):
+        least squares, or with ``ls_ridge`` > 0 Tikhonov-regularized toward the previous critic ``prev``,
         ``min |reg W - b|^2 + lam |W - prev|^2``, ``lam = ls_ridge * s_max^2`` (``s_max`` the
         regressor's largest singular value): directions the data do not excite keep their old value.
-        Data that are not finite (a run that blew up) give NaN weights."""
-        if not (np.all(np.isfinite(reg)) and np.all(np.isfinite(b))):
-            return np.full(self.k, np.nan)  # this run's data blew up: no value (the caller sees NaN weights)
+        The ridge solves are one stacked LAPACK call over the runs (each run's numbers its own).
+        Data that are not finite (a run that blew up) give NaN weights. Returns ``(W1c, W2c, s)``, ``s``
+        (B, k) the regressors' singular values, descending (NaN for a run whose data are not finite)."""
+        B, k = self.batch, self.k
+        ok = np.isfinite(reg).all(axis=(1, 2)) & np.isfinite(b1).all(axis=1) & np.isfinite(b2).all(axis=1)
+        W1c, W2c, s = np.full((B, k), np.nan), np.full((B, k), np.nan), np.full((B, k), np.nan)
+        if not ok.any():
+            return W1c, W2c, s
+        A, rhs = reg[ok], np.stack([b1[ok], b2[ok]], axis=2)  # (b, N, k), (b, N, 2)
+        s[ok] = np.linalg.svd(A, compute_uv=False)
         ridge = self.config.ls_ridge
         if ridge == 0.0:
-            return np.linalg.lstsq(reg, b, rcond=None)[0]
-        s_max = np.linalg.norm(reg, 2)
-        lam = ridge * s_max * s_max
-        if lam == 0.0:
-            return prev.copy()
-        return np.linalg.solve(reg.T @ reg + lam * np.eye(self.k), reg.T @ b + lam * prev)
+            sol = np.stack([np.linalg.lstsq(a, r, rcond=None)[0] for a, r in zip(A, rhs)])
+        else:
+            lam = ridge * s[ok, 0] ** 2  # (b,)
+            prev = np.stack([self.W1c[ok], self.W2c[ok]], axis=2)  # (b, k, 2)
+            At = A.transpose(0, 2, 1)
+            normal = At @ A + lam[:, None, None] * np.eye(k)
+            sol = np.linalg.solve(normal, At @ rhs + lam[:, None, None] * prev)
+            sol[lam == 0.0] = prev[lam == 0.0]  # no data at all: the old values
+        W1c[ok], W2c[ok] = sol[:, :, 0], sol[:, :, 1]
+        return W1c, W2c, s
 
     def discard_interval(self) -> None:
         """Drop the open interval (e.g. after a reset of the simulated state)."""

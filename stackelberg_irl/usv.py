@@ -153,8 +153,7 @@ class USVIRLConfig:
         return cls(learner=IRLConfig(**learner), **d)
 
 
-@njit(cache=True)
-def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
+def _vessel_terms_runs(eta, nu, e, theta, r0, r1, r2, P):
     """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model,
     ``nu_d_dot`` with the scenario's Gamma1), ``J(psi)' e`` and the identifier's features
     ``sigma = [1, z, z |z|]``, ``z = [theta, nu]`` (``e`` and ``theta`` as the env reports them).
@@ -162,8 +161,9 @@ def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
     n = eta.shape[0]
     Minv, k, G1, g1diag = P[0:9].reshape(3, 3), P[9:32], P[32:41].reshape(3, 3), P[41] != 0.0
     drift, jte, sigma = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, N_FEATURES))
-    ref = np.empty(9)
-    for i in range(n):
+    for ii in prange(n):
+        i = np.int64(ii)
+        ref = np.empty(9)
         x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
         ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
         th = theta[i]
@@ -180,6 +180,9 @@ def _vessel_terms(eta, nu, e, theta, r0, r1, r2, P):
             sigma[i, 1 + j] = z[j]
             sigma[i, 7 + j] = z[j] * abs(z[j])
     return drift, jte, sigma
+
+
+_vessel_terms = batch_kernel(_vessel_terms_runs)
 
 
 def _estimate_and_known_runs(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, jte,

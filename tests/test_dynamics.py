@@ -201,3 +201,32 @@ def test_the_compiled_vessel_integrator_is_integrate_bit_for_bit(method):
             ref = integrate(method, lambda t, x, tau=tau, cur=cur: vessel_derivative(t, x, tau, p, cur), 0.0,
                             X[i].tolist(), 0.05, substeps)  # fmt: skip
             np.testing.assert_array_equal(out[i], ref)
+
+
+def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
+    # from PARALLEL_RUNS runs up Simulator.step splits the runs over threads; each run must get the
+    # serial kernel's numbers bit for bit (so a large batch equals its runs alone), and the state part
+    # is the vessel integrator's
+    from usv_envs import load_scenario
+    from usv_envs.dynamics import integrate_vessels
+    from usv_envs.kernels import PARALLEL_RUNS
+    from usv_envs.simulator import COLUMNS, WIDTH, Simulator, _step
+
+    sim = Simulator(load_scenario("paper"), PARALLEL_RUNS + 9)
+    rng = np.random.default_rng(11)
+    n = sim.n
+    D0 = rng.normal(size=(n, WIDTH))
+    lead, fol = rng.normal(scale=30.0, size=(n, 3)), rng.normal(scale=10.0, size=(n, 3))
+    env, cur, ref = rng.normal(size=(n, 3)), rng.normal(scale=0.1, size=(n, 2)), rng.normal(size=(n, 9))
+    fast = _step.parallel(D0, lead, fol, env, cur, ref, sim._P)
+    slow = _step.serial(D0, lead, fol, env, cur, ref, sim._P)
+    np.testing.assert_array_equal(fast, slow)
+    one = _step.serial(D0[4:5], lead[4:5], fol[4:5], env[4:5], cur[4:5], ref[4:5], sim._P)
+    np.testing.assert_array_equal(fast[4:5], one)
+    a, b = COLUMNS["tau"]
+    force = fast[:, a:b] + fast[:, COLUMNS["tau_follower"][0] : COLUMNS["tau_follower"][1]] + env
+    lim = np.array(sim.act_limits)
+    np.testing.assert_array_equal(fast[:, a:b], np.clip(lead, -lim, lim))
+    x1 = integrate_vessels(D0[:, 0:6], force, cur, sim.params.coefficients.array, sim.dt, sim.substeps,
+                           sim.integrator.code)  # fmt: skip
+    np.testing.assert_array_equal(fast[:, 0:6], x1)

@@ -17,6 +17,7 @@ from stackelberg_irl.laws import (
     quadratic_features_gradient,
     weights_to_matrix,
 )
+from usv_envs.kernels import PARALLEL_RUNS
 
 
 def test_quadratic_basis_and_weight_mapping():
@@ -115,7 +116,7 @@ def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
     from stackelberg_irl import laws
 
     rng = np.random.default_rng(3)
-    B = laws.PARALLEL_RUNS + 7
+    B = PARALLEL_RUNS + 7
     args = (rng.normal(size=(B, 3)), rng.normal(size=(B, 3, 3)), rng.normal(size=(B, 6)), rng.normal(size=(B, 6)),
             rng.normal(size=(B, 3)), True, rng.normal(size=(3, 3)), True, np.eye(3) * 2.6, np.eye(3) * 1.1,
             np.eye(3) * 0.38, np.eye(3) * 20.3, np.eye(3) * 0.38, np.eye(3) * 0.89, rng.normal(size=(B, 3, 3)),
@@ -130,11 +131,10 @@ def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
 
 
 def test_the_parallel_identifier_kernel_gives_each_run_the_serial_numbers():
-    from stackelberg_irl import laws
     from stackelberg_irl.usv import _estimate_and_known
 
     rng = np.random.default_rng(5)
-    B, p = laws.PARALLEL_RUNS + 3, 13
+    B, p = PARALLEL_RUNS + 3, 13
     M = np.array([[25.8, 0, 0], [0, 33.8, 1.0948], [0, 1.0948, 2.76]])
 
     def r(*shape):
@@ -150,3 +150,17 @@ def test_the_parallel_identifier_kernel_gives_each_run_the_serial_numbers():
         outs.append((*fn(fixed[0], th, W, *fixed[1:]), th, W))
     for a, b in zip(*outs):
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_parallel_vessel_terms_kernel_gives_each_run_the_serial_numbers():
+    from stackelberg_irl.usv import IRLController, _vessel_terms
+
+    rng = np.random.default_rng(7)
+    B = PARALLEL_RUNS + 5
+    args = [rng.normal(size=(B, 3)) for _ in range(7)]  # eta, nu, e, theta, reference and its two derivatives
+    P = IRLController("paper")._P
+    fast, slow = _vessel_terms.parallel(*args, P), _vessel_terms.serial(*args, P)
+    one = _vessel_terms.serial(*(a[9:10] for a in args), P)
+    for a, b, c in zip(fast, slow, one):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a[9:10], c)

@@ -32,6 +32,7 @@ __all__ = [
     "Integrator",
     "derivative",
     "integrate",
+    "integrate_one",
     "integrate_vessels",
     "integrator",
     "vessel_derivative",
@@ -131,36 +132,44 @@ def vessel_derivative(
 
 
 @njit(cache=True)
-def integrate_vessels(x, tau, current, k, dt, substeps, method):
-    """``n`` vessels (``x`` (n, 6)) advanced by ``dt`` under forces ``tau`` (n, 3) and currents (n, 2)
-    held over it: ``substeps`` steps of ``method`` (0: euler, 1: rk4; :data:`INTEGRATORS`), the same
-    arithmetic as :func:`integrate` with :func:`vessel_derivative`. Returns the new (n, 6) state."""
-    n = x.shape[0]
-    out = np.empty((n, 6))
+def integrate_one(s0, s1, s2, s3, s4, s5, X, Y, N, vcx, vcy, k, dt, substeps, method):
+    """One vessel's state ``(s0..s5)`` advanced by ``dt`` under the force ``(X, Y, N)`` and the current
+    ``(vcx, vcy)`` held over it: ``substeps`` steps of ``method`` (0: euler, 1: rk4; :data:`INTEGRATORS`),
+    the same arithmetic as :func:`integrate` with :func:`vessel_derivative`. Returns the six new floats."""
     h = dt / substeps if substeps != 1 else dt
     hh = 0.5 * h
     h6 = h / 6.0
+    for _ in range(substeps):
+        a0, a1, a2, a3, a4, a5 = derivative(s0, s1, s2, s3, s4, s5, X, Y, N, vcx, vcy, k)
+        if method == 0:
+            s0, s1, s2, s3, s4, s5 = s0 + h * a0, s1 + h * a1, s2 + h * a2, s3 + h * a3, s4 + h * a4, s5 + h * a5
+            continue
+        b0, b1, b2, b3, b4, b5 = derivative(s0 + hh * a0, s1 + hh * a1, s2 + hh * a2, s3 + hh * a3, s4 + hh * a4,
+                                            s5 + hh * a5, X, Y, N, vcx, vcy, k)  # fmt: skip
+        c0, c1, c2, c3, c4, c5 = derivative(s0 + hh * b0, s1 + hh * b1, s2 + hh * b2, s3 + hh * b3, s4 + hh * b4,
+                                            s5 + hh * b5, X, Y, N, vcx, vcy, k)  # fmt: skip
+        d0, d1, d2, d3, d4, d5 = derivative(s0 + h * c0, s1 + h * c1, s2 + h * c2, s3 + h * c3, s4 + h * c4,
+                                            s5 + h * c5, X, Y, N, vcx, vcy, k)  # fmt: skip
+        s0 = s0 + h6 * (a0 + 2.0 * (b0 + c0) + d0)
+        s1 = s1 + h6 * (a1 + 2.0 * (b1 + c1) + d1)
+        s2 = s2 + h6 * (a2 + 2.0 * (b2 + c2) + d2)
+        s3 = s3 + h6 * (a3 + 2.0 * (b3 + c3) + d3)
+        s4 = s4 + h6 * (a4 + 2.0 * (b4 + c4) + d4)
+        s5 = s5 + h6 * (a5 + 2.0 * (b5 + c5) + d5)
+    return s0, s1, s2, s3, s4, s5
+
+
+@njit(cache=True)
+def integrate_vessels(x, tau, current, k, dt, substeps, method):
+    """``n`` vessels (``x`` (n, 6)) advanced by ``dt`` under forces ``tau`` (n, 3) and currents (n, 2)
+    held over it (:func:`integrate_one` per vessel). Returns the new (n, 6) state."""
+    n = x.shape[0]
+    out = np.empty((n, 6))
     for i in range(n):
-        X, Y, N, vcx, vcy = tau[i, 0], tau[i, 1], tau[i, 2], current[i, 0], current[i, 1]
-        s0, s1, s2, s3, s4, s5 = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
-        for _ in range(substeps):
-            a0, a1, a2, a3, a4, a5 = derivative(s0, s1, s2, s3, s4, s5, X, Y, N, vcx, vcy, k)
-            if method == 0:
-                s0, s1, s2, s3, s4, s5 = s0 + h * a0, s1 + h * a1, s2 + h * a2, s3 + h * a3, s4 + h * a4, s5 + h * a5
-                continue
-            b0, b1, b2, b3, b4, b5 = derivative(s0 + hh * a0, s1 + hh * a1, s2 + hh * a2, s3 + hh * a3, s4 + hh * a4,
-                                                s5 + hh * a5, X, Y, N, vcx, vcy, k)  # fmt: skip
-            c0, c1, c2, c3, c4, c5 = derivative(s0 + hh * b0, s1 + hh * b1, s2 + hh * b2, s3 + hh * b3, s4 + hh * b4,
-                                                s5 + hh * b5, X, Y, N, vcx, vcy, k)  # fmt: skip
-            d0, d1, d2, d3, d4, d5 = derivative(s0 + h * c0, s1 + h * c1, s2 + h * c2, s3 + h * c3, s4 + h * c4,
-                                                s5 + h * c5, X, Y, N, vcx, vcy, k)  # fmt: skip
-            s0 = s0 + h6 * (a0 + 2.0 * (b0 + c0) + d0)
-            s1 = s1 + h6 * (a1 + 2.0 * (b1 + c1) + d1)
-            s2 = s2 + h6 * (a2 + 2.0 * (b2 + c2) + d2)
-            s3 = s3 + h6 * (a3 + 2.0 * (b3 + c3) + d3)
-            s4 = s4 + h6 * (a4 + 2.0 * (b4 + c4) + d4)
-            s5 = s5 + h6 * (a5 + 2.0 * (b5 + c5) + d5)
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = s0, s1, s2, s3, s4, s5
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = integrate_one(
+            x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5], tau[i, 0], tau[i, 1], tau[i, 2], current[i, 0],
+            current[i, 1], k, dt, substeps, method,
+        )  # fmt: skip
     return out
 
 

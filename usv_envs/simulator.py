@@ -12,12 +12,14 @@ state twice gives the same vessel motion only for deterministic disturbances.
 One step (:meth:`Simulator.step`): saturate the players' forces at the scenario's
 limits (the one place anything is clipped, and it is reported), add the scenario's
 disturbance force, evaluate the running costs at the start of the step, integrate
-with :func:`usv_envs.dynamics.integrate_vessels` (forces held over the step), then compute
+with :func:`usv_envs.dynamics.integrate_one` (forces held over the step), then compute
 the tracking errors at the new time and flag divergence.
 
 The step is one compiled kernel (numba) over the runs: ``batch=None`` (one vessel) is
 the case ``n = 1`` of the same code, so one env and a batch give the same numbers bit
-for bit. The Gymnasium env, the PettingZoo env and the vector envs are thin shells around it.
+for bit (from :data:`usv_envs.kernels.PARALLEL_RUNS` runs up its parallel build splits the runs over
+threads, each run's arithmetic unchanged). The Gymnasium env, the PettingZoo env and the vector
+envs are thin shells around it.
 """
 
 from __future__ import annotations
@@ -27,9 +29,10 @@ from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .dynamics import integrate_vessels, integrator
+from .dynamics import integrate_one, integrator
+from .kernels import batch_kernel
 from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight, costs, errors, observation
@@ -123,27 +126,32 @@ SCALARS = {"t": float, "r1": float, "r2": float, "diverged": bool}  # one vessel
 
 
 @njit(cache=True)
-def _observe(ref, G1, g1diag, max_err2, D):
-    """Tracking errors, divergence and observation of the states in ``D[:, 0:6]`` at references ``ref`` (n, 9)."""
-    for i in range(D.shape[0]):
-        x0, x1, x2, x3, x4, x5 = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
-        ei, ni, ti = errors(x0, x1, x2, x3, x4, x5, ref[i], G1, g1diag)
-        for j in range(3):
-            D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
-        total = x0 + x1 + x2 + x3 + x4 + x5
-        D[i, DIVERGED] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
-        observation(D[i, OBS:OBS_END], ei, ti, x3, x4, x5, ref[i], x2)
+def _observe_row(ref, G1, g1diag, max_err2, D, i):
+    """Tracking errors, divergence and observation of run ``i``'s state ``D[i, 0:6]`` at its reference ``ref[i]``."""
+    x0, x1, x2, x3, x4, x5 = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
+    ei, ni, ti = errors(x0, x1, x2, x3, x4, x5, ref[i], G1, g1diag)
+    for j in range(3):
+        D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
+    total = x0 + x1 + x2 + x3 + x4 + x5
+    D[i, DIVERGED] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
+    observation(D[i, OBS:OBS_END], ei, ti, x3, x4, x5, ref[i], x2)
 
 
 @njit(cache=True)
-def _saturate(a, lim, D, col, flag):
-    """``a`` (n, 3) saturated at ``lim`` into ``D[:, col:col+3]``, the flags into ``D[:, flag:flag+3]``."""
-    for i in range(a.shape[0]):
-        for j in range(3):
-            v, m = a[i, j], lim[j]
-            sat = v > m or v < -m
-            D[i, flag + j] = sat
-            D[i, col + j] = (m if v > 0 else -m) if sat else v
+def _observe(ref, G1, g1diag, max_err2, D):
+    """Tracking errors, divergence and observation of the states in ``D[:, 0:6]`` at references ``ref`` (n, 9)."""
+    for i in range(D.shape[0]):
+        _observe_row(ref, G1, g1diag, max_err2, D, i)
+
+
+@njit(cache=True)
+def _saturate_row(a, lim, D, col, flag, i):
+    """Run ``i``'s ``a[i]`` saturated at ``lim`` into ``D[i, col:col+3]``, the flags into ``D[i, flag:flag+3]``."""
+    for j in range(3):
+        v, m = a[i, j], lim[j]
+        sat = v > m or v < -m
+        D[i, flag + j] = sat
+        D[i, col + j] = (m if v > 0 else -m) if sat else v
 
 
 # the constants of a simulator, packed in one float64 array P (fewer kernel arguments, one signature):
@@ -152,32 +160,42 @@ def _saturate(a, lim, D, col, flag):
 _WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2, _NP = 65, 66, 67, 68, 69, 70, 71
 
 
-@njit(cache=True)
-def step_kernel(D0, lead, fol, tau_env, cur, ref1, P):
+def _step_runs(D0, lead, fol, tau_env, cur, ref1, P):
     """One step of ``n`` vessels from the packed record ``D0``; returns the next one (see :meth:`Simulator.step`).
-    A controller with a compiled episode loop calls it with :meth:`Simulator.compiled_inputs`'s ``P``."""
+    Per run: saturate both players' forces, the running costs at the start of the step, the integration
+    with the disturbance force and current held over it, then the tracking errors at the new time."""
     n = D0.shape[0]
     k = P[0:23]
     lims = P[23:29].reshape(2, 3)
     W = P[29:56].reshape(3, 3, 3)
     G1 = P[56:65].reshape(3, 3)
     wdiag, g1diag = P[_WDIAG] != 0.0, P[_G1DIAG] != 0.0
+    dt, substeps, method, max_err2 = P[_DT], int(P[_SUBSTEPS]), int(P[_METHOD]), P[_MAXERR2]
     D = np.empty((n, WIDTH))
-    _saturate(lead, lims[0], D, TAU, LSAT)
-    _saturate(fol, lims[1], D, TAU_F, FSAT)
-    D[:, TAU_CMD : TAU_CMD + 3] = lead  # the leader's command before the actuators saturate it
-    tau = np.empty((n, 3))
-    for i in range(n):
+    for ii in prange(n):
+        i = np.int64(ii)
+        _saturate_row(lead, lims[0], D, TAU, LSAT, i)
+        _saturate_row(fol, lims[1], D, TAU_F, FSAT, i)
+        for j in range(3):
+            D[i, TAU_CMD + j] = lead[i, j]  # the leader's command before the actuators saturate it
         D[i, R1], D[i, R2] = costs(D0[i, THETA], D0[i, THETA + 1], D0[i, THETA + 2], D[i, TAU], D[i, TAU + 1],
                                    D[i, TAU + 2], D[i, TAU_F], D[i, TAU_F + 1], D[i, TAU_F + 2], W[0], W[1], W[2],
                                    wdiag)  # fmt: skip
         for j in range(3):
             D[i, TAU_ENV + j] = tau_env[i, j]
-            tau[i, j] = D[i, TAU + j] + D[i, TAU_F + j] + tau_env[i, j]
-    D[:, ETA : NU + 3] = integrate_vessels(D0[:, ETA : NU + 3], tau, cur, k, P[_DT], int(P[_SUBSTEPS]),
-                                         int(P[_METHOD]))  # fmt: skip
-    _observe(ref1, G1, g1diag, P[_MAXERR2], D)
+        D[i, ETA], D[i, ETA + 1], D[i, ETA + 2], D[i, NU], D[i, NU + 1], D[i, NU + 2] = integrate_one(
+            D0[i, ETA], D0[i, ETA + 1], D0[i, ETA + 2], D0[i, NU], D0[i, NU + 1], D0[i, NU + 2],
+            D[i, TAU] + D[i, TAU_F] + tau_env[i, 0], D[i, TAU + 1] + D[i, TAU_F + 1] + tau_env[i, 1],
+            D[i, TAU + 2] + D[i, TAU_F + 2] + tau_env[i, 2], cur[i, 0], cur[i, 1], k, dt, substeps, method,
+        )  # fmt: skip
+        _observe_row(ref1, G1, g1diag, max_err2, D, i)
     return D
+
+
+_step = batch_kernel(_step_runs)
+step_kernel = _step.serial  # one step of a batch, serial: what a controller's compiled episode loop calls
+step_kernel.__doc__ = """One step of ``n`` vessels (serial build of :func:`_step_runs`); a controller with a
+compiled episode loop calls it with :meth:`Simulator.compiled_inputs`'s ``P``."""
 
 
 class Simulator:
@@ -357,7 +375,7 @@ class Simulator:
         tau_env = self.disturbance_force(state)
         k = state.k + 1
         t, ref, time_force = self._grid(k)
-        D = step_kernel(state.data, lead, fol, tau_env, state.current, ref, self._P)
+        D = _step(state.data, lead, fol, tau_env, state.current, ref, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
             parts = [tuple(a.T) for a in (state.theta, D[:, TAU : TAU + 3], D[:, TAU_F : TAU_F + 3])]
             if self.batch is None:

@@ -1,0 +1,38 @@
+"""Compiled kernels over independent runs: one serial build and one parallel build of the same code.
+
+A batch kernel loops over the runs of a batch (axis 0 of its first argument) with ``numba.prange``
+and computes each run by the same arithmetic alone. :func:`batch_kernel` compiles it twice: serial
+(``prange`` is then a plain ``range``) and parallel over threads, and calls the parallel build from
+:data:`PARALLEL_RUNS` runs up, where the threads' start-up costs less than they save. A run's numbers
+do not depend on the batch or the build (tested).
+"""
+
+from __future__ import annotations
+
+import types
+
+from numba import njit
+
+__all__ = ["PARALLEL_RUNS", "batch_kernel"]
+
+PARALLEL_RUNS = 256  # from this many runs on, a batch kernel splits them over threads (numba.prange)
+
+
+def batch_kernel(fn):
+    """``fn`` (a loop over independent runs with ``prange``; its first argument has the runs on axis 0)
+    compiled twice: serial, and parallel over threads for :data:`PARALLEL_RUNS` runs or more. Each run is
+    computed by the same code alone either way, so the numbers do not depend on the batch (tested). The
+    parallel build is a separately named function, so numba's on-disk cache (keyed on the name, not the
+    flags) keeps the two apart. ``call.serial`` is the serial dispatcher (callable from compiled code)."""
+    serial = njit(cache=True)(fn)
+    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel", fn.__defaults__,
+                              fn.__closure__)  # fmt: skip
+    twin.__qualname__ = fn.__qualname__ + "_parallel"
+    parallel = njit(cache=True, parallel=True)(twin)
+
+    def call(*args):
+        return (parallel if args[0].shape[0] >= PARALLEL_RUNS else serial)(*args)
+
+    call.serial, call.parallel = serial, parallel
+    call.__doc__, call.__name__ = fn.__doc__, fn.__name__.lstrip("_")
+    return call
