@@ -137,7 +137,7 @@ def _episode(D, rows, P_sim, P, steps, cols):
     length = np.full(n, steps)
     alive = np.ones(n, np.bool_)
     xi, w, d_hat = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-    zeros, cur = np.zeros((n, 3)), np.zeros((n, 2))
+    zeros, cur, meas = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 6))
     R0, R1, R2, REF1, ENV = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)), np.empty((n, 3))
     for k in range(steps):
         for i in range(n):
@@ -149,7 +149,7 @@ def _episode(D, rows, P_sim, P, steps, cols):
                 tau[i] = 0.0
             elif not (math.isfinite(tau[i, 0]) and math.isfinite(tau[i, 1]) and math.isfinite(tau[i, 2])):
                 return out, length, alive, xi, w, d_hat, k
-        D = step_kernel(D, tau, zeros, ENV, cur, REF1, P_sim)
+        D = step_kernel(D, tau, zeros, ENV, cur, REF1, meas, P_sim)
         for c in range(cols.shape[0]):
             out[k + 1, :, c] = D[:, cols[c]]
         any_alive = False

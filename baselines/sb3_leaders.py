@@ -48,6 +48,7 @@ from usv_envs.files import atomic_folder, check_format, load_json, load_torch
 from usv_envs.rollout import late_rmse, rollout, run_metrics
 from usv_envs.sb3 import USVStackelbergSB3VecEnv
 from usv_envs.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
+from usv_envs.seeds import training_seed
 
 __all__ = [
     "ALGORITHMS",
@@ -70,6 +71,7 @@ __all__ = [
 ENV_ID = "USVStackelberg-v0"
 ALGORITHMS = ("ppo", "sac")
 FOLLOWERS = ("none", "adversarial")  # or a fixed policy object (see train_sb3)
+ADVERSARY_ENVS = 50_000  # a trained adversary's envs: env seeds from training_seed(seed, this)
 FORMAT = "usv-stackelberg/sb3-leader"
 FORMAT_VERSION = 1
 OWN_KEYS = {
@@ -454,9 +456,13 @@ def train_sb3(
     :func:`load_adversary_hyperparams`) or a fixed batched policy ``f(obs) -> (n, 3)`` (its
     ``name`` attribute, default ``"fixed"``, is recorded).
 
+    The training envs run on env seeds ``usv_envs.seeds.training_seed(seed, i)`` (and from
+    ``training_seed(seed, 50_000)`` for an adversary's envs; each env's later episodes continue its
+    generator), never on an evaluation seed below 1,000,000.
+
     ``eval_every > 0``: every that many env steps the current policy runs one deterministic
-    episode of the training scenario (seed ``seed``); the learning curve ``[(steps, position
-    RMSE after 10 s or over the run)]`` is saved in the model's ``config.json`` as
+    episode of the training scenario on env seed ``seed`` (held out: no training env uses it); the
+    learning curve ``[(steps, position RMSE after 10 s or over the run)]`` is saved in the model's ``config.json`` as
     ``eval_curve`` (the sample-efficiency measure of the benchmark).
 
     ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar), and
@@ -484,7 +490,7 @@ def train_sb3(
             n_envs, sc, agent=agent, max_episode_steps=hp.get("max_episode_steps"),
             **({"follower": other} if agent == "leader" else {"leader": other}),
         )  # fmt: skip
-        base.seed(seed if agent == "leader" else seed + 10_000)
+        base.seed(training_seed(seed, 0 if agent == "leader" else ADVERSARY_ENVS))  # env i: that + i
         return wrap_env(base, env_hp)
 
     follower_slot = _Slot(fixed)

@@ -13,7 +13,7 @@ Sections (every number of the README's "What the learning does" tables):
   online episode on every built-in scenario: J2 and the position RMSE after 30 s.
 - ``fixed_gains``: J2 on ``paper`` of fixed feedback laws ``v = -k M theta`` and of the canceled
   game's LQ gains (no learning): how much any theta feedback can change J2.
-- ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N, env seeds 0..:
+- ``training``: ``episodes`` training episodes (``train_irl``, probing ``--probing`` N, env seeds from 1,000,000:
   randomized episodes) on ``paper``, ``calm`` and ``waves`` (``training_without_residual_input``:
   ``paper`` and ``calm`` with ``residual_input`` off): after each episode the weights run frozen on a
   held-out seed (J2 of the policy, comparable across episodes) and the learned leader value is
@@ -137,7 +137,7 @@ def fixed_gains(seed: int) -> dict:
     return out
 
 
-EVAL_SEED = 10_000  # the held-out episode every training stage is evaluated on (training uses seeds 0..)
+EVAL_SEED = 10_000  # the held-out episode every training stage is evaluated on (training: usv_envs.seeds)
 
 
 def _frozen(ctrl: IRLController) -> IRLController:

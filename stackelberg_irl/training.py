@@ -1,7 +1,8 @@
 """Training the IRL controller over episodes: progress log, TensorBoard, checkpoints, resume.
 
 :func:`train_irl` runs ``episodes`` episodes of online learning on a scenario (episode ``i``
-on env seed ``seed + i``), each starting from the weights the previous one ended with.
+on env seed ``usv_envs.seeds.training_seed(seed, i)``, at and above 1,000,000, so no training
+episode is an evaluation episode), each starting from the weights the previous one ended with.
 After every episode it appends a row to ``progress.csv``, writes TensorBoard scalars
 (``train/...``) and an atomic checkpoint (``checkpoints/episode_NNNN.pt`` and ``last.pt``);
 ``resume`` continues from such a checkpoint and gives the numbers of an uninterrupted run.
@@ -22,11 +23,13 @@ from torch.utils.tensorboard import SummaryWriter
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
+from usv_envs.seeds import training_seed
 
 from .usv import IRLController, USVIRLConfig, read_checkpoint
 
 __all__ = ["PROGRESS_COLUMNS", "checkpoint_meta", "train_irl"]
 
+ENV_SEEDS = "training_seed"  # the checkpoints' record of how episodes map to env seeds (usv_envs.seeds)
 PROGRESS_COLUMNS = (
     "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading", "iae",
     "max_position_error", "control_energy", "saturation_fraction", "settling_time", "saturated_time", "diverged",
@@ -61,6 +64,7 @@ def train_irl(
     ``on_episode(controller)`` is called after each episode (its weights kept). ``config``: the whole
     controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only)."""
     sc = load_scenario(scenario)
+    training_seed(seed, 0)  # a bad seed is an error before anything is written
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     out = Path(out)
@@ -73,6 +77,9 @@ def train_irl(
         meta = checkpoint_meta(resume)
         if meta.get("seed") != seed:
             raise ValueError(f"--resume {resume} was trained with --seed {meta.get('seed')}, not {seed}")
+        if meta.get("env_seeds") != ENV_SEEDS:
+            raise ValueError(f"--resume {resume} was trained on env seeds seed + episode (before 0.4), which overlap "
+                             f"the evaluation seeds; start a fresh run")  # fmt: skip
         saved = ctrl.config
         for flag, given, kept in (("--leader", leader, saved.learner.leader), ("--probing", probing, saved.probing),
                                   ("--value-split", value_split, saved.value_split)):  # fmt: skip
@@ -108,13 +115,13 @@ def train_irl(
             w.writerow(header)
         for ep in range(start, episodes):
             ctrl.reset()
-            traj = rollout(ctrl, sc, seed=seed + ep, on_step=on_step)
+            traj = rollout(ctrl, sc, seed=training_seed(seed, ep), on_step=on_step)
             ctrl.end_episode()
             if on_episode is not None:
                 on_episode(ctrl)
             norms = {f"norm_{k}": float(np.linalg.norm(getattr(ctrl.learner, k))) for k in ("W1c", "W1a", "W2c", "W2a")}
             row = {**run_metrics(traj), **norms}
-            w.writerow([ep, seed + ep, *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])
+            w.writerow([ep, training_seed(seed, ep), *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])
             f.flush()
             for k, v in row.items():
                 if isinstance(v, list):  # per axis (peak_command, peak_force)
@@ -122,8 +129,9 @@ def train_irl(
                         writer.add_scalar(f"train/{k}_{axis}", float(x), ep)
                 elif v is not None:
                     writer.add_scalar(f"train/{k}", float(v), ep)
-            ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra={"episode": ep, "seed": seed})
-            ctrl.save(out / "last.pt", extra={"episode": ep, "seed": seed})
+            record = {"episode": ep, "seed": seed, "env_seeds": ENV_SEEDS}
+            ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra=record)
+            ctrl.save(out / "last.pt", extra=record)
     writer.close()
-    ctrl.save(out / "model.pt", extra={"episode": episodes - 1, "seed": seed})
+    ctrl.save(out / "model.pt", extra={"episode": episodes - 1, "seed": seed, "env_seeds": ENV_SEEDS})
     return ctrl

@@ -218,10 +218,11 @@ def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
     D0 = rng.normal(size=(n, WIDTH))
     lead, fol = rng.normal(scale=30.0, size=(n, 3)), rng.normal(scale=10.0, size=(n, 3))
     env, cur, ref = rng.normal(size=(n, 3)), rng.normal(scale=0.1, size=(n, 2)), rng.normal(size=(n, 9))
-    fast = _step.parallel(D0, lead, fol, env, cur, ref, sim._P)
-    slow = _step.serial(D0, lead, fol, env, cur, ref, sim._P)
+    meas = np.zeros((n, 6))
+    fast = _step.parallel(D0, lead, fol, env, cur, ref, meas, sim._P)
+    slow = _step.serial(D0, lead, fol, env, cur, ref, meas, sim._P)
     np.testing.assert_array_equal(fast, slow)
-    one = _step.serial(D0[4:5], lead[4:5], fol[4:5], env[4:5], cur[4:5], ref[4:5], sim._P)
+    one = _step.serial(D0[4:5], lead[4:5], fol[4:5], env[4:5], cur[4:5], ref[4:5], meas[4:5], sim._P)
     np.testing.assert_array_equal(fast[4:5], one)
     a, b = COLUMNS["tau"]
     force = fast[:, a:b] + fast[:, COLUMNS["tau_follower"][0] : COLUMNS["tau_follower"][1]] + env

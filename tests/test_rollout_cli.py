@@ -132,6 +132,8 @@ def test_train_resume_is_bit_identical_to_an_uninterrupted_run(tmp_path):
     assert torch.equal(a["identifier"], b["identifier"])
     rows = (part / "progress.csv").read_text().splitlines()
     assert len(rows) == 4 and rows[0].startswith("episode,env_seed")
+    # the training episodes' env seeds are usv_envs.seeds.training_seed(3, episode): never an evaluation seed
+    assert [int(r.split(",")[1]) for r in rows[1:]] == [1_300_000, 1_300_001, 1_300_002]
     assert (full / "checkpoints" / "episode_0002.pt").is_file()
     assert any((full / "tensorboard").rglob("events.out.tfevents.*"))
     # resuming with another seed is refused

@@ -98,6 +98,12 @@ def _with(**changes):
         (_with(randomize={"time_offset": -1.0}), r"randomize\.time_offset"),
         (_with(randomize={"eta": [0.1, -0.1, 0.0]}), r"randomize\.eta"),
         (_with(randomize={"phase": 1.0}), r"randomize: unknown keys \['phase'\]"),
+        (_with(sensors={"eta_noise": [0.1, -0.1, 0.0]}), r"sensors\.eta_noise\[1\]"),
+        (_with(sensors={"nu_bias": [0.0, 0.0]}), r"sensors\.nu_bias must be a number or a list of 3"),
+        (_with(sensors={"gps": 1.0}), r"sensors: unknown keys \['gps'\]"),
+        (_with(actuators={"time_constant": -0.1}), r"actuators\.time_constant"),
+        (_with(actuators={"rate_limits": [10.0, 0.0, 5.0]}), r"actuators\.rate_limits\[1\]"),
+        (_with(actuators={"lag": 0.1}), r"actuators: unknown keys \['lag'\]"),
     ],
 )
 def test_invalid_scenarios_fail_at_construction_naming_the_field(cfg, match):
@@ -187,3 +193,15 @@ def test_every_builtin_randomizes_its_seeds():
     runs = rollouts(DOBSMC(cfg), cfg, list(range(10)))
     J2 = [run_metrics(r)["J2"] for r in runs]
     assert np.std(J2) > 0 and len(set(J2)) == 10  # the seeds of `paper` are ten different episodes
+
+
+def test_training_seeds_are_disjoint_from_evaluation_seeds():
+    from usv_envs.seeds import TRAINING_SEEDS_FROM, training_seed
+
+    seen = {training_seed(s, k) for s in range(20) for k in (0, 1, 99_999)}
+    assert len(seen) == 60 and min(seen) == TRAINING_SEEDS_FROM  # one env seed per (run, episode), none below
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="training seed must be an integer >= 0"):
+            training_seed(bad)
+    with pytest.raises(ValueError, match=r"offset must be an integer in \[0, 100000\)"):
+        training_seed(0, 100_000)

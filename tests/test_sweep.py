@@ -150,7 +150,7 @@ def test_cli_seed_sweep_of_the_base_hyperparameters(tmp_path, short, capsys):
     [
         (["--scheduler", "asha"], "--scheduler asha needs --executor ray"),
         (["--space", "/nonexistent.yml"], "no such file"),
-        (["--seeds", "0", "--eval-seeds", "0"], "also training seeds"),
+        (["--seeds", "0", "--eval-seeds", "1000000"], r"in the training episodes' env seeds"),
         (["--seeds", "x"], "--seeds must look like"),
         (["--address", "ray://h:1"], "--address is for --executor ray"),
     ],

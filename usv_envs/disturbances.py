@@ -46,6 +46,7 @@ __all__ = [
     "Current",
     "Disturbance",
     "Gusts",
+    "NormalStream",
     "SinusoidForce",
     "Waves",
     "make_disturbance",
@@ -298,10 +299,37 @@ class Waves(Disturbance):
         return X, Y, N
 
 
-class _GaussMarkov:
-    """Vector Ornstein-Uhlenbeck process, batched, with per-run block-drawn noise."""
+class NormalStream:
+    """Per-run streams of standard normal vectors (``dim``), drawn in blocks from each run's own
+    generator, so a run's sequence depends only on its generator and how often it was read."""
 
     BLOCK = 128
+
+    def __init__(self, dim: int, n: int) -> None:
+        self.dim, self.n = dim, n
+        self._buf = np.zeros((n, self.BLOCK, dim))
+        self._pos = np.full(n, self.BLOCK)
+        self._gen: list = [None] * n
+
+    def reset(self, gen: np.random.Generator, index: int) -> None:
+        """Run ``index`` reads from ``gen`` from now on."""
+        self._gen[index], self._pos[index] = gen, self.BLOCK
+
+    def next(self, indices=None) -> np.ndarray:
+        """The next vector of each run in ``indices`` (all if None): (len, dim)."""
+        idx = np.arange(self.n) if indices is None else np.asarray(indices, dtype=np.intp)
+        for i in idx[self._pos[idx] == self.BLOCK]:
+            if self._gen[i] is None:
+                raise RuntimeError("a noise stream was read before reset(rng)")
+            self._buf[i] = self._gen[i].standard_normal((self.BLOCK, self.dim))
+            self._pos[i] = 0
+        w = self._buf[idx, self._pos[idx]]
+        self._pos[idx] += 1
+        return w
+
+
+class _GaussMarkov:
+    """Vector Ornstein-Uhlenbeck process, batched, with per-run block-drawn noise (:class:`NormalStream`)."""
 
     def __init__(self, mean, sigma, time_constant, dt, batch):
         self.mean = np.asarray(mean, dtype=float)
@@ -310,42 +338,22 @@ class _GaussMarkov:
         self.a = math.exp(-dt / time_constant)
         self.b = self.sigma * math.sqrt(1.0 - self.a * self.a)
         self.batch = batch
-        if batch is None:
-            self.x = self.mean.copy()
-            self._buf = np.zeros((self.BLOCK, self.dim))
-            self._pos = self.BLOCK
-            self._gen = None
-        else:
-            self.x = np.tile(self.mean, (batch, 1))
-            self._buf = np.zeros((batch, self.BLOCK, self.dim))
-            self._pos = np.full(batch, self.BLOCK)
-            self._gen = [None] * batch
+        self._stream = NormalStream(self.dim, 1 if batch is None else batch)
+        self.x = self.mean.copy() if batch is None else np.tile(self.mean, (batch, 1))
 
     def reset(self, rng, index):
         gen = np.random.Generator(np.random.PCG64(int(rng.integers(0, 2**63))))
         x0 = self.mean + self.sigma * gen.standard_normal(self.dim)
+        self._stream.reset(gen, 0 if self.batch is None else index)
         if self.batch is None:
-            self._gen, self.x, self._pos = gen, x0, self.BLOCK
+            self.x = x0
         else:
-            self._gen[index], self.x[index], self._pos[index] = gen, x0, self.BLOCK
+            self.x[index] = x0
 
     def advance(self):
+        w = self._stream.next()
         if self.batch is None:
-            if self._gen is None:
-                raise RuntimeError("Gauss-Markov process used before reset(rng)")
-            if self._pos == self.BLOCK:
-                self._buf = self._gen.standard_normal((self.BLOCK, self.dim))
-                self._pos = 0
-            w = self._buf[self._pos]
-            self._pos += 1
-        else:
-            for i in np.flatnonzero(self._pos == self.BLOCK):
-                if self._gen[i] is None:
-                    raise RuntimeError("Gauss-Markov process used before reset(rng)")
-                self._buf[i] = self._gen[i].standard_normal((self.BLOCK, self.dim))
-                self._pos[i] = 0
-            w = self._buf[np.arange(self.batch), self._pos]
-            self._pos += 1
+            w = w[0]
         self.x = self.mean + self.a * (self.x - self.mean) + self.b * w
 
 

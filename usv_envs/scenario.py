@@ -22,6 +22,8 @@ field.
     costs: {Q: 20.3, R: 0.38, G: 0.89}    # scalar = multiple of I, list of 3 = diagonal, 3x3 = full
     gamma1: 2.9                           # virtual-control gain Gamma1 (same forms)
     max_position_error: 50.0              # m; optional, past it an episode ends as diverged
+    sensors: {eta_noise: [0.01, 0.01, 0.005], nu_noise: [0.01, 0.01, 0.005], eta_bias: [0, 0, 0], nu_bias: [0, 0, 0]}
+    actuators: {time_constant: 0.1, rate_limits: [100.0, 100.0, 50.0]}
 
 ``randomize`` (optional; all zero by default) makes each seed a different episode, drawn from
 the environment's generator at reset: the initial state uniformly in ``eta +- randomize.eta`` and
@@ -30,6 +32,18 @@ disturbances are evaluated at ``t + offset``, the offset drawn on the step grid 
 ``[0, time_offset]`` s: the reference's phase and the sinusoids' phases); and a scale of every
 disturbance force, uniform in ``1 +- disturbance_scale``. Waves, gusts and currents draw their own
 phases and noise from the same generator. (``initial.spread`` of 0.2 is ``randomize.eta`` / ``.nu``.)
+
+``sensors`` (optional) is what the players measure: their observation and the info's ``eta``, ``nu``,
+``e`` and ``theta`` are computed from the pose and velocity plus a constant bias plus white Gaussian
+noise (std per channel, a fresh draw every step from a per-run stream seeded at reset after the
+disturbances). The running costs, divergence, the recorded trajectories and every metric use the
+true state. ``actuators`` (optional) sits between the leader's command and the force on the hull: the
+command is saturated at ``actuator_limits`` (as without it), then passes a first-order lag
+``f <- f + (1 - exp(-dt / time_constant)) (sat(command) - f)`` and a slew-rate limit ``|f - f_prev| <=
+rate_limits * dt``; ``tau`` is the delivered force ``f`` (zero at reset), and ``leader_saturated``
+flags an axis whose command hit its limit or whose force hit its rate limit. The follower
+(the disturbance player) has no actuator dynamics. ``nominal`` (mass_scale, damping, damping_scale)
+is the model the model-based controllers are told, so it can differ from the plant.
 """
 
 from __future__ import annotations
@@ -52,7 +66,7 @@ from .vessel import VESSEL_MODELS, VesselParams
 
 __all__ = ["BUILTIN_SCENARIOS", "Scenario", "describe_builtins", "load_scenario", "resolve"]
 
-BUILTIN_SCENARIOS = ("paper", "calm", "waves", "current", "gusts")
+BUILTIN_SCENARIOS = ("paper", "calm", "waves", "current", "gusts", "realistic")
 
 _VESSEL_KEYS = {"model", "mass_scale", "damping", "damping_scale"}
 
@@ -118,6 +132,10 @@ class Scenario:
     G: np.ndarray
     gamma1: np.ndarray
     max_position_error: float | None
+    sensor_noise: tuple[float, ...]  # sensors: eta_noise + nu_noise (6,)
+    sensor_bias: tuple[float, ...]  # sensors: eta_bias + nu_bias (6,)
+    thruster_time_constant: float  # actuators.time_constant, s (0: no lag)
+    rate_limits: tuple[float, float, float] | None  # actuators.rate_limits (None: no slew limit)
     config: dict = field(repr=False)  # the resolved dict this scenario was built from (every field)
 
     @property
@@ -182,13 +200,32 @@ class Scenario:
         gamma1 = symmetric_positive_definite("scenario.gamma1", cfg["gamma1"])
         mpe = cfg["max_position_error"]
         mpe = None if mpe is None else number("scenario.max_position_error", mpe, positive=True)
+        sen = check_keys("scenario.sensors", cfg["sensors"], {"eta_noise", "nu_noise", "eta_bias", "nu_bias"})
+        noise = sum((vector(f"scenario.sensors.{k}", sen[k], nonneg=True, scalar_ok=True)
+                     for k in ("eta_noise", "nu_noise")), ())  # fmt: skip
+        bias = sum((vector(f"scenario.sensors.{k}", sen[k], scalar_ok=True) for k in ("eta_bias", "nu_bias")), ())
+        act_cfg = check_keys("scenario.actuators", cfg["actuators"], {"time_constant", "rate_limits"})
+        lag = number("scenario.actuators.time_constant", act_cfg["time_constant"], nonneg=True)
+        rates = act_cfg["rate_limits"]
+        rates = None if rates is None else vector("scenario.actuators.rate_limits", rates, positive=True)
         return cls(
             name=name, vessel=vessel, nominal=nominal, integrator=method, dt=dt, substeps=substeps,
             horizon=horizon, eta0=eta0, nu0=nu0, spread_eta=spread_eta, spread_nu=spread_nu,
             time_offset_steps=int(round(offset / dt)), disturbance_scale=scale, reference=reference,
             disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act, follower_limits=fol, Q=Q, R=R, G=G,
-            gamma1=gamma1, max_position_error=mpe, config=cfg,
+            gamma1=gamma1, max_position_error=mpe, sensor_noise=noise, sensor_bias=bias,
+            thruster_time_constant=lag, rate_limits=rates, config=cfg,
         )  # fmt: skip
+
+    @property
+    def sensing(self) -> bool:
+        """Whether the players measure the state with noise or bias (``sensors``)."""
+        return bool(any(self.sensor_noise) or any(self.sensor_bias))
+
+    @property
+    def actuator_dynamics(self) -> bool:
+        """Whether the leader's force passes a thruster lag or a rate limit (``actuators``)."""
+        return bool(self.thruster_time_constant > 0 or self.rate_limits is not None)
 
     @property
     def randomized(self) -> bool:

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from .disturbances import NormalStream
 from .dynamics import integrate_one, integrator
 from .kernels import batch_kernel
 from .scenario import Scenario
@@ -58,6 +59,7 @@ COLUMNS = {
     "eta": (0, 3), "nu": (3, 6), "e": (6, 9), "nu_d": (9, 12), "theta": (12, 15), "tau": (15, 18),
     "tau_follower": (18, 21), "tau_env": (21, 24), "r1": (24, 25), "r2": (25, 26), "leader_saturated": (26, 29),
     "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47), "tau_command": (47, 50),
+    "eta_meas": (50, 53), "nu_meas": (53, 56), "e_meas": (56, 59), "theta_meas": (59, 62),
 }  # fmt: skip
 WIDTH = max(b for _, b in COLUMNS.values())
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
@@ -66,6 +68,7 @@ ETA, NU, E, NU_D, THETA = (COLUMNS[k][0] for k in ("eta", "nu", "e", "nu_d", "th
 TAU, TAU_F, TAU_ENV, R1, R2 = (COLUMNS[k][0] for k in ("tau", "tau_follower", "tau_env", "r1", "r2"))
 LSAT, FSAT, DIVERGED, OBS = (COLUMNS[k][0] for k in ("leader_saturated", "follower_saturated", "diverged", "obs"))
 TAU_CMD = COLUMNS["tau_command"][0]
+ETA_M, NU_M, E_M, THETA_M = (COLUMNS[k][0] for k in ("eta_meas", "nu_meas", "e_meas", "theta_meas"))
 OBS_END = COLUMNS["obs"][1]
 
 
@@ -85,7 +88,10 @@ class SimState(NamedTuple):
     ``tau_follower``, ``tau_env`` (n, 3; the forces that acted over the step that led here,
     zeros after a reset), ``r1``, ``r2`` (n,; the running costs at that step's start),
     ``leader_saturated``, ``follower_saturated`` (n, 3 bool), ``diverged`` (n,) and ``obs``
-    (n, 14; :data:`usv_envs.tracking.OBS_NAMES`).
+    (n, 14; :data:`usv_envs.tracking.OBS_NAMES`), ``tau_command`` (the leader's command before the
+    actuators). What the players measure (the scenario's ``sensors``; equal to the truth without them):
+    ``eta_meas``, ``nu_meas``, ``e_meas``, ``theta_meas`` (n, 3), and ``obs`` is computed from them.
+    The costs, the divergence flag and the true views above use the true state.
     """
 
     k: np.ndarray  # (n,) steps since reset
@@ -110,13 +116,18 @@ class SimState(NamedTuple):
     diverged = _column("diverged")
     obs = _column("obs")
     tau_command = _column("tau_command")
+    eta_meas = _column("eta_meas")
+    nu_meas = _column("nu_meas")
+    e_meas = _column("e_meas")
+    theta_meas = _column("theta_meas")
 
 
-# the info of a state: key -> its value for every run (a leading batch axis)
+# the info of a state: key -> its value for every run (a leading batch axis). The players' info:
+# pose, velocity and tracking errors as measured (the scenario's sensors)
 INFO_GETTERS = {
-    "t": lambda s: s.t, "eta": lambda s: s.eta, "nu": lambda s: s.nu, "eta_ref": lambda s: s.ref[:, 0:3],
-    "eta_ref_dot": lambda s: s.ref[:, 3:6], "eta_ref_ddot": lambda s: s.ref[:, 6:9], "e": lambda s: s.e,
-    "theta": lambda s: s.theta, "tau": lambda s: s.tau, "tau_follower": lambda s: s.tau_follower,
+    "t": lambda s: s.t, "eta": lambda s: s.eta_meas, "nu": lambda s: s.nu_meas, "eta_ref": lambda s: s.ref[:, 0:3],
+    "eta_ref_dot": lambda s: s.ref[:, 3:6], "eta_ref_ddot": lambda s: s.ref[:, 6:9], "e": lambda s: s.e_meas,
+    "theta": lambda s: s.theta_meas, "tau": lambda s: s.tau, "tau_follower": lambda s: s.tau_follower,
     "tau_env": lambda s: s.tau_env, "current": lambda s: s.current, "r1": lambda s: s.r1, "r2": lambda s: s.r2,
     "leader_saturated": lambda s: s.leader_saturated, "follower_saturated": lambda s: s.follower_saturated,
     "diverged": lambda s: s.diverged,
@@ -126,22 +137,32 @@ SCALARS = {"t": float, "r1": float, "r2": float, "diverged": bool}  # one vessel
 
 
 @njit(cache=True)
-def _observe_row(ref, G1, g1diag, max_err2, D, i):
-    """Tracking errors, divergence and observation of run ``i``'s state ``D[i, 0:6]`` at its reference ``ref[i]``."""
+def _observe_row(ref, G1, g1diag, max_err2, D, i, meas, sense):
+    """Tracking errors, divergence and observation of run ``i``'s state ``D[i, 0:6]`` at its reference
+    ``ref[i]``; with ``sense`` the measured state is ``D[i, 0:6] + meas[i]`` (else the true one), and its
+    tracking errors and the observation are the measured ones."""
     x0, x1, x2, x3, x4, x5 = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
     ei, ni, ti = errors(x0, x1, x2, x3, x4, x5, ref[i], G1, g1diag)
     for j in range(3):
         D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
     total = x0 + x1 + x2 + x3 + x4 + x5
     D[i, DIVERGED] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
+    if sense:
+        m0, m1, m2 = x0 + meas[i, 0], x1 + meas[i, 1], x2 + meas[i, 2]
+        m3, m4, m5 = x3 + meas[i, 3], x4 + meas[i, 4], x5 + meas[i, 5]
+        ei, ni, ti = errors(m0, m1, m2, m3, m4, m5, ref[i], G1, g1diag)
+        x0, x1, x2, x3, x4, x5 = m0, m1, m2, m3, m4, m5
+    D[i, ETA_M], D[i, ETA_M + 1], D[i, ETA_M + 2], D[i, NU_M], D[i, NU_M + 1], D[i, NU_M + 2] = x0, x1, x2, x3, x4, x5
+    for j in range(3):
+        D[i, E_M + j], D[i, THETA_M + j] = ei[j], ti[j]
     observation(D[i, OBS:OBS_END], ei, ti, x3, x4, x5, ref[i], x2)
 
 
 @njit(cache=True)
-def _observe(ref, G1, g1diag, max_err2, D):
-    """Tracking errors, divergence and observation of the states in ``D[:, 0:6]`` at references ``ref`` (n, 9)."""
+def _observe(ref, G1, g1diag, max_err2, D, meas, sense):
+    """:func:`_observe_row` for every run of ``D``."""
     for i in range(D.shape[0]):
-        _observe_row(ref, G1, g1diag, max_err2, D, i)
+        _observe_row(ref, G1, g1diag, max_err2, D, i, meas, sense)
 
 
 @njit(cache=True)
@@ -157,13 +178,18 @@ def _saturate_row(a, lim, D, col, flag, i):
 # the constants of a simulator, packed in one float64 array P (fewer kernel arguments, one signature):
 # coefficients 0:23, limits 23:29, Q, R, G 29:56, Gamma1 56:65, then the scalars below
 # (ints, not slices: numba freezes an int global as a constant, a slice global is unpickled at every call)
-_WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2, _NP = 65, 66, 67, 68, 69, 70, 71
+_WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2 = 65, 66, 67, 68, 69, 70
+# sensors on (1/0), actuator dynamics on (1/0), the thruster lag's step factor 1 - exp(-dt / T) (1: none),
+# the slew-rate limits per axis at 74:77 (inf: none)
+_SENSE, _LAG, _ALPHA, _RATE, _NP = 71, 72, 73, 74, 77
 
 
-def _step_runs(D0, lead, fol, tau_env, cur, ref1, P):
+def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
     """One step of ``n`` vessels from the packed record ``D0``; returns the next one (see :meth:`Simulator.step`).
-    Per run: saturate both players' forces, the running costs at the start of the step, the integration
-    with the disturbance force and current held over it, then the tracking errors at the new time."""
+    Per run: saturate both players' forces (the leader's then through its thrusters' lag and slew-rate
+    limit, from the force it delivered over the last step), the running costs at the start of the step,
+    the integration with the disturbance force and current held over it, then the tracking errors at the
+    new time, true and as measured (``meas`` (n, 6): the sensors' bias plus noise at the new time)."""
     n = D0.shape[0]
     k = P[0:23]
     lims = P[23:29].reshape(2, 3)
@@ -171,10 +197,20 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, P):
     G1 = P[56:65].reshape(3, 3)
     wdiag, g1diag = P[_WDIAG] != 0.0, P[_G1DIAG] != 0.0
     dt, substeps, method, max_err2 = P[_DT], int(P[_SUBSTEPS]), int(P[_METHOD]), P[_MAXERR2]
+    sense, lag, alpha = P[_SENSE] != 0.0, P[_LAG] != 0.0, P[_ALPHA]
     D = np.empty((n, WIDTH))
     for ii in prange(n):
         i = np.int64(ii)
         _saturate_row(lead, lims[0], D, TAU, LSAT, i)
+        if lag:
+            for j in range(3):
+                f0 = D0[i, TAU + j]
+                df = alpha * (D[i, TAU + j] - f0)
+                dmax = P[_RATE + j] * dt
+                if df > dmax or df < -dmax:
+                    df = dmax if df > 0 else -dmax
+                    D[i, LSAT + j] = 1.0
+                D[i, TAU + j] = f0 + df
         _saturate_row(fol, lims[1], D, TAU_F, FSAT, i)
         for j in range(3):
             D[i, TAU_CMD + j] = lead[i, j]  # the leader's command before the actuators saturate it
@@ -188,7 +224,7 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, P):
             D[i, TAU] + D[i, TAU_F] + tau_env[i, 0], D[i, TAU + 1] + D[i, TAU_F + 1] + tau_env[i, 1],
             D[i, TAU + 2] + D[i, TAU_F + 2] + tau_env[i, 2], cur[i, 0], cur[i, 1], k, dt, substeps, method,
         )  # fmt: skip
-        _observe_row(ref1, G1, g1diag, max_err2, D, i)
+        _observe_row(ref1, G1, g1diag, max_err2, D, i, meas, sense)
     return D
 
 
@@ -229,6 +265,10 @@ class Simulator:
             self.integrator.code,
             self._max_err2,
         )
+        lag = sc.thruster_time_constant
+        alpha = 1.0 - math.exp(-self.dt / lag) if lag else 1.0
+        self._P[[_SENSE, _LAG, _ALPHA]] = sc.sensing, sc.actuator_dynamics, alpha
+        self._P[_RATE : _RATE + 3] = math.inf if sc.rate_limits is None else sc.rate_limits
         self.disturbances = sc.build_disturbances(n)
         time_only = [d for d in self.disturbances if d.time_only]
         self._forces = [d for d in self.disturbances if d.provides_force and not d.time_only]
@@ -241,6 +281,10 @@ class Simulator:
         self._no_current = np.zeros((n, 2))
         self._offset = np.zeros(n, dtype=np.int64)  # per run: steps of the exogenous signals' time offset
         self._scale = np.ones(n)  # per run: the disturbance forces' scale
+        # the sensors: per run, the measurement's offset from the truth (bias + noise) at the current step
+        self._bias, self._noise_std = np.array(sc.sensor_bias), np.array(sc.sensor_noise)
+        self._meas = np.tile(self._bias, (n, 1))
+        self._noise = NormalStream(6, n) if any(sc.sensor_noise) else None
 
     # ------------------------------------------------------------------ reset
     def _initial_state(self, rng: np.random.Generator) -> list[float]:
@@ -262,7 +306,8 @@ class Simulator:
         (all if None) and ``state`` the state the other runs keep.
 
         Draw order per run: the initial-state spread, the time offset and the disturbance scale
-        (each only when the scenario's ``randomize`` asks for it), then each disturbance in order.
+        (each only when the scenario's ``randomize`` asks for it), then each disturbance in order, then
+        the seed of the sensors' noise stream (only with sensor noise).
         """
         if self.batch is None:
             rng, indices, state = [rng], None, None
@@ -282,7 +327,11 @@ class Simulator:
                 self._scale[i] = rng[i].uniform(1.0 - sc.disturbance_scale, 1.0 + sc.disturbance_scale)
             for d in self.disturbances:
                 d.reset(rng[i], i)
+            if self._noise is not None:
+                self._noise.reset(np.random.Generator(np.random.PCG64(int(rng[i].integers(0, 2**63)))), i)
             k[i] = 0
+        if self._noise is not None:  # the restarted runs' first measurement; the others keep theirs
+            self._meas[idx] = self._bias + self._noise_std * self._noise.next(idx)
         D = np.zeros((self.n, WIDTH))
         D[:, ETA : NU + 3] = x
         if state is not None:  # the runs that go on keep their last step's forces, costs and flags
@@ -291,7 +340,7 @@ class Simulator:
             D[keep, TAU:DIVERGED] = state.data[keep, TAU:DIVERGED]
             D[keep, TAU_CMD : TAU_CMD + 3] = state.data[keep, TAU_CMD : TAU_CMD + 3]
         t, ref, time_force = self._grid(k)
-        _observe(ref, self._G1, self._g1diag, self._max_err2, D)
+        _observe(ref, self._G1, self._g1diag, self._max_err2, D, self._meas, self.scenario.sensing)
         return SimState(k, t, D, ref, self._current_now(), time_force)
 
     def _grid(self, k):
@@ -324,8 +373,9 @@ class Simulator:
         :meth:`baselines.DOBSMC.episode`): the constants of :func:`step_kernel` and the time grid's
         rows ``(steps + 1, 13)`` from step 0 (``t``, the reference's nine components, the time-only
         disturbance force). None when the episode needs Python between steps: a disturbance force
-        or a current that is not a function of time alone, or a Pi term."""
-        if self._forces or self._current is not None or self.pi_term is not None:
+        or a current that is not a function of time alone, a Pi term, or sensors (the players then
+        measure something other than the state the compiled loop reads)."""
+        if self._forces or self._current is not None or self.pi_term is not None or self.scenario.sensing:
             return None
         if np.ptp(self._offset) or np.ptp(self._scale):  # the runs see different exogenous signals
             return None
@@ -350,7 +400,7 @@ class Simulator:
             D[:, ETA : ETA + 3] = eta
         if nu is not None:
             D[:, NU : NU + 3] = nu
-        _observe(state.ref, self._G1, self._g1diag, self._max_err2, D)
+        _observe(state.ref, self._G1, self._g1diag, self._max_err2, D, self._meas, self.scenario.sensing)
         return state._replace(data=D)
 
     def disturbance_force(self, state: SimState) -> np.ndarray:
@@ -375,7 +425,9 @@ class Simulator:
         tau_env = self.disturbance_force(state)
         k = state.k + 1
         t, ref, time_force = self._grid(k)
-        D = _step(state.data, lead, fol, tau_env, state.current, ref, self._P)
+        if self._noise is not None:  # the sensors' noise at the new step
+            self._meas = self._bias + self._noise_std * self._noise.next()
+        D = _step(state.data, lead, fol, tau_env, state.current, ref, self._meas, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
             parts = [tuple(a.T) for a in (state.theta, D[:, TAU : TAU + 3], D[:, TAU_F : TAU_F + 3])]
             if self.batch is None:
@@ -409,8 +461,8 @@ class Simulator:
         sat = d[LSAT : DIVERGED + 1] != 0.0  # the three flag blocks are adjacent
         r = s.ref[0].copy()
         info = {
-            "t": float(s.t[0]), "eta": d[ETA : ETA + 3], "nu": d[NU : NU + 3], "eta_ref": r[0:3],
-            "eta_ref_dot": r[3:6], "eta_ref_ddot": r[6:9], "e": d[E : E + 3], "theta": d[THETA : THETA + 3],
+            "t": float(s.t[0]), "eta": d[ETA_M : ETA_M + 3], "nu": d[NU_M : NU_M + 3], "eta_ref": r[0:3],
+            "eta_ref_dot": r[3:6], "eta_ref_ddot": r[6:9], "e": d[E_M : E_M + 3], "theta": d[THETA_M : THETA_M + 3],
             "tau": d[TAU : TAU + 3], "tau_follower": d[TAU_F : TAU_F + 3], "tau_env": d[TAU_ENV : TAU_ENV + 3],
             "current": s.current[0].copy(), "r1": float(d[R1]), "r2": float(d[R2]), "leader_saturated": sat[0:3],
             "follower_saturated": sat[3:6], "diverged": bool(sat[6]),

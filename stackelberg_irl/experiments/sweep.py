@@ -48,6 +48,7 @@ from baselines.sb3_leaders import ENV_ID, OWN_KEYS, algorithm, load_hyperparams,
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import late_rmse
 from usv_envs.scenario import load_scenario
+from usv_envs.seeds import TRAINING_SEEDS_FROM
 
 from .evaluation import evaluate
 from .executors import EXECUTORS, map_local, ray_session
@@ -280,8 +281,11 @@ def plan_sweep(
     train_seeds, eval_seeds = [int(s) for s in train_seeds], [int(s) for s in eval_seeds]
     if not train_seeds or not eval_seeds:
         raise ValueError("a sweep needs at least one training seed and one evaluation seed")
-    if set(train_seeds) & set(eval_seeds):
-        raise ValueError(f"evaluation seeds {sorted(set(train_seeds) & set(eval_seeds))} are also training seeds")
+    shared = sorted(s for s in eval_seeds if s >= TRAINING_SEEDS_FROM)
+    if shared:  # training draws its episodes from env seeds >= TRAINING_SEEDS_FROM (usv_envs.seeds)
+        raise ValueError(
+            f"evaluation seeds {shared} are in the training episodes' env seeds (>= {TRAINING_SEEDS_FROM})"
+        )
     sc = load_scenario(scenario)
     base = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
     configs = [{}] if samples == 0 else sample_configs(load_space(algo, space), samples, seed)
