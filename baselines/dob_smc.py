@@ -71,16 +71,22 @@ class DOBSMCGains:
         return cls()
 
     @classmethod
-    def matched(cls, scenario="paper", theta_gain: float = 2.2, observer_gain: float = 10.0) -> DOBSMCGains:
+    def matched(cls, scenario="paper", theta_gain: float = 2.2, observer_gain: float = 10.0, gamma1=None,
+                eps_scale: float = 1.0, phi: float = 0.05) -> DOBSMCGains:  # fmt: skip
         """The IRL loop's gains on ``scenario``: the scenario's Gamma1 (the IRL controller's virtual
         control), the surface gain ``K = theta_gain * diag(M)`` of the nominal mass matrix (the paper's
         Gamma_theta = 2.2 of the backstepping law, ``-Gamma_theta M theta``), and the observer bandwidth of
-        the IRL identifier's state observer (10 1/s); ``eps`` and ``phi`` as in :meth:`paper`."""
+        the IRL identifier's state observer (10 1/s); ``eps`` and ``phi`` as in :meth:`paper`.
+        The other arguments move away from the match (what ``usv-stackelberg sweep dob-smc`` searches):
+        ``gamma1`` (a number, or 3) instead of the scenario's, ``eps = eps_scale * (0.3, 0.3, 0.1)``, ``phi``."""
         sc = load_scenario(scenario)
         theta_gain = number("DOBSMCGains.matched.theta_gain", theta_gain, positive=True)
         observer_gain = number("DOBSMCGains.matched.observer_gain", observer_gain, positive=True)
-        return cls(gamma1=tuple(np.diag(sc.gamma1)), K=tuple(theta_gain * np.diag(sc.nominal.mass_matrix)),
-                   K0=(observer_gain,) * 3)  # fmt: skip
+        eps_scale = number("DOBSMCGains.matched.eps_scale", eps_scale, nonneg=True)
+        g1 = tuple(np.diag(sc.gamma1)) if gamma1 is None else vector("DOBSMCGains.matched.gamma1", gamma1,
+                                                                        positive=True, scalar_ok=True)  # fmt: skip
+        return cls(gamma1=g1, K=tuple(theta_gain * np.diag(sc.nominal.mass_matrix)), K0=(observer_gain,) * 3,
+                   eps=tuple(eps_scale * np.array(cls.eps)), phi=phi)  # fmt: skip
 
 
 # P: M (0:9), K0 M (9:18), Phi (18:27), K (27:30), eps (30:33), limits (33:36), nominal coefficients (36:59),

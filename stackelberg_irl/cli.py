@@ -5,7 +5,7 @@ Commands:
     train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
     evaluate          any controller on any scenario and seeds, metrics as JSON
     benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
-    sweep ppo|sac     hyperparameter / seed sweep of an SB3 leader (local pool or Ray Tune)
+    sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC or IRL
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
 
@@ -171,13 +171,20 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_base(args: argparse.Namespace):
+    """The base hyperparameters of an SB3 sweep; DOB-SMC and IRL have none (``--hyperparams`` is then an error)."""
+    if args.algo in ("dob-smc", "irl"):
+        return None if args.hyperparams is None else {"--hyperparams": args.hyperparams}
+    return load_hyperparams(args.algo, args.hyperparams)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.space is not None and not Path(args.space).exists():
         raise ValueError(f"--space {args.space}: no such file")
     plan = plan_sweep(
         args.algo, args.scenario, args.space, args.samples, args.steps, args.sample_seed, parse_seeds(args.seeds),
-        parse_seeds(args.eval_seeds), args.eval_every, load_hyperparams(args.algo, args.hyperparams), args.executor,
-        args.scheduler, args.address, args.out, args.keep_models,
+        parse_seeds(args.eval_seeds), args.eval_every, _sweep_base(args), args.executor,
+        args.scheduler, args.address, args.out, args.keep_models, args.objective,
     )  # fmt: skip
     with _bar(len(plan.trials), f"sweep {args.algo} ({args.executor})", unit="trial") as bar:
         sweep = execute_sweep(plan, args.workers, on_result=lambda: bar.update(1))
@@ -253,8 +260,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="results/benchmark", help="output folder (default: results/benchmark)")
     s.set_defaults(func=cmd_benchmark)
 
-    s = sub.add_parser("sweep", help="hyperparameter / seed sweep of a PPO or SAC leader (local or Ray Tune)")
-    s.add_argument("algo", choices=("ppo", "sac"), help="ppo or sac")
+    s = sub.add_parser("sweep", help="hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of "
+                                     "DOB-SMC or IRL (local or Ray Tune)")  # fmt: skip
+    s.add_argument("algo", choices=("ppo", "sac", "dob-smc", "irl"), help="ppo, sac, dob-smc or irl")
     s.add_argument("--scenario", default="paper", help=scenario_help)
     s.add_argument("--space", help="search space YAML (default: baselines/hyperparams/ALGO_space.yml)")
     s.add_argument("--samples", type=int, default=8,
@@ -272,6 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
     s.add_argument("--workers", type=int, help="parallel trials (default: the number of CPUs)")
     s.add_argument("--keep-models", action="store_true", help="keep every trial's model in OUT/trials/")
+    s.add_argument("--objective", choices=("rmse", "J2"), default="rmse",
+                   help="what a configuration minimizes on the evaluation seeds: position RMSE after 10 s, or the "
+                        "leader's game cost J2 (default: rmse)")  # fmt: skip
     s.add_argument("--out", default="results/sweep", help="output folder (default: results/sweep)")
     s.set_defaults(func=cmd_sweep)
 

@@ -35,9 +35,10 @@ def test_shipped_leader_is_documented_and_loads(name):
     assert path is not None and path.name == name
     meta = json.loads((path / "config.json").read_text())
     assert meta["algo"] == algo and meta["seed"] == 0 and meta["follower"] == "none"
-    # trained on the built-in itself (compared resolved: every field, defaults filled in), before the built-ins
-    # randomized their seeds (0.3): the same task, vessel and disturbances, without the per-seed draws
-    assert load_scenario(meta["scenario"]).config == load_scenario(scenario).without_randomization().config
+    # trained on the built-in itself (compared resolved: every field, defaults filled in); those made before
+    # the built-ins randomized their seeds (0.3) on the same task, vessel and disturbances without the draws
+    trained = load_scenario(meta["scenario"]).config
+    assert trained in (load_scenario(scenario).config, load_scenario(scenario).without_randomization().config)
     assert meta["hyperparams"] == load_hyperparams(algo)  # the shipped file, as it is now
     assert "stable_baselines3" in meta["versions"]
     assert f"usv-stackelberg train {algo} --scenario {scenario} --seed 0" in INDEX[name]["command"]
@@ -51,7 +52,8 @@ def test_shipped_leader_reproduces_its_indexed_metrics(name):
     # means the env, the loading or the normalization changed what the policy sees or does
     algo, scenario = name.split("_", 1)
     leader = make_controller(algo, scenario)  # no --model: the shipped one
-    m = run_metrics(rollout(leader, load_scenario(scenario).without_randomization(), seed=0))  # as indexed
+    saved = load_scenario(json.loads((pretrained_path(algo, scenario) / "config.json").read_text())["scenario"])
+    m = run_metrics(rollout(leader, saved, seed=0))  # as indexed: on the scenario it was trained for
     assert not m["diverged"] and m["rmse_position_after_10s"] < 2.0  # tracks (with no force: 22 m on paper)
     for k in KEYS:
         assert m[k] == pytest.approx(INDEX[name][k], rel=1e-6, abs=1e-9), k

@@ -153,9 +153,76 @@ def test_cli_seed_sweep_of_the_base_hyperparameters(tmp_path, short, capsys):
         (["--seeds", "0", "--eval-seeds", "1000000"], r"in the training episodes' env seeds"),
         (["--seeds", "x"], "--seeds must look like"),
         (["--address", "ray://h:1"], "--address is for --executor ray"),
+        (
+            ["--objective", "J2", "--scheduler", "asha", "--executor", "ray", "--eval-every", "5"],
+            "needs --objective rmse",
+        ),
     ],
 )
 def test_cli_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, match):
     assert main(["sweep", "ppo", "--out", str(tmp_path), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and "\n" not in err
+
+
+@pytest.mark.parametrize("algo, objective", [("dob-smc", "rmse"), ("dob-smc", "J2"), ("irl", "J2")])
+def test_untrained_controller_sweeps_score_each_configuration_by_a_direct_evaluation(tmp_path, algo, objective):
+    # DOB-SMC and IRL are tuned by the same machinery (sampler, evaluation seeds, objective) as the SB3
+    # leaders; a trial's number is the evaluation of the controller its overrides build, and the best
+    # file is that controller
+    from baselines.dob_smc import DOBSMC, DOBSMCGains
+    from stackelberg_irl.experiments.evaluation import evaluate
+    from stackelberg_irl.experiments.sweep import BUILD
+    from stackelberg_irl.usv import IRLController
+    from usv_envs.rollout import late_rmse
+
+    out = tmp_path / "sw"
+    args = ["sweep", algo, "--samples", "3", "--eval-seeds", "0,5", "--objective", objective, "--out", str(out)]
+    assert main(args) == 0
+    sweep = json.loads((out / "sweep.json").read_text())
+    assert sweep["settings"]["steps"] == 0 and len(sweep["trials"]) == 3
+    assert all(set(c) == set(load_space(algo)) for c in sweep["configs"])
+    sc = load_scenario("paper")
+    build = BUILD[algo][0]
+    for t in sweep["trials"]:
+        runs = evaluate(build(sc, t["overrides"]), sc, [0, 5])["runs"]
+        direct = np.mean([late_rmse(r) if objective == "rmse" else r["J2"] for r in runs])
+        assert t["objective"] == pytest.approx(direct, rel=1e-12)
+    best = sweep["ranking"][0]
+    assert best["objective"] == min(t["objective"] for t in sweep["trials"])
+    if algo == "dob-smc":
+        assert DOBSMC.load(out / "best.json").gains == DOBSMCGains.matched(sc, **best["overrides"])
+    else:
+        loaded = IRLController.load(out / "best.pt", learning=True)
+        assert loaded.config == build(sc, best["overrides"]).config
+    assert ("(J2)" if objective == "J2" else "(m)") in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        (["--steps", "100"], "sweep dob-smc trains nothing"),
+        (["--seeds", "0,1"], "has no training seeds"),
+        (["--hyperparams", "x.yml"], "sweep dob-smc trains nothing"),
+    ],
+)
+def test_dob_smc_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, match):
+    assert main(["sweep", "dob-smc", "--out", str(tmp_path), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and "\n" not in err
+
+
+def test_dob_smc_and_irl_spaces_name_their_controllers_settings():
+    space = load_space("dob-smc")
+    assert set(space) == {"theta_gain", "observer_gain", "gamma1", "eps_scale", "phi"}
+    from stackelberg_irl.experiments.sweep import BUILD
+
+    for algo in ("dob-smc", "irl"):  # every drawn configuration builds the controller
+        for cfg in sample_configs(load_space(algo), 4, seed=1):
+            BUILD[algo][0](load_scenario("paper"), cfg)
+    with pytest.raises(ValueError, match="'gamma1' is not a hyperparameter of irl"):
+        load_space("irl", {"gamma1": {"uniform": [0.1, 0.2]}})
+    with pytest.raises(ValueError, match="'learning_rate' is not a hyperparameter of dob-smc"):
+        load_space("dob-smc", {"learning_rate": {"uniform": [0.1, 0.2]}})
+    with pytest.raises(ValueError, match="is not a hyperparameter of dob-smc"):
+        load_space("dob-smc", {"policy_kwargs.net_arch": {"choice": [[8]]}})

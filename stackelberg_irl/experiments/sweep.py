@@ -1,4 +1,5 @@
-"""Hyperparameter and seed sweeps for the SB3 leaders, in a local process pool or on Ray Tune.
+"""Hyperparameter and seed sweeps for the SB3 leaders, and gain sweeps for DOB-SMC, in a local process
+pool or on Ray Tune.
 
 A search space is a YAML mapping from a hyperparameter to a distribution (a dotted key
 reaches into ``policy_kwargs``)::
@@ -23,9 +24,23 @@ seeds; a diverged evaluation makes it ``None`` (ranked last).
 successive halving stops poor trials early on the intermediate evaluations
 (``eval_every``). With the FIFO scheduler both executors give the same numbers.
 
+``algo="dob-smc"`` and ``algo="irl"`` sweep the controllers that need no offline training with the
+same machinery, sampler, evaluation seeds and objective, so "tuned against tuned" is one command per
+method. A DOB-SMC configuration is a set of arguments of :meth:`baselines.DOBSMCGains.matched`
+(``theta_gain``, ``observer_gain``, ``gamma1``, ``eps_scale``, ``phi``); an IRL configuration sets
+fields of :class:`stackelberg_irl.usv.USVIRLConfig` (``prior_gain``, ``observer_gain``,
+``identifier_gain``, ..., and ``learner.NAME`` for its :class:`~stackelberg_irl.learner.IRLConfig`:
+``ls_ridge``, ``interval_steps``, ...), and each of its evaluation episodes learns online from the
+configuration's start, as the benchmark's ``irl`` row does. Default spaces:
+``baselines/hyperparams/{dob-smc,irl}_space.yml``. Nothing is trained offline (one training seed),
+and each trial is the evaluation alone.
+
 Outputs of :func:`write_sweep`: ``sweep.json`` (every trial), ``report.md`` (the
 configurations ranked) and ``best.yml`` (the best configuration as an rl-zoo3 file for
-``usv-stackelberg train ALGO --hyperparams best.yml``).
+``usv-stackelberg train ALGO --hyperparams best.yml``), or for DOB-SMC ``best.json`` (the best
+gains as a DOB-SMC model file: ``evaluate --controller dob-smc --model best.json``,
+``benchmark --model dob-smc=best.json``) and for IRL ``best.pt`` (the configuration with its
+starting weights: ``--model irl=best.pt``).
 """
 
 from __future__ import annotations
@@ -36,7 +51,7 @@ import json
 import math
 import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -44,12 +59,14 @@ import numpy as np
 import torch
 import yaml
 
+from baselines.dob_smc import DOBSMC, DOBSMCGains
 from baselines.sb3_leaders import ENV_ID, OWN_KEYS, algorithm, load_hyperparams, train_sb3
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import late_rmse
 from usv_envs.scenario import load_scenario
 from usv_envs.seeds import TRAINING_SEEDS_FROM
 
+from ..usv import IRLController, USVIRLConfig
 from .evaluation import evaluate
 from .executors import EXECUTORS, map_local, ray_session
 from .report import markdown_table
@@ -61,9 +78,39 @@ __all__ = [
 
 DISTRIBUTIONS = ("choice", "uniform", "loguniform", "randint")
 SCHEDULERS = ("fifo", "asha")
+ALGOS = ("ppo", "sac", "dob-smc", "irl")
+DOB_SMC_KEYS = ("theta_gain", "observer_gain", "gamma1", "eps_scale", "phi")  # DOBSMCGains.matched's arguments
+IRL_KEYS = ("prior_gain", "gamma_theta", "gamma_gamma", "gamma_h", "identifier_gain", "identifier_leak",
+            "observer_gain", "probing")  # fmt: skip
+IRL_LEARNER_KEYS = ("interval_steps", "ls_intervals", "ls_ridge", "ls_min_excitation", "ls_actor_step")
+UNTRAINED = ("dob-smc", "irl")  # the configuration is the controller: nothing to train offline
+
+
+def _dob_smc(sc, overrides: dict):
+    return DOBSMC(sc, DOBSMCGains.matched(sc, **overrides))
+
+
+def _irl(sc, overrides: dict):
+    base = USVIRLConfig()
+    top = {k: v for k, v in overrides.items() if not k.startswith("learner.")}
+    inner = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("learner.")}
+    return IRLController(sc, replace(base, learner=replace(base.learner, **inner), **top))
+
+
+BUILD = {"dob-smc": (_dob_smc, "best.json"), "irl": (_irl, "best.pt")}  # controller, and its best file
+
+
+def _algo(algo: str) -> str:
+    if algo not in ALGOS:
+        raise ValueError(f"a sweep's algorithm must be one of {list(ALGOS)}, got {algo!r}")
+    return algo
 
 
 def _allowed_keys(algo: str) -> set[str]:
+    if _algo(algo) == "dob-smc":
+        return set(DOB_SMC_KEYS)
+    if algo == "irl":
+        return set(IRL_KEYS) | {f"learner.{k}" for k in IRL_LEARNER_KEYS}
     params = inspect.signature(algorithm(algo).__init__).parameters
     return {k for k in params if k not in ("self", "env", "policy", "seed", "device", "tensorboard_log")} | OWN_KEYS
 
@@ -90,7 +137,8 @@ def load_space(algo: str, source: str | Path | dict | None = None) -> dict[str, 
     allowed = _allowed_keys(algo)
     space: dict[str, tuple[str, list]] = {}
     for key, spec in data.items():
-        if not isinstance(key, str) or not (key in allowed or key.startswith("policy_kwargs.")):
+        nested = algo not in UNTRAINED and isinstance(key, str) and key.startswith("policy_kwargs.")
+        if not isinstance(key, str) or not (key in allowed or nested):
             raise ValueError(f"{where}: {key!r} is not a hyperparameter of {algo} (expected one of {sorted(allowed)})")
         if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in DISTRIBUTIONS:
             raise ValueError(f"{where}: {key}: expected one of {{choice: [...]}}, {{uniform: [lo, hi]}}, "
@@ -158,29 +206,63 @@ class Trial:
     eval_seeds: tuple[int, ...]
     eval_every: int = 0
     out: str | None = None  # where the trained leader goes (None: a temporary folder, not kept)
+    objective: str = "rmse"  # OBJECTIVES
 
 
-def _objective(runs: list[dict]) -> float | None:
+# what a trial minimizes over its evaluation seeds: the mean position RMSE after 10 s (m), or the mean of the
+# leader's game cost J2 = int r2 dt (the paper's criterion, which also charges the control effort)
+OBJECTIVES = {
+    "rmse": "mean over training seeds of the mean position RMSE after 10 s (m) on the evaluation seeds",
+    "J2": "mean over training seeds of the mean leader cost J2 = int r2 dt on the evaluation seeds",
+}
+
+
+def _objective(runs: list[dict], objective: str = "rmse") -> float | None:
     if any(r["diverged"] for r in runs):
         return None
-    return float(np.mean([late_rmse(r) for r in runs]))
+    return float(np.mean([late_rmse(r) if objective == "rmse" else r["J2"] for r in runs]))
+
+
+def _untrained_trial(trial: Trial) -> tuple[dict, None, str | None]:
+    """A DOB-SMC or IRL configuration scored on the evaluation seeds (nothing to train offline); the
+    controller saved with ``out``."""
+    sc = load_scenario(trial.scenario)
+    build, best = BUILD[trial.algo]
+    try:
+        ctrl = build(sc, trial.overrides)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"sweep {trial.algo}: configuration {trial.overrides}: {err}") from None
+    model = None
+    if trial.out:
+        Path(trial.out).mkdir(parents=True, exist_ok=True)
+        model = str(Path(trial.out) / ("model" + Path(best).suffix))
+        ctrl.save(model)
+    return evaluate(ctrl, sc, trial.eval_seeds), None, model
 
 
 def run_trial(trial: Trial, on_eval: Callable[[int, float], object] | None = None) -> dict:
-    """Train one leader and score it on the evaluation seeds; the trial's JSON-ready record."""
+    """Train one leader (DOB-SMC: none) and score it on the evaluation seeds; the trial's JSON-ready record."""
     torch.set_num_threads(1)
+    if trial.algo in UNTRAINED:
+        result, curve, model = _untrained_trial(trial)
+    else:
+        result, curve, model = _sb3_trial(trial, on_eval)
+    runs = [{k: r[k] for k in ("seed", "rmse_position", "rmse_position_after_10s", "J2", "diverged")}
+            for r in result["runs"]]  # fmt: skip
+    return {
+        "trial": trial.index, "config": trial.config, "seed": trial.seed, "overrides": trial.overrides,
+        "steps": trial.steps, "objective": _objective(runs, trial.objective), "eval_runs": runs,
+        "eval_curve": curve, "model": model, "stopped_early": False,
+    }  # fmt: skip
+
+
+def _sb3_trial(trial: Trial, on_eval) -> tuple[dict, list | None, str | None]:
     with tempfile.TemporaryDirectory(prefix="usv-sweep-") as tmp:
         out = Path(trial.out) if trial.out else Path(tmp)
         leader = train_sb3(trial.algo, trial.scenario, seed=trial.seed, steps=trial.steps, out=out,
                            hyperparams=trial.hyperparams, eval_every=trial.eval_every, on_eval=on_eval)  # fmt: skip
         result = evaluate(leader, load_scenario(trial.scenario), trial.eval_seeds)
-    runs = [{k: r[k] for k in ("seed", "rmse_position", "rmse_position_after_10s", "diverged")} for r in result["runs"]]
-    return {
-        "trial": trial.index, "config": trial.config, "seed": trial.seed, "overrides": trial.overrides,
-        "steps": trial.steps, "objective": _objective(runs), "eval_runs": runs,
-        "eval_curve": leader.config.get("eval_curve"), "model": str(out / "model") if trial.out else None,
-        "stopped_early": False,
-    }  # fmt: skip
+    return result, leader.config.get("eval_curve"), str(out / "model") if trial.out else None
 
 
 def _tune_trainable(config: dict, trials: list[Trial]) -> None:
@@ -265,15 +347,20 @@ def plan_sweep(
     address: str | None = None,
     out: str | Path = "runs/sweep",
     keep_models: bool = False,
+    objective: str = "rmse",
 ) -> SweepPlan:
     """Check every argument and draw the configurations; nothing runs yet (see :func:`execute_sweep`)."""
-    algorithm(algo)
+    untrained = _algo(algo) in UNTRAINED
     if executor not in EXECUTORS:
         raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
     if scheduler not in SCHEDULERS:
         raise ValueError(f"--scheduler must be one of {list(SCHEDULERS)}, got {scheduler!r}")
     if scheduler == "asha" and (executor != "ray" or eval_every <= 0):
         raise ValueError("--scheduler asha needs --executor ray and --eval-every N > 0 (its intermediate results)")
+    if objective not in OBJECTIVES:
+        raise ValueError(f"--objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    if scheduler == "asha" and objective != "rmse":
+        raise ValueError("--scheduler asha stops trials on their intermediate position RMSE: it needs --objective rmse")
     if address and executor != "ray":
         raise ValueError("--address is for --executor ray")
     if eval_every < 0:
@@ -287,11 +374,19 @@ def plan_sweep(
             f"evaluation seeds {shared} are in the training episodes' env seeds (>= {TRAINING_SEEDS_FROM})"
         )
     sc = load_scenario(scenario)
-    base = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
+    if untrained:  # nothing to train: the configuration is the controller
+        if hyperparams is not None or steps is not None or eval_every:
+            raise ValueError(f"sweep {algo} trains nothing: --hyperparams, --steps and --eval-every are for ppo/sac")
+        if len(train_seeds) != 1:
+            raise ValueError(f"sweep {algo} has no training seeds (nothing is trained offline): give one --seeds "
+                             f"value, got {train_seeds}")  # fmt: skip
+        base, total = {}, 0
+    else:
+        base = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
+        total = int(steps if steps is not None else base.get("n_timesteps", 100_000))
+        if total < 1:
+            raise ValueError(f"--steps must be >= 1, got {total}")
     configs = [{}] if samples == 0 else sample_configs(load_space(algo, space), samples, seed)
-    total = int(steps if steps is not None else base.get("n_timesteps", 100_000))
-    if total < 1:
-        raise ValueError(f"--steps must be >= 1, got {total}")
     out = Path(out)
     trials = [
         Trial(
@@ -306,15 +401,16 @@ def plan_sweep(
             tuple(eval_seeds),
             eval_every,
             str((out / "trials" / f"{c:03d}_seed{s}").resolve()) if keep_models else None,
+            objective,
         )  # fmt: skip
         for c, cfg in enumerate(configs)
         for j, s in enumerate(train_seeds)
     ]
     settings = {
-        "algo": algo, "scenario": sc.name, "samples": samples, "steps": total, "seed": seed,
-        "train_seeds": train_seeds, "eval_seeds": eval_seeds, "eval_every": eval_every, "executor": executor,
-        "scheduler": scheduler, "base_hyperparams": base,
-        "objective": "mean over training seeds of the mean position RMSE after 10 s (m) on the evaluation seeds",
+        "algo": algo, "scenario": sc.name, "scenario_config": sc.config, "samples": samples, "steps": total,
+        "seed": seed, "train_seeds": train_seeds, "eval_seeds": eval_seeds, "eval_every": eval_every,
+        "executor": executor, "scheduler": scheduler, "base_hyperparams": base,
+        "objective": OBJECTIVES[objective], "objective_key": objective,
     }  # fmt: skip
     return SweepPlan(settings, configs, trials, out, address)
 
@@ -353,12 +449,18 @@ def report_markdown(sweep: dict) -> str:
     head = [
         f"# {s['algo'].upper()} sweep on {s['scenario']}",
         "",
-        f"{len(sweep['configs'])} configuration(s) x training seeds {s['train_seeds']}, {s['steps']:,} env steps "
-        f"each, scored on evaluation seeds {s['eval_seeds']} ({s['executor']} executor, {s['scheduler']} scheduler).",
+        f"{len(sweep['configs'])} configuration(s) x training seeds {s['train_seeds']}, "
+        + (
+            "nothing trained offline (the configuration is the controller)"
+            if s["algo"] in UNTRAINED
+            else f"{s['steps']:,} env steps each"
+        )
+        + f", scored on evaluation seeds {s['eval_seeds']} ({s['executor']} executor, {s['scheduler']} scheduler).",
         f"Objective: {s['objective']}; lower is better; '-' is a diverged or early-stopped run.",
         "",
     ]
-    table = markdown_table(["rank", "config", "objective (m)", "per training seed", "overrides"], rows)
+    unit = "(m)" if s.get("objective_key", "rmse") == "rmse" else "(J2)"
+    table = markdown_table(["rank", "config", f"objective {unit}", "per training seed", "overrides"], rows)
     return "\n".join(head) + table + "\n"
 
 
@@ -371,9 +473,15 @@ def write_sweep(sweep: dict, out: str | Path, command: str = "") -> list[Path]:
     atomic_write_text(paths[0], json.dumps(data, indent=2) + "\n")
     atomic_write_text(paths[1], report_markdown(sweep) + (f"\nCommand: `{command}`\n" if command else ""))
     best = sweep["ranking"][0]
-    if best["objective"] is not None:
+    algo = sweep["settings"]["algo"]
+    if best["objective"] is not None and algo in UNTRAINED:
+        build, name = BUILD[algo]
+        build(load_scenario(sweep["settings"]["scenario_config"]), best["overrides"]).save(out / name)
+        paths.append(out / name)
+    elif best["objective"] is not None:
         hp = apply_overrides(sweep["settings"]["base_hyperparams"], best["overrides"])
-        header = (f"# best of the sweep: config {best['config']}, objective {best['objective']:.4g} m after "
+        unit = " m" if sweep["settings"].get("objective_key", "rmse") == "rmse" else " (J2)"
+        header = (f"# best of the sweep: config {best['config']}, objective {best['objective']:.4g}{unit} after "
                   f"{sweep['settings']['steps']:,} training steps (n_timesteps below is the base file's)\n"
                   + (f"# {command}\n" if command else ""))  # fmt: skip
         atomic_write_text(out / "best.yml", header + yaml.safe_dump({ENV_ID: hp}, sort_keys=False))
