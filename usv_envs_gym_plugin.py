@@ -16,21 +16,26 @@ import warnings
 from importlib.abc import MetaPathFinder
 
 ENV_ID = "USVStackelberg-v0"
-MAX_EPISODE_STEPS = 10_000  # the built-in scenarios: 100 s at dt = 0.01 s
+RL_ENV_ID = "USVStackelbergRL-v0"
+# the RL-ready variant: act every 0.1 s (10 simulator steps), actions in [-1, 1], float32 observations
+RL_KWARGS = {"control_period": 0.1, "normalize_actions": True, "obs_dtype": "float32"}
 
 
 def register(gym=None) -> None:
-    """Register the env with ``gym`` (the gymnasium module); idempotent."""
+    """Register the envs with ``gym`` (the gymnasium module); idempotent. No ``max_episode_steps``:
+    every env truncates at its scenario's horizon itself (a ``TimeLimit`` of a fixed length would
+    contradict any scenario of another horizon)."""
     if gym is None:
         import gymnasium as gym
-    if ENV_ID in gym.registry:
-        return
-    gym.register(
-        id=ENV_ID,
-        entry_point="usv_envs.env:USVStackelbergEnv",
-        vector_entry_point="usv_envs.vector:USVStackelbergVectorEnv",
-        max_episode_steps=MAX_EPISODE_STEPS,
-    )
+    for env_id, kwargs in ((ENV_ID, {}), (RL_ENV_ID, RL_KWARGS)):
+        if env_id in gym.registry:
+            continue
+        gym.register(
+            id=env_id,
+            entry_point="usv_envs.gym_env:USVStackelbergEnv",
+            vector_entry_point="usv_envs.vector:USVStackelbergVectorEnv",
+            kwargs=dict(kwargs),
+        )
 
 
 def register_envs() -> None:

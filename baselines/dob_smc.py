@@ -96,7 +96,8 @@ _INV_PHI, _G1DIAG, _NP = 68, 69, 70
 
 @njit(cache=True)
 def _act(eta, nu, r0, r1, r2, xi, w, start, P):
-    """One DOB-SMC step for ``n`` vessels: ``(command, d_hat, xi, w)`` (see the module docstring)."""
+    """One DOB-SMC step for ``n`` vessels: ``(command, d_hat, xi, w)`` (see the module docstring); ``start``
+    (n,) bool: the runs whose observer starts now (``d_hat = 0``)."""
     n = eta.shape[0]
     M, K0M, Phi = P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:27].reshape(3, 3)
     Ks, eps, lim, k, G1 = P[27:30], P[30:33], P[33:36], P[36:59], P[59:68].reshape(3, 3)
@@ -109,7 +110,7 @@ def _act(eta, nu, r0, r1, r2, xi, w, start, P):
         k0m_nu = (K0M[0, 0] * u + K0M[0, 1] * v + K0M[0, 2] * r, K0M[1, 0] * u + K0M[1, 1] * v + K0M[1, 2] * r,
                   K0M[2, 0] * u + K0M[2, 1] * v + K0M[2, 2] * r)  # K0 M nu  # fmt: skip
         for j in range(3):
-            if start:
+            if start[i]:
                 xi1[i, j] = -k0m_nu[j]  # d_hat(0) = 0
             else:
                 xi1[i, j] = (Phi[j, 0] * xi[i, 0] + Phi[j, 1] * xi[i, 1] + Phi[j, 2] * xi[i, 2]
@@ -145,11 +146,13 @@ def _episode(D, rows, P_sim, P, steps, cols):
     xi, w, d_hat = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     zeros, cur, meas = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 6))
     R0, R1, R2, REF1, ENV = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)), np.empty((n, 3))
+    first, later = np.ones(n, np.bool_), np.zeros(n, np.bool_)
     for k in range(steps):
         for i in range(n):
             R0[i], R1[i], R2[i], ENV[i] = rows[k, 1:4], rows[k, 4:7], rows[k, 7:10], rows[k, 10:13]
             REF1[i] = rows[k + 1, 1:10]
-        tau, d_hat, xi, w = _act(D[:, ETA : ETA + 3], D[:, NU : NU + 3], R0, R1, R2, xi, w, k == 0, P)
+        tau, d_hat, xi, w = _act(D[:, ETA : ETA + 3], D[:, NU : NU + 3], R0, R1, R2, xi, w, first if k == 0 else later,
+                                 P)  # fmt: skip
         for i in range(n):
             if not alive[i]:
                 tau[i] = 0.0
@@ -212,7 +215,20 @@ class DOBSMC:
         """Forget the observer states; the next ``act`` starts them with ``d_hat = 0`` and fixes the batch size."""
         self.xi: np.ndarray | None = None
         self._w: np.ndarray | None = None
+        self._restart: np.ndarray | None = None  # runs whose observer restarts at the next act (reset_runs)
         self.d_hat = np.zeros(3)
+
+    def reset_runs(self, indices) -> None:
+        """Restart the observers of runs ``indices`` of the current batch at the next ``act`` (a vector
+        env's autoreset); the other runs go on. Before the first ``act`` every run starts anyway."""
+        if self.xi is None:
+            return
+        idx = np.asarray(indices, dtype=np.intp)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.xi.shape[0]):
+            raise ValueError(f"DOBSMC.reset_runs: runs {idx.tolist()} outside the batch of {self.xi.shape[0]}")
+        if self._restart is None:
+            self._restart = np.zeros(self.xi.shape[0], dtype=bool)
+        self._restart[idx] = True
 
     def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
         """The commanded force for the state(s) in ``info`` (keys ``eta``, ``nu``, ``eta_ref*``): (3,) for
@@ -227,7 +243,9 @@ class DOBSMC:
         if not start and self.xi.shape[0] != n:
             raise ValueError(f"DOBSMC.act: {n} vessels, but this episode started with {self.xi.shape[0]}; call reset()")
         xi, w = (np.zeros((n, 3)), np.zeros((n, 3))) if start else (self.xi, self._w)
-        tau, d_hat, self.xi, self._w = _act(eta, nu, *ref, xi, w, start, self._P)
+        first = np.full(n, start) if self._restart is None or start else self._restart
+        self._restart = None
+        tau, d_hat, self.xi, self._w = _act(eta, nu, *ref, xi, w, first, self._P)
         self.d_hat = d_hat[0] if single else d_hat
         return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 

@@ -60,6 +60,7 @@ __all__ = [
     "VecRescaleAction",
     "algorithm",
     "build_model",
+    "env_options",
     "load_adversary_hyperparams",
     "load_hyperparams",
     "physical_box",
@@ -75,30 +76,23 @@ ADVERSARY_ENVS = 50_000  # a trained adversary's envs: env seeds from training_s
 FORMAT = "usv-stackelberg/sb3-leader"
 FORMAT_VERSION = 1
 OWN_KEYS = {
-    "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "control_period",
+    "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "env_kwargs",
 }  # fmt: skip
+ENV_KWARGS = ("control_period", "normalize_actions", "obs_dtype")  # what env_kwargs may set (rl-zoo3's place)
 
 
-def training_scenario(scenario: Scenario, control_period: float | None) -> Scenario:
-    """The scenario with the agent acting every ``control_period`` seconds (frame skip).
-
-    The integration step stays the scenario's (``dt / substeps``): the control period
-    becomes the env step and the integrator takes as many substeps. At ``dt = 0.01`` s and
-    ``gamma = 0.99`` the effective horizon would be 1 s, far shorter than the tens of
-    seconds in which the vessel's position answers a force; at 0.1 s it is 10 s.
-    The trained policy is a state feedback and runs at any rate at evaluation.
-    """
-    if control_period is None:
-        return scenario
-    h = scenario.dt / scenario.substeps
-    ratio = float(control_period) / h
-    if control_period <= 0 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(
-            f"control_period must be a positive multiple of the integration step {h} s, got {control_period!r}"
-        )
-    cfg = copy.deepcopy(scenario.config)
-    cfg["integrator"] = {**cfg.get("integrator", {}), "dt": float(control_period), "substeps": int(round(ratio))}
-    return load_scenario(cfg)
+def env_options(hp: dict) -> dict:
+    """The env options of rl-zoo3 style hyperparameters (``env_kwargs``), checked: ``control_period`` (s,
+    the agent acts every that often: a frame skip of the env, :func:`usv_envs.gym_env.frame_steps`),
+    ``obs_dtype``; ``normalize_actions`` is accepted for rl-zoo3's runs and is what training here
+    always does (:class:`VecRescaleAction`)."""
+    if "control_period" in hp:
+        raise ValueError("hyperparameter control_period moved to env_kwargs (rl-zoo3's env options): "
+                         "env_kwargs: {control_period: ...}")  # fmt: skip
+    kw = hp.get("env_kwargs") or {}
+    if not isinstance(kw, dict) or not set(kw) <= set(ENV_KWARGS):
+        raise ValueError(f"hyperparameter env_kwargs must be a mapping with keys among {list(ENV_KWARGS)}, got {kw!r}")
+    return {k: v for k, v in kw.items() if k != "normalize_actions"}
 
 
 def algorithm(name: str):
@@ -467,8 +461,9 @@ def train_sb3(
 
     ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar), and
     ``on_eval(steps, rmse)`` after each evaluation (a sweep's intermediate report).
-    The hyperparameter ``control_period`` (s) trains with a frame skip (:func:`training_scenario`);
-    evaluations run on ``scenario`` itself.
+    ``env_kwargs: {control_period: s}`` trains with the env's frame skip (the agent acts every
+    ``control_period``, the simulator still steps every ``dt``; the adversary's envs alike);
+    evaluations run on ``scenario`` itself, the policy acting every ``dt`` (a state feedback).
     """
     algorithm(algo)
     fixed = follower if callable(follower) else None
@@ -477,7 +472,7 @@ def train_sb3(
     follower_name = getattr(fixed, "name", "fixed") if fixed is not None else follower
     target = load_scenario(scenario)
     hp = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
-    sc = training_scenario(target, hp.get("control_period"))
+    sc, options = target, env_options(hp)
     n_envs = int(hp.get("n_envs", 1))
     total = int(steps if steps is not None else hp.get("n_timesteps", 100_000))
     if total < 1:
@@ -487,7 +482,7 @@ def train_sb3(
 
     def make_env(agent: str, other: Callable | None, env_hp: dict):
         base = USVStackelbergSB3VecEnv(
-            n_envs, sc, agent=agent, max_episode_steps=hp.get("max_episode_steps"),
+            n_envs, sc, agent=agent, max_episode_steps=hp.get("max_episode_steps"), **options,
             **({"follower": other} if agent == "leader" else {"leader": other}),
         )  # fmt: skip
         base.seed(training_seed(seed, 0 if agent == "leader" else ADVERSARY_ENVS))  # env i: that + i
@@ -506,6 +501,7 @@ def train_sb3(
                 on_steps(self.training_env.num_envs)
             if eval_every and self.num_timesteps // eval_every > len(curve):
                 curve.append((int(self.num_timesteps), _eval_rmse(model, env, target, seed)))
+                self.logger.record("eval/position_rmse_after_10s_m", curve[-1][1])  # the curve in TensorBoard too
                 if on_eval is not None:
                     on_eval(*curve[-1])
             return True

@@ -24,6 +24,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from baselines.sb3_leaders import load_hyperparams
+from usv_envs import __version__
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import BUILTIN_SCENARIOS, describe_builtins, load_scenario
 
@@ -90,11 +91,6 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
 
 def cmd_train(args: argparse.Namespace) -> int:
     if args.algo == "irl":
-        if args.steps is not None or args.follower != "none" or args.hyperparams is not None:
-            raise ValueError("train irl: --steps, --follower and --hyperparams are for ppo and sac; use --episodes")
-    elif args.probing != 0.0 or args.value_split != "learned-feedback" or args.leader != "stackelberg":
-        raise ValueError(f"train {args.algo}: --leader, --probing and --value-split are for irl")
-    if args.algo == "irl":
         sc = load_scenario(args.scenario)
         with _bar(args.episodes * sc.horizon_steps, f"train irl on {sc.name}") as bar:
             train_irl(sc, args.episodes, args.seed, args.out, args.leader, args.resume, on_step=lambda: bar.update(1),
@@ -102,10 +98,6 @@ def cmd_train(args: argparse.Namespace) -> int:
         out = Path(args.out)
         print(f"wrote {out / 'model.pt'}, {out / 'progress.csv'}, checkpoints in {out / 'checkpoints'}")
         return 0
-    if args.algo not in ("ppo", "sac"):
-        raise ValueError(f"train: algorithm must be one of irl, ppo, sac, got {args.algo!r}")
-    if args.resume:
-        raise ValueError(f"train {args.algo}: --resume is for irl (SB3 checkpoints are in OUT/checkpoints)")
     hp = load_hyperparams(args.algo, args.hyperparams)
     steps = int(args.steps if args.steps is not None else hp.get("n_timesteps", 100_000))
     with _bar(steps, f"train {args.algo} on {args.scenario} ({args.follower} follower)") as bar:
@@ -195,10 +187,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- parser
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as the CLI's one-line errors (exit status 2, no usage dump)."""
+
+    def error(self, message: str):
+        where = self.prog.removeprefix("usv-stackelberg").strip()  # the subcommand, if any
+        raise ValueError(f"{where}: {message}" if where else message)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
-    )
+    p = _Parser(prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     scenario_help = f"built-in name ({', '.join(BUILTIN_SCENARIOS)}) or YAML path (default: paper)"
 
@@ -208,25 +207,35 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_reproduce_paper)
 
     s = sub.add_parser("train", help="train a controller: irl (episodes of online learning), ppo or sac")
-    s.add_argument("algo", help="irl, ppo or sac")
-    s.add_argument("--scenario", default="paper", help=scenario_help)
-    s.add_argument("--seed", type=int, default=0, help="seed; irl episode i runs env seed SEED+i (default: 0)")
-    s.add_argument("--episodes", type=int, default=5, help="irl: number of episodes (default: 5)")
-    s.add_argument("--leader", choices=LEADER_MODES, default="stackelberg",
-                   help="irl: leader mode (default: stackelberg)")  # fmt: skip
-    s.add_argument("--probing", type=float, default=0.0,
-                   help="irl: exploration amplitude in N of the training episodes (default: 0)")  # fmt: skip
-    s.add_argument("--value-split", choices=VALUE_SPLITS, default="learned-feedback",
-                   help="irl: the leader's value decomposition (default: learned-feedback)")  # fmt: skip
-    s.add_argument("--resume", help="irl: continue from a checkpoint written by an earlier run")
-    s.add_argument("--steps", type=int, help="ppo/sac: env steps (default: the hyperparameter file's n_timesteps)")
-    s.add_argument("--follower", choices=FOLLOWERS, default="none",
-                   help="ppo/sac: the follower during training (default: none)")  # fmt: skip
-    s.add_argument("--hyperparams", help="ppo/sac: an rl-zoo3 style YAML file (default: the shipped one)")
-    s.add_argument("--eval-every", type=int, default=0,
-                   help="ppo/sac: evaluate every N steps and save the learning curve (default: 0, off)")  # fmt: skip
-    s.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
-    s.set_defaults(func=cmd_train)
+    algos = s.add_subparsers(dest="algo", required=True, metavar="{irl,ppo,sac}")
+    t = algos.add_parser("irl", help="episodes of online IRL learning; progress CSV, TensorBoard, checkpoints")
+    t.add_argument("--scenario", default="paper", help=scenario_help)
+    t.add_argument("--seed", type=int, default=0,
+                   help="seed; episode i runs env seed 1,000,000 + 100,000 SEED + i (default: 0)")  # fmt: skip
+    t.add_argument("--episodes", type=int, default=5, help="number of episodes (default: 5)")
+    t.add_argument("--leader", choices=LEADER_MODES, default="stackelberg", help="leader mode (default: stackelberg)")
+    t.add_argument("--probing", type=float, default=0.0,
+                   help="exploration amplitude in N of the training episodes (default: 0)")  # fmt: skip
+    t.add_argument("--value-split", choices=VALUE_SPLITS, default="learned-feedback",
+                   help="the leader's value decomposition (default: learned-feedback)")  # fmt: skip
+    t.add_argument("--resume", help="continue from a checkpoint written by an earlier run")
+    t.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
+    t.set_defaults(func=cmd_train)
+    for algo in ("ppo", "sac"):
+        t = algos.add_parser(algo, help=f"a Stable-Baselines3 {algo.upper()} leader; TensorBoard, checkpoints")
+        t.add_argument("--scenario", default="paper", help=scenario_help)
+        t.add_argument("--seed", type=int, default=0,
+                       help="seed; the training envs run env seeds from 1,000,000 + 100,000 SEED "
+                            "(default: 0)")  # fmt: skip
+        t.add_argument("--steps", type=int, help="env steps (default: the hyperparameter file's n_timesteps)")
+        t.add_argument("--follower", choices=FOLLOWERS, default="none", help="the follower during training "
+                       "(default: none)")  # fmt: skip
+        t.add_argument("--hyperparams", help="an rl-zoo3 style YAML file (default: the shipped one)")
+        t.add_argument("--eval-every", type=int, default=0,
+                       help="evaluate every N steps: the learning curve in config.json and TensorBoard "
+                            "(default: 0)")  # fmt: skip
+        t.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
+        t.set_defaults(func=cmd_train)
 
     s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
     s.add_argument("--controller", required=True, choices=CONTROLLERS, help=", ".join(CONTROLLERS))
@@ -301,8 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
     try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except ValueError as err:
         print(f"usv-stackelberg: error: {err}", file=sys.stderr)

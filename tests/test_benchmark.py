@@ -172,7 +172,7 @@ def test_sample_efficiency_reads_the_learning_curve(tmp_path):
 def test_the_worst_case_follower_is_rewarded_with_the_leaders_cost():
     from baselines import DOBSMC
     from stackelberg_irl.experiments.adversarial import LeaderCostReward, adversarial_robustness
-    from usv_envs.env import USVStackelbergEnv
+    from usv_envs.gym_env import USVStackelbergEnv
 
     sc = load_scenario("paper")
     env = LeaderCostReward(USVStackelbergEnv(sc, agent="follower", leader=DOBSMC(sc)), sc.dt)

@@ -53,10 +53,15 @@ def test_gymnasium_check_env(scenario, agent):
 
 
 def test_every_registered_id_passes_check_env():
-    ids = [k for k in gym.registry if k.startswith("USVStackelberg")]
-    assert ids == ["USVStackelberg-v0"]
+    ids = sorted(k for k in gym.registry if k.startswith("USVStackelberg"))
+    assert ids == ["USVStackelberg-v0", "USVStackelbergRL-v0"]
     for env_id in ids:
+        assert gym.spec(env_id).max_episode_steps is None  # the env truncates at its scenario's horizon itself
         check_env(gym.make(env_id, render_mode="rgb_array").unwrapped)
+    rl = gym.make("USVStackelbergRL-v0")
+    assert rl.observation_space.dtype == np.float32 and rl.action_space == gym.spaces.Box(-1, 1, (3,), np.float32)
+    assert rl.unwrapped.frame == 10
+    assert gym.make("usv_envs:USVStackelberg-v0").unwrapped.frame == 1  # the module:id form
 
 
 def test_gym_make_works_in_a_fresh_interpreter_without_imports():
@@ -64,7 +69,7 @@ def test_gym_make_works_in_a_fresh_interpreter_without_imports():
         "import gymnasium as gym, numpy as np\n"
         "env = gym.make('USVStackelberg-v0', scenario='calm', follower=lambda obs: np.zeros(3))\n"
         "obs, _ = env.reset(seed=0)\n"
-        "assert env.spec.max_episode_steps == 10000 and obs.shape == (14,)\n"
+        "assert env.spec.max_episode_steps is None and obs.shape == (14,)\n"
         "v = gym.make_vec('USVStackelberg-v0', num_envs=3, vectorization_mode='vector_entry_point')\n"
         "assert v.reset(seed=0)[0].shape == (3, 14)\n"
         "print('ok')\n"
@@ -321,14 +326,116 @@ def test_divergence_terminates_with_a_flag():
     assert term and info["diverged"]
 
 
-def test_time_limit_follows_the_scenario_with_make():
-    assert gym.make("USVStackelberg-v0").spec.max_episode_steps == 10_000
-    env = usv_envs.make(RANDOM)
-    assert env.spec.max_episode_steps == 60
+SHORT = {**RANDOM, "horizon": 20.0, "integrator": {"method": "rk4", "dt": 0.1, "substeps": 10}}  # 200 steps
+
+
+def _episode_length(step):
+    """Steps until an env of one of the APIs ends an episode, and the time it ends at."""
+    for k in range(1, 100_000):
+        t, done = step()
+        if done:
+            return k, t
+    raise AssertionError("the episode did not end")
+
+
+@pytest.mark.parametrize("control_period", [None, 0.5])
+def test_every_api_truncates_at_the_scenarios_horizon(control_period):
+    # a 20 s custom scenario with dt 0.1 and 10 substeps ends at t = 20 s through gym.make, the vector
+    # env, the SB3 VecEnv and PettingZoo, with or without a frame skip (before 0.4, gym.make's fixed
+    # 10,000-step TimeLimit ran it to t = 1000 s)
+    kw = {} if control_period is None else {"control_period": control_period}
+    per = 1 if control_period is None else 5
+    env = gym.make("USVStackelberg-v0", scenario=SHORT, **kw)
     env.reset(seed=0)
-    for _ in range(60):
-        _, _, term, trunc, info = env.step(np.zeros(3))
-    assert trunc and not term and info["t"] == pytest.approx(3.0)
+
+    def single():
+        _, _, te, tr, info = env.step(np.zeros(3))
+        assert not te
+        return info["t"], tr
+
+    assert _episode_length(single) == (200 // per, pytest.approx(20.0))
+    vec = gym.make_vec("USVStackelberg-v0", num_envs=2, vectorization_mode="vector_entry_point", scenario=SHORT, **kw)
+    vec.reset(seed=0)
+
+    def vector():
+        _, _, te, tr, info = vec.step(np.zeros((2, 3)))
+        assert not te.any() and tr.all() == tr.any()
+        return info["t"][0], bool(tr.all())
+
+    assert _episode_length(vector) == (200 // per, pytest.approx(20.0))
+    sb3 = USVStackelbergSB3VecEnv(2, SHORT, **kw)
+    sb3.reset()
+
+    def sb3_step():
+        _, _, done, infos = sb3.step(np.zeros((2, 3)))
+        return sb3.last_info["t"][0], bool(done.all() and infos[0]["TimeLimit.truncated"])
+
+    k, _ = _episode_length(sb3_step)
+    assert k == 200 // per
+    par = parallel_env(SHORT)
+    par.reset(seed=0)
+
+    def pz():
+        _, _, te, tr, infos = par.step({a: np.zeros(3) for a in par.agents})
+        return infos["leader"]["t"], tr["leader"]
+
+    assert _episode_length(pz) == (200, pytest.approx(20.0))
+    # an explicit shorter time limit is the caller's: gym.make's TimeLimit ends the episode
+    env = gym.make("USVStackelberg-v0", scenario=SHORT, max_episode_steps=100 // per, **kw)
+    env.reset(seed=0)
+    assert _episode_length(single) == (100 // per, pytest.approx(10.0))
+    vec = gym.make_vec("USVStackelberg-v0", num_envs=2, vectorization_mode="vector_entry_point", scenario=SHORT,
+                       max_episode_steps=300 // per, **kw)  # fmt: skip
+    vec.reset(seed=0)
+    assert _episode_length(vector) == (300 // per, pytest.approx(30.0))  # the vector env's own limit, in agent steps
+
+
+def test_the_frame_skip_holds_the_action_over_the_simulator_steps():
+    # one step at control_period 0.25 s is five steps of 0.05 s under the same action, the other player
+    # answering every 0.05 s; the reward is their sum, in every API
+    follower = lambda obs: np.array([1.0, -0.5, 0.2]) * obs[0]  # noqa: E731  (a state feedback)
+    coarse = USVStackelbergEnv(RANDOM, follower=follower, control_period=0.25)
+    fine = USVStackelbergEnv(RANDOM, follower=follower)
+    coarse.reset(seed=3)
+    fine.reset(seed=3)
+    a = np.array([3.0, -1.0, 0.5])
+    for _ in range(3):
+        oc, rc, _, _, ic = coarse.step(a)
+        total = 0.0
+        for _ in range(5):
+            of, rf, _, _, fi = fine.step(a)
+            total += rf
+        np.testing.assert_array_equal(oc, of)
+        np.testing.assert_array_equal(ic["eta"], fi["eta"])
+        assert rc == pytest.approx(total, rel=1e-14)
+    vec = USVStackelbergVectorEnv(2, RANDOM, follower=lambda obs: obs[:, 0:1] * np.array([1.0, -0.5, 0.2]),
+                                  control_period=0.25)  # fmt: skip
+    vec.reset(seed=3)
+    coarse.reset(seed=3)
+    for _ in range(3):
+        ov, rv, *_ = vec.step(np.tile(a, (2, 1)))
+        oc, rc, *_ = coarse.step(a)
+        np.testing.assert_array_equal(ov[0], oc)
+        assert rv[0] == rc
+    for bad, match in ((0.07, "multiple of the scenario's dt"), (0.0, "control_period"), (0.4, "must divide")):
+        with pytest.raises(ValueError, match=match):
+            USVStackelbergEnv(RANDOM, control_period=bad)
+
+
+def test_normalized_actions_and_float32_observations():
+    env = USVStackelbergEnv("paper", normalize_actions=True, obs_dtype="float32")
+    raw = USVStackelbergEnv("paper")
+    o, _ = env.reset(seed=1)
+    r, _ = raw.reset(seed=1)
+    assert o.dtype == np.float32 and np.array_equal(o, r.astype(np.float32))
+    a = np.array([0.5, -0.25, 1.5], dtype=np.float32)  # a fraction of the limits (20, 20, 10); 1.5 saturates
+    o, rew, _, _, info = env.step(a)
+    r, rew_raw, _, _, info_raw = raw.step(a.astype(np.float64) * np.array([20.0, 20.0, 10.0]))
+    np.testing.assert_array_equal(info["tau"], [10.0, -5.0, 10.0])
+    assert info["leader_saturated"].tolist() == [False, False, True] and rew == rew_raw
+    for kw, match in (({"obs_dtype": "float16"}, "obs_dtype"), ({"normalize_actions": 1}, "normalize_actions")):
+        with pytest.raises(ValueError, match=match):
+            USVStackelbergEnv("paper", **kw)
 
 
 def test_other_player_is_pluggable():
@@ -449,3 +556,93 @@ def test_pettingzoo_state_is_the_full_state():
     assert s.shape == env.state_space.shape
     assert s[0] == pytest.approx(0.01)
     np.testing.assert_array_equal(s[1:7], [*env.sim_state.eta[0], *env.sim_state.nu[0]])
+
+
+# ---------------------------------------------------------------- PettingZoo AEC, vector-env gaps, reset options
+def test_the_aec_env_passes_pettingzoo_api_test_and_plays_the_parallel_game():
+    from pettingzoo.test import api_test
+
+    api_test(usv_envs.env("calm"), num_cycles=30)
+    aec, par = usv_envs.env("paper"), parallel_env("paper")
+    aec.reset(seed=4)
+    obs_p, _ = par.reset(seed=4)
+    acts = actions(20, seed=1)
+    for a in acts:  # the leader acts, then the follower; the step happens once both have
+        for agent in aec.agent_iter(2):
+            aec.step(a if agent == "leader" else 0.5 * a)
+        obs_p, rew_p, *_ = par.step({"leader": a, "follower": 0.5 * a})
+        np.testing.assert_array_equal(aec.observe("leader"), obs_p["leader"])
+        assert aec.rewards["leader"] == rew_p["leader"]
+
+
+def test_vector_env_takes_a_seed_per_run():
+    vec = USVStackelbergVectorEnv(2, RANDOM)
+    obs, _ = vec.reset(seed=[5, 9])
+    for i, s in enumerate((5, 9)):
+        np.testing.assert_array_equal(obs[i], USVStackelbergEnv(RANDOM).reset(seed=s)[0])
+    for bad in ([5], [5, -1], [5, 1.5], "5"):
+        with pytest.raises(ValueError, match="seed must be an int >= 0 or a list of 2 such ints"):
+            vec.reset(seed=bad)
+
+
+def test_vector_env_takes_a_controller_object_as_the_other_player():
+    # DOB-SMC leading a batch (the follower's view, no follower force) is the DOB-SMC rollout of each seed
+    from baselines import DOBSMC
+    from usv_envs.rollout import rollout
+
+    vec = gym.make_vec("USVStackelberg-v0", num_envs=3, vectorization_mode="vector_entry_point", agent="follower",
+                       leader=DOBSMC("paper"))  # fmt: skip
+    vec.reset(seed=[0, 1, 2])
+    for _ in range(200):
+        *_, info = vec.step(np.zeros((3, 3)))
+    for i in range(3):
+        alone = rollout(DOBSMC("paper"), "paper", seed=i, max_steps=200)
+        np.testing.assert_array_equal(info["eta"][i], alone["eta"][-1])
+
+
+def test_dob_smc_restarts_single_runs_and_a_controller_without_reset_runs_is_refused():
+    from baselines import DOBSMC
+    from usv_envs.vector import _Batch
+
+    # run 1 restarted halfway is a fresh run: its commands are those of a new controller on its own
+    sim, ctrl, fresh = usv_envs.Simulator(load_scenario("paper"), 2), DOBSMC("paper"), DOBSMC("paper")
+    rngs = [np.random.default_rng(s) for s in (0, 1)]
+    s = sim.reset(rngs)
+    for _ in range(50):
+        s = sim.step(s, ctrl.act(None, sim.info(s)), None)
+    s = sim.reset([None, np.random.default_rng(7)], [1], s)
+    ctrl.reset_runs([1])
+    alone = usv_envs.Simulator(load_scenario("paper"), 1)
+    t = alone.reset([np.random.default_rng(7)])
+    for _ in range(30):
+        u = ctrl.act(None, sim.info(s))
+        v = fresh.act(None, alone.info(t))
+        np.testing.assert_array_equal(u[1], v[0])
+        s, t = sim.step(s, u, None), alone.step(t, v, None)
+
+    class NoRuns:
+        def reset(self):
+            pass
+
+        def act(self, obs, info):
+            return np.zeros((len(obs), 3))
+
+    b = _Batch(2, "paper", agent="follower", leader=NoRuns())
+    b.reset_runs([0, 1])
+    with pytest.raises(ValueError, match=r"cannot restart single runs \(it has no reset_runs"):
+        b.reset_runs([0])
+
+
+def test_reset_options_set_the_initial_state_the_same_way_in_every_api():
+    opts = {"eta": [1.0, -2.0, 0.3], "nu": [0.2, 0.0, 0.05]}
+    _, info = USVStackelbergEnv(RANDOM).reset(seed=2, options=opts)
+    _, vinfo = USVStackelbergVectorEnv(2, RANDOM).reset(seed=2, options=opts)
+    _, pinfo = parallel_env(RANDOM).reset(seed=2, options=opts)
+    for i in (info, {k: v[0] for k, v in vinfo.items()}, pinfo["leader"]):
+        np.testing.assert_array_equal(i["eta"], opts["eta"])
+        np.testing.assert_array_equal(i["nu"], opts["nu"])
+    np.testing.assert_array_equal(vinfo["e"][0], info["e"])  # errors recomputed for the given state
+    with pytest.warns(UserWarning, match=r"reset options \['colour'\] are not options of this env"):
+        USVStackelbergEnv(RANDOM).reset(seed=2, options={"colour": 1})
+    with pytest.raises(ValueError, match="reset option eta must be 3 finite numbers"):
+        USVStackelbergEnv(RANDOM).reset(seed=2, options={"eta": [0.0, float("nan"), 0.0]})

@@ -212,8 +212,8 @@ def test_one_online_episode_with_probing_learns_the_canceled_games_value_on_calm
 def _first_command(split: str):
     """The first command on ``calm`` (nominal model M and C, no damping) and its known-answer parts."""
     from usv_envs.dynamics import vessel_derivative
-    from usv_envs.env import USVStackelbergEnv
     from usv_envs.frames import rotation
+    from usv_envs.gym_env import USVStackelbergEnv
     from usv_envs.tracking import virtual_control_derivative
 
     sc = load_scenario("calm")

@@ -39,7 +39,10 @@ def test_shipped_leader_is_documented_and_loads(name):
     # the built-ins randomized their seeds (0.3) on the same task, vessel and disturbances without the draws
     trained = load_scenario(meta["scenario"]).config
     assert trained in (load_scenario(scenario).config, load_scenario(scenario).without_randomization().config)
-    assert meta["hyperparams"] == load_hyperparams(algo)  # the shipped file, as it is now
+    hp = dict(meta["hyperparams"])
+    if "control_period" in hp:  # before 0.4 the frame skip was an own key; it is rl-zoo3's env_kwargs now
+        hp["env_kwargs"] = {"control_period": hp.pop("control_period"), "normalize_actions": True}
+    assert hp == load_hyperparams(algo)  # the shipped file, as it is now
     assert "stable_baselines3" in meta["versions"]
     assert f"usv-stackelberg train {algo} --scenario {scenario} --seed 0" in INDEX[name]["command"]
     leader = SB3Leader.load(path)

@@ -81,8 +81,9 @@ def test_cli_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert main(["simulate", "--scenario", "nowhere", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("usv-stackelberg: error:") and "\n" not in err
-    with pytest.raises(SystemExit):
-        main(["simulate", "--controller", "pid"])
+    assert main(["simulate", "--controller", "pid"]) == 2  # argparse's usage errors are one line too
+    err = capsys.readouterr().err.strip()
+    assert "simulate: argument --controller: invalid choice: 'pid'" in err and "\n" not in err
 
 
 @pytest.mark.slow
@@ -192,12 +193,32 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
         (["evaluate", "--controller", "irl", "--seeds", "0-x"], "--seeds"),
         (["evaluate", "--controller", "irl", "--model", "/nonexistent.pt"], "no such file"),
         (["evaluate", "--controller", "dob-smc", "--scenario", "stormy"], "built-in name"),
-        (["train", "dqn", "--episodes", "1"], "algorithm must be one of irl, ppo, sac"),
-        (["train", "irl", "--steps", "100"], "are for ppo and sac"),
-        (["train", "ppo", "--resume", "x.pt"], "--resume is for irl"),
+        (["train", "dqn", "--episodes", "1"], "train: argument {irl,ppo,sac}: invalid choice: 'dqn'"),
+        (["train", "irl", "--steps", "100"], "unrecognized arguments: --steps 100"),
+        (["train", "ppo", "--resume", "x.pt"], "unrecognized arguments: --resume x.pt"),
+        (["train", "sac", "--leader", "nash"], "unrecognized arguments: --leader nash"),
+        (["evaluate", "--controller", "pid"], "evaluate: argument --controller: invalid choice: 'pid'"),
+        (["benchmark", "--seeds"], "benchmark: argument --seeds: expected one argument"),
     ],
 )
 def test_bad_cli_input_is_a_one_line_error_with_status_2(argv, message, capsys):
+    # argparse's own usage errors too: one line, status 2, no usage dump
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("usv-stackelberg: error:") and message in err and "\n" not in err
+
+
+def test_cli_version_and_per_algorithm_train_help(capsys):
+    import usv_envs
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"usv-stackelberg {usv_envs.__version__}"
+    with pytest.raises(SystemExit):
+        main(["train", "irl", "--help"])
+    text = capsys.readouterr().out
+    assert "--episodes" in text and "--hyperparams" not in text  # each algorithm lists its own flags
+    with pytest.raises(SystemExit):
+        main(["train", "ppo", "--help"])
+    text = capsys.readouterr().out
+    assert "--hyperparams" in text and "--episodes" not in text

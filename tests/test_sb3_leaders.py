@@ -146,22 +146,37 @@ def test_cli_train_and_evaluate_ppo(tmp_path, capsys):
     assert "holds a ppo leader" in capsys.readouterr().err
 
 
-def test_control_period_is_a_frame_skip_with_the_same_integration_step():
-    from baselines.sb3_leaders import training_scenario
-    from usv_envs import USVStackelbergEnv
+def test_the_control_period_is_an_env_option_in_env_kwargs():
+    # the frame skip lives where rl-zoo3 puts env options (env_kwargs), and reaches the training env
+    from baselines.sb3_leaders import env_options
+    from usv_envs.sb3 import USVStackelbergSB3VecEnv
 
-    calm = load_scenario("calm")
-    coarse_sc = training_scenario(calm, 0.1)
-    assert (coarse_sc.dt, coarse_sc.substeps, coarse_sc.horizon_steps) == (0.1, 10, 1000)
-    coarse, fine = USVStackelbergEnv(coarse_sc), USVStackelbergEnv(calm)
-    coarse.reset(seed=0)
-    fine.reset(seed=0)
-    a = np.array([3.0, -1.0, 0.5])
-    _, _, _, _, ic = coarse.step(a)
-    for _ in range(10):
-        _, _, _, _, fi = fine.step(a)
-    np.testing.assert_array_equal(ic["eta"], fi["eta"])
-    np.testing.assert_array_equal(ic["nu"], fi["nu"])
-    assert training_scenario(calm, None) is calm
-    with pytest.raises(ValueError, match="multiple of the integration step"):
-        training_scenario(calm, 0.015)
+    for name in ("ppo", "sac"):
+        hp = load_hyperparams(name)
+        assert "control_period" not in hp and env_options(hp) == {"control_period": hp["env_kwargs"]["control_period"]}
+        env = USVStackelbergSB3VecEnv(1, "calm", **env_options(hp))
+        assert env._b.frame == round(hp["env_kwargs"]["control_period"] / 0.01)
+    with pytest.raises(ValueError, match="control_period moved to env_kwargs"):
+        env_options({"control_period": 0.1})
+    with pytest.raises(ValueError, match="env_kwargs must be a mapping with keys among"):
+        env_options({"env_kwargs": {"scenario": "calm"}})
+
+
+@pytest.mark.slow
+def test_rl_zoo3_trains_the_shipped_hyperparameters_unmodified(tmp_path):
+    # genuine rl-zoo3 interchange: its own trainer reads baselines/hyperparams/ppo.yml as it is (the
+    # frame skip and action normalization are env_kwargs) and writes an SB3 zip that PPO.load reads
+    import subprocess
+    import sys
+    from importlib import resources
+
+    from stable_baselines3 import PPO
+
+    conf = str(resources.files("baselines").joinpath("hyperparams", "ppo.yml"))
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "USVStackelberg-v0", "-n", "2000",
+           "-conf", conf, "-f", str(tmp_path), "--seed", "0"]  # fmt: skip
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "env_kwargs={'control_period': 0.1, 'normalize_actions': True}" in out.stdout
+    model = PPO.load(tmp_path / "ppo" / "USVStackelberg-v0_1" / "USVStackelberg-v0.zip", device="cpu")
+    assert model.observation_space.shape == (14,) and model.action_space.high.tolist() == [1.0, 1.0, 1.0]

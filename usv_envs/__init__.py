@@ -1,7 +1,10 @@
 """usv_envs: a 3-DOF surface-vessel simulator and the USVStackelberg environments.
 
 - :func:`parallel_env`: the PettingZoo parallel env with agents ``leader`` and ``follower``;
-- ``gym.make("USVStackelberg-v0", scenario=..., follower=...)``: one player's view;
+  :func:`env`: the same game as a PettingZoo AEC env (PettingZoo's convention: ``module.env()``);
+- ``gym.make("USVStackelberg-v0", scenario=..., follower=...)``: one player's view (physical
+  forces, float64, a step every ``dt``); ``gym.make("USVStackelbergRL-v0", ...)``: the same with the
+  RL-ready options (a 0.1 s control period, actions in [-1, 1], float32 observations);
 - ``gym.make_vec("USVStackelberg-v0", num_envs=N, vectorization_mode="vector_entry_point")``:
   N vessels in one batched numpy core;
 - :class:`usv_envs.sb3.USVStackelbergSB3VecEnv`: that core for Stable-Baselines3.
@@ -17,13 +20,13 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from usv_envs_gym_plugin import ENV_ID, register  # noqa: E402  (the one registration)
+from usv_envs_gym_plugin import ENV_ID, RL_ENV_ID, register  # noqa: E402  (the one registration)
 
 from .controller import Controller
 from .dynamics import INTEGRATORS, integrate, vessel_derivative
-from .env import USVStackelbergEnv
 from .frames import rotation
-from .parallel import USVStackelbergParallelEnv, parallel_env
+from .gym_env import USVStackelbergEnv
+from .parallel import USVStackelbergParallelEnv, aec_env, parallel_env
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimState, Simulator
 from .tracking import OBS_NAMES, running_costs, tracking_errors, virtual_control_derivative
@@ -34,6 +37,7 @@ __all__ = [
     "BUILTIN_SCENARIOS",
     "Controller",
     "ENV_ID",
+    "RL_ENV_ID",
     "INTEGRATORS",
     "OBS_NAMES",
     "Scenario",
@@ -44,6 +48,7 @@ __all__ = [
     "USVStackelbergVectorEnv",
     "VesselParams",
     "cybership2",
+    "env",
     "integrate",
     "load_scenario",
     "make",
@@ -57,19 +62,20 @@ __all__ = [
     "virtual_control_derivative",
 ]
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
+
+
+env = aec_env  # PettingZoo's convention: usv_envs.env() is the AEC env, usv_envs.parallel_env() the parallel one
 
 
 def register_envs() -> None:
-    """Register ``USVStackelberg-v0`` with Gymnasium (idempotent)."""
+    """Register ``USVStackelberg-v0`` and ``USVStackelbergRL-v0`` with Gymnasium (idempotent)."""
     register(gym)
 
 
 def make(scenario="paper", **kwargs) -> gym.Env:
-    """``gym.make(ENV_ID)`` with the time limit set to the scenario's horizon."""
-    sc = load_scenario(scenario)
-    kwargs.setdefault("max_episode_steps", sc.horizon_steps)
-    return gym.make(ENV_ID, scenario=sc, **kwargs)
+    """``gym.make(ENV_ID, scenario=scenario, **kwargs)`` (the env truncates at the scenario's horizon)."""
+    return gym.make(ENV_ID, scenario=load_scenario(scenario), **kwargs)
 
 
 register_envs()

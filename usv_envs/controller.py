@@ -6,12 +6,17 @@ is one, no base class needed (safe-control-gym's ``BaseController``, without the
 inheritance).
 
 Batches: ``act`` takes the observation and info of one vessel (``obs`` of shape
-``(14,)``, the info of :class:`usv_envs.env.USVStackelbergEnv`) and returns a force of
+``(14,)``, the info of :class:`usv_envs.gym_env.USVStackelbergEnv`) and returns a force of
 shape ``(3,)``, or those of ``N`` vessels (``obs`` ``(N, 14)``, the info of the vector env
 with a leading batch axis) and returns ``(N, 3)``. ``reset()`` starts new episodes; the
 first ``act`` after it fixes the batch size until the next ``reset``. A controller may
 keep state between calls (an observer, an online learner): the calls of one episode
 must come in step order.
+
+Optional: ``reset_runs(indices)`` restarts some runs of the current batch at the next ``act`` (what a
+vector env's autoreset needs when runs end at different steps, e.g. one diverges). DOB-SMC has it; a
+controller without it can play in a vector env only while its runs' episodes end together (the
+env says so when they do not).
 """
 
 from __future__ import annotations

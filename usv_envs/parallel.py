@@ -8,12 +8,12 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from .actions import validate_action
-from .env import player_spaces
+from .gym_env import apply_reset_options, player_spaces
 from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
 from .simulator import Simulator
 
-__all__ = ["USVStackelbergParallelEnv", "parallel_env"]
+__all__ = ["USVStackelbergParallelEnv", "aec_env", "parallel_env"]
 
 STATE_NAMES = ("t", "x", "y", "psi", "u", "v", "r", "x_d", "y_d", "psi_d", "x_d_dot", "y_d_dot", "psi_d_dot")
 
@@ -24,7 +24,7 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
     Both agents' forces enter the dynamics through the input gain ``g = M^-1``, on top
     of the scenario's disturbances: ``M nu_dot + C nu + D nu = pi_rc + pi_rd + tau_env``.
     Observations, action units, saturation and info keys are those of
-    :class:`usv_envs.env.USVStackelbergEnv` (see its docstring). Rewards: leader
+    :class:`usv_envs.gym_env.USVStackelbergEnv` (see its docstring). Rewards: leader
     ``-r2 dt``, follower ``-r1 dt`` (the paper's eqs. 6-7; the ``Pi`` term is off unless
     ``pi_term`` is given). The env is simultaneous-move; the leader-first order of a
     Stackelberg game lives in the learner, which computes the leader's action first
@@ -71,11 +71,9 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
         if seed is not None or not hasattr(self, "_seeded"):
             self.np_random, _ = seeding.np_random(seed)
             self._seeded = True
-        # ``options`` is part of the PettingZoo signature (its API test passes a dummy
-        # one); this env defines none, so it has no effect.
         self.agents = list(self.possible_agents)
         self._steps = 0
-        self.sim_state = self.sim.reset(self.np_random)
+        self.sim_state = apply_reset_options(self.sim, self.sim.reset(self.np_random), options)
         if self._renderer is not None:
             self._renderer.reset()
         obs, info = self.sim.observation_and_info(self.sim_state)
@@ -120,3 +118,12 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
 def parallel_env(scenario: str | Scenario | dict | None = "paper", render_mode: str | None = None, pi_term=None):
     """The PettingZoo parallel env (``scenario``: built-in name, YAML path, dict or Scenario)."""
     return USVStackelbergParallelEnv(scenario=scenario, render_mode=render_mode, pi_term=pi_term)
+
+
+def aec_env(scenario: str | Scenario | dict | None = "paper", render_mode: str | None = None, pi_term=None):
+    """The PettingZoo AEC env (``usv_envs.env()``): the parallel env through PettingZoo's own
+    ``parallel_to_aec`` conversion, so the agents act in turn (leader, then follower) and a step of
+    the simulator happens once both have acted; the same game, numbers and rewards."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(scenario, render_mode, pi_term))

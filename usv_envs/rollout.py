@@ -181,7 +181,7 @@ def rollout(
     on_step=None,
 ) -> dict[str, np.ndarray]:
     """One episode (:func:`rollouts` with one seed; the players see one vessel's observation and info,
-    as in :class:`usv_envs.env.USVStackelbergEnv`)."""
+    as in :class:`usv_envs.gym_env.USVStackelbergEnv`)."""
     return rollouts(controller, scenario, [seed], follower, max_steps, on_step, single=True)[0]
 
 

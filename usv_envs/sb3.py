@@ -43,7 +43,7 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
         self._reset_seeds()
         self._reset_options()
         self._b.reset_runs(idx)
-        self._obs = self._b.sim.observation(self._b.state)
+        self._obs = self._b.observation()
         self.last_info = self._b.sim.info(self._b.state)
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._obs
@@ -55,9 +55,10 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         with np.errstate(invalid="ignore", over="ignore"):
-            reward, terminated, truncated = self._b.step(self._actions, self._obs, self.last_info)
+            reward, terminated, truncated = self._b.step(self._actions, self._b.sim.observation(self._b.state),
+                                                         self.last_info)  # fmt: skip
         self.last_info = self._b.sim.info(self._b.state)
-        obs = self._b.sim.observation(self._b.state)
+        obs = self._b.observation()
         done = terminated | truncated
         infos: list[dict] = [{"diverged": bool(d)} for d in terminated]
         ended = np.flatnonzero(done)
@@ -66,7 +67,7 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i])
             self._b.reset_runs(ended)
-            obs = self._b.sim.observation(self._b.state)
+            obs = self._b.observation()
         self._obs = obs
         return obs, reward.astype(np.float32), done, infos
 

@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .actions import validate_action
-from .env import other_player, play_step, player_spaces, warn_time_limit
+from .gym_env import apply_reset_options, frame_steps, other_player, play_step, player_limits, player_spaces
 from .render import Renderer
 from .scenario import Scenario, load_scenario
 from .simulator import SimState, Simulator
@@ -33,13 +33,21 @@ __all__ = ["USVStackelbergVectorEnv"]
 
 
 def _batched_policy(obj: Any, role: str):
+    """``(policy(obs, info) -> (n, 3), reset_all, reset_runs)`` of the other player of a batch: a controller
+    object (``act(obs, info)`` on the batch, :class:`usv_envs.controller.Controller`; its ``reset`` and
+    optional ``reset_runs``), an SB3-style model (``predict``) or a callable ``f(obs)``."""
     if obj is None:
-        return None
+        return None, None, None
+    if hasattr(obj, "act") and callable(obj.act):
+        reset, runs = getattr(obj, "reset", None), getattr(obj, "reset_runs", None)
+        return (lambda obs, info: obj.act(obs, info)), (reset if callable(reset) else None), \
+            (runs if callable(runs) else None)  # fmt: skip
     if hasattr(obj, "predict") and callable(obj.predict):
-        return lambda obs, info: obj.predict(obs, deterministic=True)[0]
+        return (lambda obs, info: obj.predict(obs, deterministic=True)[0]), None, None
     if callable(obj):
-        return lambda obs, info: obj(obs)
-    raise ValueError(f"{role} must be None, a callable f(obs_batch) -> (n, 3) or an SB3-style model")
+        return (lambda obs, info: obj(obs)), None, None
+    raise ValueError(f"{role} must be None, a controller with act(obs, info), a callable f(obs_batch) -> (n, 3) "
+                     f"or an SB3-style model")  # fmt: skip
 
 
 class _Batch:
@@ -54,50 +62,89 @@ class _Batch:
         leader: Any = None,
         max_episode_steps: int | None = None,
         pi_term=None,
+        control_period: float | None = None,
+        normalize_actions: bool = False,
+        obs_dtype: str = "float64",
     ) -> None:
         positive_int("num_envs", num_envs)
         self.scenario = load_scenario(scenario)
         self.agent = agent
         self.other, other = other_player(agent, follower, leader)
-        self.other_policy = _batched_policy(other, self.other)
-        self.max_steps = self.scenario.horizon_steps if max_episode_steps is None else int(max_episode_steps)
-        warn_time_limit(max_episode_steps, self.scenario)
-        if self.max_steps < 1:
-            raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps!r}")
+        self.other_policy, self._other_reset, self._other_reset_runs = _batched_policy(other, self.other)
+        self._other_name = type(other).__name__
+        self.frame = frame_steps(self.scenario, control_period)
+        if max_episode_steps is not None:
+            positive_int("max_episode_steps", max_episode_steps)
+        # agent steps per episode: the scenario's horizon (in control periods) unless the caller sets one
+        self.max_steps = self.scenario.horizon_steps // self.frame if max_episode_steps is None else max_episode_steps
         self.n = num_envs
         self.sim = Simulator(self.scenario, num_envs, pi_term)
         self.state: SimState | None = None
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self.steps = np.zeros(num_envs, dtype=np.int64)
-        self.single_action_space, self.single_observation_space = player_spaces(self.scenario, agent)
+        self.single_action_space, self.single_observation_space = player_spaces(
+            self.scenario, agent, normalize_actions, obs_dtype
+        )
+        self.scale = player_limits(self.scenario, agent) if normalize_actions else None
+        self.dtype = self.single_observation_space.dtype
 
     def seed_runs(self, seed, indices) -> None:
         if seed is None:
             for i in indices:
                 self.rngs[i] = seeding.np_random(None)[0]
             return
-        seeds = [seed + i for i in indices] if isinstance(seed, int) else list(seed)
-        if len(seeds) != len(indices):
-            raise ValueError(f"seed must be an int or a list of {len(indices)} ints, got {seed!r}")
+        single = isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)
+        seeds = [int(seed) + i for i in indices] if single else list(seed) if isinstance(seed, (list, tuple)) else None
+        if (
+            seeds is None
+            or len(seeds) != len(indices)
+            or not all(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and s >= 0 for s in seeds)
+        ):
+            raise ValueError(f"seed must be an int >= 0 or a list of {len(indices)} such ints, got {seed!r}")
         for i, s in zip(indices, seeds):
             self.rngs[i] = seeding.np_random(s)[0]
 
-    def reset_runs(self, indices) -> None:
-        self.state = self.sim.reset(self.rngs, indices, self.state)
+    def reset_runs(self, indices, options: dict | None = None) -> None:
+        self.state = apply_reset_options(self.sim, self.sim.reset(self.rngs, indices, self.state), options)
         self.steps[indices] = 0
+        if len(indices) == self.n or self.state is None:
+            if self._other_reset is not None:
+                self._other_reset()
+        elif self._other_reset_runs is not None:
+            self._other_reset_runs(list(indices))
+        elif self._other_reset is not None:
+            raise ValueError(f"the {self.other} ({self._other_name}) cannot restart single runs (it has no "
+                             f"reset_runs(indices)), and runs {list(indices)} ended before the others")  # fmt: skip
+
+    def observation(self) -> np.ndarray:
+        """The batch's observation in the env's dtype."""
+        obs = self.sim.observation(self.state)
+        return obs if self.dtype == np.float64 else obs.astype(self.dtype)
 
     def step(self, actions, obs, info):
+        """One agent step of every run: ``control_period / dt`` simulator steps under ``actions``; the
+        other player acts every simulator step on the raw observation and info (``obs``, ``info``:
+        those at the start). Returns ``(reward, terminated, truncated)``, the reward summed over the
+        frame up to and including a step that diverged."""
         mine = validate_action(self.agent, actions, self.n)
-        if self.other_policy is None:
-            theirs = None
-        else:
-            theirs = validate_action(self.other, self.other_policy(obs, info), self.n)
-        s, reward = play_step(self.sim, self.state, self.agent, mine, theirs)
-        self.state = s
+        if self.scale is not None:
+            mine = mine * self.scale
+        total, alive = np.zeros(self.n), np.ones(self.n, dtype=bool)
+        for j in range(self.frame):
+            if self.other_policy is None:
+                theirs = None
+            else:
+                if j:
+                    obs, info = self.sim.observation(self.state), self.sim.info(self.state)
+                theirs = validate_action(self.other, self.other_policy(obs, info), self.n)
+            s, reward = play_step(self.sim, self.state, self.agent, mine, theirs)
+            total += np.where(alive, reward, 0.0)
+            alive &= ~np.asarray(s.diverged)
+            self.state = s
         self.steps += 1
-        terminated = np.asarray(s.diverged).copy()
+        terminated = ~alive
         truncated = (self.steps >= self.max_steps) & ~terminated
-        return np.asarray(reward, dtype=np.float64), terminated, truncated
+        return total, terminated, truncated
 
 
 class BatchViews:
@@ -116,9 +163,10 @@ class BatchViews:
 class USVStackelbergVectorEnv(BatchViews, VectorEnv):
     """``num_envs`` copies of ``USVStackelberg-v0`` in one batched core (see the module docstring).
 
-    Arguments as :class:`usv_envs.env.USVStackelbergEnv` (``scenario``, ``agent``, ``follower``,
-    ``leader``, ``pi_term``, ``render_mode``; keywords), plus ``num_envs`` and ``max_episode_steps``
-    (default: the scenario's horizon). The other player, if any,
+    Arguments as :class:`usv_envs.gym_env.USVStackelbergEnv` (``scenario``, ``agent``, ``follower``,
+    ``leader``, ``pi_term``, ``render_mode``, ``control_period``, ``normalize_actions``, ``obs_dtype``;
+    keywords), plus ``num_envs`` and ``max_episode_steps`` (agent steps; default: the scenario's
+    horizon). The other player, if any,
     is called once per step on the whole batch: ``f(obs) -> (num_envs, 3)``.
     Infos are dicts of arrays with a leading batch axis (and Gymnasium's ``_key``
     masks, all true).
@@ -151,14 +199,13 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
         return info
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        if options:
-            raise ValueError(f"reset options are not supported, got {sorted(options)}")
+        many = seed is not None and not isinstance(seed, (int, np.integer))
+        super().reset(seed=int(seed[0]) if many and len(seed) else None if many else seed)  # the env's own generator
         idx = list(range(self.num_envs))
-        self._b.seed_runs(seed, idx)
-        self._b.reset_runs(idx)
+        self._b.seed_runs(seed, idx)  # an int seeds run i with seed + i, a list one seed per run
+        self._b.reset_runs(idx, options)
         self._autoreset[:] = False
-        self._obs = self._b.sim.observation(self._b.state)
+        self._obs = self._b.observation()
         self._info = self._infos()
         if self._renderer is not None:
             self._renderer.reset()
@@ -168,7 +215,8 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         with np.errstate(invalid="ignore", over="ignore"):  # a diverged run's NaNs are reported, then reset
-            reward, terminated, truncated = self._b.step(actions, self._obs, self._info)
+            raw = self._b.sim.observation(self._b.state)  # the other player sees the raw observation
+            reward, terminated, truncated = self._b.step(actions, raw, self._info)
         done_before = np.flatnonzero(self._autoreset)
         if done_before.size:
             self._b.reset_runs(done_before)
@@ -176,7 +224,7 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
             terminated[done_before] = False
             truncated[done_before] = False
         self._autoreset = terminated | truncated
-        self._obs = self._b.sim.observation(self._b.state)
+        self._obs = self._b.observation()
         self._info = self._infos()
         if self._renderer is not None:
             self._renderer.record(self._b.state)

@@ -1,12 +1,13 @@
-# rl-zoo3 format (keyed by env id); policy_kwargs is a YAML mapping here, not a Python
-# string, so nothing is eval'ed. Budget: SB3 PPO runs at about 2,000 env steps/s on a
+# rl-zoo3 format (keyed by env id): `python -m rl_zoo3.train --algo ppo --env USVStackelberg-v0 -conf
+# baselines/hyperparams/ppo.yml` runs it unmodified; env_kwargs are the env's options (frame skip,
+# actions in [-1, 1]); policy_kwargs is a YAML mapping here, not a Python string, so nothing is eval'ed. Budget: SB3 PPO runs at about 2,000 env steps/s on a
 # 2-core CPU (about 2,700 with the 0.1 s control period), so the default 600k steps take about 4 minutes.
 USVStackelberg-v0:
   n_envs: 8
   n_timesteps: !!float 6e5
   policy: MlpPolicy
   normalize: true            # VecNormalize: observations and rewards
-  control_period: 0.1         # act every 0.1 s (10 rk4 substeps): a 10 s horizon at gamma 0.99
+  env_kwargs: {control_period: 0.1, normalize_actions: true}  # act every 0.1 s: a 10 s horizon at gamma 0.99
   n_steps: 512
   batch_size: 256
   n_epochs: 10

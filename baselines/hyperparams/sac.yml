@@ -11,7 +11,7 @@ USVStackelberg-v0:
   n_timesteps: !!float 3e4
   policy: MlpPolicy
   normalize: false           # neither observations nor rewards (see above)
-  control_period: 0.5         # act every 0.5 s (50 rk4 substeps): a 50 s horizon at gamma 0.99
+  env_kwargs: {control_period: 0.5, normalize_actions: true}  # act every 0.5 s: a 50 s horizon at gamma 0.99
   learning_rate: !!float 3e-4
   buffer_size: 100000
   batch_size: 256

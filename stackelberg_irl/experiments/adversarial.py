@@ -29,7 +29,7 @@ from baselines.sb3_leaders import (
     physical_box,
     wrap_env,
 )
-from usv_envs.env import USVStackelbergEnv
+from usv_envs.gym_env import USVStackelbergEnv
 from usv_envs.rollout import leader_cost, rollout, run_metrics
 from usv_envs.scenario import load_scenario
 from usv_envs.validation import choice
