@@ -24,6 +24,7 @@ implements the project's controller interface.
 
 from __future__ import annotations
 
+import ast
 import copy
 import json
 import platform
@@ -41,10 +42,11 @@ from gymnasium import spaces
 from numba import njit
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor, VecNormalize
 
 from usv_envs import __version__ as usv_version
-from usv_envs.files import atomic_folder, check_format, load_json, load_torch
+from usv_envs.files import atomic_folder, atomic_write_text, check_format, load_json, load_torch
 from usv_envs.rollout import late_rmse, rollout, run_metrics
 from usv_envs.sb3 import USVStackelbergSB3VecEnv
 from usv_envs.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
@@ -61,6 +63,7 @@ __all__ = [
     "algorithm",
     "build_model",
     "env_options",
+    "export_zoo",
     "load_adversary_hyperparams",
     "load_hyperparams",
     "physical_box",
@@ -103,6 +106,75 @@ def algorithm(name: str):
     return table[name]
 
 
+SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")  # rl-zoo3's "lin_X" schedules
+ACTIVATIONS = {"ReLU", "Tanh"}  # the torch.nn activations policy_kwargs may name (those Float64Actor evaluates)
+UNSUPPORTED = {  # rl-zoo3 keys train_sb3 cannot honour: one-line errors instead of silently ignoring them
+    "env_wrapper": "its envs are the batched VecEnv with fixed wrappers",
+    "vec_env_wrapper": "its VecEnv wrappers are fixed (action rescaling, monitor, VecNormalize)",
+    "frame_stack": "the observation is a full state; use rl_zoo3.train for frame stacking",
+    "callback": "it installs its own callbacks",
+    "replay_buffer_class": "it uses SB3's default buffer",
+    "replay_buffer_kwargs": "it uses SB3's default buffer",
+    "noise_type": "action noise is not wired in; use rl_zoo3.train",
+    "noise_std": "action noise is not wired in; use rl_zoo3.train",
+}
+
+
+def _literal(node, where: str):
+    """A policy_kwargs value: a literal, a list/tuple/dict of them, ``dict(k=v, ...)``, or an activation
+    ``nn.NAME`` (kept as the string ``"nn.NAME"``); anything else (a call, a name, an operator) is refused."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        return {kw.arg: _literal(kw.value, where) for kw in node.keywords if kw.arg is not None}
+    if isinstance(node, ast.Dict):
+        return {_literal(k, where): _literal(v, where) for k, v in zip(node.keys, node.values)}
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return [_literal(e, where) for e in node.elts]
+    if isinstance(node, ast.Attribute) and node.attr in ACTIVATIONS:
+        base = ast.unparse(node.value)
+        if base in ("nn", "th.nn", "torch.nn"):
+            return f"nn.{node.attr}"
+    try:
+        return ast.literal_eval(node)
+    except ValueError:
+        raise ValueError(
+            f"{where}: {ast.unparse(node)!r} is not a literal or nn.{{{','.join(sorted(ACTIVATIONS))}}} "
+            f"(policy_kwargs strings are parsed, never eval'ed)"
+        ) from None
+
+
+def _zoo_conventions(hp: dict, source: str) -> dict:
+    """rl-zoo3's forms, read safely: ``policy_kwargs`` and ``normalize`` as Python-literal strings
+    (parsed with :mod:`ast`, never ``eval``'ed), ``lin_X`` schedules (checked here, built by
+    :func:`build_model`); keys train_sb3 cannot honour are named errors."""
+    for key, why in UNSUPPORTED.items():
+        if key in hp:
+            raise ValueError(f"{source}: hyperparameter {key} is not supported by train ppo|sac ({why})")
+    for key in ("policy_kwargs", "normalize"):
+        value = hp.get(key)
+        if isinstance(value, str):
+            try:
+                tree = ast.parse(value, mode="eval").body
+            except SyntaxError:
+                raise ValueError(f"{source}: {key} {value!r} is not a Python literal") from None
+            hp[key] = _literal(tree, f"{source}: {key}")
+    if "normalize" in hp:
+        _normalize_options(hp["normalize"])  # checked now, before any training starts
+    if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
+        raise ValueError(f"{source}: policy_kwargs must be a mapping (YAML, or a dict(...) string), "
+                         f"got {hp['policy_kwargs']!r}")  # fmt: skip
+    for key in SCHEDULED:
+        value = hp.get(key)
+        if isinstance(value, str):
+            kind, _, start = value.partition("_")
+            try:
+                ok = kind == "lin" and float(start) > 0
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ValueError(f"{source}: {key} {value!r} must be a number or rl-zoo3's linear schedule 'lin_X'")
+    return hp
+
+
 def _read_hyperparams(text: str, source: str) -> dict:
     try:
         data = yaml.safe_load(text)
@@ -110,10 +182,20 @@ def _read_hyperparams(text: str, source: str) -> dict:
         raise ValueError(f"{source}: not valid YAML ({err})") from None
     if not isinstance(data, dict) or ENV_ID not in data or not isinstance(data[ENV_ID], dict):
         raise ValueError(f"{source}: expected a mapping with a {ENV_ID!r} entry (rl-zoo3 format)")
-    hp = dict(data[ENV_ID])
-    if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
-        raise ValueError(f"{source}: policy_kwargs must be a YAML mapping (strings are not eval'ed)")
-    return hp
+    return _zoo_conventions(dict(data[ENV_ID]), source)
+
+
+def _sb3_kwargs(hp: dict) -> dict:
+    """The SB3 constructor's keyword arguments from checked hyperparameters: schedules and activation
+    classes built, this project's own keys removed (a deep copy: SB3 edits policy_kwargs in place)."""
+    kwargs = copy.deepcopy({k: v for k, v in hp.items() if k not in OWN_KEYS})
+    for key in SCHEDULED:
+        if isinstance(kwargs.get(key), str):  # "lin_X": X at the start, 0 at the end (rl-zoo3's linear schedule)
+            kwargs[key] = LinearSchedule(float(kwargs[key].partition("_")[2]), 0.0, 1.0)
+    pk = kwargs.get("policy_kwargs")
+    if isinstance(pk, dict) and isinstance(pk.get("activation_fn"), str):
+        pk["activation_fn"] = getattr(torch.nn, pk["activation_fn"].removeprefix("nn."))
+    return kwargs
 
 
 def _shipped_hyperparams(name: str) -> dict:
@@ -325,7 +407,8 @@ def _build_policy(algo: str, policy_name: str, policy_kwargs: dict):
     obs_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
     act_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
     policy_cls = cls.policy_aliases[policy_name]
-    return policy_cls(obs_space, act_space, lambda _: 0.0, **policy_kwargs)
+    kwargs = _sb3_kwargs({"policy_kwargs": policy_kwargs})["policy_kwargs"]  # activation names -> torch.nn classes
+    return policy_cls(obs_space, act_space, lambda _: 0.0, **kwargs)
 
 
 class SB3Leader:
@@ -423,7 +506,7 @@ def wrap_env(venv, hp: dict):
 def build_model(algo: str, env, hp: dict, seed: int, tensorboard_log: str | None = None):
     """An SB3 ``algo`` model on ``env`` from rl-zoo3 style hyperparameters (this project's own keys removed)."""
     cls = algorithm(algo)
-    kwargs = copy.deepcopy({k: v for k, v in hp.items() if k not in OWN_KEYS})  # SB3 edits policy_kwargs in place
+    kwargs = _sb3_kwargs(hp)
     try:
         return cls(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", tensorboard_log=tensorboard_log,
                    verbose=0, **kwargs)  # fmt: skip
@@ -506,8 +589,11 @@ def train_sb3(
                     on_eval(*curve[-1])
             return True
 
-    ckpt = CheckpointCallback(
-        max(1, checkpoint_every // n_envs), str(out / "checkpoints"), name_prefix=f"{algo}_leader"
+    ckpt = CheckpointCallback(  # SB3 zips, with the VecNormalize statistics beside them
+        max(1, checkpoint_every // n_envs),
+        str(out / "checkpoints"),
+        name_prefix=f"{algo}_leader",
+        save_vecnormalize=True,
     )
     run_name = f"{sc.name}__{algo}__{seed}"
     if follower != "adversarial":
@@ -535,4 +621,26 @@ def train_sb3(
         config["eval_curve"] = curve
     leader = SB3Leader(algo, policy, config, sc)
     leader.save(out / "model")
+    export_zoo(model, env, algo, hp, target, options, seed, out / "zoo")
     return SB3Leader.load(out / "model")
+
+
+def export_zoo(model, env, algo: str, hp: dict, scenario: Scenario, options: dict, seed: int, folder: Path) -> Path:
+    """The trained model in rl-zoo3's layout, for SB3's and rl-zoo3's own tools: ``FOLDER/ALGO/ENV_1/ENV.zip``
+    (``PPO.load``/``SAC.load``), ``ENV_1/ENV/config.yml`` and ``args.yml`` (plain YAML: the hyperparameters
+    and the env's kwargs, the scenario and the actions in [-1, 1] included) and ``vecnormalize.pkl``
+    (``VecNormalize.load``) where observations are normalized. ``python -m rl_zoo3.enjoy --algo ALGO
+    --env USVStackelberg-v0 -f FOLDER --exp-id 1`` plays it. These files hold pickles (SB3's format):
+    this project never loads them; its own loader reads ``model/``."""
+    run = Path(folder) / algo / f"{ENV_ID}_1"
+    stats = run / ENV_ID
+    stats.mkdir(parents=True, exist_ok=True)
+    model.save(run / f"{ENV_ID}.zip")
+    env_kwargs = {"scenario": scenario.config, **options, "normalize_actions": True}
+    config = {**{k: v for k, v in hp.items() if k != "env_kwargs"}, "env_kwargs": env_kwargs}
+    atomic_write_text(stats / "config.yml", yaml.safe_dump(config, sort_keys=True))
+    atomic_write_text(stats / "args.yml", yaml.safe_dump({"algo": algo, "env": ENV_ID, "seed": seed,
+                                                          "env_kwargs": env_kwargs}, sort_keys=True))  # fmt: skip
+    if isinstance(env, VecNormalize):
+        env.save(str(stats / "vecnormalize.pkl"))
+    return run

@@ -180,3 +180,93 @@ def test_rl_zoo3_trains_the_shipped_hyperparameters_unmodified(tmp_path):
     assert "env_kwargs={'control_period': 0.1, 'normalize_actions': True}" in out.stdout
     model = PPO.load(tmp_path / "ppo" / "USVStackelberg-v0_1" / "USVStackelberg-v0.zip", device="cpu")
     assert model.observation_space.shape == (14,) and model.action_space.high.tolist() == [1.0, 1.0, 1.0]
+
+
+ZOO_ENTRY = """
+USVStackelberg-v0:
+  n_envs: 2
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_rate: lin_3e-4
+  clip_range: lin_0.2
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 1
+  env_kwargs: {control_period: 0.1}
+  policy_kwargs: "dict(log_std_init=-2, ortho_init=False, activation_fn=nn.ReLU, net_arch=dict(pi=[32], vf=[32]))"
+"""
+
+
+def test_real_rl_zoo3_entries_train(tmp_path):
+    # rl-zoo3's forms: schedules, normalize and policy_kwargs as Python-literal strings (parsed, never eval'ed)
+    import torch
+
+    from baselines.sb3_leaders import build_model, wrap_env
+    from usv_envs.sb3 import USVStackelbergSB3VecEnv
+
+    path = tmp_path / "zoo.yml"
+    path.write_text(ZOO_ENTRY)
+    hp = load_hyperparams("ppo", path)
+    assert hp["normalize"] == {"norm_obs": True, "norm_reward": False}
+    pk = hp["policy_kwargs"]
+    assert pk["activation_fn"] == "nn.ReLU" and pk["net_arch"] == {"pi": [32], "vf": [32]}
+    env = wrap_env(USVStackelbergSB3VecEnv(2, "calm", control_period=0.1), hp)
+    model = build_model("ppo", env, hp, seed=0)
+    assert model.lr_schedule(1.0) == pytest.approx(3e-4) and model.lr_schedule(0.5) == pytest.approx(1.5e-4)
+    assert model.clip_range(0.25) == pytest.approx(0.05)
+    assert any(isinstance(m, torch.nn.ReLU) for m in model.policy.mlp_extractor.policy_net)
+    out = tmp_path / "run"
+    assert main(["train", "ppo", "--scenario", "calm", "--steps", "128", "--hyperparams", str(path), "--out",
+                 str(out)]) == 0  # fmt: skip
+    leader = make_controller("ppo", "calm", out / "model")  # the saved config rebuilds the ReLU policy
+    assert leader.act(np.zeros(14)).shape == (3,)
+
+
+@pytest.mark.parametrize(
+    "line, match",
+    [
+        ("  policy_kwargs: \"__import__('os').system('true')\"", "never eval'ed"),
+        ('  policy_kwargs: "dict(activation_fn=nn.Softplus)"', "is not a literal or nn."),
+        ("  learning_rate: cos_3e-4", "linear schedule 'lin_X'"),
+        ("  env_wrapper: gymnasium.wrappers.TimeLimit", "env_wrapper is not supported"),
+        ("  normalize: \"{'norm_obs': True, 'gamma': 0.9}\"", "hyperparameter normalize must be"),
+    ],
+)
+def test_rl_zoo3_entries_train_sb3_cannot_honour_are_named(tmp_path, line, match, capsys):
+    path = tmp_path / "bad.yml"
+    path.write_text("USVStackelberg-v0:\n  n_timesteps: 100\n" + line + "\n")
+    assert main(["train", "ppo", "--scenario", "calm", "--steps", "64", "--hyperparams", str(path), "--out",
+                 str(tmp_path / "o")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert match in err and "\n" not in err
+
+
+@pytest.mark.slow
+def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path):
+    # beside the unpickle-free model/, train writes rl-zoo3's layout: the zip PPO.load reads (acting like the
+    # project's own loader, to float32 precision), VecNormalize statistics, and what rl_zoo3.enjoy plays
+    import subprocess
+    import sys
+
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from baselines.sb3_leaders import SB3Leader
+
+    out = tmp_path / "run"
+    assert main(["train", "ppo", "--scenario", "calm", "--steps", "256", "--out", str(out)]) == 0
+    run = out / "zoo" / "ppo" / "USVStackelberg-v0_1"
+    model = PPO.load(run / "USVStackelberg-v0.zip", device="cpu")
+    venv = DummyVecEnv([lambda: gym.make("USVStackelberg-v0", scenario="calm", control_period=0.1,
+                                         normalize_actions=True)])  # fmt: skip
+    stats = VecNormalize.load(str(run / "USVStackelberg-v0" / "vecnormalize.pkl"), venv)
+    obs = venv.reset()
+    ours = SB3Leader.load(out / "model").act(obs[0]) / np.array([20.0, 20.0, 10.0])
+    theirs = model.predict(stats.normalize_obs(obs), deterministic=True)[0][0]
+    np.testing.assert_allclose(ours, np.clip(theirs, -1, 1), atol=1e-5)
+    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "USVStackelberg-v0", "-f",
+           str(out / "zoo"), "--exp-id", "1", "-n", "20", "--no-render"]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
