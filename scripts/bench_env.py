@@ -3,8 +3,9 @@
 Measures, in one process and one run: Gymnasium's Pendulum-v1 (the reference, timed
 before and after the others because this machine's speed drifts), USVStackelberg-v0
 as one env (``gym.make``), the PettingZoo parallel env, and the batched vector env at
-several sizes (float64). Each figure is reported with its ratio to the Pendulum-v1
-rate of the same run. Peak memory of the vector env is measured separately with
+several sizes (float64), and ``rgb_array`` rendering (frames/s of a step and a frame, and
+the wall time that makes for a whole 100 s episode at 100 Hz). Each figure is reported with its
+ratio to the Pendulum-v1 rate of the same run. Peak memory of the vector env is measured separately with
 tracemalloc (numpy reports its buffers to it), so it does not slow the timings.
 
     python scripts/bench_env.py --out results/bench_env.json
@@ -49,6 +50,20 @@ def vector_rate(scenario: str, num_envs: int, n: int) -> float:
     return num_envs / timed(lambda: env.step(a), n, 0.5)
 
 
+def render_rate(scenario: str, n: int) -> float:
+    """Frames/s of ``rgb_array`` rendering, one frame after every step (the step included)."""
+    env = gym.make("USVStackelberg-v0", scenario=scenario, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.render()
+    a = np.array([5.0, 1.0, 0.1])
+
+    def frame():
+        env.step(a)
+        env.render()
+
+    return 1.0 / timed(frame, n, 0.5)
+
+
 def vector_peak_memory(scenario: str, num_envs: int, steps: int = 20) -> float:
     tracemalloc.start()
     env = gym.make_vec(
@@ -82,6 +97,7 @@ def main() -> None:
     for n in sizes:
         steps = max(50, min(args.steps, 2_000_000 // n))  # about a second per timing
         vec[n] = {"vessel_steps_per_s": vector_rate(args.scenario, n, steps)}
+    frames = render_rate(args.scenario, 1000)
     pend_after = gym_rate("Pendulum-v1", pend, args.steps)
     for n in sizes:
         vec[n]["peak_traced_memory_mb"] = vector_peak_memory(args.scenario, n)
@@ -97,9 +113,10 @@ def main() -> None:
         "usv_vector_env": {
             str(n): {**v, "ratio_to_pendulum": v["vessel_steps_per_s"] / ref} for n, v in vec.items()
         },
+        "rgb_array_frames_per_s": frames, "rendered_100s_episode_at_100hz_s": 10_000 / frames,
         "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "targets": {"single_env_ratio_to_pendulum": 0.5, "vector_8192_vessel_steps_per_s": 2_000_000,
-                    "vector_8192_memory_mb": 500},
+                    "vector_8192_memory_mb": 500, "rendered_episode_s": 60},
     }  # fmt: skip
     out = Path(args.out)
     atomic_write_text(out, json.dumps(result, indent=2) + "\n")
@@ -109,6 +126,8 @@ def main() -> None:
     for n, v in vec.items():
         print(f"vector N={n:<6d}        {v['vessel_steps_per_s']:12,.0f} vessel-steps/s   "
               f"{v['vessel_steps_per_s'] / ref:7.1f}x Pendulum   peak {v['peak_traced_memory_mb']:.1f} MB")  # fmt: skip
+    print(f"rgb_array rendering    {frames:12,.0f} frames/s (step + frame): a 100 s episode at 100 Hz in "
+          f"{10_000 / frames:.0f} s")  # fmt: skip
     print(f"wrote {out}")
 
 

@@ -527,8 +527,54 @@ def test_rgb_array_rendering_draws_the_vessel():
     p.reset(seed=0)
     assert p.render().ndim == 3
     v = USVStackelbergVectorEnv(2, "paper", render_mode="rgb_array")
-    v.reset(seed=0)
-    assert v.render().ndim == 3
+    v.reset(seed=[0, 1])
+    frames = v.render()  # one frame per run, as Gymnasium's vector envs return them
+    assert len(frames) == 2 and all(f.shape == f0.shape for f in frames) and not np.array_equal(*frames)
+
+
+def test_a_blitted_frame_equals_a_full_redraw():
+    # the renderer draws the static background only when the view re-centres; a frame must be the one a
+    # full redraw of the same state gives
+    env = USVStackelbergEnv("waves", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.render()
+    for _ in range(150):
+        env.step(np.array([20.0, 5.0, 0.0]))
+        blitted = env.render()
+    trail = env._renderer.trail.copy()
+    fresh = usv_envs.render.Renderer(env.scenario, "rgb_array")
+    fresh.reset(env.sim.time_offset(0))
+    fresh._xy[: len(trail)], fresh._n = trail, len(trail)
+    fresh._center = env._renderer._center  # the same view
+    fresh.ax.set_xlim(*env._renderer.ax.get_xlim())
+    fresh.ax.set_ylim(*env._renderer.ax.get_ylim())
+    for a in fresh._dynamic:
+        a.set_animated(False)
+    fresh._blit = False
+    full = fresh.render(env.sim_state)
+    assert np.mean(blitted != full) < 0.002  # anti-aliasing of a few edge pixels at most
+
+
+def test_record_video_plays_in_simulated_time(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    short = {**RANDOM, "horizon": 2.0}
+    env = RecordVideo(gym.make("USVStackelbergRL-v0", scenario=short, render_mode="rgb_array"), str(tmp_path),
+                      episode_trigger=lambda e: True, disable_logger=True)  # fmt: skip
+    assert env.metadata["render_fps"] == 10  # one frame per 0.1 s control period
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, te, tr, _ = env.step(np.zeros(3, dtype=np.float32))
+        done = te or tr
+    env.close()
+    (video,) = tmp_path.glob("*.mp4")
+    from moviepy import VideoFileClip
+
+    with VideoFileClip(str(video)) as clip:
+        assert clip.duration == pytest.approx(2.1, abs=0.15)  # 2 s of simulation (+ the reset frame)
+    assert gym.make("USVStackelberg-v0").metadata["render_fps"] == 100
 
 
 def test_human_rendering_draws_without_a_display():
@@ -646,3 +692,25 @@ def test_reset_options_set_the_initial_state_the_same_way_in_every_api():
         USVStackelbergEnv(RANDOM).reset(seed=2, options={"colour": 1})
     with pytest.raises(ValueError, match="reset option eta must be 3 finite numbers"):
         USVStackelbergEnv(RANDOM).reset(seed=2, options={"eta": [0.0, float("nan"), 0.0]})
+
+
+def test_envs_pickle_with_a_controller_attached_and_specs_round_trip_through_json():
+    import pickle
+
+    from baselines import DOBSMC
+
+    env = gym.make("USVStackelberg-v0", agent="follower", leader=DOBSMC("calm"))
+    env.reset(seed=0)
+    env.step(np.zeros(3))
+    twin = pickle.loads(pickle.dumps(env))  # mid-episode: the copy goes on with the same numbers
+    for _ in range(5):
+        np.testing.assert_array_equal(twin.step(np.full(3, 0.5))[0], env.step(np.full(3, 0.5))[0])
+    vec = USVStackelbergVectorEnv(2, "calm", agent="follower", leader=DOBSMC("calm"))
+    vec.reset(seed=0)
+    pickle.loads(pickle.dumps(vec)).step(np.zeros((2, 3)))
+    # a Scenario object in the kwargs is kept as its config: the spec writes to JSON and rebuilds the env
+    made = gym.make("USVStackelberg-v0", scenario=load_scenario(RANDOM), control_period=0.1)
+    again = gym.make(gym.envs.registration.EnvSpec.from_json(made.spec.to_json()))
+    np.testing.assert_array_equal(made.reset(seed=3)[0], again.reset(seed=3)[0])
+    with pytest.raises(TypeError, match="Object of type DOBSMC is not JSON serializable"):
+        env.spec.to_json()  # a controller object cannot be written as JSON: the error names it

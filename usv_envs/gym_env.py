@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -93,6 +94,12 @@ def _real(value) -> bool:
         return np.asarray(value).dtype.kind in "fiu"
     except (TypeError, ValueError):
         return False
+
+
+def render_fps(period: float) -> float:
+    """Frames per second of a video with one frame every ``period`` seconds of simulated time."""
+    fps = 1.0 / period
+    return int(round(fps)) if abs(fps - round(fps)) < 1e-9 * fps else fps
 
 
 def player_limits(scenario: Scenario, agent: str) -> np.ndarray:
@@ -215,6 +222,18 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
+    @property
+    def spec(self):
+        """Gymnasium's spec of this env (set by ``gym.make``); a :class:`Scenario` passed as a kwarg is kept
+        as its resolved config dict, so ``spec.to_json()`` works and ``gym.make(spec)`` rebuilds the env."""
+        return self.__dict__.get("_spec")
+
+    @spec.setter
+    def spec(self, value) -> None:
+        if value is not None and isinstance(value.kwargs.get("scenario"), Scenario):
+            value = dataclasses.replace(value, kwargs={**value.kwargs, "scenario": value.kwargs["scenario"].config})
+        self.__dict__["_spec"] = value
+
     def __init__(
         self,
         scenario: str | Scenario | dict | None = "paper",
@@ -236,9 +255,12 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         self.sim = Simulator(self.scenario, None, pi_term)
         self.sim_state = None  # the simulator's state (usv_envs.simulator.SimState) after reset
         self.frame = frame_steps(self.scenario, control_period)
+        self._horizon = self.scenario.horizon_steps
         self.action_space, self.observation_space = player_spaces(self.scenario, agent, normalize_actions, obs_dtype)
         self._scale = player_limits(self.scenario, agent).tolist() if normalize_actions else None
         self._dtype = self.observation_space.dtype
+        # a video of one frame per step plays in simulated time (RecordVideo reads render_fps)
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.scenario.dt * self.frame)}
         self.render_mode = render_mode
         self._renderer = None
         self._obs = None
@@ -256,7 +278,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
             self._other_reset()
         self._obs, self._info = self.sim.observation_and_info(self.sim_state)
         if self._renderer is not None:
-            self._renderer.reset()
+            self._renderer.reset(self.sim.time_offset(0))
         if self.render_mode == "human":
             self.render()
         return self._observation(), self._info
@@ -268,23 +290,22 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         if self._scale is not None:
             mine = (mine[0] * self._scale[0], mine[1] * self._scale[1], mine[2] * self._scale[2])
         total, alive = 0.0, True
-        with np.errstate(invalid="ignore", over="ignore"):  # a diverged run's NaNs are reported, not raised
-            for _ in range(self.frame):
-                if self._other_policy is None:
-                    theirs = None  # no force from the other player
-                else:
-                    theirs = validate_action(self.other, self._other_policy(self._obs, self._info), None)
-                s, reward = play_step(self.sim, self.sim_state, self.agent, mine, theirs)
-                if alive:  # the frame's reward counts up to and including the step that diverged
-                    total += float(reward[0])
-                    alive = not s.diverged[0]
-                self.sim_state = s
-                self._obs, self._info = self.sim.observation_and_info(s)
-                if self._renderer is not None:
-                    self._renderer.record(s)
+        for _ in range(self.frame):
+            if self._other_policy is None:
+                theirs = None  # no force from the other player
+            else:
+                theirs = validate_action(self.other, self._other_policy(self._obs, self._info), None)
+            s, reward = play_step(self.sim, self.sim_state, self.agent, mine, theirs)
+            if alive:  # the frame's reward counts up to and including the step that diverged
+                total += float(reward[0])
+                alive = not s.diverged[0]
+            self.sim_state = s
+            self._obs, self._info = self.sim.observation_and_info(s)
+            if self._renderer is not None:
+                self._renderer.record(s)
         self._sim_steps += self.frame
         terminated = not alive
-        truncated = not terminated and self._sim_steps >= self.scenario.horizon_steps  # the horizon rule
+        truncated = not terminated and self._sim_steps >= self._horizon  # the horizon rule
         if self.render_mode == "human":
             self.render()
         return self._observation(), total, terminated, truncated, self._info

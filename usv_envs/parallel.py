@@ -8,7 +8,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from .actions import validate_action
-from .gym_env import apply_reset_options, player_spaces
+from .gym_env import apply_reset_options, player_spaces, render_fps
 from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
 from .simulator import Simulator
@@ -41,6 +41,7 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.scenario = load_scenario(scenario)
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.scenario.dt)}  # simulated time
         self.possible_agents = ["leader", "follower"]
         self.agents: list[str] = []
         self.render_mode = render_mode
@@ -75,7 +76,7 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
         self._steps = 0
         self.sim_state = apply_reset_options(self.sim, self.sim.reset(self.np_random), options)
         if self._renderer is not None:
-            self._renderer.reset()
+            self._renderer.reset(self.sim.time_offset(0))
         obs, info = self.sim.observation_and_info(self.sim_state)
         if self.render_mode == "human":
             self.render()

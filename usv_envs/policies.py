@@ -30,6 +30,22 @@ def _arity(fn: Callable) -> int:
     return len(params)
 
 
+class _Call:
+    """A picklable policy ``(obs, info) -> action`` around ``obj`` (a lambda would make the env unpicklable)."""
+
+    __slots__ = ("obj", "how")
+
+    def __init__(self, obj: Any, how: str) -> None:
+        self.obj, self.how = obj, how
+
+    def __call__(self, obs, info):
+        if self.how == "act":
+            return self.obj.act(obs, info)
+        if self.how == "predict":
+            return self.obj.predict(obs, deterministic=True)[0]
+        return self.obj(obs, info) if self.how == "obs_info" else self.obj(obs)
+
+
 def as_policy(obj: Any, role: str) -> tuple[Policy | None, Callable[[], None] | None]:
     """``(policy, reset_hook)`` for ``obj`` playing ``role``; ``policy`` is None for "no force"."""
     if obj is None:
@@ -37,15 +53,15 @@ def as_policy(obj: Any, role: str) -> tuple[Policy | None, Callable[[], None] | 
     reset = getattr(obj, "reset", None)
     reset = reset if callable(reset) and not isinstance(obj, type) else None
     if hasattr(obj, "act") and callable(obj.act):
-        return (lambda obs, info: obj.act(obs, info)), reset
+        return _Call(obj, "act"), reset
     if hasattr(obj, "predict") and callable(obj.predict):
-        return (lambda obs, info: obj.predict(obs, deterministic=True)[0]), reset
+        return _Call(obj, "predict"), reset
     if callable(obj):
         n = _arity(obj)
         if n >= 2:
-            return (lambda obs, info: obj(obs, info)), reset
+            return _Call(obj, "obs_info"), reset
         if n == 1:
-            return (lambda obs, info: obj(obs)), reset
+            return _Call(obj, "obs"), reset
     raise ValueError(
         f"{role} must be None, a callable f(obs) or f(obs, info), an object with act(obs, info) "
         f"or an SB3-style predict(obs); got {type(obj).__name__}"

@@ -33,7 +33,7 @@ from numba import njit, prange
 
 from .disturbances import NormalStream
 from .dynamics import integrate_one, integrator
-from .kernels import batch_kernel
+from .kernels import PARALLEL_RUNS, batch_kernel
 from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight, costs, errors, observation
@@ -278,6 +278,7 @@ class Simulator:
             raise ValueError("scenario.disturbances: at most one 'current' entry is allowed")
         self._current = currents[0] if currents else None
         self._zeros3 = np.zeros((n, 3))  # no force (the kernels only read it)
+        self._kernel = _step.parallel if n >= PARALLEL_RUNS else _step.serial  # the batch kernel's build for n
         self._no_current = np.zeros((n, 2))
         self._offset = np.zeros(n, dtype=np.int64)  # per run: steps of the exogenous signals' time offset
         self._scale = np.ones(n)  # per run: the disturbance forces' scale
@@ -342,6 +343,10 @@ class Simulator:
         t, ref, time_force = self._grid(k)
         _observe(ref, self._G1, self._g1diag, self._max_err2, D, self._meas, self.scenario.sensing)
         return SimState(k, t, D, ref, self._current_now(), time_force)
+
+    def time_offset(self, run: int = 0) -> float:
+        """Run ``run``'s time offset of the exogenous signals (s; ``randomize.time_offset``, drawn at reset)."""
+        return float(self._offset[run]) * self.dt
 
     def _grid(self, k):
         """``(t, ref (n, 9), time_force (n, 3))`` at steps ``k``, as contiguous arrays: the reference and
@@ -427,7 +432,7 @@ class Simulator:
         t, ref, time_force = self._grid(k)
         if self._noise is not None:  # the sensors' noise at the new step
             self._meas = self._bias + self._noise_std * self._noise.next()
-        D = _step(state.data, lead, fol, tau_env, state.current, ref, self._meas, self._P)
+        D = self._kernel(state.data, lead, fol, tau_env, state.current, ref, self._meas, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
             parts = [tuple(a.T) for a in (state.theta, D[:, TAU : TAU + 3], D[:, TAU_F : TAU_F + 3])]
             if self.batch is None:

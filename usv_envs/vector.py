@@ -23,7 +23,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .actions import validate_action
-from .gym_env import apply_reset_options, frame_steps, other_player, play_step, player_limits, player_spaces
+from .gym_env import apply_reset_options, frame_steps, other_player, play_step, player_limits, player_spaces, render_fps
+from .policies import _Call
 from .render import Renderer
 from .scenario import Scenario, load_scenario
 from .simulator import SimState, Simulator
@@ -40,12 +41,11 @@ def _batched_policy(obj: Any, role: str):
         return None, None, None
     if hasattr(obj, "act") and callable(obj.act):
         reset, runs = getattr(obj, "reset", None), getattr(obj, "reset_runs", None)
-        return (lambda obs, info: obj.act(obs, info)), (reset if callable(reset) else None), \
-            (runs if callable(runs) else None)  # fmt: skip
+        return _Call(obj, "act"), (reset if callable(reset) else None), (runs if callable(runs) else None)
     if hasattr(obj, "predict") and callable(obj.predict):
-        return (lambda obs, info: obj.predict(obs, deterministic=True)[0]), None, None
+        return _Call(obj, "predict"), None, None
     if callable(obj):
-        return (lambda obs, info: obj(obs)), None, None
+        return _Call(obj, "obs"), None, None
     raise ValueError(f"{role} must be None, a controller with act(obs, info), a callable f(obs_batch) -> (n, 3) "
                      f"or an SB3-style model")  # fmt: skip
 
@@ -185,12 +185,13 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.scenario.dt * self._b.frame)}
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._mask = np.ones(num_envs, dtype=bool)
         self._mask.setflags(write=False)  # the same "_key" mask object in every info
         self._obs = None
         self._info: dict = {}
-        self._renderer = None
+        self._renderers: list = []
 
     def _infos(self) -> dict:
         info = self._b.sim.info(self._b.state)
@@ -207,8 +208,8 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
         self._autoreset[:] = False
         self._obs = self._b.observation()
         self._info = self._infos()
-        if self._renderer is not None:
-            self._renderer.reset()
+        for i, r in enumerate(self._renderers):
+            r.reset(self._b.sim.time_offset(i))
         return self._obs, self._info
 
     def step(self, actions):
@@ -220,24 +221,31 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
         done_before = np.flatnonzero(self._autoreset)
         if done_before.size:
             self._b.reset_runs(done_before)
+            for i in done_before:
+                if self._renderers:
+                    self._renderers[i].reset(self._b.sim.time_offset(i))
             reward[done_before] = 0.0
             terminated[done_before] = False
             truncated[done_before] = False
         self._autoreset = terminated | truncated
         self._obs = self._b.observation()
         self._info = self._infos()
-        if self._renderer is not None:
-            self._renderer.record(self._b.state)
+        for r in self._renderers:
+            r.record(self._b.state)
         return self._obs, reward, terminated, truncated, self._info
 
     def render(self):
+        """One frame per run, as a tuple (Gymnasium's vector envs' convention); each run has its own trail."""
         if self.render_mode is None:
             return None
-        if self._renderer is None:
-            self._renderer = Renderer(self.scenario, self.render_mode)
-        return self._renderer.render(self._b.state)
+        if not self._renderers:
+            self._renderers = [Renderer(self.scenario, self.render_mode, run=i) for i in range(self.num_envs)]
+            for i, r in enumerate(self._renderers):
+                r.reset(self._b.sim.time_offset(i))
+                r.record(self._b.state)
+        return tuple(r.render(self._b.state) for r in self._renderers)
 
     def close_extras(self, **kwargs):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for r in self._renderers:
+            r.close()
+        self._renderers = []
