@@ -28,6 +28,7 @@ import ast
 import copy
 import json
 import platform
+import zipfile
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
@@ -64,6 +65,8 @@ __all__ = [
     "build_model",
     "env_options",
     "export_zoo",
+    "load_training_state",
+    "save_training_state",
     "load_adversary_hyperparams",
     "load_hyperparams",
     "physical_box",
@@ -526,6 +529,7 @@ def train_sb3(
     on_steps: Callable[[int], Any] | None = None,
     eval_every: int = 0,
     on_eval: Callable[[int, float], Any] | None = None,
+    resume: str | Path | None = None,
 ) -> SB3Leader:
     """Train a PPO or SAC leader; writes ``out/model/``, checkpoints and TensorBoard logs.
 
@@ -544,6 +548,14 @@ def train_sb3(
 
     ``on_steps(n)`` is called as training advances by ``n`` env steps (a progress bar), and
     ``on_eval(steps, rmse)`` after each evaluation (a sweep's intermediate report).
+
+    Every ``checkpoint_every`` steps (and at the end) ``out/checkpoints/last/`` is written atomically in an
+    unpickle-free form (:func:`save_training_state`): the policy, its optimizers' states, SAC's entropy
+    coefficient, the VecNormalize statistics and the step count. ``resume`` (such a folder) continues
+    from there to ``steps`` in all: the same weights, optimizer moments and normalization, with fresh
+    episodes (the envs restart) and, for SAC, an empty replay buffer that refills for ``learning_starts``
+    steps before the updates go on; so a resumed run is a continuation, not bit-identical to an
+    uninterrupted one. The settings must be the checkpoint's (seed, scenario, hyperparameters, follower).
     ``env_kwargs: {control_period: s}`` trains with the env's frame skip (the agent acts every
     ``control_period``, the simulator still steps every ``dt``; the adversary's envs alike);
     evaluations run on ``scenario`` itself, the policy acting every ``dt`` (a state feedback).
@@ -575,13 +587,27 @@ def train_sb3(
     env = make_env("leader", follower_slot, hp)
     tensorboard = str(out / "tensorboard")
     model = build_model(algo, env, hp, seed, tensorboard)
+    identity = {"algo": algo, "seed": seed, "scenario": target.config, "hyperparams": hp, "follower": follower_name}
+    if resume is not None:
+        if follower == "adversarial":
+            raise ValueError("train --resume: a run with an adversarial follower cannot be resumed (its adversary "
+                             "is not checkpointed)")  # fmt: skip
+        curve_saved = load_training_state(resume, model, env, identity)
+        if model.num_timesteps >= total:
+            raise ValueError(f"--resume {resume}: the checkpoint is at {model.num_timesteps} steps, not below the "
+                             f"{total} asked for")  # fmt: skip
 
-    curve: list[tuple[int, float]] = []
+    curve: list[tuple[int, float]] = [] if resume is None else [tuple(c) for c in curve_saved]
+
+    last = out / "checkpoints" / "last"
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:
             if on_steps is not None:
                 on_steps(self.training_env.num_envs)
+            if self.num_timesteps // max(1, checkpoint_every) > getattr(self, "_saved", 0):
+                self._saved = self.num_timesteps // max(1, checkpoint_every)
+                save_training_state(last, model, env, identity, curve)
             if eval_every and self.num_timesteps // eval_every > len(curve):
                 curve.append((int(self.num_timesteps), _eval_rmse(model, env, target, seed)))
                 self.logger.record("eval/position_rmse_after_10s_m", curve[-1][1])  # the curve in TensorBoard too
@@ -597,7 +623,9 @@ def train_sb3(
     )
     run_name = f"{sc.name}__{algo}__{seed}"
     if follower != "adversarial":
-        model.learn(total, callback=CallbackList([ckpt, Progress()]), tb_log_name=run_name)
+        model.learn(total - model.num_timesteps, callback=CallbackList([ckpt, Progress()]), tb_log_name=run_name,
+                    reset_num_timesteps=resume is None)  # fmt: skip
+        save_training_state(last, model, env, identity, curve)
     else:
         rounds = int(hp.get("adversarial_rounds", 4))
         leader_slot = _Slot()
@@ -623,6 +651,70 @@ def train_sb3(
     leader.save(out / "model")
     export_zoo(model, env, algo, hp, target, options, seed, out / "zoo")
     return SB3Leader.load(out / "model")
+
+
+TRAINING_FORMAT = "usv-stackelberg/sb3-training-state"
+
+
+def _optimizers(model) -> dict:
+    """The model's optimizers by name (PPO: the policy's; SAC: actor, critic and the entropy coefficient's)."""
+    if isinstance(model, SAC):
+        opts = {"actor": model.actor.optimizer, "critic": model.critic.optimizer}
+        if model.ent_coef_optimizer is not None:
+            opts["ent_coef"] = model.ent_coef_optimizer
+        return opts
+    return {"policy": model.policy.optimizer}
+
+
+def save_training_state(folder: str | Path, model, env, identity: dict, curve=()) -> None:
+    """What ``train --resume`` needs, unpickle-free, written atomically: ``policy.pt`` (the policy's
+    state_dict), ``optimizers.pt`` (their state_dicts, SAC's ``log_ent_coef``), ``normalization.npz``
+    (VecNormalize's running statistics) and ``state.json`` (step count, learning curve so far and the
+    run's identity)."""
+    with atomic_folder(folder) as tmp:
+        torch.save(model.policy.state_dict(), tmp / "policy.pt")
+        extra = {} if getattr(model, "log_ent_coef", None) is None else {"log_ent_coef": model.log_ent_coef.detach()}
+        torch.save({**{k: o.state_dict() for k, o in _optimizers(model).items()}, **extra}, tmp / "optimizers.pt")
+        stats = {}
+        if isinstance(env, VecNormalize):
+            for name in ("obs_rms", "ret_rms"):
+                rms = getattr(env, name)
+                stats.update({f"{name}_mean": rms.mean, f"{name}_var": rms.var, f"{name}_count": rms.count})
+        np.savez(tmp / "normalization.npz", **stats)
+        meta = {"format": TRAINING_FORMAT, "version": 1, "num_timesteps": int(model.num_timesteps),
+                "eval_curve": [list(c) for c in curve], **identity}  # fmt: skip
+        (tmp / "state.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
+
+
+def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
+    """Restore a :func:`save_training_state` folder into a freshly built ``model`` and its ``env``; returns
+    the learning curve so far. A foreign, corrupt or mismatched folder is a clear error."""
+    folder = Path(folder)
+    meta = check_format(load_json(folder / "state.json", "training state"), folder, TRAINING_FORMAT, 1,
+                        "SB3 training state")  # fmt: skip
+    for key, value in identity.items():
+        if json.loads(json.dumps(meta.get(key), default=float)) != json.loads(json.dumps(value, default=float)):
+            raise ValueError(f"--resume {folder}: it was trained with another {key} than this run's")
+    try:
+        model.policy.load_state_dict(load_torch(folder / "policy.pt"))
+        saved = load_torch(folder / "optimizers.pt")
+        for name, opt in _optimizers(model).items():
+            opt.load_state_dict(saved[name])
+        if "log_ent_coef" in saved:
+            with torch.no_grad():
+                model.log_ent_coef.copy_(saved["log_ent_coef"])
+        with np.load(folder / "normalization.npz", allow_pickle=False) as z:
+            stats = {k: z[k] for k in z.files}
+    except (KeyError, RuntimeError, OSError, EOFError, zipfile.BadZipFile) as err:
+        raise ValueError(f"--resume {folder}: not a readable training state ({type(err).__name__}: {err})") from None
+    if isinstance(env, VecNormalize) and stats:
+        for name in ("obs_rms", "ret_rms"):
+            rms = getattr(env, name)
+            rms.mean, rms.var, rms.count = stats[f"{name}_mean"], stats[f"{name}_var"], float(stats[f"{name}_count"])
+    model.num_timesteps = int(meta["num_timesteps"])
+    if isinstance(model, SAC):  # an empty buffer: refill before the updates resume
+        model.learning_starts = model.num_timesteps + model.learning_starts
+    return list(meta.get("eval_curve") or [])
 
 
 def export_zoo(model, env, algo: str, hp: dict, scenario: Scenario, options: dict, seed: int, folder: Path) -> Path:

@@ -102,7 +102,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     steps = int(args.steps if args.steps is not None else hp.get("n_timesteps", 100_000))
     with _bar(steps, f"train {args.algo} on {args.scenario} ({args.follower} follower)") as bar:
         train_model_free(args.algo, args.scenario, follower=args.follower, seed=args.seed, steps=steps, out=args.out,
-                         hyperparams=hp, on_steps=bar.update, eval_every=args.eval_every)  # fmt: skip
+                         hyperparams=hp, on_steps=bar.update, eval_every=args.eval_every,
+                         resume=args.resume)  # fmt: skip
     print(f"wrote {Path(args.out) / 'model'} (policy.pt, normalization.npz, config.json)")
     return 0
 
@@ -234,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
         t.add_argument("--eval-every", type=int, default=0,
                        help="evaluate every N steps: the learning curve in config.json and TensorBoard "
                             "(default: 0)")  # fmt: skip
+        t.add_argument("--resume", help="continue from OUT/checkpoints/last of an earlier run (a continuation, "
+                       "not bit-identical: the envs restart, SAC's buffer refills)")  # fmt: skip
         t.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
         t.set_defaults(func=cmd_train)
 

@@ -270,3 +270,54 @@ def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path):
            str(out / "zoo"), "--exp-id", "1", "-n", "20", "--no-render"]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_training_state_round_trips_and_resume_continues(tmp_path, algo, capsys):
+    # what --resume restores is what was saved: policy weights, optimizer states (SAC: entropy coefficient),
+    # VecNormalize statistics, the step count; a resumed run goes on to the total; a mismatch is refused
+    import torch
+
+    from baselines.sb3_leaders import build_model, load_training_state, save_training_state, wrap_env
+    from usv_envs.sb3 import USVStackelbergSB3VecEnv
+
+    hp = load_hyperparams(algo)
+    hp.update(n_envs=1, learning_starts=50) if algo == "sac" else hp.update(n_envs=2, n_steps=32, batch_size=64)
+    hp["normalize"] = True
+
+    def fresh():
+        env = wrap_env(USVStackelbergSB3VecEnv(hp["n_envs"], "calm", control_period=0.5), hp)
+        return build_model(algo, env, hp, seed=0), env
+
+    model, env = fresh()
+    model.learn(128)
+    identity = {"algo": algo, "seed": 0}
+    save_training_state(tmp_path / "state", model, env, identity, [(64, 1.5)])
+    other, other_env = fresh()
+    assert load_training_state(tmp_path / "state", other, other_env, identity) == [[64, 1.5]]
+    for (k, a), (_, b) in zip(model.policy.state_dict().items(), other.policy.state_dict().items()):
+        assert torch.equal(a, b), k
+    opt = model.policy.optimizer if algo == "ppo" else model.critic.optimizer
+    opt2 = other.policy.optimizer if algo == "ppo" else other.critic.optimizer
+    s1, s2 = opt.state_dict()["state"], opt2.state_dict()["state"]
+    assert s1.keys() == s2.keys() and all(torch.equal(s1[i]["exp_avg"], s2[i]["exp_avg"]) for i in s1)
+    np.testing.assert_array_equal(env.obs_rms.mean, other_env.obs_rms.mean)
+    assert other.num_timesteps == model.num_timesteps
+    with pytest.raises(ValueError, match="another seed"):
+        load_training_state(tmp_path / "state", other, other_env, {"algo": algo, "seed": 1})
+    (tmp_path / "state" / "policy.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable checkpoint"):
+        load_training_state(tmp_path / "state", other, other_env, identity)
+    # end to end through the CLI
+    out = tmp_path / "run"
+    steps = {"ppo": ("4096", "8192"), "sac": ("300", "600")}[algo]
+    assert main(["train", algo, "--scenario", "calm", "--steps", steps[0], "--out", str(out)]) == 0
+    last = out / "checkpoints" / "last"
+    assert json.loads((last / "state.json").read_text())["num_timesteps"] >= int(steps[0])
+    assert main(["train", algo, "--scenario", "calm", "--steps", steps[1], "--out", str(out), "--resume",
+                 str(last)]) == 0  # fmt: skip
+    assert json.loads((last / "state.json").read_text())["num_timesteps"] >= int(steps[1])
+    capsys.readouterr()
+    assert main(["train", algo, "--scenario", "paper", "--steps", steps[1], "--out", str(out), "--resume",
+                 str(last)]) == 2  # fmt: skip
+    assert "another scenario" in capsys.readouterr().err
