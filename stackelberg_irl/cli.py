@@ -99,6 +99,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'model.pt'}, {out / 'progress.csv'}, checkpoints in {out / 'checkpoints'}")
         return 0
     hp = load_hyperparams(args.algo, args.hyperparams)
+    if args.resume is not None and not (Path(args.resume) / "state.json").is_file():
+        raise ValueError(f"--resume {args.resume}: not a training state folder (no state.json; it is "
+                         f"OUT/checkpoints/last of an earlier run)")  # fmt: skip
     steps = int(args.steps if args.steps is not None else hp.get("n_timesteps", 100_000))
     with _bar(steps, f"train {args.algo} on {args.scenario} ({args.follower} follower)") as bar:
         train_model_free(args.algo, args.scenario, follower=args.follower, seed=args.seed, steps=steps, out=args.out,

@@ -196,7 +196,7 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
         (["train", "dqn", "--episodes", "1"], "train: argument {irl,ppo,sac}: invalid choice: 'dqn'"),
         (["train", "irl", "--steps", "100"], "unrecognized arguments: --steps 100"),
         (["train", "ppo", "--episodes", "3"], "unrecognized arguments: --episodes 3"),
-        (["train", "ppo", "--resume", "/nonexistent"], "not a training state file"),
+        (["train", "ppo", "--resume", "/nonexistent"], "not a training state folder"),
         (["train", "sac", "--leader", "nash"], "unrecognized arguments: --leader nash"),
         (["evaluate", "--controller", "pid"], "evaluate: argument --controller: invalid choice: 'pid'"),
         (["benchmark", "--seeds"], "benchmark: argument --seeds: expected one argument"),
