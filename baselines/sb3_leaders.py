@@ -211,7 +211,11 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
     algorithm(algo)
     if path is None:
         return _shipped_hyperparams(algo)
-    return _read_hyperparams(Path(path).read_text(), str(path))
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"--hyperparams {path}: cannot read it ({getattr(err, 'strerror', None) or err})") from None
+    return _read_hyperparams(text, str(path))
 
 
 def load_adversary_hyperparams() -> dict:
@@ -677,9 +681,10 @@ def save_training_state(folder: str | Path, model, env, identity: dict, curve=()
         torch.save({**{k: o.state_dict() for k, o in _optimizers(model).items()}, **extra}, tmp / "optimizers.pt")
         stats = {}
         if isinstance(env, VecNormalize):
-            for name in ("obs_rms", "ret_rms"):
-                rms = getattr(env, name)
-                stats.update({f"{name}_mean": rms.mean, f"{name}_var": rms.var, f"{name}_count": rms.count})
+            for name in ("obs_rms", "ret_rms"):  # obs_rms exists only with norm_obs
+                rms = vars(env).get(name)
+                if rms is not None:
+                    stats.update({f"{name}_mean": rms.mean, f"{name}_var": rms.var, f"{name}_count": rms.count})
         np.savez(tmp / "normalization.npz", **stats)
         meta = {"format": TRAINING_FORMAT, "version": 1, "num_timesteps": int(model.num_timesteps),
                 "eval_curve": [list(c) for c in curve], **identity}  # fmt: skip
@@ -709,8 +714,10 @@ def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
         raise ValueError(f"--resume {folder}: not a readable training state ({type(err).__name__}: {err})") from None
     if isinstance(env, VecNormalize) and stats:
         for name in ("obs_rms", "ret_rms"):
-            rms = getattr(env, name)
-            rms.mean, rms.var, rms.count = stats[f"{name}_mean"], stats[f"{name}_var"], float(stats[f"{name}_count"])
+            rms = vars(env).get(name)
+            if rms is not None and f"{name}_mean" in stats:
+                rms.mean, rms.var = stats[f"{name}_mean"], stats[f"{name}_var"]
+                rms.count = float(stats[f"{name}_count"])
     model.num_timesteps = int(meta["num_timesteps"])
     if isinstance(model, SAC):  # an empty buffer: refill before the updates resume
         model.learning_starts = model.num_timesteps + model.learning_starts

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -141,6 +142,10 @@ def _models(items: list[str] | None) -> dict[str, str]:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
+    for flag, text in (("--controllers", args.controllers), ("--scenarios", args.scenarios)):
+        if not [c for c in text.split(",") if c.strip()]:
+            raise ValueError(f"{flag} must name at least one, got {text!r}")
+    parse_seeds(args.seeds)  # checked before any work
     command = _command() or (
         f"usv-stackelberg benchmark --controllers {args.controllers} --scenarios {args.scenarios} --seeds {args.seeds}"
         + (" --mismatch" if args.mismatch else "")
@@ -191,6 +196,51 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- parser
+def _count(low: int):
+    """An argparse type: an int >= ``low`` (a named one-line error otherwise)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    return parse
+
+
+NONNEG, POSITIVE = _count(0), _count(1)
+
+
+def _writable(path: Path, flag: str) -> None:
+    """``path`` can be created or written: its first existing ancestor is a writable folder."""
+    parent = path
+    while not parent.exists():
+        parent = parent.parent
+    if parent != path and not parent.is_dir():
+        raise ValueError(f"{flag} {path}: {parent} is a file, not a folder")
+    if not os.access(parent if parent != path else path, os.W_OK):
+        raise ValueError(f"{flag} {path}: not writable")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """The output paths, checked before any work starts: ``--out`` a folder (or creatable), ``--json`` a file."""
+    out = getattr(args, "out", None)
+    if out is not None:
+        path = Path(out)
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"--out {out}: is a file, not a folder")
+        _writable(path, "--out")
+    js = getattr(args, "json", None)
+    if js is not None:
+        path = Path(js)
+        if path.is_dir():
+            raise ValueError(f"--json {js}: is a folder, not a file")
+        _writable(path.parent, "--json")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with its usage errors as the CLI's one-line errors (exit status 2, no usage dump)."""
 
@@ -207,16 +257,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("reproduce-paper", help="the paper's simulation: IRL vs DOB-SMC, figures 2-6, metrics")
     s.add_argument("--out", default="results/paper", help="output folder (default: results/paper)")
-    s.add_argument("--seed", type=int, default=0, help="environment seed (default: 0)")
+    s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")
     s.set_defaults(func=cmd_reproduce_paper)
 
     s = sub.add_parser("train", help="train a controller: irl (episodes of online learning), ppo or sac")
     algos = s.add_subparsers(dest="algo", required=True, metavar="{irl,ppo,sac}")
     t = algos.add_parser("irl", help="episodes of online IRL learning; progress CSV, TensorBoard, checkpoints")
     t.add_argument("--scenario", default="paper", help=scenario_help)
-    t.add_argument("--seed", type=int, default=0,
+    t.add_argument("--seed", type=NONNEG, default=0,
                    help="seed; episode i runs env seed 1,000,000 + 100,000 SEED + i (default: 0)")  # fmt: skip
-    t.add_argument("--episodes", type=int, default=5, help="number of episodes (default: 5)")
+    t.add_argument("--episodes", type=POSITIVE, default=5, help="number of episodes (default: 5)")
     t.add_argument("--leader", choices=LEADER_MODES, default="stackelberg", help="leader mode (default: stackelberg)")
     t.add_argument("--probing", type=float, default=0.0,
                    help="exploration amplitude in N of the training episodes (default: 0)")  # fmt: skip
@@ -228,14 +278,14 @@ def build_parser() -> argparse.ArgumentParser:
     for algo in ("ppo", "sac"):
         t = algos.add_parser(algo, help=f"a Stable-Baselines3 {algo.upper()} leader; TensorBoard, checkpoints")
         t.add_argument("--scenario", default="paper", help=scenario_help)
-        t.add_argument("--seed", type=int, default=0,
+        t.add_argument("--seed", type=NONNEG, default=0,
                        help="seed; the training envs run env seeds from 1,000,000 + 100,000 SEED "
                             "(default: 0)")  # fmt: skip
-        t.add_argument("--steps", type=int, help="env steps (default: the hyperparameter file's n_timesteps)")
+        t.add_argument("--steps", type=POSITIVE, help="env steps (default: the hyperparameter file's n_timesteps)")
         t.add_argument("--follower", choices=FOLLOWERS, default="none", help="the follower during training "
                        "(default: none)")  # fmt: skip
         t.add_argument("--hyperparams", help="an rl-zoo3 style YAML file (default: the shipped one)")
-        t.add_argument("--eval-every", type=int, default=0,
+        t.add_argument("--eval-every", type=NONNEG, default=0,
                        help="evaluate every N steps: the learning curve in config.json and TensorBoard "
                             "(default: 0)")  # fmt: skip
         t.add_argument("--resume", help="continue from OUT/checkpoints/last of an earlier run (a continuation, "
@@ -261,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="NAME=PATH of a trained model (default for ppo/sac: the leader shipped for a built-in "
                    "scenario)")  # fmt: skip
     s.add_argument("--mismatch", action="store_true", help="also run the plant with mass and damping +-20 %%")
-    s.add_argument("--adversary-steps", type=int, default=0,
+    s.add_argument("--adversary-steps", type=NONNEG, default=0,
                    help="train a PPO worst-case follower this long against each leader (default: 0, off)")  # fmt: skip
     s.add_argument("--adversary-objective", choices=ADVERSARY_OBJECTIVES, default="leader-cost",
                    help="what that follower maximizes: the leader's cost J2 (default) or minimizes its own r1 "
@@ -271,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--target", type=float, default=0.1, help="position-RMSE target in m (default: 0.1)")
     s.add_argument("--executor", choices=("local", "ray"), default="local", help="process pool or Ray tasks")
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
-    s.add_argument("--workers", type=int, help="parallel runs (default: the number of CPUs)")
+    s.add_argument("--workers", type=POSITIVE, help="parallel runs (default: the number of CPUs)")
     s.add_argument("--out", default="results/benchmark", help="output folder (default: results/benchmark)")
     s.set_defaults(func=cmd_benchmark)
 
@@ -280,20 +330,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("algo", choices=("ppo", "sac", "dob-smc", "irl"), help="ppo, sac, dob-smc or irl")
     s.add_argument("--scenario", default="paper", help=scenario_help)
     s.add_argument("--space", help="search space YAML (default: baselines/hyperparams/ALGO_space.yml)")
-    s.add_argument("--samples", type=int, default=8,
+    s.add_argument("--samples", type=NONNEG, default=8,
                    help="configurations drawn from the space; 0: base hyperparameters only (default: 8)")  # fmt: skip
-    s.add_argument("--sample-seed", type=int, default=0, help="seed of the configuration draw (default: 0)")
+    s.add_argument("--sample-seed", type=NONNEG, default=0, help="seed of the configuration draw (default: 0)")
     s.add_argument("--hyperparams", help="base rl-zoo3 style YAML file (default: the shipped one)")
-    s.add_argument("--steps", type=int, help="env steps per trial (default: the base file's n_timesteps)")
+    s.add_argument("--steps", type=POSITIVE, help="env steps per trial (default: the base file's n_timesteps)")
     s.add_argument("--seeds", default="0", help="training seeds of every configuration (default: 0)")
     s.add_argument("--eval-seeds", default="1000-1002", help="evaluation seeds (default: 1000-1002)")
-    s.add_argument("--eval-every", type=int, default=0,
+    s.add_argument("--eval-every", type=NONNEG, default=0,
                    help="intermediate evaluation every N steps (needed by --scheduler asha; default: 0)")  # fmt: skip
     s.add_argument("--executor", choices=("local", "ray"), default="local", help="process pool or Ray Tune")
     s.add_argument("--scheduler", choices=("fifo", "asha"), default="fifo",
                    help="Ray Tune trial scheduler; asha stops poor trials early (default: fifo)")  # fmt: skip
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
-    s.add_argument("--workers", type=int, help="parallel trials (default: the number of CPUs)")
+    s.add_argument("--workers", type=POSITIVE, help="parallel trials (default: the number of CPUs)")
     s.add_argument("--keep-models", action="store_true", help="keep every trial's model in OUT/trials/")
     s.add_argument("--objective", choices=("rmse", "J2"), default="rmse",
                    help="what a configuration minimizes on the evaluation seeds: position RMSE after 10 s, or the "
@@ -305,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", default="paper", help=scenario_help)
     s.add_argument("--controller", default="dob-smc", choices=SIMULATE_CONTROLLERS, help="(default: dob-smc)")
     s.add_argument("--model", help="a saved controller")
-    s.add_argument("--seed", type=int, default=0, help="environment seed (default: 0)")
+    s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")
     s.add_argument("--out", default="results/simulate", help="output folder (default: results/simulate)")
     s.set_defaults(func=cmd_simulate)
 
@@ -318,6 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        check_outputs(args)
         return args.func(args)
     except ValueError as err:
         print(f"usv-stackelberg: error: {err}", file=sys.stderr)

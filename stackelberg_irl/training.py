@@ -108,6 +108,16 @@ def train_irl(
         if first != header:
             raise ValueError(f"{csv_path}: its columns are not this version's ({', '.join(header)}); resume into a "
                              f"fresh --out folder, or move the old progress.csv away")  # fmt: skip
+        # a row written after the checkpoint it belongs to was lost (a kill in between) would appear twice:
+        # keep only the rows of the episodes the checkpoint holds
+        with open(csv_path, newline="") as f:
+            rows = list(csv.reader(f))
+        kept = [rows[0]] + [r for r in rows[1:] if r and r[0].isdigit() and int(r[0]) < start]
+        saved = meta.get("progress_row")  # the checkpoint carries its own row: a kill before it was written
+        if saved is not None and not any(r[0] == str(start - 1) for r in kept[1:]):
+            kept.append([str(x) for x in saved])
+        if kept != rows:
+            atomic_write_text(csv_path, "".join(",".join(r) + "\n" for r in kept))
     writer = SummaryWriter(log_dir=str(out / "tensorboard" / run_name))
     with open(csv_path, "w" if new_csv else "a", newline="") as f:
         w = csv.writer(f)
@@ -121,7 +131,11 @@ def train_irl(
                 on_episode(ctrl)
             norms = {f"norm_{k}": float(np.linalg.norm(getattr(ctrl.learner, k))) for k in ("W1c", "W1a", "W2c", "W2a")}
             row = {**run_metrics(traj), **norms}
-            w.writerow([ep, training_seed(seed, ep), *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)])
+            line = [ep, training_seed(seed, ep), *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)]
+            record = {"episode": ep, "seed": seed, "env_seeds": ENV_SEEDS, "progress_row": [str(x) for x in line]}
+            ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra=record)  # the checkpoint first, then
+            ctrl.save(out / "last.pt", extra=record)  # its row (a resume restores a row a kill left unwritten)
+            w.writerow(line)
             f.flush()
             for k, v in row.items():
                 if isinstance(v, list):  # per axis (peak_command, peak_force)
@@ -129,9 +143,6 @@ def train_irl(
                         writer.add_scalar(f"train/{k}_{axis}", float(x), ep)
                 elif v is not None:
                     writer.add_scalar(f"train/{k}", float(v), ep)
-            record = {"episode": ep, "seed": seed, "env_seeds": ENV_SEEDS}
-            ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra=record)
-            ctrl.save(out / "last.pt", extra=record)
     writer.close()
     ctrl.save(out / "model.pt", extra={"episode": episodes - 1, "seed": seed, "env_seeds": ENV_SEEDS})
     return ctrl

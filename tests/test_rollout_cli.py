@@ -1,6 +1,7 @@
 """Metrics on hand-made trajectories, and the command line."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -139,6 +140,21 @@ def test_train_resume_is_bit_identical_to_an_uninterrupted_run(tmp_path):
     assert any((full / "tensorboard").rglob("events.out.tfevents.*"))
     # resuming with another seed is refused
     assert main([*args[:5], "4", *args[6:], "--resume", str(part / "last.pt")]) == 2
+    # a kill between the checkpoint and its CSV row (the row lost), or a row beyond the checkpoint (a kill
+    # before the checkpoint, in older versions): after --resume every episode has exactly one row
+    text = (part / "progress.csv").read_text().splitlines()
+    (part / "progress.csv").write_text("\n".join(text[:-1]) + "\n")  # episode 2's row lost
+    shutil.copy(part / "checkpoints" / "episode_0002.pt", part / "resume.pt")
+    args4 = ["train", "irl", "--scenario", sc, "--seed", "3", "--episodes", "4", "--out", str(part)]
+    assert main([*args4, "--resume", str(part / "resume.pt")]) == 0
+    eps = [r.split(",")[0] for r in (part / "progress.csv").read_text().splitlines()[1:]]
+    assert eps == ["0", "1", "2", "3"]
+    with open(part / "progress.csv", "a") as f:
+        f.write(text[-1].replace("2,", "4,", 1) + "\n")  # a stray row of an episode the checkpoint lacks
+    args5 = ["train", "irl", "--scenario", sc, "--seed", "3", "--episodes", "5", "--out", str(part)]
+    assert main([*args5, "--resume", str(part / "last.pt")]) == 0
+    eps = [r.split(",")[0] for r in (part / "progress.csv").read_text().splitlines()[1:]]
+    assert eps == ["0", "1", "2", "3", "4"]
 
 
 def test_evaluate_writes_the_documented_json(tmp_path, capsys):
@@ -200,6 +216,15 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
         (["train", "sac", "--leader", "nash"], "unrecognized arguments: --leader nash"),
         (["evaluate", "--controller", "pid"], "evaluate: argument --controller: invalid choice: 'pid'"),
         (["benchmark", "--seeds"], "benchmark: argument --seeds: expected one argument"),
+        (["train", "irl", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
+        (["simulate", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
+        (["train", "irl", "--episodes", "0"], "argument --episodes: expected an integer >= 1, got 0"),
+        (["evaluate", "--controller", "dob-smc", "--seeds", "0-100000000"], "asks for more than 100,000 seeds"),
+        (["benchmark", "--controllers", ","], "--controllers must name at least one"),
+        (["simulate", "--out", "/etc/hostname"], "is a file, not a folder"),
+        (["simulate", "--out", "/etc/hostname/sub"], "/etc/hostname is a file, not a folder"),
+        (["evaluate", "--controller", "dob-smc", "--json", "/tmp"], "--json /tmp: is a folder, not a file"),
+        (["train", "ppo", "--hyperparams", "/nonexistent.yml"], "/nonexistent.yml"),
     ],
 )
 def test_bad_cli_input_is_a_one_line_error_with_status_2(argv, message, capsys):

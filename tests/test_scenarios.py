@@ -1,8 +1,12 @@
 """Scenarios: built-ins, the YAML schema of the issue, and named errors for invalid input."""
 
+import os
+
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from usv_envs import BUILTIN_SCENARIOS, load_scenario
 
@@ -205,3 +209,83 @@ def test_training_seeds_are_disjoint_from_evaluation_seeds():
             training_seed(bad)
     with pytest.raises(ValueError, match=r"offset must be an integer in \[0, 100000\)"):
         training_seed(0, 100_000)
+
+
+# ---------------------------------------------------------------- hardening: bounds, file safety, fuzz
+def test_work_multipliers_are_bounded_and_overflowing_values_are_the_fields_error():
+    base = yaml.safe_load(load_scenario("paper").to_yaml())
+    cases = [
+        ({"integrator": {"substeps": 10**30}}, r"integrator\.substeps must be at most 1000"),
+        ({"horizon": 1e9}, r"horizon / integrator\.dt must be at most 10,000,000 steps"),
+        ({"disturbances": [{"type": "waves", "hs": 0.04, "tp": 1.2, "components": 10**7}]},
+         r"components must be at most 10000"),
+        ({"reference": {"type": "figure8", "period": 1e-300}}, r"scenario\.reference: its values do not give"),
+        ({"disturbances": [{"type": "waves", "hs": 1e308, "tp": 1.2}]}, r"disturbances\[waves\]: its values"),
+        ({"disturbances": [{"type": "waves", "hs": 0.04, "tp": 1e-300}]}, r"disturbances\[waves\]: its values"),
+    ]  # fmt: skip
+    for change, match in cases:
+        with pytest.raises(ValueError, match=match):
+            load_scenario({**base, **change})
+
+
+def test_scenario_files_are_read_safely(tmp_path):
+    bomb = tmp_path / "bomb.yaml"  # 422 bytes that expand to 9^9 strings under a plain YAML load
+    lines = ['a: &a ["x","x","x","x","x","x","x","x","x"]']
+    lines += [f"{c}: &{c} [*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p}]" for p, c in zip("abcdefgh", "bcdefghi")]
+    bomb.write_text("\n".join(lines) + "\nname: *i\n")
+    with pytest.raises(ValueError, match=r"uses \d+ YAML aliases; at most 50"):
+        load_scenario(str(bomb))
+    big = tmp_path / "big.yaml"
+    big.write_text("name: x\n# " + "x" * 2_000_000 + "\n")
+    with pytest.raises(ValueError, match="at most 1,000,000 are read"):
+        load_scenario(str(big))
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(b"name: caf\xe9\n")
+    with pytest.raises(ValueError, match="is not UTF-8 text"):
+        load_scenario(str(latin))
+
+
+FUZZ_EXAMPLES = int(os.environ.get("USV_FUZZ_EXAMPLES", "120"))  # more in a long local run
+_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-(10**40), 10**40), st.text(max_size=5),
+    st.floats(allow_nan=True, allow_infinity=True), st.lists(st.floats(allow_nan=True), max_size=4),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+)  # fmt: skip
+_FIELDS = [
+    ("horizon",), ("gamma1",), ("max_position_error",), ("actuator_limits",), ("initial", "eta"), ("initial", "nu"),
+    ("integrator", "dt"), ("integrator", "substeps"), ("integrator", "method"), ("costs", "Q"), ("costs", "R"),
+    ("randomize", "eta"), ("randomize", "time_offset"), ("sensors", "eta_noise"), ("actuators", "time_constant"),
+    ("actuators", "rate_limits"), ("reference", "type"), ("vessel", "mass_scale"), ("vessel", "damping"),
+    ("nominal", "mass_scale"), ("disturbances",),
+]  # fmt: skip
+
+
+@settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(field=st.sampled_from(_FIELDS), value=_VALUES)
+def test_fuzzed_scenarios_give_a_named_error_or_a_finite_or_terminated_episode(field, value):
+    # any value in any field: a ValueError naming the field, or an episode whose every step is finite or
+    # ends as diverged (never a traceback of another type, never a silent NaN)
+    from usv_envs import USVStackelbergEnv
+
+    cfg = yaml.safe_load(load_scenario("calm").to_yaml())
+    cfg["horizon"] = 1.0
+    target = cfg
+    for key in field[:-1]:
+        target = target[key]
+    target[field[-1]] = value
+    try:
+        sc = load_scenario(cfg)
+    except ValueError as err:
+        assert field[0] in str(err) or "scenario" in str(err)
+        return
+    env = USVStackelbergEnv(sc)
+    obs, _ = env.reset(seed=0)
+    assert np.isfinite(obs).all() or env.sim_state.diverged[0]
+    for _ in range(20):
+        obs, reward, term, trunc, info = env.step(np.zeros(3))
+        if term:
+            assert info["diverged"] and info["diverged_reason"] > 0
+            break
+        assert np.isfinite(obs).all() and np.isfinite(reward)
+        if trunc:
+            break

@@ -53,6 +53,7 @@ __all__ = [
     "spectrum_density",
 ]
 
+MAX_WAVE_COMPONENTS = 10_000  # a bound on the per-step work of a wave field
 GRAVITY = 9.81  # m/s^2
 WATER_DENSITY = 1025.0  # kg/m^3
 
@@ -246,6 +247,8 @@ class Waves(Disturbance):
         self.direction = _scalar("direction", direction, o)
         self.gamma = _scalar("gamma", gamma, o, positive=True)
         self.components = positive_int("disturbances[waves].components", components)
+        if self.components > MAX_WAVE_COMPONENTS:  # the per-step work grows with it
+            raise ValueError(f"disturbances[waves].components must be at most {MAX_WAVE_COMPONENTS}, got {components}")
         lo, hi = vector(f"disturbances[{o}].omega_range", omega_range, 2, positive=True)
         if hi <= lo:
             raise ValueError(f"disturbances[waves].omega_range must be increasing, got {omega_range!r}")

@@ -66,6 +66,8 @@ from .vessel import VESSEL_MODELS, VesselParams
 
 __all__ = ["BUILTIN_SCENARIOS", "Scenario", "describe_builtins", "load_scenario", "resolve"]
 
+MAX_SUBSTEPS = 1000  # integrator substeps per env step
+MAX_STEPS = 10_000_000  # env steps per episode (horizon / dt)
 BUILTIN_SCENARIOS = ("paper", "calm", "waves", "current", "gusts", "realistic")
 
 _VESSEL_KEYS = {"model", "mass_scale", "damping", "damping_scale"}
@@ -93,14 +95,22 @@ def resolve(config: Mapping[str, Any]) -> dict:
     return out
 
 
+def _scale(field: str, value: Any, positive: bool = False) -> float:
+    """A model scale factor: a number within [-1000, 1000] (mass: (0, 1000]); beyond, the matrices overflow."""
+    x = number(field, value, positive=positive)
+    if abs(x) > 1000.0:
+        raise ValueError(f"{field} must be at most 1000 in magnitude, got {value!r}")
+    return x
+
+
 def _vessel(section: str, cfg: Any, defaults: Mapping | None = None) -> VesselParams:
     merged = {**(defaults or {}), **check_keys(f"scenario.{section}", cfg, _VESSEL_KEYS)}
     model = choice(f"scenario.{section}.model", merged["model"], VESSEL_MODELS)
     try:
         return VESSEL_MODELS[model](
             damping=merged["damping"],
-            mass_scale=number(f"scenario.{section}.mass_scale", merged["mass_scale"], positive=True),
-            damping_scale=number(f"scenario.{section}.damping_scale", merged["damping_scale"]),
+            mass_scale=_scale(f"scenario.{section}.mass_scale", merged["mass_scale"], positive=True),
+            damping_scale=_scale(f"scenario.{section}.damping_scale", merged["damping_scale"]),
         )
     except ValueError as err:
         raise ValueError(f"scenario.{section}: {err}") from None
@@ -157,8 +167,13 @@ class Scenario:
         method = choice("scenario.integrator.method", integ["method"], INTEGRATORS)
         dt = number("scenario.integrator.dt", integ["dt"], positive=True)
         substeps = positive_int("scenario.integrator.substeps", integ["substeps"])
+        if substeps > MAX_SUBSTEPS:  # work multipliers are bounded: a scenario file cannot hang a run
+            raise ValueError(f"scenario.integrator.substeps must be at most {MAX_SUBSTEPS}, got {substeps}")
 
         horizon = number("scenario.horizon", cfg["horizon"], positive=True)
+        if horizon > MAX_STEPS * dt:  # checked before any arithmetic on it
+            raise ValueError(f"scenario.horizon / integrator.dt must be at most {MAX_STEPS:,} steps, got "
+                             f"{horizon} / {dt}")  # fmt: skip
         steps = horizon / dt
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
             raise ValueError(f"scenario.horizon ({horizon}) must be a whole number of steps of dt = {dt}")
@@ -180,18 +195,28 @@ class Scenario:
                              f"got {scale!r}")  # fmt: skip
 
         try:
-            reference = make_reference(cfg["reference"])
+            with np.errstate(over="raise", invalid="raise", divide="raise"):  # overflow (a period of 1e-300 s) ...
+                reference = make_reference(cfg["reference"])
+                reference(np.linspace(0.0, horizon, 5))
         except ValueError as err:
             raise ValueError(f"scenario.{err}") from None
+        except (OverflowError, FloatingPointError, ZeroDivisionError) as err:
+            raise ValueError(f"scenario.reference: its values do not give a finite reference ({err})") from None
 
         dist_cfg = cfg["disturbances"]
         if not isinstance(dist_cfg, list):
             raise ValueError(f"scenario.disturbances must be a list, got {dist_cfg!r}")
         for entry in dist_cfg:  # validate now, build per environment later
             try:
-                make_disturbance(entry, vessel, None, dt)
+                with np.errstate(over="raise", invalid="raise", divide="raise"):  # ... is the field's error
+                    make_disturbance(entry, vessel, None, dt)
             except ValueError as err:
                 raise ValueError(f"scenario.{err}") from None
+            except (OverflowError, FloatingPointError, ZeroDivisionError) as err:
+                kind = entry.get("type") if isinstance(entry, Mapping) else entry
+                raise ValueError(
+                    f"scenario.disturbances[{kind}]: its values do not give a finite force ({err})"
+                ) from None
 
         act = vector("scenario.actuator_limits", cfg["actuator_limits"], positive=True)
         fol = vector("scenario.follower_limits", cfg["follower_limits"], positive=True)
@@ -269,16 +294,38 @@ def load_scenario(scenario: str | Path | Mapping | Scenario | None = "paper") ->
                     f"scenario must be a built-in name {list(BUILTIN_SCENARIOS)} or a path to a YAML file; "
                     f"{text_name!r} is neither"
                 )
-            text = path.read_text()
             source = str(path)
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as err:
-            raise ValueError(f"scenario file {source} is not valid YAML: {err}") from None
+            text = _read_text(path, source)
+        data = safe_yaml(text, f"scenario file {source}")
         if not isinstance(data, Mapping):
             raise ValueError(f"scenario file {source} must hold a mapping at the top level")
         return Scenario.from_dict(data)
     raise ValueError(f"scenario must be a name, a path, a dict or a Scenario, got {type(scenario).__name__}")
+
+
+MAX_FILE_BYTES = 1_000_000  # a scenario file is a few hundred bytes; this bounds what a file can make us parse
+MAX_YAML_ALIASES = 50  # YAML aliases (*name) a file may use: an "alias bomb" expands a few bytes exponentially
+
+
+def _read_text(path: Path, source: str) -> str:
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ValueError(f"scenario file {source} is {size:,} bytes; at most {MAX_FILE_BYTES:,} are read")
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"scenario file {source} is not UTF-8 text (byte {err.start}: {err.reason})") from None
+
+
+def safe_yaml(text: str, source: str) -> Any:
+    """``yaml.safe_load(text)`` after refusing more than :data:`MAX_YAML_ALIASES` aliases; errors name ``source``."""
+    try:
+        aliases = sum(isinstance(e, yaml.AliasEvent) for e in yaml.parse(text, Loader=yaml.SafeLoader))
+        if aliases > MAX_YAML_ALIASES:
+            raise ValueError(f"{source} uses {aliases} YAML aliases; at most {MAX_YAML_ALIASES} are allowed")
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(f"{source} is not valid YAML: {err}") from None
 
 
 def describe_builtins() -> str:

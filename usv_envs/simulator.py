@@ -43,6 +43,7 @@ __all__ = [
     "INFO_GETTERS",
     "INFO_KEYS",
     "OBS_DIM",
+    "DIVERGED_REASONS",
     "SCALARS",
     "WIDTH",
     "SimState",
@@ -59,8 +60,11 @@ COLUMNS = {
     "eta": (0, 3), "nu": (3, 6), "e": (6, 9), "nu_d": (9, 12), "theta": (12, 15), "tau": (15, 18),
     "tau_follower": (18, 21), "tau_env": (21, 24), "r1": (24, 25), "r2": (25, 26), "leader_saturated": (26, 29),
     "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47), "tau_command": (47, 50),
-    "eta_meas": (50, 53), "nu_meas": (53, 56), "e_meas": (56, 59), "theta_meas": (59, 62),
+    "eta_meas": (50, 53), "nu_meas": (53, 56), "e_meas": (56, 59), "theta_meas": (59, 62), "diverged_reason": (62, 63),
 }  # fmt: skip
+# why a run diverged (the code in the "diverged_reason" column and the info's "diverged_reason")
+DIVERGED_REASONS = ("", "non-finite state", "position error beyond max_position_error", "non-finite observation",
+                    "non-finite running cost")  # fmt: skip
 WIDTH = max(b for _, b in COLUMNS.values())
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
 # the first column of each block, as int globals (numba freezes them as constants in the kernels)
@@ -69,6 +73,7 @@ TAU, TAU_F, TAU_ENV, R1, R2 = (COLUMNS[k][0] for k in ("tau", "tau_follower", "t
 LSAT, FSAT, DIVERGED, OBS = (COLUMNS[k][0] for k in ("leader_saturated", "follower_saturated", "diverged", "obs"))
 TAU_CMD = COLUMNS["tau_command"][0]
 ETA_M, NU_M, E_M, THETA_M = (COLUMNS[k][0] for k in ("eta_meas", "nu_meas", "e_meas", "theta_meas"))
+REASON = COLUMNS["diverged_reason"][0]
 OBS_END = COLUMNS["obs"][1]
 
 
@@ -120,6 +125,7 @@ class SimState(NamedTuple):
     nu_meas = _column("nu_meas")
     e_meas = _column("e_meas")
     theta_meas = _column("theta_meas")
+    diverged_reason = _column("diverged_reason")
 
 
 # the info of a state: key -> its value for every run (a leading batch axis). The players' info:
@@ -130,10 +136,11 @@ INFO_GETTERS = {
     "theta": lambda s: s.theta_meas, "tau": lambda s: s.tau, "tau_follower": lambda s: s.tau_follower,
     "tau_env": lambda s: s.tau_env, "current": lambda s: s.current, "r1": lambda s: s.r1, "r2": lambda s: s.r2,
     "leader_saturated": lambda s: s.leader_saturated, "follower_saturated": lambda s: s.follower_saturated,
-    "diverged": lambda s: s.diverged,
+    "diverged": lambda s: s.diverged, "diverged_reason": lambda s: s.diverged_reason.astype(np.int64),
 }  # fmt: skip
 INFO_KEYS = tuple(INFO_GETTERS)
-SCALARS = {"t": float, "r1": float, "r2": float, "diverged": bool}  # one vessel's scalar info values
+# one vessel's scalar info values
+SCALARS = {"t": float, "r1": float, "r2": float, "diverged": bool, "diverged_reason": int}
 
 
 @njit(cache=True)
@@ -146,7 +153,8 @@ def _observe_row(ref, G1, g1diag, max_err2, D, i, meas, sense):
     for j in range(3):
         D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
     total = x0 + x1 + x2 + x3 + x4 + x5
-    D[i, DIVERGED] = not math.isfinite(total) or ei[0] * ei[0] + ei[1] * ei[1] > max_err2
+    far = ei[0] * ei[0] + ei[1] * ei[1] > max_err2
+    reason = 1.0 if not math.isfinite(total) else (2.0 if far else 0.0)
     if sense:
         m0, m1, m2 = x0 + meas[i, 0], x1 + meas[i, 1], x2 + meas[i, 2]
         m3, m4, m5 = x3 + meas[i, 3], x4 + meas[i, 4], x5 + meas[i, 5]
@@ -156,6 +164,14 @@ def _observe_row(ref, G1, g1diag, max_err2, D, i, meas, sense):
     for j in range(3):
         D[i, E_M + j], D[i, THETA_M + j] = ei[j], ti[j]
     observation(D[i, OBS:OBS_END], ei, ti, x3, x4, x5, ref[i], x2)
+    if reason == 0.0:  # no silent NaN: a non-finite observation (e.g. a NaN reference) ends the run too
+        acc = 0.0
+        for j in range(OBS, OBS_END):
+            acc += D[i, j]
+        if not math.isfinite(acc):
+            reason = 3.0
+    D[i, DIVERGED] = reason != 0.0
+    D[i, REASON] = reason
 
 
 @njit(cache=True)
@@ -225,6 +241,8 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
             D[i, TAU + 2] + D[i, TAU_F + 2] + tau_env[i, 2], cur[i, 0], cur[i, 1], k, dt, substeps, method,
         )  # fmt: skip
         _observe_row(ref1, G1, g1diag, max_err2, D, i, meas, sense)
+        if D[i, REASON] == 0.0 and not math.isfinite(D[i, R1] + D[i, R2]):  # no silent NaN in the rewards either
+            D[i, DIVERGED], D[i, REASON] = 1.0, 4.0
     return D
 
 
@@ -470,6 +488,6 @@ class Simulator:
             "eta_ref_dot": r[3:6], "eta_ref_ddot": r[6:9], "e": d[E_M : E_M + 3], "theta": d[THETA_M : THETA_M + 3],
             "tau": d[TAU : TAU + 3], "tau_follower": d[TAU_F : TAU_F + 3], "tau_env": d[TAU_ENV : TAU_ENV + 3],
             "current": s.current[0].copy(), "r1": float(d[R1]), "r2": float(d[R2]), "leader_saturated": sat[0:3],
-            "follower_saturated": sat[3:6], "diverged": bool(sat[6]),
+            "follower_saturated": sat[3:6], "diverged": bool(sat[6]), "diverged_reason": int(d[REASON]),
         }  # fmt: skip
         return d[OBS:OBS_END], info

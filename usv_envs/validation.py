@@ -87,6 +87,8 @@ def symmetric_positive_definite(field: str, value: Any, n: int = 3) -> np.ndarra
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{field} must be a number, a list of {n} or a {n}x{n} matrix, got {value!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{field} must be finite, got {value!r}")
     if arr.ndim == 0:
         arr = float(arr) * np.eye(n)
     elif arr.shape == (n,):

@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .validation import number, vector
+from .validation import choice, number, vector
 
 __all__ = [
     "DAMPING_SETS",
@@ -177,8 +177,7 @@ def cybership2(damping: str = "skjetne2004", mass_scale: float = 1.0, damping_sc
         mass_scale: factor on the mass matrix (model mismatch studies).
         damping_scale: factor on all damping coefficients.
     """
-    if damping not in DAMPING_SETS:
-        raise ValueError(f"vessel.damping must be one of {sorted(DAMPING_SETS)}, got {damping!r}")
+    choice("vessel.damping", damping, DAMPING_SETS)  # (an unhashable value is the same named error)
     surge, sway_yaw = DAMPING_SETS[damping]
     return VesselParams(
         name="cybership2",

@@ -64,8 +64,11 @@ def evaluate(controller, scenario, seeds, on_step=None) -> dict:
             "runs": runs, "summary": summary}  # fmt: skip
 
 
+MAX_SEEDS = 100_000  # seeds one command may ask for (each is at least one episode)
+
+
 def parse_seeds(text: str) -> list[int]:
-    """``"0,1,2"`` or ``"0-9"`` (or a mix, ``"0-3,7"``) to a list of ints."""
+    """``"0,1,2"`` or ``"0-9"`` (or a mix, ``"0-3,7"``) to a list of ints; at most :data:`MAX_SEEDS`."""
     seeds: list[int] = []
     for part in str(text).split(","):
         part = part.strip()
@@ -74,9 +77,13 @@ def parse_seeds(text: str) -> list[int]:
             lo, hi = int(m.group(1)), int(m.group(2))
             if hi < lo:
                 raise ValueError(f"--seeds range {part!r} must be increasing")
+            if len(seeds) + hi - lo + 1 > MAX_SEEDS:
+                raise ValueError(f"--seeds {text!r} asks for more than {MAX_SEEDS:,} seeds")
             seeds.extend(range(lo, hi + 1))
         elif re.fullmatch(r"\d+", part):
             seeds.append(int(part))
         else:
             raise ValueError(f"--seeds must look like '0,1,2' or '0-9', got {text!r}")
+    if len(seeds) > MAX_SEEDS:
+        raise ValueError(f"--seeds {text!r} asks for more than {MAX_SEEDS:,} seeds")
     return seeds
