@@ -69,3 +69,17 @@ def test_a_file_reusing_a_builtin_name_gets_no_shipped_model(tmp_path):
     cfg["horizon"] = 5.0
     assert pretrained_path("ppo", load_scenario(cfg)) is None
     assert pretrained_path("ppo", "stormy") is None
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_training_seed_study_folders_record_their_seeds(algo):
+    # baselines/tuning/seeds_paper: three training seeds of each leader under 0.4, with their evaluation
+    root = Path(str(resources.files("baselines").joinpath("tuning", "seeds_paper")))
+    study = json.loads((root / f"{algo}.json").read_text())
+    assert [m["training_seed"] for m in study["models"]] == [0, 1, 2] and study["seeds"] == list(range(10))
+    for s in range(3):
+        meta = json.loads((root / f"{algo}_seed{s}" / "config.json").read_text())
+        assert meta["seed"] == s and meta["algo"] == algo and meta["versions"]["usv_stackelberg"] == "0.4.0"
+        assert SB3Leader.load(root / f"{algo}_seed{s}").act(np.zeros(14)).shape == (3,)
+    spread = study["across_training_seeds"]["J2"]
+    assert spread["models_with_a_value"] == 3 and spread["std"] > 0  # the seeds differ
