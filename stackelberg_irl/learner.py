@@ -45,6 +45,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from usv_envs.kernels import PARALLEL_RUNS
 from usv_envs.validation import choice, matrix, number, positive_int
 
 from .laws import (
@@ -142,6 +143,7 @@ class StackelbergIRL:
         leader_gain=None,
     ) -> None:
         self.n, self.m, self.batch = n, m, batch
+        self._sample_terms = sample_terms.parallel if batch >= PARALLEL_RUNS else sample_terms.serial  # built once
         self.k = n * (n + 1) // 2
         self.config = config or IRLConfig()
         self.Q = _matrix("Q", Q, n)
@@ -231,7 +233,7 @@ class StackelbergIRL:
 
     def _sample(self, x, g, known_value, known_grad):
         has_kg, has_A = known_grad is not None, self.anticipation is not None
-        phi, gp, u, w, r1, r2, gpg, kgg = sample_terms(
+        phi, gp, u, w, r1, r2, gpg, kgg = self._sample_terms(
             x, g if g.ndim == 3 else g[None], self.W1a, self.W2a, known_grad if has_kg else NONE2, has_kg,
             self.anticipation if has_A else NONE2, has_A, self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G,
             self.K2 if self.commitment else NONE3, self.commitment,

@@ -82,6 +82,7 @@ from numba import njit, prange
 from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write, check_format, load_torch
 from usv_envs.frames import earth_to_body
+from usv_envs.kernels import PARALLEL_RUNS
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, nu_d_dot
 from usv_envs.validation import check_keys, choice, matrix, number
@@ -364,6 +365,8 @@ class IRLController:
                                       for k, v in state.items()})  # fmt: skip
         self.Wf = np.repeat(Wf, n, axis=0)
         self._n = n
+        build = "parallel" if n >= PARALLEL_RUNS else "serial"  # the batch kernels' build, chosen once per episode
+        self._kernels = (getattr(_vessel_terms, build), getattr(_estimate_and_known, build))
 
     def act(self, obs, info: dict) -> np.ndarray:
         """The leader's force for the state(s) in ``info`` ((3,) for one vessel, (n, 3) for the batched
@@ -379,12 +382,12 @@ class IRLController:
             raise ValueError(f"IRLController.act: {n} vessels, but this episode started with {self._n}; call reset()")
         nu, e, theta = (np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))
         refs = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
-        known_drift, Jt_e, sigma = _vessel_terms(eta, nu, e, theta, *refs, self._P)
+        known_drift, Jt_e, sigma = self._kernels[0](eta, nu, e, theta, *refs, self._P)
         start = self._prev is None
         if start:
             self.theta_hat = np.empty((n, 3))
         p = self._prev or {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": theta}  # unused at start
-        kg, kv, u_known, u_f = _estimate_and_known(
+        kg, kv, u_known, u_f = self._kernels[1](
             theta, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"], p["tau"], sigma, known_drift,
             Jt_e, self.S, self.M, self.Minv, self._gains, start, bool(cfg.identifier_gain),
         )  # fmt: skip
