@@ -98,6 +98,9 @@ def env_options(hp: dict) -> dict:
     kw = hp.get("env_kwargs") or {}
     if not isinstance(kw, dict) or not set(kw) <= set(ENV_KWARGS):
         raise ValueError(f"hyperparameter env_kwargs must be a mapping with keys among {list(ENV_KWARGS)}, got {kw!r}")
+    if kw.get("normalize_actions", True) is not True:
+        raise ValueError(f"hyperparameter env_kwargs.normalize_actions must be true (training here always acts in "
+                         f"[-1, 1]), got {kw['normalize_actions']!r}")  # fmt: skip
     return {k: v for k, v in kw.items() if k != "normalize_actions"}
 
 

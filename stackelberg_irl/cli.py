@@ -28,6 +28,7 @@ from baselines.sb3_leaders import load_hyperparams
 from usv_envs import __version__
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import BUILTIN_SCENARIOS, describe_builtins, load_scenario
+from usv_envs.seeds import training_seed
 
 from .experiments.adversarial import ADVERSARY_OBJECTIVES
 from .experiments.benchmark import benchmark
@@ -93,6 +94,7 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     if args.algo == "irl":
         sc = load_scenario(args.scenario)
+        training_seed(args.seed, args.episodes - 1)  # the episodes' env seeds exist: checked before any work
         with _bar(args.episodes * sc.horizon_steps, f"train irl on {sc.name}") as bar:
             train_irl(sc, args.episodes, args.seed, args.out, args.leader, args.resume, on_step=lambda: bar.update(1),
                       probing=args.probing, value_split=args.value_split)  # fmt: skip

@@ -366,10 +366,13 @@ class StackelbergIRL:
         else:
             lam = ridge * s[ok, 0] ** 2  # (b,)
             prev = np.stack([self.W1c[ok], self.W2c[ok]], axis=2)  # (b, k, 2)
-            At = A.transpose(0, 2, 1)
-            normal = At @ A + lam[:, None, None] * np.eye(k)
-            sol = np.linalg.solve(normal, At @ rhs + lam[:, None, None] * prev)
-            sol[lam == 0.0] = prev[lam == 0.0]  # no data at all: the old values
+            sol = prev.copy()  # no data at all (an all-zero regressor): the old values
+            pos = lam > 0.0
+            if pos.any():
+                A, rhs, lam = A[pos], rhs[pos], lam[pos]
+                At = A.transpose(0, 2, 1)
+                normal = At @ A + lam[:, None, None] * np.eye(k)
+                sol[pos] = np.linalg.solve(normal, At @ rhs + lam[:, None, None] * prev[pos])
         W1c[ok], W2c[ok] = sol[:, :, 0], sol[:, :, 1]
         return W1c, W2c, s
 

@@ -64,9 +64,9 @@ def train_irl(
     ``on_episode(controller)`` is called after each episode (its weights kept). ``config``: the whole
     controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only)."""
     sc = load_scenario(scenario)
-    training_seed(seed, 0)  # a bad seed is an error before anything is written
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    training_seed(seed, episodes - 1)  # a bad seed or too many episodes is an error before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = 0

@@ -714,3 +714,59 @@ def test_envs_pickle_with_a_controller_attached_and_specs_round_trip_through_jso
     np.testing.assert_array_equal(made.reset(seed=3)[0], again.reset(seed=3)[0])
     with pytest.raises(TypeError, match="Object of type DOBSMC is not JSON serializable"):
         env.spec.to_json()  # a controller object cannot be written as JSON: the error names it
+
+
+def test_a_run_that_diverges_inside_a_frame_ends_there_in_every_api():
+    # the frame stops at the step that diverged: terminal observation and info of that step, its reward the
+    # last counted; the vector env keeps that run's row (the other runs finish their frame)
+    from baselines import DOBSMC
+
+    cfg = {**RANDOM, "horizon": 30.0, "max_position_error": 6.0, "randomize": {}, "disturbances": []}
+    push = np.array([-20.0, 20.0, 0.0])  # the error grows past 6 m between t = 1.5 and 3 s
+    single = USVStackelbergEnv(cfg, control_period=1.5)  # 30 steps of 0.05 s a frame
+    single.reset(seed=0)
+    for _ in range(10):
+        obs, rew, term, _, info = single.step(push)
+        if term:
+            break
+    assert term and info["diverged"] and info["diverged_reason"] == 2
+    assert info["t"] % 1.5 != 0.0  # it ended inside the frame
+    vec = USVStackelbergVectorEnv(2, cfg, control_period=1.5, agent="leader", follower=DOBSMC(cfg))
+    vec.reset(seed=0)
+    for _ in range(10):
+        vobs, vrew, vterm, _, vinfo = vec.step(np.tile(push, (2, 1)))
+        if vterm.any():
+            break
+    alone = USVStackelbergEnv(cfg, control_period=1.5, follower=DOBSMC(cfg))
+    alone.reset(seed=0)
+    for _ in range(10):
+        obs, rew, term, _, info = alone.step(push)
+        if term:
+            break
+    assert vterm[0] and vinfo["diverged"][0] and vinfo["t"][0] == info["t"] and info["t"] % 1.5 != 0.0
+    np.testing.assert_array_equal(vobs[0], obs)
+    assert vrew[0] == rew
+
+
+def test_sb3_vecenv_applies_reset_options_and_feeds_the_other_player_the_current_state():
+    from baselines import DOBSMC
+
+    env = USVStackelbergSB3VecEnv(2, RANDOM)
+    env.set_options({"eta": [1.0, -2.0, 0.3]})
+    env.reset()
+    np.testing.assert_array_equal(env.last_info["eta"], [[1.0, -2.0, 0.3]] * 2)
+    # across an autoreset a controller that reads the info acts on the new episode, as in the vector env
+    sb3 = USVStackelbergSB3VecEnv(2, RANDOM, agent="follower", leader=DOBSMC(RANDOM))
+    vec = USVStackelbergVectorEnv(2, RANDOM, agent="follower", leader=DOBSMC(RANDOM))
+    sb3.seed(7)
+    sb3.reset()
+    vec.reset(seed=7)
+    restarted = False
+    for _ in range(70):  # the 60-step horizon ends and both restart
+        o1, *_ = sb3.step(np.zeros((2, 3)))  # same-step autoreset: the new episode's first observation
+        o2, _, te, tr, _ = vec.step(np.zeros((2, 3)))
+        if (te | tr).any():  # next-step autoreset: the vector env restarts on the next call
+            o2, *_ = vec.step(np.zeros((2, 3)))
+            restarted = True
+        np.testing.assert_array_equal(o1, o2)
+    assert restarted

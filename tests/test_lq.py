@@ -277,3 +277,22 @@ def test_definite_values_keep_a_leader_value_of_the_wrong_sign_and_accept_a_foll
     np.testing.assert_allclose(lrn.W1c[0], minus_I, atol=1e-9)  # negative definite: a follower value, accepted
     np.testing.assert_array_equal(lrn.W2c, before)  # not positive definite: not a leader value, kept the old one
     assert lrn.rejected == 1
+
+
+def test_a_run_without_data_keeps_its_critics_in_the_batched_ridge_solve():
+    # an all-zero regressor (a state exactly constant over the window) has no ridge weight: that run keeps
+    # its previous critics and the other runs of the batch are solved as alone
+    from stackelberg_irl.learner import IRLConfig, StackelbergIRL
+
+    cfg = IRLConfig(critic="least_squares", ls_ridge=1e-4, ls_intervals=6)
+    lrn = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, 0.6, cfg, batch=2)
+    rng = np.random.default_rng(1)
+    reg = np.stack([rng.normal(size=(6, 3)), np.zeros((6, 3))])  # (B, N, k)
+    b = rng.normal(size=(2, 6))
+    W1, W2, s = lrn._solve(reg, b, b)
+    np.testing.assert_array_equal(W1[1], lrn.W1c[1])
+    np.testing.assert_array_equal(W2[1], lrn.W2c[1])
+    alone = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, 0.6, cfg, batch=1)
+    A1, A2, _ = alone._solve(reg[:1], b[:1], b[:1])
+    np.testing.assert_array_equal(W1[0], A1[0])
+    np.testing.assert_array_equal(W2[0], A2[0])

@@ -105,5 +105,8 @@ def test_controllers_run_on_the_realistic_builtin(controller):
     a, b = (rollouts(make_controller(controller, "realistic"), "realistic", [0, 1], max_steps=3000) for _ in range(2))
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x["eta"], y["eta"])
+    quiet = {**load_scenario("realistic").config, "sensors": {}}  # the same task with exact measurements
+    c = rollouts(make_controller(controller, quiet), quiet, [0, 1], max_steps=3000)
+    assert not np.array_equal(a[0]["eta"], c[0]["eta"])  # what the controller measured changed what it did
     m = run_metrics(a[0])
     assert not m["diverged"] and m["rmse_position_after_10s"] < 0.2

@@ -219,6 +219,7 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
         (["train", "irl", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
         (["simulate", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
         (["train", "irl", "--episodes", "0"], "argument --episodes: expected an integer >= 1, got 0"),
+        (["train", "irl", "--episodes", "100001"], "offset must be an integer in [0, 100000)"),
         (["evaluate", "--controller", "dob-smc", "--seeds", "0-100000000"], "asks for more than 100,000 seeds"),
         (["benchmark", "--controllers", ","], "--controllers must name at least one"),
         (["simulate", "--out", "/etc/hostname"], "is a file, not a folder"),

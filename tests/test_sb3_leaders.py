@@ -160,6 +160,8 @@ def test_the_control_period_is_an_env_option_in_env_kwargs():
         env_options({"control_period": 0.1})
     with pytest.raises(ValueError, match="env_kwargs must be a mapping with keys among"):
         env_options({"env_kwargs": {"scenario": "calm"}})
+    with pytest.raises(ValueError, match="normalize_actions must be true"):
+        env_options({"env_kwargs": {"normalize_actions": False}})
 
 
 @pytest.mark.slow

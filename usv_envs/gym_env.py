@@ -173,7 +173,8 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     With ``control_period`` (a multiple of the scenario's ``dt`` that divides its horizon) the
     agent acts every ``control_period`` seconds: one ``step`` holds its action over
     ``control_period / dt`` simulator steps (the other player and the disturbances still act every
-    ``dt``) and returns the sum of their rewards, up to and including a step that diverged.
+    ``dt``) and returns the sum of their rewards; a step that diverges ends the frame there (its state is
+    the terminal observation, its reward the last counted).
 
     ``Pi`` (the paper's follower coupling term in r2) is off by default; pass
     ``pi_term=f(theta, pi_rc, pi_rd)`` to add it.
@@ -296,13 +297,14 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
             else:
                 theirs = validate_action(self.other, self._other_policy(self._obs, self._info), None)
             s, reward = play_step(self.sim, self.sim_state, self.agent, mine, theirs)
-            if alive:  # the frame's reward counts up to and including the step that diverged
-                total += float(reward[0])
-                alive = not s.diverged[0]
+            total += float(reward[0])  # the frame's reward counts up to and including the step that diverged
+            alive = not s.diverged[0]
             self.sim_state = s
             self._obs, self._info = self.sim.observation_and_info(s)
             if self._renderer is not None:
                 self._renderer.record(s)
+            if not alive:  # the episode ends at the step that diverged: its state is the terminal one
+                break
         self._sim_steps += self.frame
         terminated = not alive
         truncated = not terminated and self._sim_steps >= self._horizon  # the horizon rule

@@ -41,10 +41,14 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
             for i, s in enumerate(self._seeds):
                 self._b.seed_runs(s if s is None else [s], [i])
         self._reset_seeds()
+        options = self._options[0] if self._options else {}
+        if any(o != options for o in self._options):
+            raise ValueError("USVStackelbergSB3VecEnv.reset: per-env reset options must be the same for every env "
+                             "(pass rows of 3 in one dict for per-run states)")  # fmt: skip
         self._reset_options()
-        self._b.reset_runs(idx)
+        self._b.reset_runs(idx, options or None)
         self._obs = self._b.observation()
-        self.last_info = self._b.sim.info(self._b.state)
+        self.last_info = self._info_now = self._b.sim.info(self._b.state)
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._obs
 
@@ -56,7 +60,7 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
             raise RuntimeError("call reset() before step()")
         with np.errstate(invalid="ignore", over="ignore"):
             reward, terminated, truncated = self._b.step(self._actions, self._b.sim.observation(self._b.state),
-                                                         self.last_info)  # fmt: skip
+                                                         self._info_now)  # fmt: skip
         self.last_info = self._b.sim.info(self._b.state)
         obs = self._b.observation()
         done = terminated | truncated
@@ -68,6 +72,8 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i])
             self._b.reset_runs(ended)
             obs = self._b.observation()
+        # what the other player sees next: the current state (restarted runs' new episodes included)
+        self._info_now = self._b.sim.info(self._b.state) if ended.size else self.last_info
         self._obs = obs
         return obs, reward.astype(np.float32), done, infos
 

@@ -124,23 +124,43 @@ class _Batch:
     def step(self, actions, obs, info):
         """One agent step of every run: ``control_period / dt`` simulator steps under ``actions``; the
         other player acts every simulator step on the raw observation and info (``obs``, ``info``:
-        those at the start). Returns ``(reward, terminated, truncated)``, the reward summed over the
-        frame up to and including a step that diverged."""
+        those at the start; runs that diverged get no force from it). Returns ``(reward, terminated,
+        truncated)``, the reward summed over the frame up to and including a step that diverged; such a
+        run's record stays the one of that step (its terminal observation), as in the single env."""
         mine = validate_action(self.agent, actions, self.n)
         if self.scale is not None:
             mine = mine * self.scale
         total, alive = np.zeros(self.n), np.ones(self.n, dtype=bool)
+        terminal, frozen = None, np.zeros(self.n, dtype=bool)  # rows of runs that diverged inside the frame
         for j in range(self.frame):
             if self.other_policy is None:
                 theirs = None
             else:
                 if j:
                     obs, info = self.sim.observation(self.state), self.sim.info(self.state)
-                theirs = validate_action(self.other, self.other_policy(obs, info), self.n)
+                theirs = self.other_policy(obs, info)
+                arr = np.asarray(theirs)
+                if not alive.all() and arr.shape == (self.n, 3) and arr.dtype.kind in "fiu":
+                    theirs = np.where(alive[:, None], arr, 0.0)  # a diverged run gets no force (its obs is not finite)
+                theirs = validate_action(self.other, theirs, self.n)
             s, reward = play_step(self.sim, self.state, self.agent, mine, theirs)
             total += np.where(alive, reward, 0.0)
-            alive &= ~np.asarray(s.diverged)
+            died = alive & np.asarray(s.diverged)
+            if died.any() and j < self.frame - 1:
+                if terminal is None:  # every per-run field of the state: data, step, time, reference, ...
+                    terminal = [np.empty_like(np.asarray(f)) for f in s]
+                for f, t in zip(s, terminal):
+                    t[died] = np.asarray(f)[died]
+                frozen |= died
+            alive &= ~died
             self.state = s
+        if terminal is not None:  # a run that diverged inside the frame ends there, as in the single env
+            fields = []
+            for f, t in zip(self.state, terminal):
+                f = np.array(f, copy=True)
+                f[frozen] = t[frozen]
+                fields.append(f)
+            self.state = type(self.state)(*fields)
         self.steps += 1
         terminated = ~alive
         truncated = (self.steps >= self.max_steps) & ~terminated

@@ -2,7 +2,7 @@
 # adds, all of it chosen here (not in the paper): the controllers' nominal model underestimates the mass
 # and inertia by 10 % and knows no damping; the pose and velocity they see carry white noise (a motion-
 # capture-grade pose, velocities by differentiation) and a compass bias; the thrusters lag the command
-# (first order, 0.1 s) and slew at most the full range in 0.5 s. Costs and metrics use the true state.
+# (first order, 0.1 s) and slew from zero to the limit in 0.5 s at most. Costs and metrics use the true state.
 name: realistic
 vessel: {damping: paper}
 nominal: {damping: none, mass_scale: 0.9}
@@ -18,5 +18,5 @@ sensors:
   eta_bias: [0.0, 0.0, 0.005]         # rad: compass offset
 actuators:
   time_constant: 0.1                  # s
-  rate_limits: [40.0, 40.0, 20.0]     # N/s, N/s, N m/s: the full range of actuator_limits in 0.5 s
+  rate_limits: [40.0, 40.0, 20.0]     # N/s, N/s, N m/s: from zero to actuator_limits in 0.5 s
 max_position_error: 50.0
