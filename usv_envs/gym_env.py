@@ -185,8 +185,10 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     seeds) and the sensors' noise are drawn from the same generator at reset.
 
     ## Episode end
-    Termination: divergence, a non-finite state or a position error beyond the
-    scenario's ``max_position_error`` (``info["diverged"] = True``). Truncation: at the
+    Termination: divergence, a non-finite state, observation or running cost, or a position error
+    beyond the scenario's ``max_position_error`` (``info["diverged"] = True``, the cause in
+    ``info["diverged_reason"]``, :data:`usv_envs.simulator.DIVERGED_REASONS`; the terminal step's
+    reward is then whatever the cost was, possibly not finite). Truncation: at the
     scenario's horizon, by the env itself (the registration sets no ``max_episode_steps``),
     in every API (this env, the vector envs, the SB3 VecEnv, PettingZoo). ``gym.make(...,
     max_episode_steps=N)`` adds Gymnasium's ``TimeLimit``, which can end an episode earlier; to run
