@@ -770,3 +770,36 @@ def test_sb3_vecenv_applies_reset_options_and_feeds_the_other_player_the_current
             restarted = True
         np.testing.assert_array_equal(o1, o2)
     assert restarted
+
+
+@pytest.mark.parametrize("make", ["single", "vector", "pettingzoo"])
+def test_unreadable_actions_are_one_named_error(make):
+    import torch
+
+    n = 2 if make == "vector" else None
+    shape = (3,) if n is None else (n, 3)
+    bad = {
+        "ragged": [1.0, [2.0, 3.0], 4.0] if n is None else [[1.0, 2.0, 3.0], [1.0, 2.0]],
+        "requires grad": torch.ones(shape, requires_grad=True),
+    }
+
+    def step(action):
+        if make == "single":
+            env = USVStackelbergEnv("calm")
+        elif make == "vector":
+            env = USVStackelbergVectorEnv(2, "calm")
+        else:
+            env = parallel_env("calm")
+            env.reset(seed=0)
+            return env.step({"leader": action, "follower": np.zeros(3)})
+        env.reset(seed=0)
+        return env.step(action)
+
+    for name, action in bad.items():
+        with pytest.raises(ValueError, match=r"^leader action must be 3 real numbers") as err:
+            step(action)
+        assert ("detach it first" in str(err.value)) == (name == "requires grad")
+    env = USVStackelbergEnv("calm")  # a long-double action is taken as float64: the state stays float64
+    env.reset(seed=0)
+    obs, *_ = env.step(np.ones(3, dtype=np.longdouble))
+    assert obs.dtype == np.float64 and env.sim_state.data.dtype == np.float64

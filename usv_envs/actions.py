@@ -6,9 +6,22 @@ import math
 
 import numpy as np
 
-__all__ = ["COMPONENTS", "validate_action"]
+__all__ = ["COMPONENTS", "as_array", "validate_action"]
 
 COMPONENTS = ("X (surge force)", "Y (sway force)", "N (yaw moment)")
+
+
+def as_array(agent: str, action) -> np.ndarray:
+    """``np.asarray(action)``, its failures (a ragged list, a torch tensor that requires grad, ...) as one
+    ``ValueError`` naming the agent."""
+    try:
+        return np.asarray(action)
+    except (ValueError, TypeError, RuntimeError) as err:
+        hint = " (detach it first)" if "requires grad" in str(err) else ""
+        raise ValueError(
+            f"{agent} action must be 3 real numbers ([X, Y, N] in N, N, N m), got a "
+            f"{type(action).__name__} numpy cannot read as one array{hint}"
+        ) from None
 
 
 def validate_action(agent: str, action, batch: int | None):
@@ -21,7 +34,7 @@ def validate_action(agent: str, action, batch: int | None):
         a0, a1, a2 = action.tolist()
         if math.isfinite(a0 + a1 + a2):
             return a0, a1, a2
-    arr = np.asarray(action)
+    arr = as_array(agent, action)
     if arr.dtype.kind not in "fiu":
         raise ValueError(f"{agent} action must be real numbers (float dtype), got dtype {arr.dtype}")
     shape = (3,) if batch is None else (batch, 3)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
-from .actions import validate_action
+from .actions import as_array, validate_action
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
 from .simulator import COLUMNS, DIVERGED, INFO_GETTERS, INFO_KEYS, SCALARS, Simulator
@@ -62,7 +62,7 @@ class _Info(Mapping):
 
 def _as_actions(agent: str, action, n: int) -> np.ndarray:
     """A controller's output as an (n, 3) float64 array (a wrong shape or dtype is the named error)."""
-    a = np.asarray(action)
+    a = as_array(agent, action)
     if a.dtype.kind in "fiu" and a.size == 3 * n:
         return a.astype(np.float64, copy=False).reshape(n, 3)
     return validate_action(agent, a, n)

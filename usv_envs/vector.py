@@ -22,7 +22,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .actions import validate_action
+from .actions import as_array, validate_action
 from .gym_env import apply_reset_options, frame_steps, other_player, play_step, player_limits, player_spaces, render_fps
 from .policies import _Call
 from .render import Renderer
@@ -139,7 +139,7 @@ class _Batch:
                 if j:
                     obs, info = self.sim.observation(self.state), self.sim.info(self.state)
                 theirs = self.other_policy(obs, info)
-                arr = np.asarray(theirs)
+                arr = as_array(self.other, theirs)
                 if not alive.all() and arr.shape == (self.n, 3) and arr.dtype.kind in "fiu":
                     theirs = np.where(alive[:, None], arr, 0.0)  # a diverged run gets no force (its obs is not finite)
                 theirs = validate_action(self.other, theirs, self.n)
