@@ -82,12 +82,12 @@ from numba import njit, prange
 from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write, check_format, load_torch
 from usv_envs.frames import earth_to_body
-from usv_envs.kernels import PARALLEL_RUNS
+from usv_envs.kernels import PARALLEL_RUNS, batch_kernel
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, nu_d_dot
 from usv_envs.validation import check_keys, choice, matrix, number
 
-from .laws import NONE2, batch_kernel, identifier_row, matrix_to_weights, row_times, weights_to_matrix
+from .laws import NONE2, identifier_row, matrix_to_weights, row_times, weights_to_matrix
 from .learner import IRLConfig, StackelbergIRL
 from .lq import NoStabilizingSolution, gain_value, leader_cost, paper_costs, solve_lq_game
 
