@@ -7,10 +7,10 @@ relative Frobenius errors of the learned P (leader, follower) and K_leader.
 
 Speed, in-process after imports and one warm-up (numba's compiled kernels load from
 its cache), beside Gymnasium's Pendulum-v1 in the same process: one 100 s paper run of
-the online IRL leader and of DOB-SMC (10,000 steps each), and IRL online learning
-throughput (vessel-steps/s, learning and the critics' least-squares solves included) at N = 1, 64, 1024
-runs in one batch, over at least 1,000 steps: the median
-of three timings, each scaled by a Pendulum-v1 timing taken just before it.
+the online IRL leader and of DOB-SMC (10,000 steps each; the median of five runs), and IRL online
+learning throughput (vessel-steps/s, learning and the critics' least-squares solves included) at
+N = 1, 64, 1024 runs in one batch, over at least 1,000 steps (the median of three timings). Each
+timing is scaled by a Pendulum-v1 timing taken just before it.
 
     python scripts/bench_learner.py --out results/bench_learner.json
 """
@@ -52,14 +52,19 @@ def rel(a, b):
 
 
 def paper_run(make, steps=None) -> float:
-    """Wall time (s) of one paper episode of ``make()`` (a fresh controller), best of two."""
-    best = float("inf")
-    for _ in range(2):
-        ctrl = make()
-        t0 = time.perf_counter()
-        rollout(ctrl, "paper", seed=0, max_steps=steps)
-        best = min(best, time.perf_counter() - t0)
-    return best
+    """Wall time (s) of one paper episode of ``make()`` (a fresh controller)."""
+    ctrl = make()
+    t0 = time.perf_counter()
+    rollout(ctrl, "paper", seed=0, max_steps=steps)
+    return time.perf_counter() - t0
+
+
+def paired_paper_runs(make, repeats: int = 5) -> tuple[float, float]:
+    """``(seconds, seconds at Pendulum 60k)``: the medians over ``repeats`` alternations of a Pendulum-v1
+    timing and a paper run, each run scaled by the Pendulum timing just before it (the machine's speed
+    drifts by 2x within minutes, so each ratio comes from neighbouring timings)."""
+    pairs = [(pendulum_rate(10_000), paper_run(make)) for _ in range(repeats)]
+    return float(np.median([t for _, t in pairs])), float(np.median([t * pend / 60_000 for pend, t in pairs]))
 
 
 def throughput_steps(n: int) -> int:
@@ -80,9 +85,9 @@ def speed(sizes) -> dict:
     paper_run(lambda: IRLController("paper"), 50)  # warm-up
     paper_run(lambda: DOBSMC("paper"), 50)
     before = pendulum_rate()
-    irl = paper_run(lambda: IRLController("paper"))
-    irl_bs = paper_run(lambda: make_controller("irl-backstepping", "paper"))  # the 0.2 controller
-    dob = paper_run(lambda: DOBSMC("paper"))
+    irl, irl_60k = paired_paper_runs(lambda: IRLController("paper"))
+    irl_bs, irl_bs_60k = paired_paper_runs(lambda: make_controller("irl-backstepping", "paper"))  # the 0.2 controller
+    dob, dob_60k = paired_paper_runs(lambda: DOBSMC("paper"))
     rates, scaled = {}, {}
     for n in sizes:  # three alternations of Pendulum and the batch: each ratio from neighbouring timings
         pairs = [(pendulum_rate(10_000), irl_throughput(n, throughput_steps(n))) for _ in range(3)]
@@ -90,21 +95,20 @@ def speed(sizes) -> dict:
         scaled[n] = float(np.median([r / pend * 60_000 for pend, r in pairs]))
     after = pendulum_rate()
     ref = 0.5 * (before + after)
-    scale = ref / 60_000  # the targets are stated for Pendulum-v1 at 60k steps/s
     out = {
         "pendulum_v1_steps_per_s": {"before": before, "after": after, "mean": ref},
-        "irl_paper_run_s": irl, "irl_paper_run_s_at_pendulum_60k": irl * scale,
-        "irl_backstepping_paper_run_s": irl_bs, "irl_backstepping_paper_run_s_at_pendulum_60k": irl_bs * scale,
-        "dob_smc_paper_run_s": dob, "dob_smc_paper_run_s_at_pendulum_60k": dob * scale,
+        "irl_paper_run_s": irl, "irl_paper_run_s_at_pendulum_60k": irl_60k,
+        "irl_backstepping_paper_run_s": irl_bs, "irl_backstepping_paper_run_s_at_pendulum_60k": irl_bs_60k,
+        "dob_smc_paper_run_s": dob, "dob_smc_paper_run_s_at_pendulum_60k": dob_60k,
         "irl_vessel_steps_per_s": {str(n): r for n, r in rates.items()},
         "irl_vessel_steps_per_s_at_pendulum_60k": {str(n): r for n, r in scaled.items()},
         "targets": {"irl_paper_run_s_at_pendulum_60k": 1.0, "dob_smc_paper_run_s_at_pendulum_60k": 0.2,
                     "irl_vessel_steps_per_s_at_1024": 500_000},
     }  # fmt: skip
     print(f"Pendulum-v1        {ref:10,.0f} steps/s (before {before:,.0f}, after {after:,.0f})")
-    print(f"IRL paper run      {irl:8.3f} s   ({irl * scale:.3f} s at Pendulum 60k; target 1 s)")
-    print(f"irl-backstepping   {irl_bs:8.3f} s   ({irl_bs * scale:.3f} s at Pendulum 60k)")
-    print(f"DOB-SMC paper run  {dob:8.3f} s   ({dob * scale:.3f} s at Pendulum 60k; target 0.2 s)")
+    print(f"IRL paper run      {irl:8.3f} s   ({irl_60k:.3f} s at Pendulum 60k; target 1 s)")
+    print(f"irl-backstepping   {irl_bs:8.3f} s   ({irl_bs_60k:.3f} s at Pendulum 60k)")
+    print(f"DOB-SMC paper run  {dob:8.3f} s   ({dob_60k:.3f} s at Pendulum 60k; target 0.2 s)")
     for n, r in rates.items():
         print(f"IRL learning, N={n:<5d} {r:12,.0f} vessel-steps/s ({scaled[n]:,.0f} at Pendulum 60k)")
     return out

@@ -266,7 +266,11 @@ class StackelbergIRL:
         g1 = g0 if g1 is None else g1
         kv0, kg0 = (None, None) if known0 is None else known0
         kv1, kg1 = (None, None) if known1 is None else known1
-        a = self._last if self._last is not None and np.array_equal(self._last["x"], x0) else None
+        last = self._last
+        x0 = np.asarray(x0)
+        # the last sample is reused when it was taken at this state (the same bits: a cheap exact test)
+        same = last is not None and last["x"].shape == x0.shape and last["x"].tobytes() == x0.tobytes()
+        a = last if same and x0.dtype == last["x"].dtype else None
         if a is None:
             a = self._sample(x0, g0, kv0, kg0)
         b = self._sample(x1, g1, kv1, kg1)

@@ -154,56 +154,50 @@ class USVIRLConfig:
         return cls(learner=IRLConfig(**learner), **d)
 
 
-def _vessel_terms_runs(eta, nu, e, theta, r0, r1, r2, P):
-    """Per run: the known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model,
-    ``nu_d_dot`` with the scenario's Gamma1), ``J(psi)' e`` and the identifier's features
-    ``sigma = [1, z, z |z|]``, ``z = [theta, nu]`` (``e`` and ``theta`` as the env reports them).
-    ``P``: M^-1 (0:9), nominal coefficients (9:32), Gamma1 (32:41), Gamma1 diagonal (41)."""
-    n = eta.shape[0]
+def _vessel_step_runs(meas, ref, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, S, M, P, c, start,
+                      adapt):  # fmt: skip
+    """Per run, the controller's model-based work of one step, from ``meas`` (n, 12): ``eta``, ``nu``,
+    ``e``, ``theta`` as the env reports them, and ``ref`` (n, 9): the reference and its two derivatives.
+
+    1. The known drift ``-M^-1 (C + D_nom) nu - nu_d_dot`` of the velocity error (nominal model,
+       ``nu_d_dot`` with the scenario's Gamma1), ``J(psi)' e`` and the identifier's features
+       ``sigma = [1, z, z |z|]``, ``z = [theta, nu]``.
+    2. The identifier's step (state estimate and the sigma-modification law on the previous step's
+       data, skipped at the episode's first step), then the known part of V2 with the new estimate:
+       ``kg = 2 S inner``, ``inner = Gt theta + Gg J'e + Gh f_hat``, and
+       ``kv = theta' S (Gt theta + 2 Gg J'e + 2 Gh f_hat)``, ``f_hat = drift + Wf' sigma``; the
+       learned-feedback split's cancellation ``u_known = -M (Gg J'e + Gh f_hat)`` and ``u_f = -M f_hat``
+       (what the learner's input is measured from).
+
+    ``P``: M^-1 (0:9), nominal coefficients (9:32), Gamma1 (32:41), Gamma1 diagonal (41). ``c``: dt,
+    observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Updates ``theta_hat`` and ``Wf`` in
+    place; returns ``(drift, sigma, kg, kv, u_known, u_f)``."""
+    n = meas.shape[0]
+    p = N_FEATURES
     Minv, k, G1, g1diag = P[0:9].reshape(3, 3), P[9:32], P[32:41].reshape(3, 3), P[41] != 0.0
-    drift, jte, sigma = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, N_FEATURES))
-    for ii in prange(n):
-        i = np.int64(ii)
-        ref = np.empty(9)
-        x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
-        ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
-        th = theta[i]
-        a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
-        cd = coriolis_damping_force(u, v, r, k)
-        for j in range(3):
-            drift[i, j] = -(Minv[j, 0] * cd[0] + Minv[j, 1] * cd[1] + Minv[j, 2] * cd[2]) - a[j]
-        cs, sn = math.cos(psi), math.sin(psi)
-        jte[i, 0], jte[i, 1] = earth_to_body(cs, sn, e[i, 0], e[i, 1])
-        jte[i, 2] = e[i, 2]
-        sigma[i, 0] = 1.0
-        z = (th[0], th[1], th[2], u, v, r)
-        for j in range(6):
-            sigma[i, 1 + j] = z[j]
-            sigma[i, 7 + j] = z[j] * abs(z[j])
-    return drift, jte, sigma
-
-
-_vessel_terms = batch_kernel(_vessel_terms_runs)
-
-
-def _estimate_and_known_runs(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, jte,
-                             S, M, Minv, c, start, adapt):  # fmt: skip
-    """Per run: the identifier's step (state estimate and the sigma-modification law on the previous
-    step's data, skipped at the episode's first step), then the known part of V2 with the new
-    estimate: ``kg = 2 S inner``, ``inner = Gt theta + Gg J'e + Gh f_hat``, and
-    ``kv = theta' S (Gt theta + 2 Gg J'e + 2 Gh f_hat)``, ``f_hat = drift + Wf' sigma``.
-    ``c``: dt, observer gain, identifier gain, identifier leak, Gt, Gg, Gh. Also the learned-feedback
-    split's cancellation ``u_known = -M (Gg J'e + Gh f_hat)`` and ``u_f = -M f_hat`` (what the learner's
-    input is measured from). Updates ``theta_hat`` and ``Wf`` in place; returns ``(kg, kv, u_known, u_f)``."""
-    B, p = sigma.shape
     dt, K, gain, leak, gt, gg, gh = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
-    kg, kv, uk, uf = np.empty((B, 3)), np.empty(B), np.empty((B, 3)), np.empty((B, 3))
-    for bb in prange(B):
+    drift, sigma = np.empty((n, 3)), np.empty((n, p))
+    kg, kv, uk, uf = np.empty((n, 3)), np.empty(n), np.empty((n, 3)), np.empty((n, 3))
+    for bb in prange(n):
         b = np.int64(bb)
         dW = np.empty((p, 3))
-        resid, est, f_hat, inner, v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+        jte, resid, est, f_hat, inner, v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+        x, y, psi, u, vv, r = meas[b, 0], meas[b, 1], meas[b, 2], meas[b, 3], meas[b, 4], meas[b, 5]
+        th = meas[b, 9:12]
+        a = nu_d_dot(x, y, psi, u, vv, r, ref[b], G1, g1diag)
+        cd = coriolis_damping_force(u, vv, r, k)
+        for j in range(3):
+            drift[b, j] = -(Minv[j, 0] * cd[0] + Minv[j, 1] * cd[1] + Minv[j, 2] * cd[2]) - a[j]
+        cs, sn = math.cos(psi), math.sin(psi)
+        jte[0], jte[1] = earth_to_body(cs, sn, meas[b, 6], meas[b, 7])
+        jte[2] = meas[b, 8]
+        sigma[b, 0] = 1.0
+        z = (th[0], th[1], th[2], u, vv, r)
+        for j in range(6):
+            sigma[b, 1 + j] = z[j]
+            sigma[b, 7 + j] = z[j] * abs(z[j])
         if start:
-            theta_hat[b] = theta[b]
+            theta_hat[b] = th
         else:
             for j in range(3):
                 resid[j] = prev_theta[b, j] - theta_hat[b, j]
@@ -219,21 +213,44 @@ def _estimate_and_known_runs(theta, theta_hat, Wf, prev_theta, prev_sigma, prev_
         row_times(sigma[b], Wf[b], f_hat)
         for j in range(3):
             f_hat[j] += drift[b, j]
-            inner[j] = gt * theta[b, j] + gg * jte[b, j] + gh * f_hat[j]
-            v[j] = gt * theta[b, j] + 2 * gg * jte[b, j] + 2 * gh * f_hat[j]
+            inner[j] = gt * th[j] + gg * jte[j] + gh * f_hat[j]
+            v[j] = gt * th[j] + 2 * gg * jte[j] + 2 * gh * f_hat[j]
         acc = 0.0
         for j in range(3):
             kg[b, j] = 2.0 * (S[j, 0] * inner[0] + S[j, 1] * inner[1] + S[j, 2] * inner[2])
-            acc += theta[b, j] * (S[j, 0] * v[0] + S[j, 1] * v[1] + S[j, 2] * v[2])
-            resid[j] = gg * jte[b, j] + gh * f_hat[j]
+            acc += th[j] * (S[j, 0] * v[0] + S[j, 1] * v[1] + S[j, 2] * v[2])
+            resid[j] = gg * jte[j] + gh * f_hat[j]
         kv[b] = acc
         for j in range(3):
             uk[b, j] = -(M[j, 0] * resid[0] + M[j, 1] * resid[1] + M[j, 2] * resid[2])
             uf[b, j] = -(M[j, 0] * f_hat[0] + M[j, 1] * f_hat[1] + M[j, 2] * f_hat[2])
-    return kg, kv, uk, uf
+    return drift, sigma, kg, kv, uk, uf
 
 
-_estimate_and_known = batch_kernel(_estimate_and_known_runs)
+_vessel_step = batch_kernel(_vessel_step_runs)
+# the previous step's arrays at an episode's first step (the kernel does not read them then)
+_NO_PREV = {"theta": np.zeros((1, 3)), "sigma": np.zeros((1, N_FEATURES)), "known_drift": np.zeros((1, 3)),
+            "tau": np.zeros((1, 3))}  # fmt: skip
+
+
+def _read_info(info) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(meas (n, 12), ref (n, 9), single)`` of a step's info: ``eta``, ``nu``, ``e``, ``theta`` as
+    measured, the reference and its two derivatives, and whether the info is one vessel's ((3,) values)
+    rather than a batch's. An info mapping with a ``measured_arrays()`` method (the lazy info of
+    :func:`usv_envs.rollout.rollouts`) gives them in one piece from the packed state; any other
+    mapping (the envs' dicts) is read key by key."""
+    fast = getattr(info, "measured_arrays", None)
+    if fast is not None:
+        return fast()
+    eta = np.asarray(info["eta"], dtype=np.float64)
+    single = eta.ndim == 1
+    eta = eta.reshape(-1, 3)
+    n = eta.shape[0]
+    meas = np.concatenate([eta, *(np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))],
+                          axis=1)  # fmt: skip
+    ref = np.concatenate([np.asarray(info[k], dtype=np.float64).reshape(n, 3)
+                          for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")], axis=1)  # fmt: skip
+    return meas, ref, single
 
 
 @njit(cache=True)
@@ -365,31 +382,26 @@ class IRLController:
                                       for k, v in state.items()})  # fmt: skip
         self.Wf = np.repeat(Wf, n, axis=0)
         self._n = n
-        build = "parallel" if n >= PARALLEL_RUNS else "serial"  # the batch kernels' build, chosen once per episode
-        self._kernels = (getattr(_vessel_terms, build), getattr(_estimate_and_known, build))
+        self._kernel = _vessel_step.parallel if n >= PARALLEL_RUNS else _vessel_step.serial  # chosen once per episode
 
     def act(self, obs, info: dict) -> np.ndarray:
         """The leader's force for the state(s) in ``info`` ((3,) for one vessel, (n, 3) for the batched
         info of a vector env); learns from the last step first. Runs are independent."""
         cfg = self.config
-        eta = np.asarray(info["eta"], dtype=np.float64)
-        single = eta.ndim == 1
-        eta = eta.reshape(-1, 3)
-        n = eta.shape[0]
+        meas, ref, single = _read_info(info)
+        n = meas.shape[0]
         if self._n is None:
             self._start(n)
         elif n != self._n:
             raise ValueError(f"IRLController.act: {n} vessels, but this episode started with {self._n}; call reset()")
-        nu, e, theta = (np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))
-        refs = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
-        known_drift, Jt_e, sigma = self._kernels[0](eta, nu, e, theta, *refs, self._P)
+        theta = meas[:, 9:12].copy()
         start = self._prev is None
         if start:
             self.theta_hat = np.empty((n, 3))
-        p = self._prev or {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": theta}  # unused at start
-        kg, kv, u_known, u_f = self._kernels[1](
-            theta, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"], p["tau"], sigma, known_drift,
-            Jt_e, self.S, self.M, self.Minv, self._gains, start, bool(cfg.identifier_gain),
+        p = self._prev or _NO_PREV
+        known_drift, sigma, kg, kv, u_known, u_f = self._kernel(
+            meas, ref, self.theta_hat, self.Wf, p["theta"], p["sigma"], p["known_drift"], p["tau"], self.S, self.M,
+            self._P, self._gains, start, bool(cfg.identifier_gain),
         )  # fmt: skip
         backstepping = self.split == "backstepping"
         kgrad = kg if backstepping else None  # the learned-feedback split gives the learner the canceled system

@@ -130,37 +130,28 @@ def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
         np.testing.assert_array_equal(a[5:6], b)
 
 
-def test_the_parallel_identifier_kernel_gives_each_run_the_serial_numbers():
-    from stackelberg_irl.usv import _estimate_and_known
+def test_the_parallel_vessel_step_kernel_gives_each_run_the_serial_numbers():
+    from stackelberg_irl.usv import IRLController, _vessel_step
 
     rng = np.random.default_rng(5)
     B, p = PARALLEL_RUNS + 3, 13
-    M = np.array([[25.8, 0, 0], [0, 33.8, 1.0948], [0, 1.0948, 2.76]])
+    ctrl = IRLController("paper")
 
     def r(*shape):
         return rng.normal(size=(B, *shape))
 
-    # theta; then prev_theta, prev_sigma, prev_drift, prev_tau, sigma, drift, J'e, S, M, M^-1, gains, start, adapt
-    fixed = (r(3), r(3), r(p), r(3), r(3), r(p), r(3), r(3), np.eye(3) * 0.4, M, np.linalg.inv(M),
-             np.array([0.01, 10.0, 200.0, 1e-3, 2.2, 1.0, 1.0]), False, True)  # fmt: skip
-    theta_hat, Wf = rng.normal(size=(B, 3)), rng.normal(size=(B, p, 3))
-    outs = []
-    for fn in (_estimate_and_known.parallel, _estimate_and_known.serial):
-        th, W = theta_hat.copy(), Wf.copy()  # updated in place
-        outs.append((*fn(fixed[0], th, W, *fixed[1:]), th, W))
-    for a, b in zip(*outs):
-        np.testing.assert_array_equal(a, b)
+    # meas, ref, theta_hat and Wf (updated in place), prev_theta, prev_sigma, prev_drift, prev_tau; S, M, P, gains
+    meas, ref, theta_hat, Wf, prev = r(12), r(9), r(3), r(p, 3), (r(3), r(p), r(3), r(3))
 
+    def run(fn, rows, start):
+        th, W = theta_hat[rows].copy(), Wf[rows].copy()
+        out = fn(meas[rows], ref[rows], th, W, *(a[rows] for a in prev), ctrl.S, ctrl.M, ctrl._P, ctrl._gains, start,
+                 True)  # fmt: skip
+        return (*out, th, W)
 
-def test_the_parallel_vessel_terms_kernel_gives_each_run_the_serial_numbers():
-    from stackelberg_irl.usv import IRLController, _vessel_terms
-
-    rng = np.random.default_rng(7)
-    B = PARALLEL_RUNS + 5
-    args = [rng.normal(size=(B, 3)) for _ in range(7)]  # eta, nu, e, theta, reference and its two derivatives
-    P = IRLController("paper")._P
-    fast, slow = _vessel_terms.parallel(*args, P), _vessel_terms.serial(*args, P)
-    one = _vessel_terms.serial(*(a[9:10] for a in args), P)
-    for a, b, c in zip(fast, slow, one):
-        np.testing.assert_array_equal(a, b)
-        np.testing.assert_array_equal(a[9:10], c)
+    for start in (False, True):
+        fast, slow = run(_vessel_step.parallel, slice(None), start), run(_vessel_step.serial, slice(None), start)
+        one = run(_vessel_step.serial, slice(9, 10), start)
+        for a, b, c in zip(fast, slow, one):
+            np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(a[9:10], c)

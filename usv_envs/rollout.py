@@ -34,6 +34,7 @@ __all__ = [
 _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_command", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
 TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
 METRIC_KEYS = ("t", "e", "tau", "tau_command", "leader_saturated", "r2")  # what run_metrics (J2 included) reads
+_MEASURED = slice(COLUMNS["eta_meas"][0], COLUMNS["theta_meas"][1])  # eta, nu, e, theta as measured: adjacent
 SETTLING_THRESHOLD = 0.1  # m: the position error a run must stay below to count as settled
 
 
@@ -52,6 +53,13 @@ class _Info(Mapping):
             return v
         v = v[self.run]
         return SCALARS[key](v) if key in SCALARS else v
+
+    def measured_arrays(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """``(meas, ref, single)``: ``eta``, ``nu``, ``e``, ``theta`` as measured, (n, 12) (a copy), the
+        reference and its two derivatives (n, 9), and whether this is one run's info: the values of those
+        seven keys in one piece, for a controller that reads them every step (the IRL leader)."""
+        rows = slice(None) if self.run is None else slice(self.run, self.run + 1)
+        return self.s.data[rows, _MEASURED].copy(), self.s.ref[rows], self.run is not None
 
     def __iter__(self):
         return iter(INFO_KEYS)

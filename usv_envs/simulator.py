@@ -371,11 +371,18 @@ class Simulator:
         the time-only force at each run's ``k + offset``, scaled by its disturbance scale (``randomize``)."""
         g = self.grid
         sc = self.scenario
+        if self.n == 1:  # one vessel: the same numbers by scalar operations (fewer small-array calls)
+            k0 = int(k[0])
+            kk0 = k0 + int(self._offset[0])
+            if kk0 < g.columns_t.shape[0]:
+                row = g.columns_t[kk0 : kk0 + 1].copy()  # (1, 13), a copy: states must not share the cache
+                if sc.time_offset_steps:
+                    row[0, 0] = k0 * self.dt  # the episode's own time
+                if sc.disturbance_scale:
+                    row[0, 10:13] *= self._scale[0]
+                return row[:, 0], row[:, 1:10], row[:, 10:13]
         kk = k + self._offset if sc.time_offset_steps else k
-        k0 = int(kk[0])
-        if self.n == 1 and k0 < g.columns.shape[1]:
-            row = g.columns_t[k0 : k0 + 1].copy()  # (1, 13), a copy: states must not share the cache
-        elif sc.time_offset_steps and int(kk.max()) < g.columns.shape[1]:
+        if sc.time_offset_steps and int(kk.max()) < g.columns.shape[1]:
             row = g.columns_t[kk]  # (n, 13): one gathered row per run (a copy)
         else:
             row = np.ascontiguousarray(g.batch(kk).T)
