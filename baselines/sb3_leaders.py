@@ -28,7 +28,6 @@ import ast
 import copy
 import json
 import platform
-import zipfile
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
@@ -47,7 +46,16 @@ from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor, VecNormalize
 
 from usv_envs import __version__ as usv_version
-from usv_envs.files import atomic_folder, atomic_write_text, check_format, load_json, load_torch
+from usv_envs.files import (
+    atomic_folder,
+    atomic_write_text,
+    check_finite,
+    check_format,
+    load_json,
+    load_torch,
+    seal_files,
+    verify_files,
+)
 from usv_envs.rollout import late_rmse, rollout, run_metrics
 from usv_envs.sb3 import USVStackelbergSB3VecEnv
 from usv_envs.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
@@ -80,7 +88,8 @@ ALGORITHMS = ("ppo", "sac")
 FOLLOWERS = ("none", "adversarial")  # or a fixed policy object (see train_sb3)
 ADVERSARY_ENVS = 50_000  # a trained adversary's envs: env seeds from training_seed(seed, this)
 FORMAT = "usv-stackelberg/sb3-leader"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: config.json carries the checksums of the folder's files (1: none; loads with a warning)
+_FILES = ("policy.pt", "normalization.npz")
 OWN_KEYS = {
     "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "env_kwargs",
 }  # fmt: skip
@@ -454,6 +463,7 @@ class SB3Leader:
             }  # fmt: skip
             np.savez(tmp / "normalization.npz", low=p.low, high=p.high, **norm)
             meta = {"format": FORMAT, "version": FORMAT_VERSION, **self.config, "versions": _versions()}
+            meta = seal_files(tmp, _FILES, meta)
             (tmp / "config.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
 
     @classmethod
@@ -464,14 +474,24 @@ class SB3Leader:
             path = path.parent
         if not (path / "config.json").is_file():
             raise ValueError(f"{path}: not an SB3 leader folder (no config.json)")
-        meta = check_format(load_json(path / "config.json", FORMAT), path, FORMAT, FORMAT_VERSION, f"{FORMAT} folder's")
+        meta = load_json(path / "config.json", FORMAT)
+        legacy = isinstance(meta, dict) and meta.get("format") == FORMAT and meta.get("version") == 1
+        meta = check_format({**meta, "version": FORMAT_VERSION} if legacy else meta, path, FORMAT, FORMAT_VERSION,
+                            f"{FORMAT} folder's")  # fmt: skip
+        verify_files(path, meta, legacy=legacy)  # every file's checksum before anything is unpacked
         try:
             policy = _build_policy(meta["algo"], meta["hyperparams"].get("policy", "MlpPolicy"),
                                    dict(meta["hyperparams"].get("policy_kwargs", {})))  # fmt: skip
-            policy.load_state_dict(load_torch(path / "policy.pt"))
+            weights = load_torch(path / "policy.pt")
+            check_finite(weights, path / "policy.pt")
+            policy.load_state_dict(weights)
             with np.load(path / "normalization.npz", allow_pickle=False) as z:
                 norm = {k: z[k] for k in z.files}
-        except (KeyError, RuntimeError, OSError, ValueError, TypeError) as err:
+            check_finite(norm, path / "normalization.npz")
+            for key in ("low", "high"):
+                if norm[key].shape != (3,):
+                    raise ValueError(f"normalization.npz {key}: expected shape (3,), got {norm[key].shape}")
+        except Exception as err:  # a legacy folder is not checksummed: any malformed content is one named error
             raise ValueError(f"{path}: invalid SB3 leader ({type(err).__name__}: {str(err)[:200]})") from None
         policy.set_training_mode(False)
         stats = None
@@ -689,8 +709,9 @@ def save_training_state(folder: str | Path, model, env, identity: dict, curve=()
                 if rms is not None:
                     stats.update({f"{name}_mean": rms.mean, f"{name}_var": rms.var, f"{name}_count": rms.count})
         np.savez(tmp / "normalization.npz", **stats)
-        meta = {"format": TRAINING_FORMAT, "version": 1, "num_timesteps": int(model.num_timesteps),
+        meta = {"format": TRAINING_FORMAT, "version": 2, "num_timesteps": int(model.num_timesteps),
                 "eval_curve": [list(c) for c in curve], **identity}  # fmt: skip
+        meta = seal_files(tmp, ("policy.pt", "optimizers.pt", "normalization.npz"), meta)
         (tmp / "state.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
 
 
@@ -698,13 +719,17 @@ def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
     """Restore a :func:`save_training_state` folder into a freshly built ``model`` and its ``env``; returns
     the learning curve so far. A foreign, corrupt or mismatched folder is a clear error."""
     folder = Path(folder)
-    meta = check_format(load_json(folder / "state.json", "training state"), folder, TRAINING_FORMAT, 1,
-                        "SB3 training state")  # fmt: skip
+    meta = load_json(folder / "state.json", "training state")
+    legacy = isinstance(meta, dict) and meta.get("format") == TRAINING_FORMAT and meta.get("version") == 1
+    meta = check_format({**meta, "version": 2} if legacy else meta, folder, TRAINING_FORMAT, 2, "SB3 training state")
+    verify_files(folder, meta, legacy=legacy)
     for key, value in identity.items():
         if json.loads(json.dumps(meta.get(key), default=float)) != json.loads(json.dumps(value, default=float)):
             raise ValueError(f"--resume {folder}: it was trained with another {key} than this run's")
     try:
-        model.policy.load_state_dict(load_torch(folder / "policy.pt"))
+        weights = load_torch(folder / "policy.pt")
+        check_finite(weights, folder / "policy.pt")
+        model.policy.load_state_dict(weights)
         saved = load_torch(folder / "optimizers.pt")
         for name, opt in _optimizers(model).items():
             opt.load_state_dict(saved[name])
@@ -713,7 +738,7 @@ def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
                 model.log_ent_coef.copy_(saved["log_ent_coef"])
         with np.load(folder / "normalization.npz", allow_pickle=False) as z:
             stats = {k: z[k] for k in z.files}
-    except (KeyError, RuntimeError, OSError, EOFError, zipfile.BadZipFile) as err:
+    except Exception as err:  # one named error for any malformed content
         raise ValueError(f"--resume {folder}: not a readable training state ({type(err).__name__}: {err})") from None
     if isinstance(env, VecNormalize) and stats:
         for name in ("obs_rms", "ret_rms"):

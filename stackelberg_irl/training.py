@@ -42,6 +42,9 @@ def checkpoint_meta(path) -> dict:
     extra = read_checkpoint(path).get("extra")
     if not isinstance(extra, dict) or "episode" not in extra:
         raise ValueError(f"{path}: not a training checkpoint (no episode number)")
+    ep = extra["episode"]
+    if not isinstance(ep, int) or isinstance(ep, bool) or ep < 0:
+        raise ValueError(f"{path}: its episode number must be an integer >= 0, got {ep!r}")
     return extra
 
 
@@ -86,6 +89,9 @@ def train_irl(
             if given != kept:
                 raise ValueError(f"--resume {resume} trains with {flag} {kept!r} (its saved settings), not {given!r}")
         start = int(meta["episode"]) + 1
+        if start >= episodes:
+            raise ValueError(f"--resume {resume} already holds episode {start - 1}; --episodes {episodes} leaves "
+                             f"nothing to train (ask for more episodes)")  # fmt: skip
     else:
         base = USVIRLConfig()
         if config is None:

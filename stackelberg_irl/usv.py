@@ -80,7 +80,7 @@ import torch
 from numba import njit, prange
 
 from usv_envs.dynamics import coriolis_damping_force
-from usv_envs.files import atomic_write, check_format, load_torch
+from usv_envs.files import atomic_write, check_format, load_torch, seal, verify
 from usv_envs.frames import earth_to_body
 from usv_envs.kernels import PARALLEL_RUNS, batch_kernel
 from usv_envs.scenario import Scenario, load_scenario
@@ -94,7 +94,9 @@ from .lq import NoStabilizingSolution, gain_value, leader_cost, paper_costs, sol
 __all__ = ["IRLController", "USVIRLConfig", "canceled_game", "value_error"]
 
 FORMAT = "usv-stackelberg/irl-controller"
-FORMAT_VERSION = 3  # 2: the learner settings nested under config["learner"]; 3: value_split (2 and 1: backstepping)
+# 2: the learner settings nested under config["learner"]; 3: value_split (2 and 1: backstepping); 4: an integrity
+# record (checksum of the content, library versions), verified on load (1-3 load unverified, with a warning)
+FORMAT_VERSION = 4
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
 VALUE_SPLITS = ("learned-feedback", "backstepping")
 
@@ -458,11 +460,12 @@ class IRLController:
         }
 
     def save(self, path: str | Path, extra: dict | None = None) -> None:
-        """Write the starting weights of the next episode atomically (``torch.save``)."""
+        """Write the starting weights of the next episode atomically (``torch.save``), with a checksum of
+        the content and the library versions (:func:`usv_envs.files.seal`; non-finite weights are refused)."""
         payload = self.state()
         if extra:
             payload["extra"] = extra
-        atomic_torch_save(payload, path)
+        atomic_torch_save(seal(payload), path)
 
     @classmethod
     def load(cls, path: str | Path, learning: bool | None = None, record: bool = False, scenario=None) -> IRLController:
@@ -488,8 +491,8 @@ class IRLController:
             if not isinstance(Wf, torch.Tensor) or Wf.shape != (N_FEATURES, 3) or Wf.dtype != torch.float64:
                 raise ValueError(f"identifier weights must be float64 of shape ({N_FEATURES}, 3)")
             ctrl.Wf = Wf.numpy()[None].copy()
-        except (KeyError, TypeError, ValueError) as err:
-            raise ValueError(f"{path}: invalid IRL controller file ({err})") from None
+        except Exception as err:  # any malformed content (a legacy file is not checksummed) is one named error
+            raise ValueError(f"{path}: invalid IRL controller file ({type(err).__name__}: {err})") from None
         ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())
         ctrl.reset()
         return ctrl
@@ -551,17 +554,25 @@ _LEARNER_KEYS = ("leader", "interval_steps", "k1c", "k1a", "k2c", "k2a", "pi_cou
 
 
 def read_checkpoint(path: str | Path) -> dict:
-    """The payload of an IRL controller file, checked (``weights_only`` load, format and version).
-    Version 1 files (flat learner settings) are read by nesting them under ``learner``; versions 1 and 2
-    (before the value split was a setting) ran the backstepping split with the gradient critic, which
-    their missing keys are given."""
+    """The payload of an IRL controller file, checked: a ``weights_only`` load, the format and version, the
+    checksum (version 4; :func:`usv_envs.files.verify`) and finite weights. Files of versions 1-3 (before
+    the checksum) load with a warning. Version 1 files (flat learner settings) are read by nesting them
+    under ``learner``; versions 1 and 2 (before the value split was a setting) ran the backstepping split
+    with the gradient critic, which their missing keys are given."""
     payload = load_torch(path)
-    if isinstance(payload, dict) and payload.get("format") == FORMAT and payload.get("version") in (1, 2):
-        cfg = dict(payload.get("config") or {})
-        if payload["version"] == 1:
-            cfg["learner"] = {k: cfg.pop(k) for k in _LEARNER_KEYS if k in cfg}
-        if isinstance(cfg.get("learner"), dict):
-            cfg["learner"] = {"critic": "gradient", **cfg["learner"]}
-        cfg.setdefault("value_split", "backstepping")
-        payload = {**payload, "version": FORMAT_VERSION, "config": cfg}
+    if isinstance(payload, dict) and payload.get("format") == FORMAT:
+        version = payload.get("version")
+        if version in (1, 2, 3):
+            verify(payload, path, legacy=True)
+            payload = {**payload, "version": FORMAT_VERSION}
+        elif version == FORMAT_VERSION:
+            verify(payload, path)
+        if version in (1, 2):
+            cfg = dict(payload.get("config") or {})
+            if version == 1:
+                cfg["learner"] = {k: cfg.pop(k) for k in _LEARNER_KEYS if k in cfg}
+            if isinstance(cfg.get("learner"), dict):
+                cfg["learner"] = {"critic": "gradient", **cfg["learner"]}
+            cfg.setdefault("value_split", "backstepping")
+            payload = {**payload, "config": cfg}
     return check_format(payload, path, FORMAT, FORMAT_VERSION)

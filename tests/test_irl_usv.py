@@ -9,6 +9,7 @@ from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.usv import IRLController, USVIRLConfig, canceled_game, value_error
 from usv_envs import load_scenario
+from usv_envs.files import seal
 from usv_envs.rollout import rollout, tracking_metrics
 
 
@@ -126,7 +127,7 @@ def test_bad_model_files_are_clear_errors(tmp_path):
     payload = ctrl.state()
     payload["weights"]["W2a"] = torch.zeros(4, dtype=torch.float64)
     wrong = tmp_path / "wrong.pt"
-    torch.save(payload, wrong)
+    torch.save(seal(payload), wrong)  # a consistent checksum over a wrong shape
     with pytest.raises(ValueError, match="invalid IRL controller file"):
         IRLController.load(wrong)
 
@@ -248,7 +249,8 @@ def test_old_checkpoints_load_as_the_backstepping_split(tmp_path):
         del cfg["learner"][key]
     path = tmp_path / "v2.pt"
     torch.save(payload, path)
-    old = IRLController.load(path)
+    with pytest.warns(UserWarning, match="cannot be verified"):  # version 2 files carry no checksum
+        old = IRLController.load(path)
     assert old.config.value_split == "backstepping" and old.config.learner.critic == "gradient"
     assert old.config.learner.ls_ridge == 0.0 and not old.config.learner.definite_values
 

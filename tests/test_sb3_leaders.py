@@ -308,7 +308,7 @@ def test_the_training_state_round_trips_and_resume_continues(tmp_path, algo, cap
     with pytest.raises(ValueError, match="another seed"):
         load_training_state(tmp_path / "state", other, other_env, {"algo": algo, "seed": 1})
     (tmp_path / "state" / "policy.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="not a readable checkpoint"):
+    with pytest.raises(ValueError, match="policy.pt: checksum mismatch"):
         load_training_state(tmp_path / "state", other, other_env, identity)
     # end to end through the CLI
     out = tmp_path / "run"

@@ -1,0 +1,198 @@
+"""Model files carry a checksum and the library versions; damaged, edited or non-finite files are refused."""
+
+import json
+import os
+import shutil
+import warnings
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from baselines.sb3_leaders import SB3Leader
+from stackelberg_irl.usv import IRLController, atomic_torch_save
+from usv_envs import load_scenario
+from usv_envs.files import INTEGRITY, digest, load_torch, seal
+
+FUZZ_EXAMPLES = int(os.environ.get("USV_FUZZ_EXAMPLES", "40"))
+SHIPPED_PPO = Path(str(resources.files("baselines").joinpath("pretrained", "ppo_paper")))
+
+
+def short():
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"] = 0.5
+    return load_scenario(cfg)
+
+
+@pytest.fixture(scope="module")
+def irl_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("irl") / "model.pt"
+    IRLController(short()).save(path, extra={"episode": 3})
+    return path
+
+
+def test_a_saved_irl_file_carries_a_checksum_and_versions_and_loads(irl_file):
+    payload = load_torch(irl_file)
+    record = payload[INTEGRITY]
+    assert record["sha256"] == digest(payload)
+    assert record["versions"]["torch"] == torch.__version__
+    assert "numpy" in record["versions"] and "python" in record["versions"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a sealed file loads without the unverified-file warning
+        IRLController.load(irl_file)
+
+
+def test_the_checksum_sees_every_value(irl_file):
+    payload = load_torch(irl_file)
+    edited = {**payload, "weights": {**payload["weights"], "W2a": payload["weights"]["W2a"].clone()}}
+    edited["weights"]["W2a"][0, 0] += 1e-12  # one weight, one ulp-scale change
+    assert digest(edited) != digest(payload)
+    assert digest({**payload, "extra": {"episode": 4}}) != digest(payload)
+    assert digest({**payload, "config": {**payload["config"], "probing": 1}}) != digest(payload)
+    assert digest(payload) == digest({INTEGRITY: "ignored", **{k: v for k, v in payload.items() if k != INTEGRITY}})
+
+
+def test_an_edited_weight_is_refused(irl_file, tmp_path):
+    payload = load_torch(irl_file)
+    payload["weights"]["W2a"][0, 1] = 1.2e201  # the issue's example of a silently changed weight
+    bad = tmp_path / "edited.pt"
+    torch.save(payload, bad)
+    with pytest.raises(ValueError, match="checksum mismatch"):
+        IRLController.load(bad)
+
+
+def test_nan_weights_are_refused_on_save_and_on_load(irl_file, tmp_path):
+    ctrl = IRLController(short())
+    state, Wf = ctrl._initial
+    state = {**state, "W2c": np.full_like(state["W2c"], np.nan)}
+    ctrl._initial = (state, Wf)
+    with pytest.raises(ValueError, match="non-finite values in weights.W2c"):
+        ctrl.save(tmp_path / "nan.pt")
+    assert not (tmp_path / "nan.pt").exists()
+    payload = load_torch(irl_file)
+    payload["weights"]["W1a"][0, 0] = float("inf")
+    payload = {**payload, INTEGRITY: {**payload[INTEGRITY], "sha256": digest(payload)}}  # a consistent checksum
+    path = tmp_path / "inf.pt"
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match="non-finite values in weights.W1a"):
+        IRLController.load(path)
+
+
+def test_a_file_without_its_checksum_is_refused_and_an_older_version_loads_with_a_warning(irl_file, tmp_path):
+    payload = load_torch(irl_file)
+    stripped = {k: v for k, v in payload.items() if k != INTEGRITY}
+    path = tmp_path / "stripped.pt"
+    torch.save(stripped, path)
+    with pytest.raises(ValueError, match="no checksum record"):
+        IRLController.load(path)
+    torch.save({**stripped, "version": 3}, path)  # written before files were sealed
+    with pytest.warns(UserWarning, match="cannot be verified"):
+        IRLController.load(path)
+    payload = {**stripped, "version": 3, "weights": {**stripped["weights"], "W2c": stripped["weights"]["W2c"] * np.nan}}
+    torch.save(payload, path)
+    with pytest.warns(UserWarning), pytest.raises(ValueError, match="non-finite"):
+        IRLController.load(path)
+
+
+@settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzz_a_flipped_byte_in_an_irl_file_is_refused_or_changes_nothing(irl_file, tmp_path, data):
+    raw = irl_file.read_bytes()
+    i = data.draw(st.integers(0, len(raw) - 1), label="byte")
+    bit = data.draw(st.integers(0, 7), label="bit")
+    damaged = bytearray(raw)
+    damaged[i] ^= 1 << bit
+    path = tmp_path / f"flip_{i}_{bit}.pt"
+    path.write_bytes(bytes(damaged))
+    try:
+        loaded = IRLController.load(path)
+    except ValueError as err:
+        assert str(path) in str(err)  # one error naming the file
+        return
+    # the flip hit bytes the content does not depend on (zip padding, timestamps): the same weights
+    original = IRLController.load(irl_file)
+    for name in ("W1c", "W1a", "W2c", "W2a"):
+        np.testing.assert_array_equal(getattr(loaded.learner, name), getattr(original.learner, name))
+    np.testing.assert_array_equal(loaded.Wf, original.Wf)
+    assert loaded.config == original.config
+
+
+def test_a_flipped_byte_in_any_tensor_of_an_irl_file_is_refused(irl_file, tmp_path):
+    raw = irl_file.read_bytes()
+    w = load_torch(irl_file)["weights"]["W2a"].numpy()
+    at = raw.find(w.tobytes())  # the tensor's storage inside the zip (stored uncompressed)
+    assert at > 0
+    damaged = bytearray(raw)
+    damaged[at + 3] ^= 0x10
+    path = tmp_path / "flip.pt"
+    path.write_bytes(bytes(damaged))
+    with pytest.raises(ValueError, match="checksum mismatch"):
+        IRLController.load(path)
+
+
+def test_the_shipped_models_are_sealed():
+    root = Path(str(resources.files("baselines")))
+    folders = sorted((root / "pretrained").glob("*_*/config.json")) + sorted(
+        (root / "tuning").glob("seeds_paper/*/config.json")
+    )
+    assert len(folders) >= 18
+    for cfg in folders:
+        assert INTEGRITY in json.loads(cfg.read_text()), cfg
+    assert INTEGRITY in load_torch(root / "tuning" / "irl_paper_J2" / "best.pt")
+
+
+@pytest.fixture
+def sb3_copy(tmp_path):
+    folder = tmp_path / "ppo"
+    shutil.copytree(SHIPPED_PPO, folder)
+    return folder
+
+
+@pytest.mark.parametrize("name", ["policy.pt", "normalization.npz", "config.json"])
+def test_a_flipped_byte_in_any_file_of_an_sb3_leader_folder_is_refused(sb3_copy, name):
+    path = sb3_copy / name
+    raw = bytearray(path.read_bytes())
+    if name == "config.json":  # an edited value, the JSON still valid
+        meta = json.loads(raw)
+        meta["hyperparams"]["seed_note"] = "edited"
+        path.write_text(json.dumps(meta))
+    else:
+        raw[len(raw) // 2] ^= 0x01
+        path.write_bytes(bytes(raw))
+    with pytest.raises(ValueError, match="checksum mismatch"):
+        SB3Leader.load(sb3_copy)
+
+
+def test_a_truncated_or_missing_sb3_file_is_one_named_error(sb3_copy):
+    (sb3_copy / "normalization.npz").write_bytes((sb3_copy / "normalization.npz").read_bytes()[:40])
+    with pytest.raises(ValueError, match="normalization.npz: checksum mismatch"):
+        SB3Leader.load(sb3_copy)
+    (sb3_copy / "policy.pt").unlink()
+    with pytest.raises(ValueError, match="policy.pt is missing"):
+        SB3Leader.load(sb3_copy)
+
+
+def test_an_sb3_leader_saved_again_is_sealed_and_acts_the_same(sb3_copy, tmp_path):
+    leader = SB3Leader.load(sb3_copy)
+    leader.save(tmp_path / "again")
+    again = SB3Leader.load(tmp_path / "again")
+    obs = np.random.default_rng(0).normal(size=(5, 14))
+    np.testing.assert_array_equal(leader.act(obs), again.act(obs))
+    assert INTEGRITY in json.loads((tmp_path / "again" / "config.json").read_text())
+
+
+def test_seal_refuses_a_value_it_cannot_checksum():
+    with pytest.raises(ValueError, match="cannot be checksummed"):
+        seal({"format": "x", "thing": object()})
+
+
+def test_atomic_torch_save_of_a_sealed_payload_round_trips(tmp_path):
+    payload = seal({"format": "x", "w": torch.arange(4.0)})
+    atomic_torch_save(payload, tmp_path / "p.pt")
+    back = load_torch(tmp_path / "p.pt")
+    assert back[INTEGRITY]["sha256"] == digest(back)
