@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from usv_envs.scenario import BUILTIN_SCENARIOS, describe_builtins, load_scenari
 from usv_envs.seeds import training_seed
 
 from .experiments.adversarial import ADVERSARY_OBJECTIVES
-from .experiments.benchmark import benchmark
+from .experiments.benchmark import BenchmarkInterrupted, benchmark
 from .experiments.controllers import CONTROLLERS, make_controller
 from .experiments.evaluation import evaluate, parse_seeds
 from .experiments.model_free import FOLLOWERS, train_model_free
@@ -158,15 +159,25 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         bars.append(_bar(n, f"benchmark ({args.executor})", unit="run"))
         return lambda: bars[-1].update(1)
 
+    def on_term(signum, frame):  # SIGTERM stops the benchmark as SIGINT does: finished cells are kept
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
     try:
         paths = benchmark(
             [c.strip() for c in args.controllers.split(",") if c.strip()],
             [s.strip() for s in args.scenarios.split(",") if s.strip()],
             parse_seeds(args.seeds), args.out, _models(args.model), args.mismatch, args.adversary_steps,
             args.executor, args.workers, args.address, args.sample_efficiency, args.target, command, on_cells,
-            args.adversary_objective,
+            args.adversary_objective, resume=args.resume,
         )  # fmt: skip
+    except BenchmarkInterrupted as stop:
+        for b in bars:
+            b.close()
+        print(f"usv-stackelberg: {stop}", file=sys.stderr)
+        return 130
     finally:
+        signal.signal(signal.SIGTERM, previous)
         for b in bars:
             b.close()
     print((Path(args.out) / "report.md").read_text())
@@ -325,6 +336,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
     s.add_argument("--workers", type=POSITIVE, help="parallel runs (default: the number of CPUs)")
     s.add_argument("--out", default="results/benchmark", help="output folder (default: results/benchmark)")
+    s.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run of the same grid into the same --out (its finished cells "
+                   "in OUT/cells are kept)")  # fmt: skip
     s.set_defaults(func=cmd_benchmark)
 
     s = sub.add_parser("sweep", help="hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of "
@@ -375,6 +389,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"usv-stackelberg: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # outside the benchmark's own handling (which keeps its finished cells)
+        print("usv-stackelberg: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

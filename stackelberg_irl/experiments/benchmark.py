@@ -18,11 +18,20 @@ Outputs of :func:`write_benchmark`: ``results.json`` (every run's metrics),
 ``report.md`` (a table per scenario and variant: mean, std and worst case over seeds
 of each metric, the best mean in bold) and plots (distributions of the position
 error after 10 s, and the trajectories of the first seed).
+
+Long runs: every finished batch is written at once to ``out/cells/KEY.json`` (atomically; ``KEY``
+hashes the batch's cells, the scenarios' resolved configurations and the package version). An
+interrupt (``SIGINT``, or ``SIGTERM`` through the CLI) stops the pool and writes ``results.json``
+with the finished cells (``settings.complete`` false) before :class:`BenchmarkInterrupted` is
+raised; ``resume=True`` (``benchmark --resume``) reuses the cell files of the same grid and runs
+the rest, which gives the numbers of an uninterrupted run (each batch is deterministic). A fresh run
+removes the cell files it finds.
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
 import json
 import time
 from collections.abc import Callable
@@ -34,7 +43,7 @@ import torch
 from scipy import stats
 
 from baselines.sb3_leaders import pretrained_path
-from usv_envs.files import atomic_write_text
+from usv_envs.files import atomic_write_text, load_json
 from usv_envs.rollout import METRIC_KEYS, rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 from usv_envs.validation import choice
@@ -42,13 +51,13 @@ from usv_envs.validation import choice
 from .adversarial import ADVERSARY_OBJECTIVES, adversarial_robustness
 from .controllers import CONTROLLERS, make_controller
 from .evaluation import flat_metrics, summarize
-from .executors import EXECUTORS, map_local, ray_session
+from .executors import EXECUTORS, imap_local, ray_session
 from .plots import benchmark_plots
 from .report import markdown_table
 
 __all__ = [
-    "Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell", "sample_efficiency",
-    "steps_to_target", "write_benchmark",
+    "BenchmarkInterrupted", "Cell", "VARIANTS", "adversarial_markdown", "make_cells", "run_benchmark", "run_cell",
+    "sample_efficiency", "steps_to_target", "write_benchmark",
 ]  # fmt: skip
 
 VARIANTS = {
@@ -197,38 +206,92 @@ def make_cells(controllers, scenarios, seeds, models=None, mismatch=False, adver
     return cells
 
 
+class BenchmarkInterrupted(Exception):
+    """A benchmark stopped by an interrupt; its finished cells are written (``results.json``)."""
+
+    def __init__(self, finished: int, total: int, path: Path | None) -> None:
+        self.finished, self.total, self.path = finished, total, path
+        where = f", written to {path}" if path else ""
+        super().__init__(f"benchmark interrupted: {finished} of {total} runs finished{where}; run the same command "
+                         f"with --resume to complete it")  # fmt: skip
+
+
+class _Interrupted(Exception):
+    def __init__(self, rows: list[dict]) -> None:
+        self.rows = rows
+
+
+def _job_key(job: tuple[Cell, ...]) -> str:
+    """A batch's identity: its cells, the resolved configuration of its scenario and the package version."""
+    from usv_envs import __version__
+
+    ident = {"cells": [asdict(c) for c in job], "scenario": load_scenario(job[0].scenario).config,
+             "version": __version__}  # fmt: skip
+    return hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+
 def run_benchmark(
     cells: list[Cell],
     executor: str = "local",
     workers: int | None = None,
     address: str | None = None,
     on_result: Callable[[], None] | None = None,
+    cells_dir: str | Path | None = None,
+    resume: bool = False,
 ) -> list[dict]:
     """Run the cells, the seeds of each controller, scenario and variant as one batch (:func:`batches`);
-    results come back in the order of ``cells`` whatever the executor. ``on_result()`` after each cell."""
+    results come back in the order of ``cells`` whatever the executor. ``on_result()`` after each cell.
+    ``cells_dir``: write each finished batch there as it completes (``resume``: reuse the batches found
+    there). An interrupt raises ``_Interrupted`` with the rows of the finished cells, in order."""
     if executor not in EXECUTORS:
         raise ValueError(f"--executor must be one of {list(EXECUTORS)}, got {executor!r}")
     if address and executor != "ray":
         raise ValueError("--address is for --executor ray")
     jobs = batches(cells)
+    keys = [_job_key(j) for j in jobs]
+    per_job: list[list[dict] | None] = [None] * len(jobs)
+    folder = None if cells_dir is None else Path(cells_dir)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        for f in folder.glob("*.json"):
+            if not resume or f.stem not in keys:  # a fresh run, or another grid's batch
+                f.unlink()
+        for i, key in enumerate(keys):
+            path = folder / f"{key}.json"
+            if resume and path.is_file():
+                saved = load_json(path, "benchmark cell")
+                if not isinstance(saved, dict) or saved.get("key") != key or len(saved.get("rows", ())) != len(jobs[i]):
+                    raise ValueError(f"{path}: not a cell file of this grid; remove it or run without --resume")
+                per_job[i] = saved["rows"]
 
-    def done(rows):
+    def done(i: int, rows: list[dict]) -> None:
+        per_job[i] = rows
+        if folder is not None:
+            atomic_write_text(folder / f"{keys[i]}.json", json.dumps({"key": keys[i], "rows": rows}) + "\n")
         if on_result:
             for _ in rows:
                 on_result()
 
-    if executor == "ray":
-        with ray_session(workers, address) as ray:
-            task = ray.remote(num_cpus=1)(run_cells)
-            refs = [task.remote(job) for job in jobs]
-            per_job = []
-            for ref in refs:
-                per_job.append(ray.get(ref))
-                done(per_job[-1])
-    else:
-        per_job = map_local(run_cells, jobs, workers, None)
+    if on_result:
         for rows in per_job:
-            done(rows)
+            for _ in rows or ():
+                on_result()
+    todo = [i for i in range(len(jobs)) if per_job[i] is None]
+    try:
+        if executor == "ray":
+            with ray_session(workers, address) as ray:
+                task = ray.remote(num_cpus=1)(run_cells)
+                refs = {task.remote(jobs[i]): i for i in todo}
+                pending = list(refs)
+                while pending:
+                    ready, pending = ray.wait(pending, num_returns=1)
+                    done(refs[ready[0]], ray.get(ready[0]))
+        else:
+            for j, rows in imap_local(run_cells, [jobs[i] for i in todo], workers):
+                done(todo[j], rows)
+    except KeyboardInterrupt:
+        finished = {id(c): r for job, rows in zip(jobs, per_job) if rows is not None for c, r in zip(job, rows)}
+        raise _Interrupted([finished[id(c)] for c in cells if id(c) in finished]) from None
     by_cell = {id(c): r for job, rows in zip(jobs, per_job) for c, r in zip(job, rows)}
     return [by_cell[id(c)] for c in cells]
 
@@ -473,9 +536,11 @@ def benchmark(
     command: str = "",
     on_cells: Callable[[int], Callable[[], None]] | None = None,
     adversary_objective: str = "leader-cost",
+    resume: bool = False,
 ) -> list[Path]:
     """Build the grid, run it, optionally measure sample efficiency (steps to a position-RMSE
-    ``target`` in m), write everything into ``out``.
+    ``target`` in m), write everything into ``out`` (each finished batch at once, in ``out/cells``;
+    ``resume``: reuse those of an interrupted run of the same grid; see the module docstring).
     ``on_cells(n)`` may return a per-result callback (a progress bar over the ``n`` cells)."""
     if adversary_steps < 0:
         raise ValueError(f"--adversary-steps must be >= 0, got {adversary_steps}")
@@ -483,8 +548,19 @@ def benchmark(
         raise ValueError(f"--target must be > 0, got {target}")
     models = dict(models or {})
     cells = make_cells(controllers, scenarios, seeds, models, mismatch, adversary_steps, adversary_objective)
+    out = Path(out)
     t0 = time.perf_counter()
-    results = run_benchmark(cells, executor, workers, address, on_result=on_cells(len(cells)) if on_cells else None)
-    settings = {"executor": executor, "workers": workers, "cells": len(cells), "wall_time_s": time.perf_counter() - t0}
+    try:
+        results = run_benchmark(cells, executor, workers, address, on_cells(len(cells)) if on_cells else None,
+                                cells_dir=out / "cells", resume=resume)  # fmt: skip
+    except _Interrupted as stop:
+        settings = {"executor": executor, "workers": workers, "cells": len(cells), "complete": False,
+                    "finished_cells": len(stop.rows), "wall_time_s": time.perf_counter() - t0}  # fmt: skip
+        runs = [{k: v for k, v in r.items() if k != "path"} for r in stop.rows]
+        payload = {"command": command, "settings": settings, "runs": runs}
+        atomic_write_text(out / "results.json", json.dumps(payload, indent=2) + "\n")
+        raise BenchmarkInterrupted(len(stop.rows), len(cells), out / "results.json") from None
+    settings = {"executor": executor, "workers": workers, "cells": len(cells), "complete": True,
+                "wall_time_s": time.perf_counter() - t0}  # fmt: skip
     efficiency = sample_efficiency(controllers, models, target, seed=min(seeds)) if measure_sample_efficiency else None
     return write_benchmark(results, out, command, settings, efficiency)

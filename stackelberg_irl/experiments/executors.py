@@ -1,19 +1,35 @@
-"""Where independent jobs run: a local process pool or Ray, with the same results in the same order."""
+"""Where independent jobs run: a local process pool or Ray, with the same results in the same order.
+
+The local pool's workers die with the process that started them (Linux: ``PR_SET_PDEATHSIG``, so a
+``SIGKILL`` of the main process leaves no worker behind, and the resource tracker exits once they are
+gone), ignore ``SIGINT`` (the main process decides: an interrupt there cancels what has not started
+and terminates the running workers, then propagates as ``KeyboardInterrupt``), and run one thread each.
+"""
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+import signal
+import sys
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 
-__all__ = ["EXECUTORS", "map_local", "ray_session"]
+__all__ = ["EXECUTORS", "imap_local", "map_local", "ray_session"]
+
+_PR_SET_PDEATHSIG = 1
 
 EXECUTORS = ("local", "ray")
 
 
-def _worker_init() -> None:
+def _worker_init(parent: int | None = None) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # an interrupt is the main process's to handle
+    if parent is not None and sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)  # die with the parent
+        if os.getppid() != parent:  # the parent died before the request took effect
+            os._exit(1)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import numba
 
@@ -42,21 +58,44 @@ def ray_session(workers: int | None = None, address: str | None = None, need: st
             ray.shutdown()
 
 
+def imap_local(fn: Callable, items: list, workers: int | None = None) -> Iterator[tuple[int, object]]:
+    """``(i, fn(items[i]))`` as each finishes, in a pool of ``workers`` spawned processes (default: the
+    CPUs; 1: in this process, in order). Closing the generator early or an exception in the caller
+    (``KeyboardInterrupt`` included) cancels the jobs not started and terminates the running workers."""
+    n = workers or os.cpu_count() or 1
+    if n == 1:
+        for i, x in enumerate(items):
+            yield i, fn(x)
+        return
+    ctx = multiprocessing.get_context("spawn")  # no forked torch state
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
+    clean = False
+    try:
+        pending = {pool.submit(fn, x): i for i, x in enumerate(items)}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=pending.get):
+                i = pending.pop(fut)
+                yield i, fut.result()
+        clean = True
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:  # interrupted, or a job failed: stop now rather than wait for the running jobs
+            processes = list(getattr(pool, "_processes", {}).values())  # the executor has no public terminate
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in processes:
+                proc.terminate()
+            for proc in processes:
+                proc.join(timeout=5)
+
+
 def map_local(fn: Callable, items: list, workers: int | None = None, on_result: Callable[[], None] | None = None):
     """``[fn(x) for x in items]`` in a pool of ``workers`` spawned processes (default: the CPUs;
-    1: in this process), in order; ``on_result()`` after each result."""
-    n = workers or os.cpu_count() or 1
-    results = []
-    if n == 1:
-        for x in items:
-            results.append(fn(x))
-            if on_result:
-                on_result()
-        return results
-    ctx = multiprocessing.get_context("spawn")  # no forked torch state
-    with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init) as pool:
-        for r in pool.map(fn, items):
-            results.append(r)
-            if on_result:
-                on_result()
+    1: in this process), in order; ``on_result()`` after each result (:func:`imap_local`)."""
+    results: list = [None] * len(items)
+    for i, r in imap_local(fn, items, workers):
+        results[i] = r
+        if on_result:
+            on_result()
     return results

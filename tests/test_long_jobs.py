@@ -1,0 +1,153 @@
+"""Long jobs: the benchmark keeps finished cells through SIGINT/SIGTERM, resumes to the same numbers, and
+leaves no worker process behind after SIGKILL of its main process."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from stackelberg_irl.experiments import benchmark as bm
+from stackelberg_irl.experiments.benchmark import BenchmarkInterrupted, make_cells, run_benchmark
+from usv_envs import load_scenario
+
+
+@pytest.fixture(scope="module")
+def short_scenarios(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sc")
+    paths = []
+    for name in ("paper", "calm"):
+        cfg = yaml.safe_load(load_scenario(name).to_yaml())
+        cfg["horizon"] = 2.0
+        path = d / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        paths.append(str(path))
+    return paths
+
+
+def test_an_interrupted_grid_keeps_its_finished_batches_and_resumes_to_the_same_numbers(tmp_path, short_scenarios):
+    cells = make_cells(["dob-smc", "irl-no-learning"], short_scenarios, [0, 1])
+    full = run_benchmark(cells, workers=1)
+    seen = []
+
+    def stop_after_first_batch():
+        seen.append(1)
+        if len(seen) == 2:  # the first batch (two seeds) is done and written
+            raise KeyboardInterrupt
+
+    with pytest.raises(bm._Interrupted) as stop:
+        run_benchmark(cells, workers=1, on_result=stop_after_first_batch, cells_dir=tmp_path / "cells")
+    assert len(stop.value.rows) == 2 and stop.value.rows == full[:2]
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 1
+    resumed = run_benchmark(cells, workers=1, cells_dir=tmp_path / "cells", resume=True)
+    assert json.dumps(resumed) == json.dumps(full)
+    # a fresh run into the same folder does not reuse them; another grid's files are not this grid's
+    other = make_cells(["dob-smc"], short_scenarios[:1], [5])
+    run_benchmark(other, workers=1, cells_dir=tmp_path / "cells", resume=True)
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 1  # the four of the first grid were removed
+
+
+def test_benchmark_writes_partial_results_on_interrupt(tmp_path, short_scenarios, monkeypatch):
+    calls = []
+    real = bm.run_cells
+
+    def interrupt_second(job):
+        calls.append(job)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(job)
+
+    monkeypatch.setattr(bm, "run_cells", interrupt_second)
+    with pytest.raises(BenchmarkInterrupted, match="2 of 8 runs finished") as stop:
+        bm.benchmark(["dob-smc", "irl-no-learning"], short_scenarios, [0, 1], out=tmp_path, workers=1)
+    payload = json.loads((tmp_path / "results.json").read_text())
+    assert payload["settings"]["complete"] is False and payload["settings"]["finished_cells"] == 2
+    assert len(payload["runs"]) == 2 and stop.value.path == tmp_path / "results.json"
+
+
+def _cli(args, out):
+    cmd = [sys.executable, "-m", "stackelberg_irl.cli", "benchmark", *args, "--workers", "2", "--out", str(out)]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _wait_for_cells(out: Path, proc, n=1, timeout=120.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if len(list((out / "cells").glob("*.json"))) >= n:
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"the benchmark ended before any cell was written: {proc.communicate()}")
+        time.sleep(0.05)
+    proc.kill()
+    pytest.fail("no cell written in time")
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _state(pid: int) -> str | None:
+    """The process state letter (R, S, Z, ...), or None when the process is gone."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return None
+
+
+GRID = ["--controllers", "irl,dob-smc,irl-nash,irl-no-learning", "--scenarios", "paper,calm,waves,gusts",
+        "--seeds", "0-1"]  # fmt: skip
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc")
+def test_sigint_to_the_cli_keeps_finished_cells_and_resume_completes_them(tmp_path):
+    out = tmp_path / "bench"
+    proc = _cli(GRID, out)
+    _wait_for_cells(out, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "benchmark interrupted:" in err and "--resume" in err
+    partial = json.loads((out / "results.json").read_text())
+    assert partial["settings"]["complete"] is False and 0 < len(partial["runs"]) < 32
+    resumed = _cli([*GRID, "--resume"], out)
+    _, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err
+    final = json.loads((out / "results.json").read_text())
+    assert final["settings"]["complete"] is True and len(final["runs"]) == 32
+    # the finished cells kept through the interrupt are the resumed run's, number for number
+    by_key = {(r["controller"], r["scenario"], r["seed"]): r for r in final["runs"]}
+    for r in partial["runs"]:
+        assert by_key[r["controller"], r["scenario"], r["seed"]] == r
+    fresh = bm.run_benchmark(make_cells(["irl", "dob-smc", "irl-nash", "irl-no-learning"],
+                                        ["paper", "calm", "waves", "gusts"], [0, 1]), workers=2)  # fmt: skip
+    assert json.dumps([{k: v for k, v in r.items() if k != "path"} for r in fresh]) == json.dumps(final["runs"])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc")
+def test_sigkill_of_the_main_process_leaves_no_worker_behind(tmp_path):
+    out = tmp_path / "bench"
+    proc = _cli(GRID, out)
+    _wait_for_cells(out, proc)
+    kids = _children(proc.pid)
+    assert len(kids) >= 2  # the pool's workers (and the resource tracker)
+    proc.kill()
+    proc.communicate(timeout=30)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 15 and any(Path(f"/proc/{k}").exists() for k in kids):
+        time.sleep(0.1)
+    alive = [k for k in kids if _state(k) not in (None, "Z")]  # a zombie has exited (its parent reaps it)
+    assert not alive, f"processes of the killed benchmark still running: {alive}"
