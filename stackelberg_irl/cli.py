@@ -21,6 +21,7 @@ import json
 import os
 import signal
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from tqdm import tqdm
@@ -38,7 +39,7 @@ from .experiments.evaluation import evaluate, parse_seeds
 from .experiments.model_free import FOLLOWERS, train_model_free
 from .experiments.paper import reproduce_paper
 from .experiments.simulate import SIMULATE_CONTROLLERS, simulate
-from .experiments.sweep import execute_sweep, plan_sweep, write_sweep
+from .experiments.sweep import SweepInterrupted, execute_sweep, plan_sweep, write_sweep
 from .learner import LEADER_MODES
 from .training import train_irl
 from .usv import VALUE_SPLITS
@@ -144,6 +145,20 @@ def _models(items: list[str] | None) -> dict[str, str]:
     return models
 
 
+@contextmanager
+def _sigterm_interrupts():
+    """Within: SIGTERM stops a long job as SIGINT does (its finished parts are kept)."""
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def cmd_benchmark(args: argparse.Namespace) -> int:
     for flag, text in (("--controllers", args.controllers), ("--scenarios", args.scenarios)):
         if not [c for c in text.split(",") if c.strip()]:
@@ -159,25 +174,21 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         bars.append(_bar(n, f"benchmark ({args.executor})", unit="run"))
         return lambda: bars[-1].update(1)
 
-    def on_term(signum, frame):  # SIGTERM stops the benchmark as SIGINT does: finished cells are kept
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        paths = benchmark(
-            [c.strip() for c in args.controllers.split(",") if c.strip()],
-            [s.strip() for s in args.scenarios.split(",") if s.strip()],
-            parse_seeds(args.seeds), args.out, _models(args.model), args.mismatch, args.adversary_steps,
-            args.executor, args.workers, args.address, args.sample_efficiency, args.target, command, on_cells,
-            args.adversary_objective, resume=args.resume,
-        )  # fmt: skip
+        with _sigterm_interrupts():
+            paths = benchmark(
+                [c.strip() for c in args.controllers.split(",") if c.strip()],
+                [s.strip() for s in args.scenarios.split(",") if s.strip()],
+                parse_seeds(args.seeds), args.out, _models(args.model), args.mismatch, args.adversary_steps,
+                args.executor, args.workers, args.address, args.sample_efficiency, args.target, command, on_cells,
+                args.adversary_objective, resume=args.resume,
+            )  # fmt: skip
     except BenchmarkInterrupted as stop:
         for b in bars:
             b.close()
         print(f"usv-stackelberg: {stop}", file=sys.stderr)
         return 130
     finally:
-        signal.signal(signal.SIGTERM, previous)
         for b in bars:
             b.close()
     print((Path(args.out) / "report.md").read_text())
@@ -200,8 +211,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         parse_seeds(args.eval_seeds), args.eval_every, _sweep_base(args), args.executor,
         args.scheduler, args.address, args.out, args.keep_models, args.objective,
     )  # fmt: skip
-    with _bar(len(plan.trials), f"sweep {args.algo} ({args.executor})", unit="trial") as bar:
-        sweep = execute_sweep(plan, args.workers, on_result=lambda: bar.update(1))
+    with _bar(len(plan.trials), f"sweep {args.algo} ({args.executor})", unit="trial") as bar, _sigterm_interrupts():
+        try:
+            sweep = execute_sweep(plan, args.workers, on_result=lambda: bar.update(1), resume=args.resume)
+        except SweepInterrupted as stop:
+            bar.close()
+            print(f"usv-stackelberg: {stop}", file=sys.stderr)
+            return 130
     paths = write_sweep(sweep, args.out, _command())
     print((Path(args.out) / "report.md").read_text())
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -361,6 +377,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--address", help="Ray cluster address (default: start a local one)")
     s.add_argument("--workers", type=POSITIVE, help="parallel trials (default: the number of CPUs)")
     s.add_argument("--keep-models", action="store_true", help="keep every trial's model in OUT/trials/")
+    s.add_argument("--resume", action="store_true",
+                   help="continue an interrupted local sweep of the same plan into the same --out (its finished "
+                   "trials in OUT/done are kept)")  # fmt: skip
     s.add_argument("--objective", choices=("rmse", "J2"), default="rmse",
                    help="what a configuration minimizes on the evaluation seeds: position RMSE after 10 s, or the "
                         "leader's game cost J2 (default: rmse)")  # fmt: skip

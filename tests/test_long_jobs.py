@@ -151,3 +151,27 @@ def test_sigkill_of_the_main_process_leaves_no_worker_behind(tmp_path):
         time.sleep(0.1)
     alive = [k for k in kids if _state(k) not in (None, "Z")]  # a zombie has exited (its parent reaps it)
     assert not alive, f"processes of the killed benchmark still running: {alive}"
+
+
+def test_an_interrupted_local_sweep_keeps_its_finished_trials_and_resumes_to_the_same_numbers(
+    tmp_path, short_scenarios
+):
+    from stackelberg_irl.experiments.sweep import SweepInterrupted, execute_sweep, plan_sweep
+
+    def plan(out):
+        return plan_sweep("dob-smc", short_scenarios[0], samples=4, eval_seeds=(1000, 1001), out=out)
+
+    full = execute_sweep(plan(tmp_path / "full"), workers=1)
+    seen = []
+
+    def stop_after_two():
+        seen.append(1)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SweepInterrupted, match="2 of 4 trials finished") as stop:
+        execute_sweep(plan(tmp_path / "part"), workers=1, on_result=stop_after_two)
+    partial = json.loads(stop.value.path.read_text())
+    assert partial["complete"] is False and partial["trials"] == json.loads(json.dumps(full["trials"][:2]))
+    resumed = execute_sweep(plan(tmp_path / "part"), workers=1, resume=True)
+    assert json.dumps(resumed) == json.dumps(full)

@@ -31,7 +31,6 @@ removes the cell files it finds.
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import time
 from collections.abc import Callable
@@ -43,7 +42,7 @@ import torch
 from scipy import stats
 
 from baselines.sb3_leaders import pretrained_path
-from usv_envs.files import atomic_write_text, load_json
+from usv_envs.files import atomic_write_text
 from usv_envs.rollout import METRIC_KEYS, rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 from usv_envs.validation import choice
@@ -51,7 +50,7 @@ from usv_envs.validation import choice
 from .adversarial import ADVERSARY_OBJECTIVES, adversarial_robustness
 from .controllers import CONTROLLERS, make_controller
 from .evaluation import flat_metrics, summarize
-from .executors import EXECUTORS, imap_local, ray_session
+from .executors import EXECUTORS, Interrupted, imap_local, imap_ray, job_key, run_resumable
 from .plots import benchmark_plots
 from .report import markdown_table
 
@@ -222,12 +221,8 @@ class _Interrupted(Exception):
 
 
 def _job_key(job: tuple[Cell, ...]) -> str:
-    """A batch's identity: its cells, the resolved configuration of its scenario and the package version."""
-    from usv_envs import __version__
-
-    ident = {"cells": [asdict(c) for c in job], "scenario": load_scenario(job[0].scenario).config,
-             "version": __version__}  # fmt: skip
-    return hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[:24]
+    """A batch's identity: its cells and the resolved configuration of its scenario (and the version)."""
+    return job_key({"cells": [asdict(c) for c in job], "scenario": load_scenario(job[0].scenario).config})
 
 
 def run_benchmark(
@@ -248,50 +243,21 @@ def run_benchmark(
     if address and executor != "ray":
         raise ValueError("--address is for --executor ray")
     jobs = batches(cells)
-    keys = [_job_key(j) for j in jobs]
-    per_job: list[list[dict] | None] = [None] * len(jobs)
-    folder = None if cells_dir is None else Path(cells_dir)
-    if folder is not None:
-        folder.mkdir(parents=True, exist_ok=True)
-        for f in folder.glob("*.json"):
-            if not resume or f.stem not in keys:  # a fresh run, or another grid's batch
-                f.unlink()
-        for i, key in enumerate(keys):
-            path = folder / f"{key}.json"
-            if resume and path.is_file():
-                saved = load_json(path, "benchmark cell")
-                if not isinstance(saved, dict) or saved.get("key") != key or len(saved.get("rows", ())) != len(jobs[i]):
-                    raise ValueError(f"{path}: not a cell file of this grid; remove it or run without --resume")
-                per_job[i] = saved["rows"]
+    if executor == "local":
+        imap = lambda f, xs: imap_local(f, xs, workers)  # noqa: E731
+    else:
+        imap = lambda f, xs: imap_ray(f, xs, workers, address)  # noqa: E731
 
-    def done(i: int, rows: list[dict]) -> None:
-        per_job[i] = rows
-        if folder is not None:
-            atomic_write_text(folder / f"{keys[i]}.json", json.dumps({"key": keys[i], "rows": rows}) + "\n")
-        if on_result:
-            for _ in rows:
-                on_result()
+    def count(rows):
+        for _ in rows:
+            on_result()
 
-    if on_result:
-        for rows in per_job:
-            for _ in rows or ():
-                on_result()
-    todo = [i for i in range(len(jobs)) if per_job[i] is None]
     try:
-        if executor == "ray":
-            with ray_session(workers, address) as ray:
-                task = ray.remote(num_cpus=1)(run_cells)
-                refs = {task.remote(jobs[i]): i for i in todo}
-                pending = list(refs)
-                while pending:
-                    ready, pending = ray.wait(pending, num_returns=1)
-                    done(refs[ready[0]], ray.get(ready[0]))
-        else:
-            for j, rows in imap_local(run_cells, [jobs[i] for i in todo], workers):
-                done(todo[j], rows)
-    except KeyboardInterrupt:
-        finished = {id(c): r for job, rows in zip(jobs, per_job) if rows is not None for c, r in zip(job, rows)}
-        raise _Interrupted([finished[id(c)] for c in cells if id(c) in finished]) from None
+        per_job = run_resumable(run_cells, jobs, [_job_key(j) for j in jobs], cells_dir, resume, imap,
+                                count if on_result else None)  # fmt: skip
+    except Interrupted as stop:
+        done = {id(c): r for job, rows in zip(jobs, stop.results) if rows is not None for c, r in zip(job, rows)}
+        raise _Interrupted([done[id(c)] for c in cells if id(c) in done]) from None
     by_cell = {id(c): r for job, rows in zip(jobs, per_job) for c, r in zip(job, rows)}
     return [by_cell[id(c)] for c in cells]
 

@@ -9,6 +9,8 @@ and terminates the running workers, then propagates as ``KeyboardInterrupt``), a
 from __future__ import annotations
 
 import ctypes
+import hashlib
+import json
 import multiprocessing
 import os
 import signal
@@ -16,8 +18,11 @@ import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
+from pathlib import Path
 
-__all__ = ["EXECUTORS", "imap_local", "map_local", "ray_session"]
+from usv_envs.files import atomic_write_text, load_json
+
+__all__ = ["EXECUTORS", "Interrupted", "imap_local", "imap_ray", "map_local", "ray_session", "run_resumable"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -98,4 +103,72 @@ def map_local(fn: Callable, items: list, workers: int | None = None, on_result: 
         results[i] = r
         if on_result:
             on_result()
+    return results
+
+
+def imap_ray(fn: Callable, items: list, workers: int | None = None, address: str | None = None):
+    """``(i, fn(items[i]))`` as each finishes, as Ray tasks of one CPU (:func:`ray_session`)."""
+    with ray_session(workers, address) as ray:
+        task = ray.remote(num_cpus=1)(fn)
+        refs = {task.remote(x): i for i, x in enumerate(items)}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            yield refs[ready[0]], ray.get(ready[0])
+
+
+class Interrupted(Exception):
+    """An interrupt during :func:`run_resumable`: ``results`` in item order, None where unfinished."""
+
+    def __init__(self, results: list) -> None:
+        super().__init__("interrupted")
+        self.results = results
+
+
+def job_key(ident) -> str:
+    """A short stable hash of a job's JSON-able identity (with the package version)."""
+    from usv_envs import __version__
+
+    text = json.dumps({"job": ident, "version": __version__}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def run_resumable(fn: Callable, items: list, keys: list[str], folder: str | Path | None = None, resume: bool = False,
+                  imap: Callable = imap_local, on_result: Callable[[object], None] | None = None) -> list:  # fmt: skip
+    """``[fn(x) for x in items]`` through ``imap(fn, items)`` (:func:`imap_local` or :func:`imap_ray`), each
+    result written as it finishes to ``folder/KEY.json`` (atomically; ``keys`` are the items' identities,
+    e.g. :func:`job_key`). ``resume``: the results found there are reused and only the rest run; without
+    it the folder's files are removed first, as are files of keys not among ``keys``. Results must be
+    JSON-able (they come back from the files as JSON). ``on_result(result)`` after each result, reused
+    ones included. An interrupt (``KeyboardInterrupt``) raises :class:`Interrupted` with what finished."""
+    results: list = [None] * len(items)
+    have = [False] * len(items)
+    out = None if folder is None else Path(folder)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        wanted = set(keys)
+        for f in out.glob("*.json"):
+            if not resume or f.stem not in wanted:
+                f.unlink()
+        if resume:
+            for i, key in enumerate(keys):
+                path = out / f"{key}.json"
+                if path.is_file():
+                    saved = load_json(path, "finished job")
+                    if not isinstance(saved, dict) or saved.get("key") != key or "result" not in saved:
+                        raise ValueError(f"{path}: not a finished job of this run; remove it or run without --resume")
+                    results[i], have[i] = saved["result"], True
+                    if on_result:
+                        on_result(results[i])
+    todo = [i for i in range(len(items)) if not have[i]]
+    try:
+        for j, result in imap(fn, [items[i] for i in todo]):
+            i = todo[j]
+            results[i], have[i] = result, True
+            if out is not None:
+                atomic_write_text(out / f"{keys[i]}.json", json.dumps({"key": keys[i], "result": result}) + "\n")
+            if on_result:
+                on_result(result)
+    except KeyboardInterrupt:
+        raise Interrupted([r if h else None for r, h in zip(results, have)]) from None
     return results

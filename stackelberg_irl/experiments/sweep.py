@@ -51,7 +51,7 @@ import json
 import math
 import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -68,7 +68,7 @@ from usv_envs.seeds import TRAINING_SEEDS_FROM
 
 from ..usv import IRLController, USVIRLConfig
 from .evaluation import evaluate
-from .executors import EXECUTORS, map_local, ray_session
+from .executors import EXECUTORS, Interrupted, imap_local, job_key, ray_session, run_resumable
 from .report import markdown_table
 
 __all__ = [
@@ -415,14 +415,40 @@ def plan_sweep(
     return SweepPlan(settings, configs, trials, out, address)
 
 
-def execute_sweep(plan: SweepPlan, workers: int | None = None, on_result: Callable[[], None] | None = None) -> dict:
-    """Run a plan's trials; returns ``{"settings", "configs", "trials", "ranking"}``."""
+class SweepInterrupted(Exception):
+    """A local sweep stopped by an interrupt; its finished trials are written (``sweep.json``)."""
+
+    def __init__(self, finished: int, total: int, path: Path) -> None:
+        self.finished, self.total, self.path = finished, total, path
+        super().__init__(f"sweep interrupted: {finished} of {total} trials finished, written to {path}; run the "
+                         f"same command with --resume to complete it")  # fmt: skip
+
+
+def execute_sweep(plan: SweepPlan, workers: int | None = None, on_result: Callable[[], None] | None = None,
+                  resume: bool = False) -> dict:  # fmt: skip
+    """Run a plan's trials; returns ``{"settings", "configs", "trials", "ranking"}``. With the local
+    executor each finished trial is written at once to ``OUT/done/KEY.json``; an interrupt writes
+    ``sweep.json`` with the finished trials (``complete`` false) and raises :class:`SweepInterrupted`;
+    ``resume`` reuses the finished trials of the same plan (the numbers of an uninterrupted sweep).
+    Ray Tune keeps its own experiment folder (``OUT/tune``)."""
     trials = plan.trials
     plan.out.mkdir(parents=True, exist_ok=True)
     if plan.settings["executor"] == "ray":
+        if resume:
+            raise ValueError("--resume is for the local executor (Ray Tune keeps its own state in OUT/tune)")
         records = _run_tune(trials, workers, plan.address, plan.settings["scheduler"], plan.out / "tune", on_result)
     else:
-        records = map_local(run_trial, trials, workers, on_result)
+        keys = [job_key(asdict(t)) for t in trials]
+        try:
+            records = run_resumable(run_trial, trials, keys, plan.out / "done", resume,
+                                    lambda f, xs: imap_local(f, xs, workers),
+                                    (lambda _: on_result()) if on_result else None)  # fmt: skip
+        except Interrupted as stop:
+            done = [r for r in stop.results if r is not None]
+            path = plan.out / "sweep.json"
+            data = {"settings": dict(plan.settings), "configs": plan.configs, "trials": done, "complete": False}
+            atomic_write_text(path, json.dumps(data, indent=2) + "\n")
+            raise SweepInterrupted(len(done), len(trials), path) from None
     ranking = []
     for c, cfg in enumerate(plan.configs):
         objs = [r["objective"] for r in records if r["config"] == c]
@@ -430,7 +456,8 @@ def execute_sweep(plan: SweepPlan, workers: int | None = None, on_result: Callab
         ranking.append({"config": c, "overrides": cfg, "objective": float(np.mean(objs)) if ok else None,
                         "per_seed": objs})  # fmt: skip
     ranking.sort(key=lambda r: (r["objective"] is None, r["objective"] or 0.0, r["config"]))
-    return {"settings": dict(plan.settings), "configs": plan.configs, "trials": records, "ranking": ranking}
+    return {"settings": dict(plan.settings), "configs": plan.configs, "trials": records, "ranking": ranking,
+            "complete": True}  # fmt: skip
 
 
 def run_sweep(algo: str, *args, workers: int | None = None, on_result: Callable[[], None] | None = None, **kwargs):
