@@ -53,6 +53,7 @@ from usv_envs.files import (
     check_format,
     load_json,
     load_torch,
+    one_line,
     seal_files,
     verify_files,
 )
@@ -492,7 +493,7 @@ class SB3Leader:
                 if norm[key].shape != (3,):
                     raise ValueError(f"normalization.npz {key}: expected shape (3,), got {norm[key].shape}")
         except Exception as err:  # a legacy folder is not checksummed: any malformed content is one named error
-            raise ValueError(f"{path}: invalid SB3 leader ({type(err).__name__}: {str(err)[:200]})") from None
+            raise ValueError(f"{path}: invalid SB3 leader ({type(err).__name__}: {one_line(err)})") from None
         policy.set_training_mode(False)
         stats = None
         if "mean" in norm:
@@ -739,7 +740,9 @@ def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
         with np.load(folder / "normalization.npz", allow_pickle=False) as z:
             stats = {k: z[k] for k in z.files}
     except Exception as err:  # one named error for any malformed content
-        raise ValueError(f"--resume {folder}: not a readable training state ({type(err).__name__}: {err})") from None
+        raise ValueError(
+            f"--resume {folder}: not a readable training state ({type(err).__name__}: {one_line(err)})"
+        ) from None
     if isinstance(env, VecNormalize) and stats:
         for name in ("obs_rms", "ret_rms"):
             rms = vars(env).get(name)

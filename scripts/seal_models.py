@@ -24,8 +24,8 @@ from baselines.sb3_leaders import FORMAT_VERSION as SB3_VERSION
 from baselines.sb3_leaders import TRAINING_FORMAT, SB3Leader
 from stackelberg_irl.usv import FORMAT as IRL_FORMAT
 from stackelberg_irl.usv import FORMAT_VERSION as IRL_VERSION
-from stackelberg_irl.usv import IRLController, atomic_torch_save
-from usv_envs.files import atomic_write_text, load_json, load_torch, seal, seal_files
+from stackelberg_irl.usv import IRLController
+from usv_envs.files import INTEGRITY, atomic_write_text, digest, load_json, load_torch, save_sealed_torch, seal_files
 
 
 def seal_irl(path: Path) -> str:
@@ -33,12 +33,21 @@ def seal_irl(path: Path) -> str:
     if not isinstance(payload, dict) or payload.get("format") != IRL_FORMAT:
         raise ValueError(f"{path}: not an IRL controller file")
     if payload.get("version") == IRL_VERSION:
-        IRLController.load(path)  # verifies the checksum
-        return "already sealed"
+        try:
+            IRLController.load(path)  # verifies the checksum and the file's bytes
+            return "already sealed"
+        except ValueError as err:
+            record = payload.get(INTEGRITY) or {}
+            if "bytes differ" not in str(err) or record.get("sha256") != digest(payload):
+                raise
+        # sealed with a verified content but not written in the canonical form (before 0.5.0 was released)
+        save_sealed_torch({k: v for k, v in payload.items() if k != INTEGRITY}, path)
+        IRLController.load(path)
+        return "rewritten in canonical form (content verified, unchanged)"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the unverified-file warning: that is what is being fixed
         IRLController.load(path)  # the content must load before it is sealed
-    atomic_torch_save(seal({**payload, "version": IRL_VERSION}), path)
+    save_sealed_torch({**payload, "version": IRL_VERSION}, path)
     IRLController.load(path)
     return f"sealed (version {payload.get('version')} -> {IRL_VERSION})"
 

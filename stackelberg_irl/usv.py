@@ -80,7 +80,16 @@ import torch
 from numba import njit, prange
 
 from usv_envs.dynamics import coriolis_damping_force
-from usv_envs.files import atomic_write, check_format, load_torch, seal, verify
+from usv_envs.files import (
+    atomic_write,
+    check_format,
+    check_sealed_bytes,
+    load_torch_bytes,
+    one_line,
+    read_model_bytes,
+    save_sealed_torch,
+    verify,
+)
 from usv_envs.frames import earth_to_body
 from usv_envs.kernels import PARALLEL_RUNS, batch_kernel
 from usv_envs.scenario import Scenario, load_scenario
@@ -465,7 +474,7 @@ class IRLController:
         payload = self.state()
         if extra:
             payload["extra"] = extra
-        atomic_torch_save(seal(payload), path)
+        save_sealed_torch(payload, path)
 
     @classmethod
     def load(cls, path: str | Path, learning: bool | None = None, record: bool = False, scenario=None) -> IRLController:
@@ -492,7 +501,7 @@ class IRLController:
                 raise ValueError(f"identifier weights must be float64 of shape ({N_FEATURES}, 3)")
             ctrl.Wf = Wf.numpy()[None].copy()
         except Exception as err:  # any malformed content (a legacy file is not checksummed) is one named error
-            raise ValueError(f"{path}: invalid IRL controller file ({type(err).__name__}: {err})") from None
+            raise ValueError(f"{path}: invalid IRL controller file ({type(err).__name__}: {one_line(err)})") from None
         ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())
         ctrl.reset()
         return ctrl
@@ -559,14 +568,15 @@ def read_checkpoint(path: str | Path) -> dict:
     the checksum) load with a warning. Version 1 files (flat learner settings) are read by nesting them
     under ``learner``; versions 1 and 2 (before the value split was a setting) ran the backstepping split
     with the gradient critic, which their missing keys are given."""
-    payload = load_torch(path)
+    raw = read_model_bytes(path)
+    payload = load_torch_bytes(raw, path)
     if isinstance(payload, dict) and payload.get("format") == FORMAT:
         version = payload.get("version")
         if version in (1, 2, 3):
             verify(payload, path, legacy=True)
             payload = {**payload, "version": FORMAT_VERSION}
         elif version == FORMAT_VERSION:
-            verify(payload, path)
+            check_sealed_bytes(payload, raw, path)  # the checksum, finite weights, and the file's exact bytes
         if version in (1, 2):
             cfg = dict(payload.get("config") or {})
             if version == 1:

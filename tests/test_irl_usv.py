@@ -9,7 +9,7 @@ from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.usv import IRLController, USVIRLConfig, canceled_game, value_error
 from usv_envs import load_scenario
-from usv_envs.files import seal
+from usv_envs.files import save_sealed_torch
 from usv_envs.rollout import rollout, tracking_metrics
 
 
@@ -127,7 +127,7 @@ def test_bad_model_files_are_clear_errors(tmp_path):
     payload = ctrl.state()
     payload["weights"]["W2a"] = torch.zeros(4, dtype=torch.float64)
     wrong = tmp_path / "wrong.pt"
-    torch.save(seal(payload), wrong)  # a consistent checksum over a wrong shape
+    save_sealed_torch(payload, wrong)  # a consistent checksum over a wrong shape
     with pytest.raises(ValueError, match="invalid IRL controller file"):
         IRLController.load(wrong)
 

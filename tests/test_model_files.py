@@ -15,9 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines.sb3_leaders import SB3Leader
-from stackelberg_irl.usv import IRLController, atomic_torch_save
+from stackelberg_irl.usv import IRLController
 from usv_envs import load_scenario
-from usv_envs.files import INTEGRITY, digest, load_torch, seal
+from usv_envs.files import INTEGRITY, digest, load_sealed_torch, load_torch, save_sealed_torch, seal
 
 FUZZ_EXAMPLES = int(os.environ.get("USV_FUZZ_EXAMPLES", "40"))
 SHIPPED_PPO = Path(str(resources.files("baselines").joinpath("pretrained", "ppo_paper")))
@@ -54,7 +54,9 @@ def test_the_checksum_sees_every_value(irl_file):
     assert digest(edited) != digest(payload)
     assert digest({**payload, "extra": {"episode": 4}}) != digest(payload)
     assert digest({**payload, "config": {**payload["config"], "probing": 1}}) != digest(payload)
-    assert digest(payload) == digest({INTEGRITY: "ignored", **{k: v for k, v in payload.items() if k != INTEGRITY}})
+    versions = {**payload[INTEGRITY]["versions"], "torch": "9.9"}  # the record's versions are covered too
+    assert digest({**payload, INTEGRITY: {**payload[INTEGRITY], "versions": versions}}) != digest(payload)
+    assert digest({**payload, INTEGRITY: {**payload[INTEGRITY], "sha256": "x"}}) == digest(payload)
 
 
 def test_an_edited_weight_is_refused(irl_file, tmp_path):
@@ -101,7 +103,7 @@ def test_a_file_without_its_checksum_is_refused_and_an_older_version_loads_with_
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_fuzz_a_flipped_byte_in_an_irl_file_is_refused_or_changes_nothing(irl_file, tmp_path, data):
+def test_fuzz_a_flipped_byte_anywhere_in_an_irl_file_is_refused(irl_file, tmp_path, data):
     raw = irl_file.read_bytes()
     i = data.draw(st.integers(0, len(raw) - 1), label="byte")
     bit = data.draw(st.integers(0, 7), label="bit")
@@ -109,17 +111,9 @@ def test_fuzz_a_flipped_byte_in_an_irl_file_is_refused_or_changes_nothing(irl_fi
     damaged[i] ^= 1 << bit
     path = tmp_path / f"flip_{i}_{bit}.pt"
     path.write_bytes(bytes(damaged))
-    try:
-        loaded = IRLController.load(path)
-    except ValueError as err:
-        assert str(path) in str(err)  # one error naming the file
-        return
-    # the flip hit bytes the content does not depend on (zip padding, timestamps): the same weights
-    original = IRLController.load(irl_file)
-    for name in ("W1c", "W1a", "W2c", "W2a"):
-        np.testing.assert_array_equal(getattr(loaded.learner, name), getattr(original.learner, name))
-    np.testing.assert_array_equal(loaded.Wf, original.Wf)
-    assert loaded.config == original.config
+    with pytest.raises(ValueError) as err:  # in a tensor, a value, a header, a timestamp or the padding
+        IRLController.load(path)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)  # one line naming the file
 
 
 def test_a_flipped_byte_in_any_tensor_of_an_irl_file_is_refused(irl_file, tmp_path):
@@ -191,8 +185,10 @@ def test_seal_refuses_a_value_it_cannot_checksum():
         seal({"format": "x", "thing": object()})
 
 
-def test_atomic_torch_save_of_a_sealed_payload_round_trips(tmp_path):
-    payload = seal({"format": "x", "w": torch.arange(4.0)})
-    atomic_torch_save(payload, tmp_path / "p.pt")
-    back = load_torch(tmp_path / "p.pt")
+def test_a_sealed_torch_file_round_trips_and_its_bytes_are_canonical(tmp_path):
+    save_sealed_torch({"format": "x", "w": torch.arange(4.0)}, tmp_path / "p.pt")
+    save_sealed_torch({"format": "x", "w": torch.arange(4.0)}, tmp_path / "other name.pt")
+    back = load_sealed_torch(tmp_path / "p.pt")
     assert back[INTEGRITY]["sha256"] == digest(back)
+    # the bytes depend on the content only, not on the file's name (nor the writer's temporary name)
+    assert (tmp_path / "p.pt").read_bytes() == (tmp_path / "other name.pt").read_bytes()

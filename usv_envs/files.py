@@ -31,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
-    "INTEGRITY", "atomic_folder", "atomic_write", "atomic_write_text", "check_finite", "check_format", "digest",
-    "file_digest", "library_versions",
-    "load_json", "load_torch", "seal", "seal_files", "verify", "verify_files",
+    "INTEGRITY", "atomic_folder", "atomic_write", "atomic_write_text", "check_finite", "check_format",
+    "check_sealed_bytes", "digest", "file_digest", "library_versions", "load_json", "load_sealed_torch",
+    "load_torch", "load_torch_bytes", "one_line", "read_model_bytes", "save_sealed_torch", "seal", "seal_files",
+    "torch_bytes", "verify", "verify_files",
 ]  # fmt: skip
 
 INTEGRITY = "integrity"  # the payload key of the checksum record: {"sha256": ..., "versions": {...}}
@@ -86,15 +87,78 @@ def atomic_folder(path: str | Path) -> Iterator[Path]:
 def load_torch(path: str | Path) -> Any:
     """``torch.load(path, weights_only=True)`` on the CPU; a missing, corrupt or unsafe file is a
     ``ValueError`` naming it."""
-    import torch  # here, not at module level: importing the environments must not import torch
+    return load_torch_bytes(read_model_bytes(path), path)
 
+
+def read_model_bytes(path: str | Path) -> bytes:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{path}: no such model file")
     try:
-        return torch.load(path, map_location="cpu", weights_only=True)
+        return path.read_bytes()
+    except OSError as err:
+        raise ValueError(f"{path}: not readable ({err})") from None
+
+
+def load_torch_bytes(raw: bytes, path: str | Path) -> Any:
+    """:func:`load_torch` of a file's bytes ``raw`` (``path`` names it in errors)."""
+    import io
+
+    import torch  # here, not at module level: importing the environments must not import torch
+
+    try:
+        return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for corrupt or unsafe files
-        raise ValueError(f"{path}: not a readable checkpoint ({type(err).__name__}: {str(err)[:200]})") from None
+        raise ValueError(f"{path}: not a readable checkpoint ({type(err).__name__}: {one_line(err)})") from None
+
+
+def one_line(err: BaseException, limit: int = 200) -> str:
+    """An exception's message as one plain line (torch's are several lines with terminal colour codes)."""
+    import re
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(err)).strip()
+    return (text.splitlines() or [""])[0][:limit]
+
+
+def torch_bytes(payload) -> bytes:
+    """``torch.save(payload)`` into memory: the canonical bytes of a payload (the archive's records are
+    named ``archive/...`` whatever the file is called, and the same content gives the same bytes)."""
+    import io
+
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    return buf.getvalue()
+
+
+def save_sealed_torch(payload: dict, path: str | Path) -> None:
+    """Seal ``payload`` (:func:`seal`) and write its canonical bytes (:func:`torch_bytes`) atomically."""
+    data = torch_bytes(seal(payload))
+    atomic_write(path, lambda tmp: tmp.write_bytes(data))
+
+
+def load_sealed_torch(path: str | Path, legacy: bool = False) -> dict:
+    """Load and verify a file written by :func:`save_sealed_torch` (:func:`check_sealed_bytes`); ``legacy``:
+    a payload without a record is loaded with a warning."""
+    raw = read_model_bytes(path)
+    payload = load_torch_bytes(raw, path)
+    check_sealed_bytes(payload, raw, path, legacy)
+    return payload
+
+
+def check_sealed_bytes(payload, raw: bytes, path: str | Path, legacy: bool = False) -> None:
+    """:func:`verify` the payload loaded from the bytes ``raw`` (its checksum, finite values) and, when the
+    running torch is the one that wrote it, that ``raw`` is exactly its content's canonical bytes
+    (:func:`torch_bytes`), so a flipped byte outside the tensors and values (the archive's headers,
+    timestamps or padding) is refused too."""
+    verify(payload, path, legacy=legacy)
+    record = payload.get(INTEGRITY)
+    if record is not None:
+        import torch
+
+        if record.get("versions", {}).get("torch") == torch.__version__ and torch_bytes(payload) != raw:
+            raise ValueError(f"{path}: the file's bytes differ from its content's (damaged after it was written)")
 
 
 def load_json(path: str | Path, what: str) -> Any:
@@ -148,9 +212,12 @@ def _feed(h, obj, where: str) -> None:
 
 
 def digest(payload) -> str:
-    """The SHA-256 (hex) of ``payload``'s content (its :data:`INTEGRITY` record left out)."""
+    """The SHA-256 (hex) of ``payload``'s content: everything but the ``sha256`` field of its
+    :data:`INTEGRITY` record (the library versions and file checksums in it are covered)."""
     h = hashlib.sha256()
-    body = {k: v for k, v in payload.items() if k != INTEGRITY} if isinstance(payload, dict) else payload
+    body = payload
+    if isinstance(payload, dict) and isinstance(payload.get(INTEGRITY), dict):
+        body = {**payload, INTEGRITY: {k: v for k, v in payload[INTEGRITY].items() if k != "sha256"}}
     _feed(h, body, "payload")
     return h.hexdigest()
 
@@ -189,8 +256,10 @@ def seal(payload: dict, versions: dict | None = None) -> dict:
     """``payload`` with its :data:`INTEGRITY` record: the SHA-256 of its content and ``versions``
     (the library versions that wrote it). Non-finite weights are refused before anything is written."""
     check_finite(payload, "the payload to save")
-    body = {k: v for k, v in payload.items() if k != INTEGRITY}
-    return {**body, INTEGRITY: {"sha256": digest(body), "versions": dict(versions or library_versions())}}
+    sealed = {**{k: v for k, v in payload.items() if k != INTEGRITY},
+              INTEGRITY: {"versions": dict(versions or library_versions())}}  # fmt: skip
+    sealed[INTEGRITY]["sha256"] = digest(sealed)
+    return sealed
 
 
 def verify(payload, path: str | Path, legacy: bool = False) -> None:
@@ -236,10 +305,11 @@ def seal_files(folder: str | Path, names, meta: dict) -> dict:
     """``meta`` (a folder's JSON record) with its :data:`INTEGRITY` record: the SHA-256 of each file
     ``names`` in ``folder`` and of ``meta``'s own content."""
     folder = Path(folder)
-    # the record as it reads back from JSON (numpy scalars as floats, tuples as lists)
-    body = json.loads(json.dumps({k: v for k, v in meta.items() if k != INTEGRITY}, default=float))
-    files = {name: file_digest(folder / name) for name in names}
-    return {**body, INTEGRITY: {"sha256": digest(body), "files": files, "versions": library_versions()}}
+    body = {k: v for k, v in meta.items() if k != INTEGRITY}
+    record = {"files": {name: file_digest(folder / name) for name in names}, "versions": library_versions()}
+    sealed = json.loads(json.dumps({**body, INTEGRITY: record}, default=float))  # as it reads back from JSON
+    sealed[INTEGRITY]["sha256"] = digest(sealed)
+    return sealed
 
 
 def verify_files(folder: str | Path, meta: dict, legacy: bool = False) -> None:
