@@ -18,8 +18,11 @@ Sections (every number of the README's "What the learning does" tables):
   ``paper`` and ``calm`` with ``residual_input`` off): after each episode the weights run frozen on a
   held-out seed (J2 of the policy, comparable across episodes) and the learned leader value is
   compared with the analytic P of the canceled game; the settling checks over the last 10 episodes.
+- ``training_averaged``: the same with ``train irl --average`` (Polyak-Ruppert averaging of the
+  episodes' final weights) on ``paper``, ``calm`` and ``waves``.
 
     python scripts/bench_irl_vessel.py --out results/bench_irl_vessel.json
+    python scripts/bench_irl_vessel.py --sections training_averaged   # one section, the others kept
 """
 
 from __future__ import annotations
@@ -141,45 +144,76 @@ EVAL_SEED = 10_000  # the held-out episode every training stage is evaluated on 
 
 
 def _frozen(ctrl: IRLController) -> IRLController:
-    """The controller's current weights, frozen (no learning, no probing)."""
+    """The weights the controller's next episode starts from (what its checkpoint holds), frozen (no
+    learning, no probing)."""
     frozen = IRLController(ctrl.scenario, replace(ctrl.config, learning=False))
-    frozen.learner.load_state_dict(ctrl.learner.state_dict())
-    frozen.Wf = ctrl.Wf.copy()
+    weights, Wf = ctrl._initial
+    frozen.learner.load_state_dict(weights)
+    frozen.Wf = Wf.copy()
     frozen._initial = (frozen.learner.state_dict(), frozen.Wf.copy())
     frozen.reset()
     return frozen
 
 
-def training(scenario: str, episodes: int, probing: float, seed: int, residual_input: bool = True) -> dict:
-    """``episodes`` training episodes (env seeds ``seed + i``: randomized episodes); after each, the weights
-    are evaluated frozen on the held-out seed :data:`EVAL_SEED`, so J2 compares policies, not episodes."""
+def training(scenario: str, episodes: int, probing: float, seed: int, residual_input: bool = True,
+             average: bool = False) -> dict:  # fmt: skip
+    """``episodes`` training episodes (randomized episodes, ``usv_envs.seeds``); after each, the weights the
+    next episode starts from are evaluated frozen on the held-out seed :data:`EVAL_SEED`, so J2 compares
+    policies, not episodes. ``average``: ``train irl --average`` (Polyak-Ruppert averaging over episodes)."""
     evals, errors = [], []
 
+    last_ctrl = []
+
     def after_episode(ctrl):
-        errors.append(float(value_error(ctrl)[0]))
-        evals.append(_metrics(rollout(_frozen(ctrl), scenario, seed=EVAL_SEED))["J2"])
+        last_ctrl[:] = [ctrl]
+        frozen = _frozen(ctrl)
+        errors.append(float(value_error(frozen)[0]))
+        evals.append(_metrics(rollout(frozen, scenario, seed=EVAL_SEED))["J2"])
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = replace(USVIRLConfig(), probing=probing, residual_input=residual_input)
-        train_irl(scenario, episodes, seed, tmp, on_episode=after_episode, config=cfg)
+        train_irl(scenario, episodes, seed, tmp, on_episode=after_episode, config=cfg, average=average)
         rows = list(np.genfromtxt(Path(tmp) / "progress.csv", delimiter=",", names=True))
     prior = _metrics(rollout(make_controller("irl-no-learning", scenario), scenario, seed=EVAL_SEED))["J2"]
+    # the last policy and the prior against the follower the game is about: the canceled game's best response
+    sc = load_scenario(scenario)
+    fol = _best_response(canceled_game(sc, "stackelberg").K_follower, np.asarray(sc.follower_limits))
+    attacked = {name: _metrics(rollout(make(), sc, seed=EVAL_SEED, follower=fol))["J2"]
+                for name, make in (("prior", lambda: make_controller("irl-no-learning", sc)),
+                                   ("last", lambda: _frozen(last_ctrl[0])))}  # fmt: skip
     J2 = np.array(evals)
     norms = np.array([[r[f"norm_{k}"] for k in ("W1c", "W1a", "W2c", "W2a")] for r in rows])
     last = slice(max(0, episodes - 10), episodes)
     out = {
-        "episodes": episodes, "probing_N": probing, "residual_input": residual_input, "eval_seed": EVAL_SEED,
-        "eval_J2": J2.tolist(), "prior_eval_J2": prior, "training_episode_J2": [float(r["J2"]) for r in rows],
+        "episodes": episodes, "probing_N": probing, "residual_input": residual_input, "average": average,
+        "eval_seed": EVAL_SEED,
+        "eval_J2": J2.tolist(), "prior_eval_J2": prior,
+        "eval_J2_best_response_follower": {"prior": attacked["prior"], "last": attacked["last"]},
+        "training_episode_J2": [float(r["J2"]) for r in rows],
         "weight_norms_W1c_W1a_W2c_W2a": norms.tolist(), "value_error": errors,
         "last10_eval_J2_spread": float(np.ptp(J2[last]) / np.mean(J2[last])),
         "last10_weight_norm_change": float(np.max(np.ptp(norms[last], axis=0) / np.mean(norms[last], axis=0))),
         "last_eval_J2_not_above_first": bool(J2[-1] <= J2[0]),
     }  # fmt: skip
-    print(f"train {scenario} (residual input {residual_input}): eval J2 (seed {EVAL_SEED}) prior {prior:.1f}, "
+    print(f"train {scenario} (residual input {residual_input}, average {average}): eval J2 (seed {EVAL_SEED}) "
+          f"prior {prior:.1f}, "
           f"after episode 1 {J2[0]:.1f}, last {J2[-1]:.1f}; last-10 spread {out['last10_eval_J2_spread']:.4f}, "
           f"weight change {out['last10_weight_norm_change']:.4f}; value error {errors[0]:.3f} (1 episode) -> "
           f"{errors[-1]:.3f} (min {min(errors):.3f})", flush=True)  # fmt: skip
     return out
+
+
+SECTIONS = {
+    "lq_modes": lambda a: lq_modes(a.seed),
+    "vessel_modes": lambda a: vessel_modes(a.seed),
+    "ablation": lambda a: ablation(a.seed),
+    "fixed_gains": lambda a: fixed_gains(a.seed),
+    "training": lambda a: {sc: training(sc, a.episodes, a.probing, a.seed) for sc in ("paper", "calm", "waves")},
+    "training_without_residual_input": lambda a: {sc: training(sc, a.episodes, a.probing, a.seed, False)
+                                                  for sc in ("paper", "calm")},
+    "training_averaged": lambda a: {sc: training(sc, a.episodes, a.probing, a.seed, average=True)
+                                    for sc in ("paper", "calm", "waves")},
+}  # fmt: skip
 
 
 def main() -> None:
@@ -188,20 +222,21 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episodes", type=int, default=30)
     p.add_argument("--probing", type=float, default=1.0, help="exploration amplitude (N) of the training episodes")
+    p.add_argument("--sections", default=",".join(SECTIONS),
+                   help="comma list of " + ", ".join(SECTIONS) + " (default: all); the others already in --out "
+                   "are kept")  # fmt: skip
     args = p.parse_args()
+    chosen = [x for x in args.sections.split(",") if x]
+    unknown = set(chosen) - set(SECTIONS)
+    if unknown:
+        p.error(f"--sections: unknown {sorted(unknown)}; expected some of {list(SECTIONS)}")
     t0 = time.perf_counter()
-    result = {
-        "machine": machine(), "seed": args.seed,
-        "lq_modes": lq_modes(args.seed),
-        "vessel_modes": vessel_modes(args.seed),
-        "ablation": ablation(args.seed),
-        "fixed_gains": fixed_gains(args.seed),
-        "training": {sc: training(sc, args.episodes, args.probing, args.seed) for sc in ("paper", "calm", "waves")},
-        "training_without_residual_input": {sc: training(sc, args.episodes, args.probing, args.seed, False)
-                                            for sc in ("paper", "calm")},
-    }  # fmt: skip
-    result["wall_time_s"] = time.perf_counter() - t0
     out = Path(args.out)
+    result = json.loads(out.read_text()) if out.is_file() and set(chosen) != set(SECTIONS) else {}
+    result.update({"machine": machine(), "seed": args.seed})
+    for name in chosen:
+        result[name] = SECTIONS[name](args)
+    result["wall_time_s"] = time.perf_counter() - t0
     atomic_write_text(out, json.dumps(result, indent=2) + "\n")
     print(f"wrote {out}")
 

@@ -99,7 +99,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         training_seed(args.seed, args.episodes - 1)  # the episodes' env seeds exist: checked before any work
         with _bar(args.episodes * sc.horizon_steps, f"train irl on {sc.name}") as bar:
             train_irl(sc, args.episodes, args.seed, args.out, args.leader, args.resume, on_step=lambda: bar.update(1),
-                      probing=args.probing, value_split=args.value_split)  # fmt: skip
+                      probing=args.probing, value_split=args.value_split, average=args.average)  # fmt: skip
         out = Path(args.out)
         print(f"wrote {out / 'model.pt'}, {out / 'progress.csv'}, checkpoints in {out / 'checkpoints'}")
         return 0
@@ -301,6 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exploration amplitude in N of the training episodes (default: 0)")  # fmt: skip
     t.add_argument("--value-split", choices=VALUE_SPLITS, default="learned-feedback",
                    help="the leader's value decomposition (default: learned-feedback)")  # fmt: skip
+    t.add_argument("--average", action="store_true",
+                   help="start each episode from the running average of the episodes' final weights "
+                   "(Polyak-Ruppert averaging: the weights settle as episodes accumulate)")  # fmt: skip
     t.add_argument("--resume", help="continue from a checkpoint written by an earlier run")
     t.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
     t.set_defaults(func=cmd_train)

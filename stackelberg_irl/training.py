@@ -6,6 +6,9 @@ episode is an evaluation episode), each starting from the weights the previous o
 After every episode it appends a row to ``progress.csv``, writes TensorBoard scalars
 (``train/...``) and an atomic checkpoint (``checkpoints/episode_NNNN.pt`` and ``last.pt``);
 ``resume`` continues from such a checkpoint and gives the numbers of an uninterrupted run.
+``average`` (``train irl --average``) starts each episode from the running mean of the weights the
+episodes ended with (Polyak-Ruppert averaging), which makes the learned value settle over randomized
+episodes (README, "What the learning does").
 """
 
 from __future__ import annotations
@@ -60,12 +63,16 @@ def train_irl(
     value_split: str = "learned-feedback",
     on_episode: Callable[[IRLController], object] | None = None,
     config: USVIRLConfig | None = None,
+    average: bool = False,
 ) -> IRLController:
     """Train for ``episodes`` episodes (see the module docstring); returns the trained controller,
     also written to ``out/model.pt``. ``probing`` (N): the exploration amplitude of the training
     episodes (:class:`USVIRLConfig`); the saved model keeps it, and it acts only while learning.
     ``on_episode(controller)`` is called after each episode (its weights kept). ``config``: the whole
-    controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only)."""
+    controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only).
+    ``average``: each episode starts from the running average of the weights the episodes ended with
+    (Polyak-Ruppert averaging, :meth:`IRLController.end_episode` with step ``1/(k+1)`` after episode
+    ``k``), so the weights settle as episodes accumulate; ``progress.csv`` then logs those averages."""
     sc = load_scenario(scenario)
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
@@ -85,7 +92,8 @@ def train_irl(
                              f"the evaluation seeds; start a fresh run")  # fmt: skip
         saved = ctrl.config
         for flag, given, kept in (("--leader", leader, saved.learner.leader), ("--probing", probing, saved.probing),
-                                  ("--value-split", value_split, saved.value_split)):  # fmt: skip
+                                  ("--value-split", value_split, saved.value_split),
+                                  ("--average", average, bool(meta.get("average", False)))):  # fmt: skip
             if given != kept:
                 raise ValueError(f"--resume {resume} trains with {flag} {kept!r} (its saved settings), not {given!r}")
         start = int(meta["episode"]) + 1
@@ -103,7 +111,8 @@ def train_irl(
     run_name = f"{sc.name}__irl__{seed}__{time.strftime('%Y%m%d-%H%M%S')}"
     atomic_write_text(
         out / "config.json",
-        json.dumps({"scenario": sc.config, "irl": ctrl.config.to_dict(), "seed": seed}, indent=2) + "\n",
+        json.dumps({"scenario": sc.config, "irl": ctrl.config.to_dict(), "seed": seed, "average": average}, indent=2)
+        + "\n",
     )
     csv_path = out / "progress.csv"
     new_csv = not csv_path.exists() or start == 0
@@ -132,13 +141,15 @@ def train_irl(
         for ep in range(start, episodes):
             ctrl.reset()
             traj = rollout(ctrl, sc, seed=training_seed(seed, ep), on_step=on_step)
-            ctrl.end_episode()
+            ctrl.end_episode(1.0 / (ep + 1) if average else 1.0)
             if on_episode is not None:
                 on_episode(ctrl)
-            norms = {f"norm_{k}": float(np.linalg.norm(getattr(ctrl.learner, k))) for k in ("W1c", "W1a", "W2c", "W2a")}
+            kept = ctrl._initial[0]  # the weights the next episode starts from (what the checkpoint holds)
+            norms = {f"norm_{k}": float(np.linalg.norm(kept[k])) for k in ("W1c", "W1a", "W2c", "W2a")}
             row = {**run_metrics(traj), **norms}
             line = [ep, training_seed(seed, ep), *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)]
-            record = {"episode": ep, "seed": seed, "env_seeds": ENV_SEEDS, "progress_row": [str(x) for x in line]}
+            record = {"episode": ep, "seed": seed, "env_seeds": ENV_SEEDS, "average": average,
+                      "progress_row": [str(x) for x in line]}  # fmt: skip
             ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra=record)  # the checkpoint first, then
             ctrl.save(out / "last.pt", extra=record)  # its row (a resume restores a row a kill left unwritten)
             w.writerow(line)
@@ -150,5 +161,6 @@ def train_irl(
                 elif v is not None:
                     writer.add_scalar(f"train/{k}", float(v), ep)
     writer.close()
-    ctrl.save(out / "model.pt", extra={"episode": episodes - 1, "seed": seed, "env_seeds": ENV_SEEDS})
+    final = {"episode": episodes - 1, "seed": seed, "env_seeds": ENV_SEEDS, "average": average}
+    ctrl.save(out / "model.pt", extra=final)
     return ctrl

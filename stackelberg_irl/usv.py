@@ -240,6 +240,7 @@ def _vessel_step_runs(meas, ref, theta_hat, Wf, prev_theta, prev_sigma, prev_dri
 
 _vessel_step = batch_kernel(_vessel_step_runs)
 # the previous step's arrays at an episode's first step (the kernel does not read them then)
+_MOVED = ("W1c", "W1a", "W2c", "W2a", "K2")  # what end_episode moves toward the episode's end (the weights)
 _NO_PREV = {"theta": np.zeros((1, 3)), "sigma": np.zeros((1, N_FEATURES)), "known_drift": np.zeros((1, 3)),
             "tau": np.zeros((1, 3))}  # fmt: skip
 
@@ -446,12 +447,25 @@ class IRLController:
             h["pi_rd"].append(follower[0].copy())
         return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 
-    def end_episode(self) -> None:
-        """Keep what was learned as the starting point of the next :meth:`reset` (training, one run)."""
+    def end_episode(self, step: float = 1.0) -> None:
+        """Keep what was learned as the starting point of the next :meth:`reset` (training, one run): the
+        episode's final weights (``step = 1``), or the episode's starting weights moved the fraction ``step``
+        of the way to them (``0 < step <= 1``; ``step = 1/(k+1)`` after episode ``k`` is Polyak-Ruppert
+        averaging over episodes, ``train irl --average``). Critics, actors, the commitment gain and the
+        identifier are moved alike; a convex combination of definite values stays definite."""
+        number("IRLController.end_episode step", step, positive=True)
+        if step > 1:
+            raise ValueError(f"IRLController.end_episode: step must be in (0, 1], got {step!r}")
         if self._n not in (None, 1):
             raise ValueError(f"IRLController.end_episode: the episode ran {self._n} runs; training keeps one")
-        if self._n is not None:
-            self._initial = (self.learner.state_dict(), self.Wf.copy())
+        if self._n is None:
+            return
+        end, Wf = self.learner.state_dict(), self.Wf.copy()
+        if step != 1.0:
+            start, Wf0 = self._initial
+            end = {k: start[k] + step * (v - start[k]) if k in _MOVED else v for k, v in end.items()}
+            Wf = Wf0 + step * (Wf - Wf0)
+        self._initial = (end, Wf)
 
     # ------------------------------------------------------------------ persistence
     def state(self) -> dict:

@@ -20,3 +20,19 @@ def rollout_gym(env, actions, seed):
         if term or trunc:
             break
     return out
+
+
+def write_short_scenarios(folder, names, horizon: float) -> list[str]:
+    """Copies of built-in scenarios ``names`` with a shorter ``horizon`` (s), as YAML files in ``folder``."""
+    import yaml
+
+    from usv_envs import load_scenario
+
+    paths = []
+    for name in names:
+        cfg = yaml.safe_load(load_scenario(name).to_yaml())
+        cfg["horizon"] = horizon
+        path = folder / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        paths.append(str(path))
+    return paths

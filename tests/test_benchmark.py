@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from conftest import write_short_scenarios
 
 from stackelberg_irl.cli import main
 from stackelberg_irl.experiments.benchmark import Cell, _variant_scenario, make_cells, report_markdown, run_benchmark
@@ -13,15 +14,7 @@ from usv_envs import load_scenario
 
 @pytest.fixture(scope="module")
 def scenarios(tmp_path_factory):
-    d = tmp_path_factory.mktemp("sc")
-    paths = []
-    for name in ("paper", "gusts"):
-        cfg = yaml.safe_load(load_scenario(name).to_yaml())
-        cfg["horizon"] = 3.0
-        path = d / f"{name}.yaml"
-        path.write_text(yaml.safe_dump(cfg))
-        paths.append(str(path))
-    return paths
+    return write_short_scenarios(tmp_path_factory.mktemp("sc"), ("paper", "gusts"), horizon=3.0)
 
 
 def test_benchmark_2x2x2_end_to_end(tmp_path, scenarios, capsys):

@@ -10,24 +10,15 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
+from conftest import write_short_scenarios
 
 from stackelberg_irl.experiments import benchmark as bm
 from stackelberg_irl.experiments.benchmark import BenchmarkInterrupted, make_cells, run_benchmark
-from usv_envs import load_scenario
 
 
 @pytest.fixture(scope="module")
 def short_scenarios(tmp_path_factory):
-    d = tmp_path_factory.mktemp("sc")
-    paths = []
-    for name in ("paper", "calm"):
-        cfg = yaml.safe_load(load_scenario(name).to_yaml())
-        cfg["horizon"] = 2.0
-        path = d / f"{name}.yaml"
-        path.write_text(yaml.safe_dump(cfg))
-        paths.append(str(path))
-    return paths
+    return write_short_scenarios(tmp_path_factory.mktemp("sc"), ("paper", "calm"), horizon=2.0)
 
 
 def test_an_interrupted_grid_keeps_its_finished_batches_and_resumes_to_the_same_numbers(tmp_path, short_scenarios):

@@ -249,3 +249,52 @@ def test_cli_version_and_per_algorithm_train_help(capsys):
         main(["train", "ppo", "--help"])
     text = capsys.readouterr().out
     assert "--hyperparams" in text and "--episodes" not in text
+
+
+def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes_bit_identically(tmp_path):
+    # Polyak-Ruppert averaging: after episode k the start is start + (end - start) / (k + 1), so the starting
+    # weights of episode k are the mean of the k episodes' final weights only when each episode ends where it
+    # would alone; what is checked exactly is the update rule, the checkpoint and the resume
+    import torch
+
+    from stackelberg_irl.training import train_irl
+    from stackelberg_irl.usv import IRLController
+
+    sc = _short_yaml(tmp_path, horizon=20.0)
+    starts, ends = [], []
+
+    def record(ctrl):
+        ends.append({k: v.copy() for k, v in ctrl.learner.state_dict().items() if k.startswith("W")})
+        starts.append({k: v.copy() for k, v in ctrl._initial[0].items() if k.startswith("W")})
+
+    cfg = IRLController(sc).config.__class__(probing=1.0)
+    train_irl(sc, 3, 5, tmp_path / "avg", on_episode=record, config=cfg, average=True)
+    prior = IRLController(sc, cfg)._initial[0]
+    previous = {k: prior[k] for k in ends[0]}
+    for k_ep, (start, end) in enumerate(zip(starts, ends)):
+        for name in end:
+            np.testing.assert_allclose(start[name], previous[name] + (end[name] - previous[name]) / (k_ep + 1),
+                                       rtol=0, atol=1e-12)  # fmt: skip
+        previous = start
+    # the average lags the episodes' ends (the learning moved the weights in a later episode)
+    assert any(not np.allclose(e[k], s[k]) for e, s in zip(ends[1:], starts[1:]) for k in e)
+    saved = torch.load(tmp_path / "avg" / "model.pt", weights_only=True)
+    np.testing.assert_array_equal(saved["weights"]["W2c"].numpy(), starts[-1]["W2c"])
+    # a resumed averaged run continues bit for bit; resuming without --average is refused
+    part = tmp_path / "part"
+    base = ["train", "irl", "--scenario", sc, "--seed", "5", "--probing", "1", "--out", str(part)]
+    assert main([*base, "--episodes", "2", "--average"]) == 0
+    assert main([*base, "--episodes", "3", "--resume", str(part / "last.pt")]) == 2
+    assert main([*base, "--episodes", "3", "--average", "--resume", str(part / "last.pt")]) == 0
+    b = torch.load(part / "model.pt", weights_only=True)
+    for k in ("W1c", "W1a", "W2c", "W2a"):
+        assert torch.equal(saved["weights"][k], b["weights"][k])
+
+
+def test_end_episode_step_is_checked():
+    from stackelberg_irl.usv import IRLController
+
+    ctrl = IRLController()
+    for bad in (0.0, -0.5, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="step"):
+            ctrl.end_episode(bad)

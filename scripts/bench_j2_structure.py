@@ -1,0 +1,138 @@
+"""Where the leader's game cost J2 comes from, and how much any linear feedback on theta can change it (issue 10).
+
+J2 = int theta' Q theta + tau' R tau dt over the run (the applied leader force). Three measurements:
+
+- ``structure``: per scenario (seed 0, one online episode), the share of J2 paid in the first 10 s, the
+  fraction of those 10 s the leader is saturated, and the initial velocity error |theta(0)| that the
+  kinematic loop's virtual control ``nu_d = J' (-Gamma1 e + eta_d_dot)`` creates from the initial
+  position error.
+- ``on_reference``: the same controllers started on the reference (no initial error; the disturbances
+  and their randomized scale unchanged): what is left of J2 is the cost of the force that follows the
+  reference against the disturbances.
+- ``best_linear_gain``: the J2-optimal fixed linear feedback ``v = K theta`` (nine entries, on top of the
+  learned-feedback split's cancellation, no learning), found by Nelder-Mead from the prior
+  ``-0.5 M``, with J2 of the episode itself as the objective (it knows the episode: an optimistic bound
+  for a linear law), on ``paper`` seed 0 and on its on-reference start. The issue asks for learning to
+  lower J2 by 20 % from ``irl-no-learning``; this is how far the best linear law gets.
+
+    python scripts/bench_j2_structure.py --out results/bench_j2_structure.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+from _bench import machine
+from scipy.optimize import minimize
+
+from stackelberg_irl.experiments.controllers import make_controller
+from stackelberg_irl.usv import IRLController, USVIRLConfig
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollout, run_metrics
+from usv_envs.scenario import load_scenario
+from usv_envs.simulator import Simulator
+
+CONTROLLERS = ("irl", "irl-no-learning", "irl-backstepping", "dob-smc")
+SCENARIOS = ("paper", "waves", "gusts", "calm")
+
+
+def on_reference(name: str):
+    """``name`` started on its reference (pose and body velocity of the reference at t = 0, no initial
+    spread or time offset); the disturbances and their randomized scale are kept."""
+    sc = load_scenario(name)
+    cfg = yaml.safe_load(sc.to_yaml())
+    cfg["randomize"] = {k: v for k, v in (cfg.get("randomize") or {}).items() if k == "disturbance_scale"}
+    ref = Simulator(load_scenario(cfg)).grid.columns[1:10, 0]
+    c, s = np.cos(ref[2]), np.sin(ref[2])
+    nu = [c * ref[3] + s * ref[4], -s * ref[3] + c * ref[4], ref[5]]
+    cfg["initial"] = {"eta": [float(x) for x in ref[:3]], "nu": [float(x) for x in nu]}
+    cfg["name"] = f"{sc.name} (on reference)"
+    return load_scenario(cfg)
+
+
+def _row(traj) -> dict:
+    m = run_metrics(traj)
+    t, r2 = traj["t"][1:], traj["r2"][1:]
+    dt = float(t[1] - t[0])
+    early = t <= 10.0
+    return {
+        "J2": m["J2"], "J2_first_10s": float(r2[early].sum() * dt),
+        "share_first_10s": float(r2[early].sum() / r2.sum()),
+        "saturated_fraction_first_10s": float(traj["leader_saturated"][1:][early].any(axis=1).mean()),
+        "theta0_norm": float(np.linalg.norm(traj["theta"][0])), "rmse_position_after_30s": m["rmse_position_after_30s"],
+    }  # fmt: skip
+
+
+def structure(seed: int) -> dict:
+    out = {}
+    for name in SCENARIOS:
+        for label, sc in ((name, load_scenario(name)), (f"{name} (on reference)", on_reference(name))):
+            out[label] = {c: _row(rollout(make_controller(c, sc), sc, seed=seed)) for c in CONTROLLERS}
+            r = out[label]["irl-no-learning"]
+            print(f"{label:24s} J2 " + " ".join(f"{c} {out[label][c]['J2']:8.0f}" for c in CONTROLLERS)
+                  + f" | no-learning: {100 * r['share_first_10s']:.0f} % in the first 10 s, saturated "
+                  f"{100 * r['saturated_fraction_first_10s']:.0f} % of them, |theta(0)| {r['theta0_norm']:.2f} m/s",
+                  flush=True)  # fmt: skip
+    return out
+
+
+def _fixed(sc, K) -> IRLController:
+    base = USVIRLConfig()
+    cfg = replace(base, learning=False, learner=replace(base.learner, leader="commitment"))
+    return IRLController(sc, cfg, leader_gain=K)
+
+
+def best_linear_gain(sc, seed: int, evals: int) -> dict:
+    M = sc.nominal.mass_matrix
+    K0 = -0.5 * M  # the learned-feedback split's prior, irl-no-learning's law
+    calls = []
+
+    def J2(x):
+        traj = rollout(_fixed(sc, x.reshape(3, 3)), sc, seed=seed)
+        m = run_metrics(traj)
+        value = m["J2"] if not m["diverged"] else 1e12
+        calls.append(value)
+        return value
+
+    t0 = time.perf_counter()
+    prior = J2(K0.ravel())
+    res = minimize(J2, K0.ravel(), method="Nelder-Mead",
+                   options={"maxfev": evals, "xatol": 1e-3, "fatol": 1e-3, "adaptive": True})  # fmt: skip
+    best = float(res.fun)
+    no_learning = run_metrics(rollout(make_controller("irl-no-learning", sc), sc, seed=seed))["J2"]
+    out = {
+        "scenario": sc.name, "seed": seed, "J2_prior_gain": prior, "J2_irl_no_learning": no_learning,
+        "J2_best_linear_gain": best, "improvement_over_no_learning": 1.0 - best / no_learning,
+        "best_K": res.x.reshape(3, 3).tolist(), "prior_K": K0.tolist(), "evaluations": len(calls),
+        "wall_time_s": time.perf_counter() - t0,
+    }  # fmt: skip
+    print(f"{sc.name:24s} best linear v = K theta: J2 {best:.1f} vs irl-no-learning {no_learning:.1f} "
+          f"({100 * out['improvement_over_no_learning']:.1f} % lower; the issue's target is 20 %), "
+          f"{len(calls)} episodes", flush=True)  # fmt: skip
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default="results/bench_j2_structure.json")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--evals", type=int, default=300, help="episodes per Nelder-Mead search")
+    args = p.parse_args()
+    t0 = time.perf_counter()
+    result = {"machine": machine(), "seed": args.seed, "structure": structure(args.seed),
+              "best_linear_gain": [best_linear_gain(sc, args.seed, args.evals)
+                                   for sc in (load_scenario("paper"), on_reference("paper"))]}  # fmt: skip
+    result["wall_time_s"] = time.perf_counter() - t0
+    out = Path(args.out)
+    atomic_write_text(out, json.dumps(result, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
