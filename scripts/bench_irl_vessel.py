@@ -18,8 +18,8 @@ Sections (every number of the README's "What the learning does" tables):
   ``paper`` and ``calm`` with ``residual_input`` off): after each episode the weights run frozen on a
   held-out seed (J2 of the policy, comparable across episodes) and the learned leader value is
   compared with the analytic P of the canceled game; the settling checks over the last 10 episodes.
-- ``training_averaged``: the same with ``train irl --average`` (Polyak-Ruppert averaging of the
-  episodes' final weights) on ``paper``, ``calm`` and ``waves``.
+- ``training_averaged``: the same with ``train irl --average`` (each episode starts from the running
+  mean of the episodes' final weights) on ``paper``, ``calm`` and ``waves``.
 
     python scripts/bench_irl_vessel.py --out results/bench_irl_vessel.json
     python scripts/bench_irl_vessel.py --sections training_averaged   # one section, the others kept
@@ -159,7 +159,7 @@ def training(scenario: str, episodes: int, probing: float, seed: int, residual_i
              average: bool = False) -> dict:  # fmt: skip
     """``episodes`` training episodes (randomized episodes, ``usv_envs.seeds``); after each, the weights the
     next episode starts from are evaluated frozen on the held-out seed :data:`EVAL_SEED`, so J2 compares
-    policies, not episodes. ``average``: ``train irl --average`` (Polyak-Ruppert averaging over episodes)."""
+    policies, not episodes. ``average``: ``train irl --average`` (the running mean of the episodes' final weights)."""
     evals, errors = [], []
 
     last_ctrl = []

@@ -3,7 +3,9 @@
 An IRL controller file of format version 1-3 becomes version 4 (its content unchanged, plus the
 integrity record of :func:`usv_envs.files.seal`); an SB3 leader folder or an SB3 training state of
 version 1 becomes version 2 (its ``config.json`` / ``state.json`` gains the files' checksums).
-Each file is first loaded the way the project loads it (a damaged file is refused, not sealed).
+Each file is first loaded the way the project loads it (a damaged file is refused, not sealed); an
+IRL file of version 1 or 2 is sealed in the current layout with its settings converted as loading
+converts them (checked: the loaded controller's settings are the same before and after).
 Files that already carry a checksum are verified and left alone.
 
     python scripts/seal_models.py baselines/pretrained/* baselines/tuning/irl_paper_J2/best.pt
@@ -24,7 +26,7 @@ from baselines.sb3_leaders import FORMAT_VERSION as SB3_VERSION
 from baselines.sb3_leaders import TRAINING_FORMAT, SB3Leader
 from stackelberg_irl.usv import FORMAT as IRL_FORMAT
 from stackelberg_irl.usv import FORMAT_VERSION as IRL_VERSION
-from stackelberg_irl.usv import IRLController
+from stackelberg_irl.usv import IRLController, read_checkpoint
 from usv_envs.files import INTEGRITY, atomic_write_text, digest, load_json, load_torch, save_sealed_torch, seal_files
 
 
@@ -38,7 +40,7 @@ def seal_irl(path: Path) -> str:
             return "already sealed"
         except ValueError as err:
             record = payload.get(INTEGRITY) or {}
-            if "bytes differ" not in str(err) or record.get("sha256") != digest(payload):
+            if "canonical bytes" not in str(err) or record.get("sha256") != digest(payload):
                 raise
         # sealed with a verified content but not written in the canonical form (before 0.5.0 was released)
         save_sealed_torch({k: v for k, v in payload.items() if k != INTEGRITY}, path)
@@ -46,9 +48,12 @@ def seal_irl(path: Path) -> str:
         return "rewritten in canonical form (content verified, unchanged)"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the unverified-file warning: that is what is being fixed
-        IRLController.load(path)  # the content must load before it is sealed
-    save_sealed_torch({**payload, "version": IRL_VERSION}, path)
-    IRLController.load(path)
+        before = IRLController.load(path)  # the content must load before it is sealed
+        converted = read_checkpoint(path)  # versions 1 and 2 converted to the current layout (their settings kept)
+    save_sealed_torch(converted, path)
+    after = IRLController.load(path)
+    if after.config != before.config:  # never silently change what the file means
+        raise ValueError(f"{path}: sealing changed the controller's settings; restore it from a copy")
     return f"sealed (version {payload.get('version')} -> {IRL_VERSION})"
 
 

@@ -147,14 +147,17 @@ def _models(items: list[str] | None) -> dict[str, str]:
 
 @contextmanager
 def _sigterm_interrupts():
-    """Within: SIGTERM stops a long job as SIGINT does (its finished parts are kept)."""
+    """Within: SIGTERM stops a long job as SIGINT does (its finished parts are kept). Yields a dict whose
+    ``"status"`` is the exit status of such a stop: 130 (SIGINT) or 143 (SIGTERM), the shells' 128 + N."""
+    state = {"status": 130}
 
     def on_term(signum, frame):
+        state["status"] = 143
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        yield
+        yield state
     finally:
         signal.signal(signal.SIGTERM, previous)
 
@@ -174,8 +177,9 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         bars.append(_bar(n, f"benchmark ({args.executor})", unit="run"))
         return lambda: bars[-1].update(1)
 
+    stop_state = {"status": 130}
     try:
-        with _sigterm_interrupts():
+        with _sigterm_interrupts() as stop_state:
             paths = benchmark(
                 [c.strip() for c in args.controllers.split(",") if c.strip()],
                 [s.strip() for s in args.scenarios.split(",") if s.strip()],
@@ -187,7 +191,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         for b in bars:
             b.close()
         print(f"usv-stackelberg: {stop}", file=sys.stderr)
-        return 130
+        return stop_state["status"]
     finally:
         for b in bars:
             b.close()
@@ -211,13 +215,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         parse_seeds(args.eval_seeds), args.eval_every, _sweep_base(args), args.executor,
         args.scheduler, args.address, args.out, args.keep_models, args.objective,
     )  # fmt: skip
-    with _bar(len(plan.trials), f"sweep {args.algo} ({args.executor})", unit="trial") as bar, _sigterm_interrupts():
+    with _bar(len(plan.trials), f"sweep {args.algo} ({args.executor})", unit="trial") as bar, \
+            _sigterm_interrupts() as stop_state:  # fmt: skip
         try:
             sweep = execute_sweep(plan, args.workers, on_result=lambda: bar.update(1), resume=args.resume)
         except SweepInterrupted as stop:
             bar.close()
             print(f"usv-stackelberg: {stop}", file=sys.stderr)
-            return 130
+            return stop_state["status"]
     paths = write_sweep(sweep, args.out, _command())
     print((Path(args.out) / "report.md").read_text())
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -303,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the leader's value decomposition (default: learned-feedback)")  # fmt: skip
     t.add_argument("--average", action="store_true",
                    help="start each episode from the running average of the episodes' final weights "
-                   "(Polyak-Ruppert averaging: the weights settle as episodes accumulate)")  # fmt: skip
+                   "(a decreasing step 1/(k+1): the weights settle as episodes accumulate)")  # fmt: skip
     t.add_argument("--resume", help="continue from a checkpoint written by an earlier run")
     t.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")
     t.set_defaults(func=cmd_train)

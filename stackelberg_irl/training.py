@@ -7,8 +7,8 @@ After every episode it appends a row to ``progress.csv``, writes TensorBoard sca
 (``train/...``) and an atomic checkpoint (``checkpoints/episode_NNNN.pt`` and ``last.pt``);
 ``resume`` continues from such a checkpoint and gives the numbers of an uninterrupted run.
 ``average`` (``train irl --average``) starts each episode from the running mean of the weights the
-episodes ended with (Polyak-Ruppert averaging), which makes the learned value settle over randomized
-episodes (README, "What the learning does").
+episodes ended with (a decreasing step 1/(k+1) toward each episode's result), which makes the learned
+value settle over randomized episodes (README, "What the learning does").
 """
 
 from __future__ import annotations
@@ -71,8 +71,9 @@ def train_irl(
     ``on_episode(controller)`` is called after each episode (its weights kept). ``config``: the whole
     controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only).
     ``average``: each episode starts from the running average of the weights the episodes ended with
-    (Polyak-Ruppert averaging, :meth:`IRLController.end_episode` with step ``1/(k+1)`` after episode
-    ``k``), so the weights settle as episodes accumulate; ``progress.csv`` then logs those averages."""
+    (:meth:`IRLController.end_episode` with step ``1/(k+1)`` after episode ``k``: a decreasing step,
+    the average fed back as the next start), so the weights settle as episodes accumulate;
+    ``progress.csv`` then logs those averages."""
     sc = load_scenario(scenario)
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")

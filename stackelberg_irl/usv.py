@@ -450,9 +450,10 @@ class IRLController:
     def end_episode(self, step: float = 1.0) -> None:
         """Keep what was learned as the starting point of the next :meth:`reset` (training, one run): the
         episode's final weights (``step = 1``), or the episode's starting weights moved the fraction ``step``
-        of the way to them (``0 < step <= 1``; ``step = 1/(k+1)`` after episode ``k`` is Polyak-Ruppert
-        averaging over episodes, ``train irl --average``). Critics, actors, the commitment gain and the
-        identifier are moved alike; a convex combination of definite values stays definite."""
+        of the way to them (``0 < step <= 1``; ``step = 1/(k+1)`` after episode ``k`` makes each start the
+        running mean of the episodes' final weights, ``train irl --average``). Critics, actors, the
+        commitment gain and the identifier are moved alike; a convex combination of definite values
+        stays definite."""
         number("IRLController.end_episode step", step, positive=True)
         if step > 1:
             raise ValueError(f"IRLController.end_episode: step must be in (0, 1], got {step!r}")

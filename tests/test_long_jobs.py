@@ -37,10 +37,23 @@ def test_an_interrupted_grid_keeps_its_finished_batches_and_resumes_to_the_same_
     assert len(list((tmp_path / "cells").glob("*.json"))) == 1
     resumed = run_benchmark(cells, workers=1, cells_dir=tmp_path / "cells", resume=True)
     assert json.dumps(resumed) == json.dumps(full)
-    # a fresh run into the same folder does not reuse them; another grid's files are not this grid's
+    # resuming another grid into the same folder keeps this grid's files; a fresh run removes them
     other = make_cells(["dob-smc"], short_scenarios[:1], [5])
     run_benchmark(other, workers=1, cells_dir=tmp_path / "cells", resume=True)
-    assert len(list((tmp_path / "cells").glob("*.json"))) == 1  # the four of the first grid were removed
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 5
+    run_benchmark(other, workers=1, cells_dir=tmp_path / "cells")
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 1
+
+
+def test_a_model_retrained_in_place_is_another_batch(tmp_path):
+    from stackelberg_irl.experiments.benchmark import _job_key, batches
+
+    model = tmp_path / "m.json"
+    model.write_text("{}")
+    job = batches(make_cells(["dob-smc"], ["paper"], [0], models={"dob-smc": str(model)}))[0]
+    before = _job_key(job)
+    model.write_text('{"changed": 1}')
+    assert _job_key(job) != before
 
 
 def test_benchmark_writes_partial_results_on_interrupt(tmp_path, short_scenarios, monkeypatch):
@@ -166,3 +179,15 @@ def test_an_interrupted_local_sweep_keeps_its_finished_trials_and_resumes_to_the
     assert partial["complete"] is False and partial["trials"] == json.loads(json.dumps(full["trials"][:2]))
     resumed = execute_sweep(plan(tmp_path / "part"), workers=1, resume=True)
     assert json.dumps(resumed) == json.dumps(full)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc")
+def test_sigterm_stops_the_cli_with_status_143_and_keeps_finished_cells(tmp_path):
+    out = tmp_path / "bench"
+    proc = _cli(GRID, out)
+    _wait_for_cells(out, proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err and "benchmark interrupted:" in err
+    assert json.loads((out / "results.json").read_text())["settings"]["complete"] is False

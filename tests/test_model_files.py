@@ -192,3 +192,41 @@ def test_a_sealed_torch_file_round_trips_and_its_bytes_are_canonical(tmp_path):
     assert back[INTEGRITY]["sha256"] == digest(back)
     # the bytes depend on the content only, not on the file's name (nor the writer's temporary name)
     assert (tmp_path / "p.pt").read_bytes() == (tmp_path / "other name.pt").read_bytes()
+
+
+def _seal_script():
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "seal_models.py"
+    spec = importlib.util.spec_from_file_location("seal_models", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("version", [1, 2, 3])
+def test_sealing_an_old_irl_file_keeps_what_it_means(tmp_path, version):
+    from stackelberg_irl.usv import USVIRLConfig
+
+    ctrl = IRLController(short(), USVIRLConfig(value_split="backstepping" if version < 3 else "learned-feedback"))
+    payload = ctrl.state()
+    payload["version"] = version
+    cfg = payload["config"]
+    if version < 3:  # the layout of those versions: no value split, older learner keys
+        del cfg["value_split"], cfg["prior_gain"]
+        for key in ("critic", "ls_ridge", "definite_values", "ls_actor_step"):
+            del cfg["learner"][key]
+    if version == 1:  # flat learner settings
+        learner = cfg.pop("learner")
+        cfg.update({k: learner[k] for k in ("leader", "interval_steps", "k1c", "k1a", "k2c", "k2a", "pi_coupling")})
+    path = tmp_path / f"v{version}.pt"
+    torch.save(payload, path)
+    with pytest.warns(UserWarning, match="cannot be verified"):
+        before = IRLController.load(path)
+    assert "sealed" in _seal_script().seal_irl(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        after = IRLController.load(path)
+    assert after.config == before.config
+    for name in ("W1c", "W1a", "W2c", "W2a"):
+        np.testing.assert_array_equal(getattr(after.learner, name), getattr(before.learner, name))

@@ -252,9 +252,8 @@ def test_cli_version_and_per_algorithm_train_help(capsys):
 
 
 def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes_bit_identically(tmp_path):
-    # Polyak-Ruppert averaging: after episode k the start is start + (end - start) / (k + 1), so the starting
-    # weights of episode k are the mean of the k episodes' final weights only when each episode ends where it
-    # would alone; what is checked exactly is the update rule, the checkpoint and the resume
+    # the running mean (a decreasing step): after episode k the next start is start + (end - start) / (k + 1);
+    # checked exactly: the update rule, the checkpoint and the resume
     import torch
 
     from stackelberg_irl.training import train_irl

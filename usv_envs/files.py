@@ -158,7 +158,8 @@ def check_sealed_bytes(payload, raw: bytes, path: str | Path, legacy: bool = Fal
         import torch
 
         if record.get("versions", {}).get("torch") == torch.__version__ and torch_bytes(payload) != raw:
-            raise ValueError(f"{path}: the file's bytes differ from its content's (damaged after it was written)")
+            raise ValueError(f"{path}: the file's bytes are not the canonical bytes of its content (damaged after "
+                             f"it was written, or not written by save_sealed_torch)")  # fmt: skip
 
 
 def load_json(path: str | Path, what: str) -> Any:
@@ -254,7 +255,9 @@ def check_finite(payload, path: str | Path) -> None:
 
 def seal(payload: dict, versions: dict | None = None) -> dict:
     """``payload`` with its :data:`INTEGRITY` record: the SHA-256 of its content and ``versions``
-    (the library versions that wrote it). Non-finite weights are refused before anything is written."""
+    (the library versions that wrote it). Non-finite weights are refused before anything is written.
+    A sealed torch payload is written with :func:`save_sealed_torch` (its canonical bytes), which
+    :func:`check_sealed_bytes` expects; ``torch.save`` to a path names the archive after the file."""
     check_finite(payload, "the payload to save")
     sealed = {**{k: v for k, v in payload.items() if k != INTEGRITY},
               INTEGRITY: {"versions": dict(versions or library_versions())}}  # fmt: skip

@@ -20,12 +20,13 @@ of each metric, the best mean in bold) and plots (distributions of the position
 error after 10 s, and the trajectories of the first seed).
 
 Long runs: every finished batch is written at once to ``out/cells/KEY.json`` (atomically; ``KEY``
-hashes the batch's cells, the scenarios' resolved configurations and the package version). An
+hashes the batch's cells, its scenario's resolved configuration, its model file's content and the
+package version). An
 interrupt (``SIGINT``, or ``SIGTERM`` through the CLI) stops the pool and writes ``results.json``
 with the finished cells (``settings.complete`` false) before :class:`BenchmarkInterrupted` is
 raised; ``resume=True`` (``benchmark --resume``) reuses the cell files of the same grid and runs
-the rest, which gives the numbers of an uninterrupted run (each batch is deterministic). A fresh run
-removes the cell files it finds.
+the rest, which gives the numbers of an uninterrupted run (each batch is deterministic), and leaves
+cell files of other grids alone. A fresh run removes the cell files it finds.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ import torch
 from scipy import stats
 
 from baselines.sb3_leaders import pretrained_path
-from usv_envs.files import atomic_write_text
+from usv_envs.files import atomic_write_text, file_digest
 from usv_envs.rollout import METRIC_KEYS, rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 from usv_envs.validation import choice
@@ -221,8 +222,19 @@ class _Interrupted(Exception):
 
 
 def _job_key(job: tuple[Cell, ...]) -> str:
-    """A batch's identity: its cells and the resolved configuration of its scenario (and the version)."""
-    return job_key({"cells": [asdict(c) for c in job], "scenario": load_scenario(job[0].scenario).config})
+    """A batch's identity: its cells, the resolved configuration of its scenario, the content of its model
+    file (if any) and the package version."""
+    model = job[0].model
+    return job_key({"cells": [asdict(c) for c in job], "scenario": load_scenario(job[0].scenario).config,
+                    "model": None if model is None else _content_digest(Path(model))})  # fmt: skip
+
+
+def _content_digest(path: Path) -> str:
+    """The SHA-256 of a model file, or of a model folder's files (names and bytes): a model retrained in
+    place is another batch."""
+    if path.is_file():
+        return file_digest(path)
+    return json.dumps({str(f.relative_to(path)): file_digest(f) for f in sorted(path.rglob("*")) if f.is_file()})
 
 
 def run_benchmark(

@@ -1,9 +1,10 @@
 """Where independent jobs run: a local process pool or Ray, with the same results in the same order.
 
-The local pool's workers die with the process that started them (Linux: ``PR_SET_PDEATHSIG``, so a
-``SIGKILL`` of the main process leaves no worker behind, and the resource tracker exits once they are
-gone), ignore ``SIGINT`` (the main process decides: an interrupt there cancels what has not started
-and terminates the running workers, then propagates as ``KeyboardInterrupt``), and run one thread each.
+The local pool's workers die with the process that started them (Linux: ``PR_SET_PDEATHSIG``, asked
+for when the pool is driven from the main thread, so a ``SIGKILL`` of the main process leaves no
+worker behind, and the resource tracker exits once they are gone), ignore ``SIGINT`` (the main process
+decides: an interrupt there cancels what has not started and terminates the running workers, then
+propagates as ``KeyboardInterrupt``), and run one thread each.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -32,9 +34,9 @@ EXECUTORS = ("local", "ray")
 def _worker_init(parent: int | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # an interrupt is the main process's to handle
     if parent is not None and sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)  # die with the parent
-        if os.getppid() != parent:  # the parent died before the request took effect
-            os._exit(1)
+        # die with the parent (best effort: where prctl fails the worker is an ordinary child)
+        if ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL) == 0 and os.getppid() != parent:
+            os._exit(1)  # the parent died before the request took effect
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import numba
 
@@ -73,7 +75,10 @@ def imap_local(fn: Callable, items: list, workers: int | None = None) -> Iterato
             yield i, fn(x)
         return
     ctx = multiprocessing.get_context("spawn")  # no forked torch state
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
+    # the workers are started by submit() on this thread, and PR_SET_PDEATHSIG fires when the thread that
+    # started them exits: ask for it only on the main thread, whose end is the process's
+    parent = os.getpid() if threading.current_thread() is threading.main_thread() else None
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(parent,))
     clean = False
     try:
         pending = {pool.submit(fn, x): i for i, x in enumerate(items)}
@@ -112,9 +117,13 @@ def imap_ray(fn: Callable, items: list, workers: int | None = None, address: str
         task = ray.remote(num_cpus=1)(fn)
         refs = {task.remote(x): i for i, x in enumerate(items)}
         pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            yield refs[ready[0]], ray.get(ready[0])
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                yield refs[ready[0]], ray.get(ready[0])
+        finally:
+            for ref in pending:  # interrupted or closed early: the tasks not finished are cancelled
+                ray.cancel(ref, force=True)
 
 
 class Interrupted(Exception):
@@ -146,9 +155,8 @@ def run_resumable(fn: Callable, items: list, keys: list[str], folder: str | Path
     out = None if folder is None else Path(folder)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        wanted = set(keys)
-        for f in out.glob("*.json"):
-            if not resume or f.stem not in wanted:
+        if not resume:  # a fresh run: the folder's results are not reused (a resume keeps every file)
+            for f in out.glob("*.json"):
                 f.unlink()
         if resume:
             for i, key in enumerate(keys):
