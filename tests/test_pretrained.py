@@ -71,15 +71,26 @@ def test_a_file_reusing_a_builtin_name_gets_no_shipped_model(tmp_path):
     assert pretrained_path("ppo", "stormy") is None
 
 
+@pytest.mark.parametrize("folder, version", [("seeds_paper", "0.4.0"), ("tuned_paper", "0.5.0")])
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_the_training_seed_study_folders_record_their_seeds(algo):
-    # baselines/tuning/seeds_paper: three training seeds of each leader under 0.4, with their evaluation
-    root = Path(str(resources.files("baselines").joinpath("tuning", "seeds_paper")))
+def test_the_training_seed_study_folders_record_their_seeds(algo, folder, version):
+    # baselines/tuning/seeds_paper: three training seeds of each leader under 0.4 with the shipped hyperparameters;
+    # tuned_paper: the J2 sweeps' best configurations under 0.5; each with its evaluation on seeds 0-9
+    root = Path(str(resources.files("baselines").joinpath("tuning", folder)))
     study = json.loads((root / f"{algo}.json").read_text())
     assert [m["training_seed"] for m in study["models"]] == [0, 1, 2] and study["seeds"] == list(range(10))
     for s in range(3):
         meta = json.loads((root / f"{algo}_seed{s}" / "config.json").read_text())
-        assert meta["seed"] == s and meta["algo"] == algo and meta["versions"]["usv_stackelberg"] == "0.4.0"
+        assert meta["seed"] == s and meta["algo"] == algo and meta["versions"]["usv_stackelberg"] == version
         assert SB3Leader.load(root / f"{algo}_seed{s}").act(np.zeros(14)).shape == (3,)
     spread = study["across_training_seeds"]["J2"]
     assert spread["models_with_a_value"] == 3 and spread["std"] > 0  # the seeds differ
+
+
+def test_a_tuned_leader_reproduces_its_recorded_evaluation():
+    from stackelberg_irl.experiments.evaluation import evaluate
+
+    root = Path(str(resources.files("baselines").joinpath("tuning", "tuned_paper")))
+    study = json.loads((root / "ppo.json").read_text())
+    runs = evaluate(make_controller("ppo", "paper", str(root / "ppo_seed0")), "paper", list(range(10)))["runs"]
+    assert np.mean([r["J2"] for r in runs]) == pytest.approx(study["models"][0]["mean"]["J2"], rel=1e-9)
