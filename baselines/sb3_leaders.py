@@ -534,15 +534,22 @@ def wrap_env(venv, hp: dict):
     return env
 
 
-def build_model(algo: str, env, hp: dict, seed: int, tensorboard_log: str | None = None):
-    """An SB3 ``algo`` model on ``env`` from rl-zoo3 style hyperparameters (this project's own keys removed)."""
+def build_model(algo: str, env, hp: dict, seed: int, tensorboard_log: str | None = None, env_seed: int | None = None):
+    """An SB3 ``algo`` model on ``env`` from rl-zoo3 style hyperparameters (this project's own keys removed).
+    SB3 seeds the env with the model's ``seed`` when it builds the model (``set_random_seed`` calls
+    ``env.seed(seed)``, so env ``i`` would start on episode ``seed + i``, an evaluation seed); ``env_seed``
+    seeds it again afterwards: env ``i`` starts on episode ``env_seed + i`` (the training seeds of
+    :func:`usv_envs.seeds.training_seed`)."""
     cls = algorithm(algo)
     kwargs = _sb3_kwargs(hp)
     try:
-        return cls(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", tensorboard_log=tensorboard_log,
-                   verbose=0, **kwargs)  # fmt: skip
+        model = cls(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", tensorboard_log=tensorboard_log,
+                    verbose=0, **kwargs)  # fmt: skip
     except TypeError as err:
         raise ValueError(f"hyperparameters for {algo}: {err}") from None
+    if env_seed is not None:
+        model.get_env().seed(env_seed)
+    return model
 
 
 def train_sb3(
@@ -614,7 +621,7 @@ def train_sb3(
     follower_slot = _Slot(fixed)
     env = make_env("leader", follower_slot, hp)
     tensorboard = str(out / "tensorboard")
-    model = build_model(algo, env, hp, seed, tensorboard)
+    model = build_model(algo, env, hp, seed, tensorboard, env_seed=training_seed(seed, 0))
     identity = {"algo": algo, "seed": seed, "scenario": target.config, "hyperparams": hp, "follower": follower_name}
     if resume is not None:
         if follower == "adversarial":
@@ -659,7 +666,8 @@ def train_sb3(
         leader_slot = _Slot()
         adversary_hp = load_adversary_hyperparams()
         adv_env = make_env("follower", leader_slot, adversary_hp)
-        adversary = build_model("ppo", adv_env, adversary_hp, seed + 1, tensorboard)
+        adversary = build_model("ppo", adv_env, adversary_hp, seed + 1, tensorboard,
+                                env_seed=training_seed(seed, ADVERSARY_ENVS))  # fmt: skip
         per_round = max(1, total // rounds)
         for r in range(rounds):
             follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env) if r else None

@@ -127,6 +127,11 @@ def test_adversarial_robustness_cells(tmp_path, scenarios):
     assert a["cost_ratio"] == pytest.approx(a["leader_cost_adversarial"] / a["leader_cost"])
     assert a["follower_energy"] > 0  # the adversary pushed
     assert a["objective"] == "leader-cost"  # the default: it maximizes the leader's J2
+    # the adversary trains on its own episodes, never on the evaluation episode (seed 0)
+    from baselines.sb3_leaders import ADVERSARY_ENVS
+    from usv_envs.seeds import TRAINING_SEEDS_FROM, training_seed
+
+    assert a["adversary_training_env_seed"] == training_seed(0, ADVERSARY_ENVS) >= TRAINING_SEEDS_FROM
     # the unattacked cost is the tracking run's J2
     from baselines import DOBSMC
 

@@ -323,3 +323,31 @@ def test_the_training_state_round_trips_and_resume_continues(tmp_path, algo, cap
     assert main(["train", algo, "--scenario", "paper", "--steps", steps[1], "--out", str(out), "--resume",
                  str(last)]) == 2  # fmt: skip
     assert "another scenario" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("algo, follower", [("ppo", "none"), ("sac", "none"), ("ppo", "adversarial")])
+def test_training_envs_start_on_training_seeds_not_evaluation_seeds(tmp_path, monkeypatch, algo, follower):
+    # SB3 seeds the env with the model's seed when it builds the model (env i then starts on episode seed + i,
+    # an evaluation seed); the training envs must start on usv_envs.seeds.training_seed(seed, i)
+    from baselines.sb3_leaders import ADVERSARY_ENVS
+    from stackelberg_irl.experiments.model_free import train_model_free
+    from usv_envs.seeds import training_seed
+
+    seen = []
+    real = USVStackelbergSB3VecEnv.reset
+
+    def spy(self):
+        seen.append((self._b.agent, list(self._seeds)))
+        return real(self)
+
+    monkeypatch.setattr(USVStackelbergSB3VecEnv, "reset", spy)
+    hp = dict(tiny(algo), adversarial_rounds=2) if follower == "adversarial" else tiny(algo)
+    steps = {"ppo": 256, "sac": 120}[algo]
+    train_model_free(algo, "paper", seed=2, steps=steps, out=tmp_path, follower=follower, hyperparams=hp)
+    first = {}
+    for agent, seeds in seen:
+        first.setdefault(agent, seeds)  # the first reset of each player's training envs
+    n = hp.get("n_envs", 1)
+    assert first["leader"] == [training_seed(2, i) for i in range(n)]
+    if follower == "adversarial":
+        assert first["follower"] == [training_seed(2, ADVERSARY_ENVS + i) for i in range(n)]

@@ -6,9 +6,11 @@ follower's view of ``USVStackelberg-v0`` (its forces bounded by the scenario's
 keeps learning, from its starting weights each episode). Its reward (``objective``):
 ``"leader-cost"`` (the default, the true worst case for the leader): ``+r2 dt``, it maximizes
 the leader's cost J2; ``"follower-cost"``: ``-r1 dt``, the paper's follower (eq. 6), which
-gains from tracking error but pays for its effort, so it is not the leader's worst case. The leader is then
-evaluated with and without the trained adversary on the same seed; the ratio of its
-cost ``J2 = int r2 dt`` is the game-theoretic measure of how exploitable it is.
+gains from tracking error but pays for its effort, so it is not the leader's worst case. The adversary
+trains on its own episodes (env seeds from ``usv_envs.seeds.training_seed(seed, ADVERSARY_ENVS)``, never
+an evaluation seed); the leader is then evaluated with and without it on the held-out episode ``seed``
+(an episode the adversary never saw); the ratio of its cost ``J2 = int r2 dt`` is the game-theoretic
+measure of how exploitable it is.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from baselines.sb3_leaders import (
+    ADVERSARY_ENVS,
     NormalizedPolicy,
     ObsStats,
     build_model,
@@ -32,6 +35,7 @@ from baselines.sb3_leaders import (
 from usv_envs.gym_env import USVStackelbergEnv
 from usv_envs.rollout import leader_cost, rollout, run_metrics
 from usv_envs.scenario import load_scenario
+from usv_envs.seeds import training_seed
 from usv_envs.validation import choice
 
 __all__ = ["ADVERSARY_OBJECTIVES", "LeaderCostReward", "adversarial_robustness"]
@@ -61,7 +65,8 @@ def adversarial_robustness(
     objective: str = "leader-cost",
 ) -> dict:
     """Train a PPO adversary (``baselines/hyperparams/ppo_adversary.yml``) for ``steps`` env steps
-    against ``make_leader()`` on ``objective`` (module docstring); compare the leader's cost."""
+    against ``make_leader()`` on ``objective`` (module docstring), on training episodes; compare the
+    leader's cost with and without it on the held-out episode ``seed``."""
     sc = load_scenario(scenario)
     if steps < 1:
         raise ValueError(f"adversary steps must be >= 1, got {steps}")
@@ -73,10 +78,10 @@ def adversarial_robustness(
         return LeaderCostReward(env, sc.dt) if objective == "leader-cost" else env
 
     venv = DummyVecEnv([make_env])
-    venv.seed(seed)
     hp = load_adversary_hyperparams()
     env = wrap_env(venv, hp)
-    adversary = build_model("ppo", env, hp, seed)
+    # its training episodes: never the evaluation episode ``seed`` (build_model seeds the env after SB3 does)
+    adversary = build_model("ppo", env, hp, seed, env_seed=training_seed(seed, ADVERSARY_ENVS))
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:
@@ -92,6 +97,7 @@ def adversarial_robustness(
     m_nom, m_adv = run_metrics(nominal), run_metrics(attacked)
     return {
         "seed": seed,
+        "adversary_training_env_seed": training_seed(seed, ADVERSARY_ENVS),
         "adversary_steps": steps,
         "objective": objective,
         "leader_cost": j_nom,
