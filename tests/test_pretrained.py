@@ -71,10 +71,10 @@ def test_a_file_reusing_a_builtin_name_gets_no_shipped_model(tmp_path):
     assert pretrained_path("ppo", "stormy") is None
 
 
-@pytest.mark.parametrize("folder, version", [("seeds_paper", "0.4.0"), ("tuned_paper", "0.5.0")])
+@pytest.mark.parametrize("folder, version", [("seeds_paper", "0.5.0"), ("tuned_paper", "0.5.0")])
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_the_training_seed_study_folders_record_their_seeds(algo, folder, version):
-    # baselines/tuning/seeds_paper: three training seeds of each leader under 0.4 with the shipped hyperparameters;
+    # baselines/tuning/seeds_paper: three training seeds of each leader with the shipped hyperparameters (0.5);
     # tuned_paper: the J2 sweeps' best configurations under 0.5; each with its evaluation on seeds 0-9
     root = Path(str(resources.files("baselines").joinpath("tuning", folder)))
     study = json.loads((root / f"{algo}.json").read_text())
