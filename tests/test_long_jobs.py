@@ -116,14 +116,20 @@ GRID = ["--controllers", "irl,dob-smc,irl-nash,irl-no-learning", "--scenarios", 
         "--seeds", "0-1"]  # fmt: skip
 
 
+def _interrupt_after_the_first_cell(out: Path, sig: int) -> tuple[int, str]:
+    """Start the CLI benchmark of GRID, send ``sig`` once a cell is written; ``(exit status, stderr)``."""
+    proc = _cli(GRID, out)
+    _wait_for_cells(out, proc)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc")
 def test_sigint_to_the_cli_keeps_finished_cells_and_resume_completes_them(tmp_path):
     out = tmp_path / "bench"
-    proc = _cli(GRID, out)
-    _wait_for_cells(out, proc)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    status, err = _interrupt_after_the_first_cell(out, signal.SIGINT)
+    assert status == 130, err
     assert "Traceback" not in err and "benchmark interrupted:" in err and "--resume" in err
     partial = json.loads((out / "results.json").read_text())
     assert partial["settings"]["complete"] is False and 0 < len(partial["runs"]) < 32
@@ -184,10 +190,7 @@ def test_an_interrupted_local_sweep_keeps_its_finished_trials_and_resumes_to_the
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc")
 def test_sigterm_stops_the_cli_with_status_143_and_keeps_finished_cells(tmp_path):
     out = tmp_path / "bench"
-    proc = _cli(GRID, out)
-    _wait_for_cells(out, proc)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
+    status, err = _interrupt_after_the_first_cell(out, signal.SIGTERM)
+    assert status == 143, err
     assert "Traceback" not in err and "benchmark interrupted:" in err
     assert json.loads((out / "results.json").read_text())["settings"]["complete"] is False
