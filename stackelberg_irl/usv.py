@@ -81,7 +81,6 @@ from numba import njit, prange
 
 from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import (
-    atomic_write,
     check_format,
     check_sealed_bytes,
     load_torch_bytes,
@@ -567,11 +566,6 @@ def value_error(ctrl: IRLController) -> np.ndarray:
     else:
         exact = canceled_game(ctrl.scenario, ctrl.config.learner.leader).P_leader[None]
     return np.linalg.norm(P2 - exact, axis=(1, 2)) / np.linalg.norm(exact, axis=(1, 2))
-
-
-def atomic_torch_save(payload: dict, path: str | Path) -> None:
-    """``torch.save`` to a temporary file in the same folder, then rename over ``path``."""
-    atomic_write(path, lambda tmp: torch.save(payload, tmp))
 
 
 _LEARNER_KEYS = ("leader", "interval_steps", "k1c", "k1a", "k2c", "k2a", "pi_coupling")

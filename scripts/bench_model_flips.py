@@ -1,0 +1,63 @@
+"""Every single-bit flip of an IRL model file, loaded: how many are refused (the README's figure), as JSON.
+
+A fresh IRL controller is saved (a short paper scenario); for every byte of the file and each of
+``--bits`` bit positions, the byte is flipped and the file loaded with ``IRLController.load``. A flip
+that loads is counted, with whether its weights equal the original's.
+
+    python scripts/bench_model_flips.py --out results/bench_model_flips.json   # about a minute
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from stackelberg_irl.usv import IRLController
+from usv_envs import load_scenario
+from usv_envs.files import atomic_write_text
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--bits", default="0,5", help="bit positions flipped in every byte (default: 0,5)")
+    p.add_argument("--out", default="results/bench_model_flips.json")
+    args = p.parse_args()
+    bits = [int(b) for b in args.bits.split(",")]
+    cfg = yaml.safe_load(load_scenario("paper").to_yaml())
+    cfg["horizon"] = 0.5
+    with tempfile.TemporaryDirectory() as tmp:
+        path, damaged = Path(tmp) / "model.pt", Path(tmp) / "damaged.pt"
+        IRLController(load_scenario(cfg)).save(path)
+        raw = path.read_bytes()
+        ref = IRLController.load(path)
+        refused = loaded_same = loaded_changed = 0
+        for i in range(len(raw)):
+            for bit in bits:
+                b = bytearray(raw)
+                b[i] ^= 1 << bit
+                damaged.write_bytes(bytes(b))
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        c = IRLController.load(damaged)
+                except ValueError:
+                    refused += 1
+                    continue
+                same = all(np.array_equal(getattr(c.learner, k), getattr(ref.learner, k))
+                           for k in ("W1c", "W1a", "W2c", "W2a")) and np.array_equal(c.Wf, ref.Wf)  # fmt: skip
+                loaded_same += same
+                loaded_changed += not same
+    out = {"file_bytes": len(raw), "bits": bits, "flips": len(raw) * len(bits), "refused": refused,
+           "loaded_same_weights": loaded_same, "loaded_changed_weights": loaded_changed}  # fmt: skip
+    print(json.dumps(out))
+    atomic_write_text(Path(args.out), json.dumps(out, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
