@@ -61,6 +61,8 @@ from usv_envs.rollout import late_rmse, rollout, run_metrics
 from usv_envs.sb3 import USVStackelbergSB3VecEnv
 from usv_envs.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from usv_envs.seeds import training_seed
+from usv_envs.tracking import OBS_FRAMES, body_frame_observation
+from usv_envs.validation import choice
 
 __all__ = [
     "ALGORITHMS",
@@ -94,13 +96,16 @@ _FILES = ("policy.pt", "normalization.npz")
 OWN_KEYS = {
     "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "env_kwargs",
 }  # fmt: skip
-ENV_KWARGS = ("control_period", "normalize_actions", "obs_dtype")  # what env_kwargs may set (rl-zoo3's place)
+# what env_kwargs may set (rl-zoo3's place)
+ENV_KWARGS = ("control_period", "normalize_actions", "obs_dtype", "obs_frame")
 
 
 def env_options(hp: dict) -> dict:
     """The env options of rl-zoo3 style hyperparameters (``env_kwargs``), checked: ``control_period`` (s,
     the agent acts every that often: a frame skip of the env, :func:`usv_envs.gym_env.frame_steps`),
-    ``obs_dtype``; ``normalize_actions`` is accepted for rl-zoo3's runs and is what training here
+    ``obs_dtype``, ``obs_frame`` (``world`` or ``body``: the policy sees
+    :func:`usv_envs.tracking.body_frame_observation`; :class:`NormalizedPolicy` applies the same map to
+    the raw observations it is given); ``normalize_actions`` is accepted for rl-zoo3's runs and is what training here
     always does (:class:`VecRescaleAction`)."""
     if "control_period" in hp:
         raise ValueError("hyperparameter control_period moved to env_kwargs (rl-zoo3's env options): "
@@ -348,23 +353,30 @@ class NormalizedPolicy:
     ``normalizer`` is an :class:`ObsStats`, a live ``VecNormalize`` (while training) or None.
     ``float64``: evaluate the actor with :class:`Float64Actor` (a frozen policy: a loaded leader),
     else with SB3's ``predict`` (float32 torch; while training, as the weights change).
+    ``obs_frame``: the observation layout the policy was trained on; it is always given the raw
+    (``world``) observation and maps it to ``body`` itself (:func:`body_frame_observation`).
     """
 
-    def __init__(self, policy, low, high, normalizer=None, float64: bool = False) -> None:
+    def __init__(self, policy, low, high, normalizer=None, float64: bool = False, obs_frame: str = "world") -> None:
         self.policy = policy
         self.low, self.high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
         self.normalizer = normalizer
         self.actor = Float64Actor.of(policy) if float64 else None
+        self.obs_frame = choice("obs_frame", obs_frame, OBS_FRAMES)
 
     @classmethod
-    def from_training(cls, model, venv) -> NormalizedPolicy:
-        """Bind ``model.policy`` to a training env (its live ``VecNormalize``, if any)."""
-        return cls(model.policy, *physical_box(venv), venv if isinstance(venv, VecNormalize) else None)
+    def from_training(cls, model, venv, live: bool = True) -> NormalizedPolicy:
+        """Bind ``model.policy`` to a training env: its action box, its observation layout and its live
+        ``VecNormalize`` (``live=False``: a snapshot of the statistics, :meth:`ObsStats.of`), if any."""
+        norm = (venv if isinstance(venv, VecNormalize) else None) if live else ObsStats.of(venv)
+        return cls(model.policy, *physical_box(venv), norm, obs_frame=training_obs_frame(venv))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float64)
         single = obs.ndim == 1
         batch = obs[None] if single else obs
+        if self.obs_frame == "body":
+            batch = body_frame_observation(batch)
         if self.normalizer is not None:
             batch = self.normalizer.normalize_obs(batch)
         if self.actor is not None:
@@ -402,6 +414,14 @@ def physical_box(venv):
     while not isinstance(v, VecRescaleAction):
         v = v.venv
     return v.low, v.high
+
+
+def training_obs_frame(venv) -> str:
+    """The ``obs_frame`` of the :class:`USVStackelbergSB3VecEnv` inside ``venv``'s wrappers."""
+    v = venv
+    while not isinstance(v, USVStackelbergSB3VecEnv):
+        v = v.venv
+    return v.obs_frame
 
 
 class _Slot:
@@ -498,7 +518,8 @@ class SB3Leader:
         stats = None
         if "mean" in norm:
             stats = ObsStats(norm["mean"], norm["var"], float(norm["clip_obs"]), float(norm["epsilon"]))
-        np_policy = NormalizedPolicy(policy, norm["low"], norm["high"], stats, float64=True)
+        frame = (meta["hyperparams"].get("env_kwargs") or {}).get("obs_frame", "world")
+        np_policy = NormalizedPolicy(policy, norm["low"], norm["high"], stats, float64=True, obs_frame=frame)
         sc = load_scenario(meta["scenario"] if scenario is None else scenario)
         return cls(meta["algo"], np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
 
@@ -520,7 +541,7 @@ def _normalize_options(value) -> dict:
 
 def _eval_rmse(model, env, sc, seed: int) -> float:
     """Position RMSE after 10 s (over the run if shorter) of one deterministic episode of the policy."""
-    policy = NormalizedPolicy(model.policy, *physical_box(env), ObsStats.of(env))
+    policy = NormalizedPolicy.from_training(model, env, live=False)
     return late_rmse(run_metrics(rollout(policy, sc, seed=seed)))
 
 
@@ -676,7 +697,7 @@ def train_sb3(
             leader_slot.fn = NormalizedPolicy.from_training(model, env)
             adversary.learn(per_round, tb_log_name=run_name + "__adversary", reset_num_timesteps=False)
         follower_slot.fn = NormalizedPolicy.from_training(adversary, adv_env)
-    policy = NormalizedPolicy(model.policy, *physical_box(env), ObsStats.of(env))
+    policy = NormalizedPolicy.from_training(model, env, live=False)
     config = {
         "algo": algo, "scenario": target.config, "training_scenario": sc.config, "seed": seed, "steps": total,
         "follower": follower_name, "hyperparams": hp, "torch_threads": torch.get_num_threads(),

@@ -438,6 +438,88 @@ def test_normalized_actions_and_float32_observations():
             USVStackelbergEnv("paper", **kw)
 
 
+def test_body_frame_observation_known_answer_and_pose_invariance():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from usv_envs.tracking import body_frame_observation
+
+    # heading pi/2 (the bow along world y): a world-frame error (1, 2) m is 2 m along surge and -1 m along sway
+    obs = np.zeros(14)
+    obs[0], obs[1], obs[2], obs[12], obs[13] = 1.0, 2.0, 0.3, 0.0, 1.0
+    obs[3:12] = np.arange(9)
+    body = body_frame_observation(obs)
+    np.testing.assert_allclose(body[:2], [2.0, -1.0], atol=1e-15)
+    np.testing.assert_allclose(body[12:], [math.cos(0.3), math.sin(0.3)])
+    np.testing.assert_array_equal(body[2:12], obs[2:12])
+    with pytest.raises(ValueError, match=r"shape \(\.\.\., 14\)"):
+        body_frame_observation(np.zeros(13))
+
+    finite = st.floats(-50, 50, allow_nan=False)
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.lists(finite, min_size=14, max_size=14), st.floats(-math.pi, math.pi), st.floats(-4, 4))
+    def invariant(row, psi, turn):
+        # the same relative situation seen at another absolute heading (the error and the heading both
+        # turned by ``turn``) has the same body-frame observation; lengths are kept
+        world = np.array(row)
+        world[12], world[13] = math.cos(psi), math.sin(psi)
+        turned = world.copy()
+        c, s = math.cos(turn), math.sin(turn)
+        turned[0], turned[1] = c * world[0] - s * world[1], s * world[0] + c * world[1]
+        turned[12], turned[13] = math.cos(psi + turn), math.sin(psi + turn)
+        a, b = body_frame_observation(world), body_frame_observation(turned)
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        assert math.isclose(math.hypot(a[0], a[1]), math.hypot(world[0], world[1]), rel_tol=1e-12, abs_tol=1e-12)
+
+    invariant()
+
+
+def test_the_body_frame_option_in_every_api():
+    # obs_frame="body" is body_frame_observation of the raw observation, step for step, in the single env, the
+    # vector env and the SB3 VecEnv (terminal observations included); the other player still sees the raw one
+    from usv_envs.tracking import body_frame_observation
+
+    seen = {"world": [], "body": []}
+
+    def follower(which):
+        def act(obs, info=None):
+            seen[which].append(np.array(obs, dtype=float))
+            return np.zeros(3)
+
+        return act
+
+    world = USVStackelbergEnv(RANDOM, follower=follower("world"))
+    body = USVStackelbergEnv(RANDOM, follower=follower("body"), obs_frame="body", obs_dtype="float32")
+    vec = USVStackelbergVectorEnv(2, RANDOM, obs_frame="body")
+    sb3 = USVStackelbergSB3VecEnv(2, RANDOM, obs_frame="body")
+    sb3.seed(4)
+    o_w, _ = world.reset(seed=4)
+    o_b, _ = body.reset(seed=4)
+    o_v, _ = vec.reset(seed=[4, 5])
+    o_s = sb3.reset()
+    assert o_b.dtype == np.float32
+    for a in actions(61, seed=2):
+        np.testing.assert_array_equal(o_b, body_frame_observation(o_w).astype(np.float32))
+        np.testing.assert_array_equal(o_v[0], body_frame_observation(o_w))
+        np.testing.assert_array_equal(o_s[0], body_frame_observation(o_w))
+        o_w, *_ = world.step(a)
+        o_b, *_ = body.step(a)
+        o_v, *_ = vec.step(np.stack([a, a]))
+        sb3.step_async(np.stack([a, a]))
+        o_s, _, done, infos = sb3.step_wait()
+        if done[0]:  # the horizon (3 s at 0.05 s): 60 steps
+            np.testing.assert_array_equal(infos[0]["terminal_observation"], body_frame_observation(o_w))
+            break
+    else:
+        raise AssertionError("the episode did not end at its horizon")
+    # the body env's other player saw the raw (world) observation, as in the world env
+    assert len(seen["body"]) == 60 and all(np.array_equal(a, b) for a, b in zip(seen["world"], seen["body"]))
+    for cls, args in ((USVStackelbergEnv, ("paper",)), (USVStackelbergVectorEnv, (1, "paper"))):
+        with pytest.raises(ValueError, match="obs_frame must be one of"):
+            cls(*args, obs_frame="earth")
+
+
 def test_other_player_is_pluggable():
     calls = []
 

@@ -50,6 +50,34 @@ def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo
     assert list((tmp_path / algo / "tensorboard").rglob("events.out.tfevents.*"))
 
 
+def test_a_body_frame_leader_maps_the_raw_observation_itself(tmp_path):
+    # env_kwargs obs_frame: body trains on body_frame_observation; the loaded leader (and its rl-zoo3 export)
+    # is given the raw observation, as every controller is, and acts as SB3 does on the body-frame one
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from usv_envs.tracking import body_frame_observation
+
+    hp = tiny("ppo")
+    hp["env_kwargs"] = {**hp["env_kwargs"], "obs_frame": "body"}
+    train_sb3("ppo", "calm", seed=0, steps=256, out=tmp_path / "run", hyperparams=hp)
+    leader = SB3Leader.load(tmp_path / "run" / "model")
+    assert leader.policy.obs_frame == "body"
+    run = tmp_path / "run" / "zoo" / "ppo" / "USVStackelberg-v0_1"
+    model = PPO.load(run / "USVStackelberg-v0.zip", device="cpu")
+    venv = DummyVecEnv([lambda: gym.make("USVStackelberg-v0", scenario="calm", **hp["env_kwargs"])])
+    stats = VecNormalize.load(str(run / "USVStackelberg-v0" / "vecnormalize.pkl"), venv)
+    body = venv.reset()
+    raw = venv.envs[0].unwrapped.sim.observation(venv.envs[0].unwrapped.sim_state)
+    np.testing.assert_array_equal(body[0], body_frame_observation(raw))
+    ours = leader.act(raw) / np.array([20.0, 20.0, 10.0])
+    theirs = model.predict(stats.normalize_obs(body), deterministic=True)[0][0]
+    np.testing.assert_allclose(ours, np.clip(theirs, -1, 1), atol=1e-5)
+    # fed the body-frame observation instead, it would act differently: the map is not a no-op here
+    assert not np.allclose(leader.act(body_frame_observation(raw)), leader.act(raw))
+
+
 def test_same_seed_same_policy(tmp_path):
     a = train_sb3("ppo", "paper", seed=3, steps=128, out=tmp_path / "a", hyperparams=tiny("ppo"))
     b = train_sb3("ppo", "paper", seed=3, steps=128, out=tmp_path / "b", hyperparams=tiny("ppo"))

@@ -29,7 +29,14 @@ from .gym_env import USVStackelbergEnv
 from .parallel import USVStackelbergParallelEnv, aec_env, parallel_env
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimState, Simulator
-from .tracking import OBS_NAMES, running_costs, tracking_errors, virtual_control_derivative
+from .tracking import (
+    OBS_NAMES,
+    OBS_NAMES_BODY,
+    body_frame_observation,
+    running_costs,
+    tracking_errors,
+    virtual_control_derivative,
+)
 from .vector import USVStackelbergVectorEnv
 from .vessel import VesselParams, cybership2, scaled
 
@@ -40,6 +47,7 @@ __all__ = [
     "RL_ENV_ID",
     "INTEGRATORS",
     "OBS_NAMES",
+    "OBS_NAMES_BODY",
     "Scenario",
     "SimState",
     "Simulator",
@@ -47,6 +55,7 @@ __all__ = [
     "USVStackelbergParallelEnv",
     "USVStackelbergVectorEnv",
     "VesselParams",
+    "body_frame_observation",
     "cybership2",
     "env",
     "integrate",

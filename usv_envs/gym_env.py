@@ -14,6 +14,7 @@ from .policies import as_policy
 from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
 from .simulator import OBS_DIM, Simulator
+from .tracking import OBS_FRAMES, body_frame_observation
 from .validation import choice, number
 
 __all__ = [
@@ -152,7 +153,8 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     beyond +-1 saturates like a force beyond the limits).
 
     ## Observation space
-    ``Box(-inf, inf, (14,), float64)`` (``obs_dtype="float32"``: float32), the same for both players:
+    ``Box(-inf, inf, (14,), float64)`` (``obs_dtype="float32"``: float32), the same for both players
+    (``obs_frame="world"``, the default):
 
     | index | name | meaning | unit |
     |---|---|---|---|
@@ -161,6 +163,11 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     | 6-8 | u, v, r | body velocity ``nu`` | m/s, m/s, rad/s |
     | 9-11 | u_ref, v_ref, r_ref | ``J(psi)' eta_d_dot``, the reference velocity in the body frame | m/s, m/s, rad/s |
     | 12-13 | cos_psi, sin_psi | heading | - |
+
+    ``obs_frame="body"`` (:func:`usv_envs.tracking.body_frame_observation`) gives the agent the same
+    state without its absolute pose: components 0-1 are the position error in the body frame,
+    ``J(psi)' [e_x, e_y]`` (``e_surge, e_sway``, m), and 12-13 are ``cos e_psi, sin e_psi``; the others
+    are as above. The other player still sees the raw observation.
 
     ## Rewards
     Running costs of the paper (eqs. 6-7), evaluated at the start of the step with
@@ -214,13 +221,14 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     or ``"follower"``. ``follower`` / ``leader``: the other player (see
     :func:`usv_envs.policies.as_policy`; it sees the raw observation and info every ``dt`` and
     returns physical forces); default none (no force). ``pi_term``: the optional Pi coupling.
-    ``control_period`` (s), ``normalize_actions``, ``obs_dtype``: the RL-ready options above
+    ``control_period`` (s), ``normalize_actions``, ``obs_dtype``, ``obs_frame``: the RL-ready options above
     (``USVStackelbergRL-v0`` registers them at 0.1 s, true, float32). ``render_mode``: ``"human"``
     or ``"rgb_array"``.
 
     ## Version history
     - v0: initial release. 0.4: the env truncates at the scenario's horizon itself (before, the
       registration's 10,000-step ``TimeLimit`` did, whatever the scenario); the RL-ready options.
+      0.6: ``obs_frame``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
@@ -248,6 +256,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         control_period: float | None = None,
         normalize_actions: bool = False,
         obs_dtype: str = "float64",
+        obs_frame: str = "world",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
@@ -262,6 +271,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         self.action_space, self.observation_space = player_spaces(self.scenario, agent, normalize_actions, obs_dtype)
         self._scale = player_limits(self.scenario, agent).tolist() if normalize_actions else None
         self._dtype = self.observation_space.dtype
+        self.obs_frame = choice("obs_frame", obs_frame, OBS_FRAMES)
         # a video of one frame per step plays in simulated time (RecordVideo reads render_fps)
         self.metadata = {**type(self).metadata, "render_fps": render_fps(self.scenario.dt * self.frame)}
         self.render_mode = render_mode
@@ -271,7 +281,8 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         self._sim_steps = 0
 
     def _observation(self):
-        return self._obs if self._dtype == np.float64 else self._obs.astype(self._dtype)
+        obs = body_frame_observation(self._obs) if self.obs_frame == "body" else self._obs
+        return obs if self._dtype == np.float64 else obs.astype(self._dtype)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -27,6 +27,7 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
     def __init__(self, num_envs: int = 1, scenario="paper", **kwargs) -> None:
         self._b = _Batch(num_envs, scenario, **kwargs)
         self.scenario = self._b.scenario
+        self.obs_frame = self._b.obs_frame
         self.render_mode = None
         super().__init__(num_envs, self._b.single_observation_space, self._b.single_action_space)
         self._actions = None

@@ -4,7 +4,9 @@
   ``nu_d = J(psi)' (-Gamma1 e + eta_d_dot)`` (the paper's eq. 4) and ``theta = nu - nu_d``.
 - :func:`nu_d_dot`: the virtual control's derivative from the reference's second derivative.
 - :func:`costs`: the paper's r1 (follower) and r2 (leader), eqs. 6-7.
-- :func:`observation`: the 14 observation components (:data:`OBS_NAMES`).
+- :func:`observation`: the 14 observation components (:data:`OBS_NAMES`);
+  :func:`body_frame_observation` maps them to the heading-invariant layout :data:`OBS_NAMES_BODY`
+  (the envs' ``obs_frame="body"``).
 
 A reference's value at a time is its nine components ``(x, y, psi, x', y', psi', x'',
 y'', psi'')`` (:mod:`usv_envs.references`). A 3x3 weight ``W`` comes with a flag ``diag``:
@@ -26,8 +28,11 @@ from .frames import body_to_earth, earth_to_body, wrap_angle
 
 __all__ = [
     "OBS_DIM",
+    "OBS_FRAMES",
     "OBS_NAMES",
+    "OBS_NAMES_BODY",
     "Weight",
+    "body_frame_observation",
     "costs",
     "errors",
     "nu_d_dot",
@@ -45,6 +50,32 @@ OBS_NAMES = (
     "cos_psi", "sin_psi",
 )  # fmt: skip
 OBS_DIM = len(OBS_NAMES)
+OBS_FRAMES = ("world", "body")  # the envs' obs_frame: the layout above, or body_frame_observation's
+OBS_NAMES_BODY = (
+    "e_surge", "e_sway", "e_psi",
+    "theta_u", "theta_v", "theta_r",
+    "u", "v", "r",
+    "u_ref", "v_ref", "r_ref",
+    "cos_e_psi", "sin_e_psi",
+)  # fmt: skip
+
+
+def body_frame_observation(obs) -> np.ndarray:
+    """The heading-invariant form of observations ``obs`` (shape ``(..., 14)``, :data:`OBS_NAMES`):
+    the position error in the body frame, ``J(psi)' [e_x, e_y]`` (components 0-1), and
+    ``cos e_psi, sin e_psi`` (12-13) in place of the absolute heading; the others (heading error, body
+    velocities, their errors, the reference's body velocity) are kept. :data:`OBS_NAMES_BODY` names
+    them. Every component is then independent of the vessel's absolute pose, as the body-frame
+    dynamics are, so a policy need not learn the rotation itself. A new float64 array."""
+    obs = np.asarray(obs, dtype=np.float64)
+    if obs.ndim < 1 or obs.shape[-1] != OBS_DIM:
+        raise ValueError(f"body_frame_observation: expected observations of shape (..., {OBS_DIM}), got {obs.shape}")
+    out = obs.copy()
+    c, s = obs[..., 12], obs[..., 13]
+    ex, ey = obs[..., 0], obs[..., 1]
+    out[..., 0], out[..., 1] = c * ex + s * ey, c * ey - s * ex  # earth_to_body, on arrays
+    out[..., 12], out[..., 13] = np.cos(obs[..., 2]), np.sin(obs[..., 2])
+    return out
 
 
 class Weight:

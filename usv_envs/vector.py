@@ -28,7 +28,8 @@ from .policies import _Call
 from .render import Renderer
 from .scenario import Scenario, load_scenario
 from .simulator import SimState, Simulator
-from .validation import positive_int
+from .tracking import OBS_FRAMES, body_frame_observation
+from .validation import choice, positive_int
 
 __all__ = ["USVStackelbergVectorEnv"]
 
@@ -65,6 +66,7 @@ class _Batch:
         control_period: float | None = None,
         normalize_actions: bool = False,
         obs_dtype: str = "float64",
+        obs_frame: str = "world",
     ) -> None:
         positive_int("num_envs", num_envs)
         self.scenario = load_scenario(scenario)
@@ -87,6 +89,7 @@ class _Batch:
         )
         self.scale = player_limits(self.scenario, agent) if normalize_actions else None
         self.dtype = self.single_observation_space.dtype
+        self.obs_frame = choice("obs_frame", obs_frame, OBS_FRAMES)
 
     def seed_runs(self, seed, indices) -> None:
         if seed is None:
@@ -119,6 +122,8 @@ class _Batch:
     def observation(self) -> np.ndarray:
         """The batch's observation in the env's dtype."""
         obs = self.sim.observation(self.state)
+        if self.obs_frame == "body":
+            obs = body_frame_observation(obs)
         return obs if self.dtype == np.float64 else obs.astype(self.dtype)
 
     def step(self, actions, obs, info):
@@ -184,7 +189,7 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
     """``num_envs`` copies of ``USVStackelberg-v0`` in one batched core (see the module docstring).
 
     Arguments as :class:`usv_envs.gym_env.USVStackelbergEnv` (``scenario``, ``agent``, ``follower``,
-    ``leader``, ``pi_term``, ``render_mode``, ``control_period``, ``normalize_actions``, ``obs_dtype``;
+    ``leader``, ``pi_term``, ``render_mode``, ``control_period``, ``normalize_actions``, ``obs_dtype``, ``obs_frame``;
     keywords), plus ``num_envs`` and ``max_episode_steps`` (agent steps; default: the scenario's
     horizon). The other player, if any,
     is called once per step on the whole batch: ``f(obs) -> (num_envs, 3)``.
