@@ -14,8 +14,16 @@ J2 = int theta' Q theta + tau' R tau dt over the run (the applied leader force).
   ``-0.5 M``, with J2 of the episode itself as the objective (it knows the episode: an optimistic bound
   for a linear law), on ``paper`` seed 0 and on its on-reference start. The issue asks for learning to
   lower J2 by 20 % from ``irl-no-learning``; this is how far the best linear law gets.
+- ``dob_smc_gains``: J2 of a different architecture over its gains: DOB-SMC (``DOBSMCGains.matched``)
+  with its own kinematic gain Gamma1 (1 to 4 1/s; J2's theta keeps the scenario's 2.9), sliding gain
+  (1 to 8 times diag M) and observer bandwidth (10, 30), on ``paper`` seed 0 and its on-reference start:
+  how far J2 moves when the whole feedback, not only its theta part, is changed.
+- ``scenario_gamma1``: ``irl-no-learning`` on ``paper`` seed 0 with the *scenario's* Gamma1 changed
+  (the controller's kinematic loop and J2's theta change together): J2 is not comparable across
+  Gamma1, and lowering it is no way to meet a J2 target (the position error grows).
 
     python scripts/bench_j2_structure.py --out results/bench_j2_structure.json
+    python scripts/bench_j2_structure.py --sections dob_smc_gains,scenario_gamma1   # the others in the JSON stay
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ import yaml
 from _bench import machine
 from scipy.optimize import minimize
 
+from baselines.dob_smc import DOBSMC, DOBSMCGains
 from stackelberg_irl.experiments.controllers import make_controller
 from stackelberg_irl.usv import IRLController, USVIRLConfig
 from usv_envs.files import atomic_write_text
@@ -118,18 +127,72 @@ def best_linear_gain(sc, seed: int, evals: int) -> dict:
     return out
 
 
+def dob_smc_gains(sc, seed: int) -> dict:
+    no_learning = run_metrics(rollout(make_controller("irl-no-learning", sc), sc, seed=seed))["J2"]
+    rows = []
+    for g1 in (1.0, 2.0, 2.9, 4.0):
+        for k in (1.0, 2.2, 4.0, 8.0):
+            for k0 in (10.0, 30.0):
+                gains = DOBSMCGains.matched(sc, theta_gain=k, observer_gain=k0, gamma1=g1)
+                m = run_metrics(rollout(DOBSMC(sc, gains), sc, seed=seed))
+                rows.append({"gamma1": g1, "theta_gain": k, "observer_gain": k0, "J2": m["J2"],
+                             "diverged": m["diverged"],
+                             "rmse_position_after_30s": m["rmse_position_after_30s"]})  # fmt: skip
+    ok = [r for r in rows if not r["diverged"]]
+    best = min(ok, key=lambda r: r["J2"])
+    out = {"scenario": sc.name, "seed": seed, "J2_irl_no_learning": no_learning, "rows": rows, "best": best,
+           "J2_range": [min(r["J2"] for r in ok), max(r["J2"] for r in ok)],
+           "improvement_over_no_learning": 1.0 - best["J2"] / no_learning}  # fmt: skip
+    print(f"{sc.name:24s} DOB-SMC over {len(rows)} gain sets: J2 {out['J2_range'][0]:.0f}-{out['J2_range'][1]:.0f} "
+          f"vs irl-no-learning {no_learning:.0f} (best {100 * abs(out['improvement_over_no_learning']):.1f} % "
+          f"{'below' if out['improvement_over_no_learning'] > 0 else 'above'} it: "
+          f"Gamma1 {best['gamma1']}, K {best['theta_gain']} M, K0 {best['observer_gain']})", flush=True)  # fmt: skip
+    return out
+
+
+def scenario_gamma1(seed: int) -> list:
+    base = yaml.safe_load(load_scenario("paper").to_yaml())
+    rows = []
+    for g1 in (0.5, 1.0, 1.5, 2.0, 2.9, 4.0):
+        sc = load_scenario({**base, "gamma1": g1, "name": f"paper (Gamma1 {g1})"})
+        m = run_metrics(rollout(make_controller("irl-no-learning", sc), sc, seed=seed))
+        rows.append({"gamma1": g1, "J2": m["J2"], "rmse_position_after_30s": m["rmse_position_after_30s"]})
+        print(f"scenario Gamma1 {g1:3.1f}: irl-no-learning J2 {m['J2']:7.0f}, position RMSE after 30 s "
+              f"{1000 * m['rmse_position_after_30s']:.1f} mm", flush=True)  # fmt: skip
+    return rows
+
+
+SECTIONS = ("structure", "best_linear_gain", "dob_smc_gains", "scenario_gamma1")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="results/bench_j2_structure.json")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--evals", type=int, default=300, help="episodes per Nelder-Mead search")
+    p.add_argument(
+        "--sections",
+        default=",".join(SECTIONS),
+        help=f"comma-separated among {','.join(SECTIONS)}; the JSON's other sections are kept",
+    )
     args = p.parse_args()
-    t0 = time.perf_counter()
-    result = {"machine": machine(), "seed": args.seed, "structure": structure(args.seed),
-              "best_linear_gain": [best_linear_gain(sc, args.seed, args.evals)
-                                   for sc in (load_scenario("paper"), on_reference("paper"))]}  # fmt: skip
-    result["wall_time_s"] = time.perf_counter() - t0
+    wanted = [x for x in args.sections.split(",") if x]
+    if not wanted or not set(wanted) <= set(SECTIONS):
+        p.error(f"--sections must name some of {','.join(SECTIONS)}, got {args.sections!r}")
     out = Path(args.out)
+    result = json.loads(out.read_text()) if out.is_file() and len(wanted) < len(SECTIONS) else {}
+    t0 = time.perf_counter()
+    result.update(machine=machine(), seed=args.seed)
+    starts = (load_scenario("paper"), on_reference("paper"))
+    if "structure" in wanted:
+        result["structure"] = structure(args.seed)
+    if "best_linear_gain" in wanted:
+        result["best_linear_gain"] = [best_linear_gain(sc, args.seed, args.evals) for sc in starts]
+    if "dob_smc_gains" in wanted:
+        result["dob_smc_gains"] = [dob_smc_gains(sc, args.seed) for sc in starts]
+    if "scenario_gamma1" in wanted:
+        result["scenario_gamma1"] = scenario_gamma1(args.seed)
+    result["wall_time_s"] = time.perf_counter() - t0
     atomic_write_text(out, json.dumps(result, indent=2) + "\n")
     print(f"wrote {out}")
 
