@@ -71,11 +71,16 @@ def test_a_file_reusing_a_builtin_name_gets_no_shipped_model(tmp_path):
     assert pretrained_path("ppo", "stormy") is None
 
 
-@pytest.mark.parametrize("folder, version", [("seeds_paper", "0.5.0"), ("tuned_paper", "0.5.0")])
+# body_frame was trained in the 0.6 work before the version string moved on
+FOLDERS = [("seeds_paper", "0.5.0"), ("tuned_paper", "0.5.0"), ("body_frame", "0.5.0")]
+
+
+@pytest.mark.parametrize("folder, version", FOLDERS)
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_the_training_seed_study_folders_record_their_seeds(algo, folder, version):
     # baselines/tuning/seeds_paper: three training seeds of each leader with the shipped hyperparameters (0.5);
-    # tuned_paper: the J2 sweeps' best configurations under 0.5; each with its evaluation on seeds 0-9
+    # tuned_paper: the J2 sweeps' best configurations under 0.5; body_frame: obs_frame body (0.6); each with its
+    # evaluation on seeds 0-9
     root = Path(str(resources.files("baselines").joinpath("tuning", folder)))
     study = json.loads((root / f"{algo}.json").read_text())
     assert [m["training_seed"] for m in study["models"]] == [0, 1, 2] and study["seeds"] == list(range(10))
