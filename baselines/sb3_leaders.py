@@ -62,7 +62,7 @@ from usv_envs.sb3 import USVStackelbergSB3VecEnv
 from usv_envs.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from usv_envs.seeds import training_seed
 from usv_envs.tracking import OBS_FRAMES, body_frame_observation
-from usv_envs.validation import choice
+from usv_envs.validation import choice, number
 
 __all__ = [
     "ALGORITHMS",
@@ -72,6 +72,7 @@ __all__ = [
     "ObsStats",
     "SB3Leader",
     "VecRescaleAction",
+    "VecScaleReward",
     "algorithm",
     "build_model",
     "env_options",
@@ -95,6 +96,7 @@ FORMAT_VERSION = 2  # 2: config.json carries the checksums of the folder's files
 _FILES = ("policy.pt", "normalization.npz")
 OWN_KEYS = {
     "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "env_kwargs",
+    "reward_scale",
 }  # fmt: skip
 # what env_kwargs may set (rl-zoo3's place)
 ENV_KWARGS = ("control_period", "normalize_actions", "obs_dtype", "obs_frame")
@@ -180,6 +182,8 @@ def _zoo_conventions(hp: dict, source: str) -> dict:
             hp[key] = _literal(tree, f"{source}: {key}")
     if "normalize" in hp:
         _normalize_options(hp["normalize"])  # checked now, before any training starts
+    if "reward_scale" in hp:
+        hp["reward_scale"] = number(f"{source}: hyperparameter reward_scale", hp["reward_scale"], positive=True)
     if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
         raise ValueError(f"{source}: policy_kwargs must be a mapping (YAML, or a dict(...) string), "
                          f"got {hp['policy_kwargs']!r}")  # fmt: skip
@@ -241,6 +245,22 @@ def load_adversary_hyperparams() -> dict:
     for every adversary, the one trained in alternation (``follower="adversarial"``) and the
     worst-case follower of the robustness evaluation."""
     return _shipped_hyperparams("ppo_adversary")
+
+
+class VecScaleReward(VecEnvWrapper):
+    """Rewards times a constant ``scale`` (the hyperparameter ``reward_scale``): the game's ``-r2 dt`` in
+    other units, the same optimum; the episode statistics ``VecMonitor`` logs below it stay physical."""
+
+    def __init__(self, venv, scale: float) -> None:
+        super().__init__(venv)
+        self.scale = number("VecScaleReward.scale", scale, positive=True)
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        obs, reward, done, infos = self.venv.step_wait()
+        return obs, reward * np.float32(self.scale), done, infos
 
 
 class VecRescaleAction(VecEnvWrapper):
@@ -547,8 +567,12 @@ def _eval_rmse(model, env, sc, seed: int) -> float:
 
 def wrap_env(venv, hp: dict):
     """The wrappers every SB3 agent here trains in: actions in ``[-1, 1]`` (:class:`VecRescaleAction`),
-    episode statistics (``VecMonitor``) and ``VecNormalize`` as the hyperparameter ``normalize`` says."""
+    episode statistics (``VecMonitor``), a constant reward scale (:class:`VecScaleReward`, the
+    hyperparameter ``reward_scale``, if given) and ``VecNormalize`` as the hyperparameter ``normalize`` says."""
     env = VecMonitor(VecRescaleAction(venv))  # episode return and length (physical) in TensorBoard
+    if "reward_scale" in hp:
+        scale = number("hyperparameter reward_scale", hp["reward_scale"], positive=True)
+        env = VecScaleReward(env, scale) if scale != 1.0 else env
     norm = _normalize_options(hp.get("normalize", True))
     if norm["norm_obs"] or norm["norm_reward"]:
         env = VecNormalize(env, gamma=float(hp.get("gamma", 0.99)), **norm)

@@ -115,6 +115,37 @@ def test_fixed_follower_is_the_lq_worst_case_within_its_limits():
     np.testing.assert_array_equal(f(obs), np.sign(Kw @ obs[3:6]) * np.array(sc.follower_limits))
 
 
+def test_reward_scale_multiplies_the_training_reward_and_is_checked(tmp_path):
+    # the hyperparameter reward_scale: the agent learns from scale * (-r2 dt); VecMonitor's episode return
+    # below it stays the physical one; anything but a positive number is refused before training
+    from baselines.sb3_leaders import VecScaleReward, wrap_env
+
+    def run(hp):
+        venv = USVStackelbergSB3VecEnv(2, "paper", max_episode_steps=5)
+        venv.seed(3)
+        env = wrap_env(venv, hp)
+        env.reset()
+        total, infos = np.zeros(2), []
+        for _ in range(5):
+            _, reward, _, infos = env.step(np.full((2, 3), 0.3, dtype=np.float32))
+            total += reward
+        return env, total, [i["episode"]["r"] for i in infos]
+
+    plain, r1, ep1 = run({"normalize": False})
+    scaled, r2, ep2 = run({"normalize": False, "reward_scale": 0.01})
+    assert isinstance(scaled, VecScaleReward) and not isinstance(plain, VecScaleReward)
+    np.testing.assert_allclose(r2, 0.01 * r1, rtol=1e-6)
+    np.testing.assert_allclose(ep2, ep1, rtol=1e-6)  # the logged return is physical
+    assert np.all(r1 < 0)
+    for bad in (0, -1.0, True, "x", float("nan")):
+        with pytest.raises(ValueError, match="hyperparameter reward_scale must be"):
+            train_sb3("sac", "paper", steps=8, out=tmp_path / "x", hyperparams=dict(tiny("sac"), reward_scale=bad))
+    f = tmp_path / "hp.yml"
+    f.write_text("USVStackelberg-v0: {n_envs: 1, reward_scale: -2}\n")
+    with pytest.raises(ValueError, match="hp.yml: hyperparameter reward_scale must be a positive number, got -2"):
+        load_hyperparams("sac", f)
+
+
 def test_bad_hyperparameters_and_folders_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="hyperparameters for ppo"):
         train_sb3("ppo", "paper", steps=64, out=tmp_path / "x", hyperparams=dict(tiny("ppo"), learnig_rate=1e-3))
