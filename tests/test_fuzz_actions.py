@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import usv_envs  # noqa: F401  (registers the envs)
@@ -65,6 +65,8 @@ def envs():
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(action=actions(), api=st.sampled_from(["gym", "rl", "pz", "vec", "rollout"]))
+# found by this test (0.6): a longdouble action whose scaling to newtons left float64's range on the cast
+@example(action=np.array([0.0, 0.0, 1.79769313e307], dtype=np.longdouble), api="rl")
 def test_fuzz_any_action_is_a_named_error_or_a_finite_step(envs, action, api):
     if api == "rollout":
         try:

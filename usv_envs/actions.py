@@ -30,7 +30,10 @@ def validate_action(agent: str, action, batch: int | None):
     Returns three floats (one vessel) or a float64 array (n, 3). Raises ``ValueError``
     naming the agent and, for a non-finite value, the component.
     """
-    if batch is None and isinstance(action, np.ndarray) and action.shape == (3,) and action.dtype.kind == "f":
+    # the fast path for float64/32/16 (``tolist`` gives Python floats); a longdouble array goes the general way,
+    # cast to float64 like every other action
+    if (batch is None and isinstance(action, np.ndarray) and action.shape == (3,) and action.dtype.kind == "f"
+            and action.dtype.itemsize <= 8):  # fmt: skip
         a0, a1, a2 = action.tolist()
         if math.isfinite(a0 + a1 + a2):
             return a0, a1, a2
