@@ -50,10 +50,14 @@ def test_sampler_draws_each_distribution_correctly():
 
 
 def test_overrides_reach_into_policy_kwargs_without_touching_the_base():
+    import copy
+
     base = tiny_ppo()
+    before = copy.deepcopy(base)
     hp = apply_overrides(base, {"gamma": 0.9, "policy_kwargs.net_arch": [8]})
-    assert hp["gamma"] == 0.9 and hp["policy_kwargs"] == {"net_arch": [8], "log_std_init": -1.0}
-    assert base["gamma"] == 0.99 and base["policy_kwargs"]["net_arch"] == [64, 64]
+    assert hp["gamma"] == 0.9 and hp["policy_kwargs"] == {**before["policy_kwargs"], "net_arch": [8]}
+    assert len(hp["policy_kwargs"]) > 1  # the other policy_kwargs (log_std_init) kept
+    assert base == before and base["policy_kwargs"]["net_arch"] == [64, 64]
 
 
 @pytest.mark.parametrize(
