@@ -71,16 +71,17 @@ def test_a_file_reusing_a_builtin_name_gets_no_shipped_model(tmp_path):
     assert pretrained_path("ppo", "stormy") is None
 
 
-# body_frame was trained in the 0.6 work before the version string moved on
-FOLDERS = [("seeds_paper", "0.5.0"), ("tuned_paper", "0.5.0"), ("body_frame", "0.5.0")]
+# (folder, algorithm, the version that trained it): body_frame was trained in the 0.6 work before the version
+# string moved on; sac_reward_scale holds SAC only
+STUDIES = [(f, a, "0.5.0") for f in ("seeds_paper", "tuned_paper", "body_frame") for a in ("ppo", "sac")]
+STUDIES += [("sac_reward_scale", "sac", "0.6.0")]
 
 
-@pytest.mark.parametrize("folder, version", FOLDERS)
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_the_training_seed_study_folders_record_their_seeds(algo, folder, version):
-    # baselines/tuning/seeds_paper: three training seeds of each leader with the shipped hyperparameters (0.5);
-    # tuned_paper: the J2 sweeps' best configurations under 0.5; body_frame: obs_frame body (0.6); each with its
-    # evaluation on seeds 0-9
+@pytest.mark.parametrize("folder, algo, version", STUDIES)
+def test_the_training_seed_study_folders_record_their_seeds(folder, algo, version):
+    # baselines/tuning/seeds_paper: three training seeds of each leader with the 0.5 hyperparameters;
+    # tuned_paper: the J2 sweeps' best configurations under 0.5; body_frame: obs_frame body; sac_reward_scale:
+    # reward_scale 0.001 (0.6); each with its evaluation on seeds 0-9
     root = Path(str(resources.files("baselines").joinpath("tuning", folder)))
     study = json.loads((root / f"{algo}.json").read_text())
     assert [m["training_seed"] for m in study["models"]] == [0, 1, 2] and study["seeds"] == list(range(10))
@@ -88,6 +89,9 @@ def test_the_training_seed_study_folders_record_their_seeds(algo, folder, versio
         meta = json.loads((root / f"{algo}_seed{s}" / "config.json").read_text())
         assert meta["seed"] == s and meta["algo"] == algo and meta["versions"]["usv_stackelberg"] == version
         assert SB3Leader.load(root / f"{algo}_seed{s}").act(np.zeros(14)).shape == (3,)
+        kw = meta["hyperparams"].get("env_kwargs", {})
+        assert (kw.get("obs_frame") == "body") == (folder == "body_frame")
+        assert meta["hyperparams"].get("reward_scale") == (0.001 if folder == "sac_reward_scale" else None)
     spread = study["across_training_seeds"]["J2"]
     assert spread["models_with_a_value"] == 3 and spread["std"] > 0  # the seeds differ
 
