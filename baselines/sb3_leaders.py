@@ -92,7 +92,9 @@ ALGORITHMS = ("ppo", "sac")
 FOLLOWERS = ("none", "adversarial")  # or a fixed policy object (see train_sb3)
 ADVERSARY_ENVS = 50_000  # a trained adversary's envs: env seeds from training_seed(seed, this)
 FORMAT = "usv-stackelberg/sb3-leader"
-FORMAT_VERSION = 2  # 2: config.json carries the checksums of the folder's files (1: none; loads with a warning)
+# 3: config.json names the observation layout (obs_frame); 2: it carries the checksums of the folder's files
+# (read as the world layout, or as its hyperparameters' env_kwargs say); 1: no checksums (loads with a warning)
+FORMAT_VERSION = 3
 _FILES = ("policy.pt", "normalization.npz")
 OWN_KEYS = {
     "n_envs", "n_timesteps", "policy", "normalize", "max_episode_steps", "adversarial_rounds", "env_kwargs",
@@ -115,6 +117,8 @@ def env_options(hp: dict) -> dict:
     kw = hp.get("env_kwargs") or {}
     if not isinstance(kw, dict) or not set(kw) <= set(ENV_KWARGS):
         raise ValueError(f"hyperparameter env_kwargs must be a mapping with keys among {list(ENV_KWARGS)}, got {kw!r}")
+    if "obs_frame" in kw:
+        choice("hyperparameter env_kwargs.obs_frame", kw["obs_frame"], OBS_FRAMES)
     if kw.get("normalize_actions", True) is not True:
         raise ValueError(f"hyperparameter env_kwargs.normalize_actions must be true (training here always acts in "
                          f"[-1, 1]), got {kw['normalize_actions']!r}")  # fmt: skip
@@ -260,7 +264,7 @@ class VecScaleReward(VecEnvWrapper):
 
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()
-        return obs, reward * np.float32(self.scale), done, infos
+        return obs, (np.asarray(reward, dtype=np.float64) * self.scale).astype(np.float32), done, infos
 
 
 class VecRescaleAction(VecEnvWrapper):
@@ -440,6 +444,9 @@ def training_obs_frame(venv) -> str:
     """The ``obs_frame`` of the :class:`USVStackelbergSB3VecEnv` inside ``venv``'s wrappers."""
     v = venv
     while not isinstance(v, USVStackelbergSB3VecEnv):
+        if not hasattr(v, "venv"):
+            raise ValueError(f"{type(venv).__name__}: no USVStackelbergSB3VecEnv inside its wrappers (its obs_frame is "
+                             f"the layout a policy trained in it sees)")  # fmt: skip
         v = v.venv
     return v.obs_frame
 
@@ -503,7 +510,8 @@ class SB3Leader:
                 "mean": stats.mean, "var": stats.var, "clip_obs": stats.clip_obs, "epsilon": stats.epsilon,
             }  # fmt: skip
             np.savez(tmp / "normalization.npz", low=p.low, high=p.high, **norm)
-            meta = {"format": FORMAT, "version": FORMAT_VERSION, **self.config, "versions": _versions()}
+            meta = {"format": FORMAT, "version": FORMAT_VERSION, **self.config, "obs_frame": p.obs_frame,
+                    "versions": _versions()}  # fmt: skip
             meta = seal_files(tmp, _FILES, meta)
             (tmp / "config.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
 
@@ -515,11 +523,13 @@ class SB3Leader:
             path = path.parent
         if not (path / "config.json").is_file():
             raise ValueError(f"{path}: not an SB3 leader folder (no config.json)")
-        meta = load_json(path / "config.json", FORMAT)
-        legacy = isinstance(meta, dict) and meta.get("format") == FORMAT and meta.get("version") == 1
-        meta = check_format({**meta, "version": FORMAT_VERSION} if legacy else meta, path, FORMAT, FORMAT_VERSION,
+        raw = load_json(path / "config.json", FORMAT)
+        ours = isinstance(raw, dict) and raw.get("format") == FORMAT
+        older = ours and raw.get("version") in (1, 2)  # 1: no checksums; 2: no obs_frame field
+        meta = check_format({**raw, "version": FORMAT_VERSION} if older else raw, path, FORMAT, FORMAT_VERSION,
                             f"{FORMAT} folder's")  # fmt: skip
-        verify_files(path, meta, legacy=legacy)  # every file's checksum before anything is unpacked
+        # every file's checksum before anything is unpacked (over the record as written, its version included)
+        verify_files(path, raw, legacy=raw.get("version") == 1)
         try:
             policy = _build_policy(meta["algo"], meta["hyperparams"].get("policy", "MlpPolicy"),
                                    dict(meta["hyperparams"].get("policy_kwargs", {})))  # fmt: skip
@@ -538,7 +548,11 @@ class SB3Leader:
         stats = None
         if "mean" in norm:
             stats = ObsStats(norm["mean"], norm["var"], float(norm["clip_obs"]), float(norm["epsilon"]))
-        frame = (meta["hyperparams"].get("env_kwargs") or {}).get("obs_frame", "world")
+        trained = (meta["hyperparams"].get("env_kwargs") or {}).get("obs_frame", "world")
+        frame = trained if older else meta.get("obs_frame")
+        if frame != trained:
+            raise ValueError(f"{path}: config.json's obs_frame {frame!r} is not the one its hyperparameters trained "
+                             f"with (env_kwargs.obs_frame {trained!r})")  # fmt: skip
         np_policy = NormalizedPolicy(policy, norm["low"], norm["high"], stats, float64=True, obs_frame=frame)
         sc = load_scenario(meta["scenario"] if scenario is None else scenario)
         return cls(meta["algo"], np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
@@ -570,10 +584,14 @@ def wrap_env(venv, hp: dict):
     episode statistics (``VecMonitor``), a constant reward scale (:class:`VecScaleReward`, the
     hyperparameter ``reward_scale``, if given) and ``VecNormalize`` as the hyperparameter ``normalize`` says."""
     env = VecMonitor(VecRescaleAction(venv))  # episode return and length (physical) in TensorBoard
+    norm = _normalize_options(hp.get("normalize", True))
     if "reward_scale" in hp:
         scale = number("hyperparameter reward_scale", hp["reward_scale"], positive=True)
+        if norm["norm_reward"] and scale != 1.0:  # VecNormalize divides by a running return std: the scale cancels
+            raise ValueError("hyperparameter reward_scale has no effect with normalize's norm_reward (VecNormalize "
+                             "rescales the reward itself); set normalize: "
+                             "{norm_obs: true, norm_reward: false}")  # fmt: skip
         env = VecScaleReward(env, scale) if scale != 1.0 else env
-    norm = _normalize_options(hp.get("normalize", True))
     if norm["norm_obs"] or norm["norm_reward"]:
         env = VecNormalize(env, gamma=float(hp.get("gamma", 0.99)), **norm)
     return env

@@ -61,6 +61,7 @@ def seal_sb3(folder: Path) -> str:
     name = "config.json" if (folder / "config.json").is_file() else "state.json"
     meta = load_json(folder / name, "model folder record")
     fmt, version = meta.get("format"), meta.get("version")
+    extra, upgradable = {}, (1,)
     if fmt == SB3_FORMAT:
         files, new = ("policy.pt", "normalization.npz"), SB3_VERSION
         if version == new:
@@ -68,7 +69,10 @@ def seal_sb3(folder: Path) -> str:
             return "already sealed"
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            SB3Leader.load(folder)
+            SB3Leader.load(folder)  # version 2: its checksums verified first
+        # version 3 names the observation layout, which versions 1-2 leave to the hyperparameters' env_kwargs
+        extra = {"obs_frame": (meta["hyperparams"].get("env_kwargs") or {}).get("obs_frame", "world")}
+        upgradable = (1, 2)
     elif fmt == TRAINING_FORMAT:
         files, new = ("policy.pt", "optimizers.pt", "normalization.npz"), 2
         if version == new:
@@ -77,13 +81,13 @@ def seal_sb3(folder: Path) -> str:
             load_torch(folder / f)
     else:
         raise ValueError(f"{folder}: not an SB3 leader folder or training state (format {fmt!r})")
-    if version != 1:
-        raise ValueError(f"{folder}: version {version!r}, expected 1 (unsealed) or {new}")
-    meta = seal_files(folder, files, {**meta, "version": new})
+    if version not in upgradable:
+        raise ValueError(f"{folder}: version {version!r}, expected one of {list(upgradable)} or {new}")
+    meta = seal_files(folder, files, {**meta, **extra, "version": new})
     atomic_write_text(folder / name, json.dumps(meta, indent=2, default=float) + "\n")
     if fmt == SB3_FORMAT:
         SB3Leader.load(folder)
-    return f"sealed (version 1 -> {new})"
+    return f"sealed (version {version} -> {new})"
 
 
 def main() -> int:

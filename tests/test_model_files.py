@@ -180,6 +180,33 @@ def test_an_sb3_leader_saved_again_is_sealed_and_acts_the_same(sb3_copy, tmp_pat
     assert INTEGRITY in json.loads((tmp_path / "again" / "config.json").read_text())
 
 
+def test_sb3_folders_name_their_observation_layout_and_older_ones_upgrade(sb3_copy, tmp_path):
+    # format 3 records obs_frame; a format-2 folder (the shipped world-frame leaders) still loads, and
+    # seal_models.py upgrades it in place, adding the layout its hyperparameters trained with
+    from baselines.sb3_leaders import FORMAT_VERSION
+
+    assert json.loads((sb3_copy / "config.json").read_text())["version"] == 2
+    leader = SB3Leader.load(sb3_copy)
+    assert leader.policy.obs_frame == "world"
+    leader.save(tmp_path / "v3")
+    meta = json.loads((tmp_path / "v3" / "config.json").read_text())
+    assert FORMAT_VERSION == 3 and meta["version"] == 3 and meta["obs_frame"] == "world"
+    assert _seal_script().seal_sb3(sb3_copy) == "sealed (version 2 -> 3)"
+    upgraded = json.loads((sb3_copy / "config.json").read_text())
+    assert upgraded["version"] == 3 and upgraded["obs_frame"] == "world"
+    assert _seal_script().seal_sb3(sb3_copy) == "already sealed"
+    obs = np.random.default_rng(2).normal(size=(4, 14))
+    np.testing.assert_array_equal(SB3Leader.load(sb3_copy).act(obs), leader.act(obs))
+    # a sealed record whose obs_frame is not its hyperparameters' is refused, naming both
+    from usv_envs.files import seal_files
+
+    bad = {**meta, "obs_frame": "body"}
+    sealed = seal_files(tmp_path / "v3", ("policy.pt", "normalization.npz"), bad)
+    (tmp_path / "v3" / "config.json").write_text(json.dumps(sealed))
+    with pytest.raises(ValueError, match="obs_frame 'body' is not the one its hyperparameters trained with"):
+        SB3Leader.load(tmp_path / "v3")
+
+
 def test_seal_refuses_a_value_it_cannot_checksum():
     with pytest.raises(ValueError, match="cannot be checksummed"):
         seal({"format": "x", "thing": object()})

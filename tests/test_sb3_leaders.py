@@ -66,7 +66,11 @@ def test_a_body_frame_leader_maps_the_raw_observation_itself(tmp_path):
     assert leader.policy.obs_frame == "body"
     run = tmp_path / "run" / "zoo" / "ppo" / "USVStackelberg-v0_1"
     model = PPO.load(run / "USVStackelberg-v0.zip", device="cpu")
-    venv = DummyVecEnv([lambda: gym.make("USVStackelberg-v0", scenario="calm", **hp["env_kwargs"])])
+    import yaml
+
+    exported = yaml.safe_load((run / "USVStackelberg-v0" / "args.yml").read_text())["env_kwargs"]
+    assert exported["obs_frame"] == "body"  # what rl_zoo3.enjoy builds its env with
+    venv = DummyVecEnv([lambda: gym.make("USVStackelberg-v0", **exported)])
     stats = VecNormalize.load(str(run / "USVStackelberg-v0" / "vecnormalize.pkl"), venv)
     body = venv.reset()
     raw = venv.envs[0].unwrapped.sim.observation(venv.envs[0].unwrapped.sim_state)
@@ -140,6 +144,10 @@ def test_reward_scale_multiplies_the_training_reward_and_is_checked(tmp_path):
     for bad in (0, -1.0, True, "x", float("nan")):
         with pytest.raises(ValueError, match="hyperparameter reward_scale must be"):
             train_sb3("sac", "paper", steps=8, out=tmp_path / "x", hyperparams=dict(tiny("sac"), reward_scale=bad))
+    with pytest.raises(ValueError, match="reward_scale has no effect with normalize's norm_reward"):
+        wrap_env(USVStackelbergSB3VecEnv(1, "paper"), {"reward_scale": 0.1})  # normalize defaults to true
+    # a scale of 1 adds no wrapper (so it may stand beside norm_reward): VecNormalize sits on VecMonitor itself
+    assert type(wrap_env(USVStackelbergSB3VecEnv(1, "paper"), {"reward_scale": 1.0}).venv).__name__ == "VecMonitor"
     f = tmp_path / "hp.yml"
     f.write_text("USVStackelberg-v0: {n_envs: 1, reward_scale: -2}\n")
     with pytest.raises(ValueError, match="hp.yml: hyperparameter reward_scale must be a positive number, got -2"):
@@ -219,6 +227,8 @@ def test_the_control_period_is_an_env_option_in_env_kwargs():
         env_options({"control_period": 0.1})
     with pytest.raises(ValueError, match="env_kwargs must be a mapping with keys among"):
         env_options({"env_kwargs": {"scenario": "calm"}})
+    with pytest.raises(ValueError, match="hyperparameter env_kwargs.obs_frame must be one of"):
+        env_options({"env_kwargs": {"obs_frame": "earth"}})
     with pytest.raises(ValueError, match="normalize_actions must be true"):
         env_options({"env_kwargs": {"normalize_actions": False}})
 
