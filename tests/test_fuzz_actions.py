@@ -65,8 +65,8 @@ def envs():
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(action=actions(), api=st.sampled_from(["gym", "rl", "pz", "vec", "rollout"]))
-# found by this test (0.6): a longdouble action whose scaling to newtons left float64's range on the cast
-@example(action=np.array([0.0, 0.0, 1.79769313e307], dtype=np.longdouble), api="rl")
+# found by this test (0.6): a longdouble action whose scaling to newtons (X: 20 N) left float64's range on the cast
+@example(action=np.array([1.79769313e307, 0.0, 0.0], dtype=np.longdouble), api="rl")
 def test_fuzz_any_action_is_a_named_error_or_a_finite_step(envs, action, api):
     if api == "rollout":
         try:
@@ -103,3 +103,20 @@ def test_fuzz_any_action_is_a_named_error_or_a_finite_step(envs, action, api):
         _named(err, "leader")
     else:
         _finite_step(obs, env.observation_space, reward, info)
+
+
+def test_wide_float_actions_become_python_floats_or_a_named_error():
+    from usv_envs.actions import validate_action
+
+    out = validate_action("leader", np.array([1.5, -2.0, 0.25], dtype=np.longdouble), None)
+    assert out == (1.5, -2.0, 0.25) and all(type(x) is float for x in out)
+    batch = validate_action("leader", np.ones((2, 3), dtype=np.longdouble), 2)
+    assert batch.dtype == np.float64
+    huge = np.array([0.0, np.longdouble("1e400"), 0.0], dtype=np.longdouble)
+    if np.isfinite(huge[1]):  # a platform whose longdouble reaches 1e400 (x86-64 Linux does)
+        with pytest.raises(
+            ValueError, match=r"leader action component Y \(sway force\) is 1e\+400 \(outside float64's range\)"
+        ):
+            validate_action("leader", huge, None)
+    with pytest.raises(ValueError, match=r"component N \(yaw moment\) is nan \(not finite\)"):
+        validate_action("leader", np.array([0.0, 0.0, np.nan]), None)

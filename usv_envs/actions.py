@@ -43,13 +43,17 @@ def validate_action(agent: str, action, batch: int | None):
     shape = (3,) if batch is None else (batch, 3)
     if arr.shape != shape:
         raise ValueError(f"{agent} action must have shape {shape} ([X, Y, N] in N, N, N m), got {arr.shape}")
-    arr = arr.astype(np.float64, copy=False)
+    given = arr
+    with np.errstate(over="ignore"):  # a wider float beyond float64's range becomes inf, named below
+        arr = arr.astype(np.float64, copy=False)
     finite = np.isfinite(arr)
     if not finite.all():
         bad = np.argwhere(~finite)[0]
         comp = COMPONENTS[bad[-1]]
         where = "" if batch is None else f" (env {bad[0]})"
-        raise ValueError(f"{agent} action component {comp}{where} is {arr[tuple(bad)]}; expected a finite number")
+        value = given[tuple(bad)]
+        why = "outside float64's range" if np.isfinite(value) else "not finite"
+        raise ValueError(f"{agent} action component {comp}{where} is {value!s} ({why}); expected a finite number")
     if batch is None:
         return tuple(arr.tolist())
     return arr
