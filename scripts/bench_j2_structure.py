@@ -15,8 +15,8 @@ J2 = int theta' Q theta + tau' R tau dt over the run (the applied leader force).
   for a linear law), on ``paper`` seed 0 and on its on-reference start. The issue asks for learning to
   lower J2 by 20 % from ``irl-no-learning``; this is how far the best linear law gets.
 - ``dob_smc_gains``: J2 of a different architecture over its gains: DOB-SMC (``DOBSMCGains.matched``)
-  with its own kinematic gain Gamma1 (1 to 4 1/s; J2's theta keeps the scenario's 2.9), sliding gain
-  (1 to 8 times diag M) and observer bandwidth (10, 30), on ``paper`` seed 0 and its on-reference start:
+  with its own kinematic gain Gamma1 (1 to 6 1/s; J2's theta keeps the scenario's 2.9), sliding gain
+  (1 to 16 times diag M) and observer bandwidth (10, 30, 60), on ``paper`` seed 0 and its on-reference start:
   how far J2 moves when the whole feedback, not only its theta part, is changed.
 - ``scenario_gamma1``: ``irl-no-learning`` on ``paper`` seed 0 with the *scenario's* Gamma1 changed
   (the controller's kinematic loop and J2's theta change together): J2 is not comparable across
@@ -130,9 +130,9 @@ def best_linear_gain(sc, seed: int, evals: int) -> dict:
 def dob_smc_gains(sc, seed: int) -> dict:
     no_learning = run_metrics(rollout(make_controller("irl-no-learning", sc), sc, seed=seed))["J2"]
     rows = []
-    for g1 in (1.0, 2.0, 2.9, 4.0):
-        for k in (1.0, 2.2, 4.0, 8.0):
-            for k0 in (10.0, 30.0):
+    for g1 in (1.0, 2.0, 2.9, 4.0, 6.0):
+        for k in (1.0, 2.2, 4.0, 8.0, 16.0):
+            for k0 in (10.0, 30.0, 60.0):
                 gains = DOBSMCGains.matched(sc, theta_gain=k, observer_gain=k0, gamma1=g1)
                 m = run_metrics(rollout(DOBSMC(sc, gains), sc, seed=seed))
                 rows.append({"gamma1": g1, "theta_gain": k, "observer_gain": k0, "J2": m["J2"],
@@ -181,6 +181,8 @@ def main() -> None:
         p.error(f"--sections must name some of {','.join(SECTIONS)}, got {args.sections!r}")
     out = Path(args.out)
     result = json.loads(out.read_text()) if out.is_file() and len(wanted) < len(SECTIONS) else {}
+    if result.get("seed", args.seed) != args.seed:
+        p.error(f"{out} holds sections of seed {result['seed']}, not {args.seed}: give another --out")
     t0 = time.perf_counter()
     result.update(machine=machine(), seed=args.seed)
     starts = (load_scenario("paper"), on_reference("paper"))

@@ -167,7 +167,8 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     ``obs_frame="body"`` (:func:`usv_envs.tracking.body_frame_observation`) gives the agent the same
     state without its absolute pose: components 0-1 are the position error in the body frame,
     ``J(psi)' [e_x, e_y]`` (``e_surge, e_sway``, m), and 12-13 are ``cos e_psi, sin e_psi``; the others
-    are as above. The other player still sees the raw observation.
+    are as above (the absolute heading is dropped, so with waves from a fixed direction or an
+    earth-frame current the layout is not a full state). The other player still sees the raw observation.
 
     ## Rewards
     Running costs of the paper (eqs. 6-7), evaluated at the start of the step with

@@ -65,8 +65,11 @@ def body_frame_observation(obs) -> np.ndarray:
     the position error in the body frame, ``J(psi)' [e_x, e_y]`` (components 0-1), and
     ``cos e_psi, sin e_psi`` (12-13) in place of the absolute heading; the others (heading error, body
     velocities, their errors, the reference's body velocity) are kept. :data:`OBS_NAMES_BODY` names
-    them. Every component is then independent of the vessel's absolute pose, as the body-frame
-    dynamics are, so a policy need not learn the rotation itself. A new float64 array."""
+    them. Every component is then independent of the vessel's absolute pose, so a policy need not
+    learn the rotation itself; that loses nothing where the disturbances act in the body frame
+    (``paper``, ``calm``, ``gusts``, ``realistic``), but waves from a fixed direction and an
+    earth-frame current make the dynamics depend on the absolute heading, which this layout drops.
+    A new float64 array."""
     obs = np.asarray(obs, dtype=np.float64)
     if obs.ndim < 1 or obs.shape[-1] != OBS_DIM:
         raise ValueError(f"body_frame_observation: expected observations of shape (..., {OBS_DIM}), got {obs.shape}")
