@@ -432,23 +432,26 @@ def pretrained_path(algo: str, scenario) -> Path | None:
     return path if (path / "config.json").is_file() else None
 
 
+def _wrapped(venv, cls):
+    """The ``cls`` instance inside ``venv``'s wrappers (``venv`` itself included)."""
+    v = venv
+    while not isinstance(v, cls):
+        if not hasattr(v, "venv"):
+            raise ValueError(f"{type(venv).__name__}: no {cls.__name__} inside its wrappers")
+        v = v.venv
+    return v
+
+
 def physical_box(venv):
     """``(low, high)`` of the physical action box behind a :class:`VecRescaleAction` in ``venv``'s wrappers."""
-    v = venv
-    while not isinstance(v, VecRescaleAction):
-        v = v.venv
+    v = _wrapped(venv, VecRescaleAction)
     return v.low, v.high
 
 
 def training_obs_frame(venv) -> str:
-    """The ``obs_frame`` of the :class:`USVStackelbergSB3VecEnv` inside ``venv``'s wrappers."""
-    v = venv
-    while not isinstance(v, USVStackelbergSB3VecEnv):
-        if not hasattr(v, "venv"):
-            raise ValueError(f"{type(venv).__name__}: no USVStackelbergSB3VecEnv inside its wrappers (its obs_frame is "
-                             f"the layout a policy trained in it sees)")  # fmt: skip
-        v = v.venv
-    return v.obs_frame
+    """The ``obs_frame`` of the :class:`USVStackelbergSB3VecEnv` inside ``venv``'s wrappers (the layout a policy
+    trained in it sees)."""
+    return _wrapped(venv, USVStackelbergSB3VecEnv).obs_frame
 
 
 class _Slot:

@@ -78,7 +78,7 @@ def study(path: str, sc, seeds: list[int]) -> dict:
     out = {"model": path, "algo": meta["algo"], "training_seed": meta.get("seed"), "control_period": period,
            "obs_frame": (hp.get("env_kwargs") or {}).get("obs_frame", "world"),
            "steps": meta.get("steps")}  # fmt: skip
-    for label, hold in (("every_dt", 1), ("held_over_control_period", k)):
+    for label, hold in (("every_dt", 1), ("held_over_control_period", k))[: 2 if k > 1 else 1]:
         leader = SB3Leader.load(path)
         trajs = rollouts(leader if hold == 1 else Hold(leader, hold), sc, seeds)
         metrics = [run_metrics(t) for t in trajs]
@@ -90,9 +90,7 @@ def study(path: str, sc, seeds: list[int]) -> dict:
             **{key: float(np.mean([r[key] for r in rows]))
                for key in ("heading_share", "theta_share", "yaw_feedback", "yaw_moment_mean", "yaw_moment_std")},
         }  # fmt: skip
-        if hold == 1 and k == 1:
-            out["held_over_control_period"] = out["every_dt"]
-            break
+    out.setdefault("held_over_control_period", out["every_dt"])  # a leader acting every dt: the same run
     e, h = out["every_dt"], out["held_over_control_period"]
     print(f"{meta['algo']} {path}: heading RMSE after 30 s {e['rmse_heading_after_30s']:.2f} rad "
           f"(held {h['rmse_heading_after_30s']:.2f}), J2 {e['J2']:.0f} (held {h['J2']:.0f}); heading "
