@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from usv_envs.kernels import batch_kernel
+from usv_envs._fast import batch_kernel
 
 __all__ = [
     "actor_law",

@@ -45,7 +45,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from usv_envs.kernels import PARALLEL_RUNS
+from usv_envs._fast import PARALLEL_RUNS
 from usv_envs.validation import choice, matrix, number, positive_int
 
 from .laws import (

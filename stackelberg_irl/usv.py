@@ -79,6 +79,7 @@ import numpy as np
 import torch
 from numba import njit, prange
 
+from usv_envs._fast import PARALLEL_RUNS, batch_kernel
 from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import (
     check_format,
@@ -90,7 +91,7 @@ from usv_envs.files import (
     verify,
 )
 from usv_envs.frames import earth_to_body
-from usv_envs.kernels import PARALLEL_RUNS, batch_kernel
+from usv_envs.info import measured
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, nu_d_dot
 from usv_envs.validation import check_keys, choice, matrix, number
@@ -244,26 +245,6 @@ _NO_PREV = {"theta": np.zeros((1, 3)), "sigma": np.zeros((1, N_FEATURES)), "know
             "tau": np.zeros((1, 3))}  # fmt: skip
 
 
-def _read_info(info) -> tuple[np.ndarray, np.ndarray, bool]:
-    """``(meas (n, 12), ref (n, 9), single)`` of a step's info: ``eta``, ``nu``, ``e``, ``theta`` as
-    measured, the reference and its two derivatives, and whether the info is one vessel's ((3,) values)
-    rather than a batch's. An info mapping with a ``measured_arrays()`` method (the lazy info of
-    :func:`usv_envs.rollout.rollouts`) gives them in one piece from the packed state; any other
-    mapping (the envs' dicts) is read key by key."""
-    fast = getattr(info, "measured_arrays", None)
-    if fast is not None:
-        return fast()
-    eta = np.asarray(info["eta"], dtype=np.float64)
-    single = eta.ndim == 1
-    eta = eta.reshape(-1, 3)
-    n = eta.shape[0]
-    meas = np.concatenate([eta, *(np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("nu", "e", "theta"))],
-                          axis=1)  # fmt: skip
-    ref = np.concatenate([np.asarray(info[k], dtype=np.float64).reshape(n, 3)
-                          for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")], axis=1)  # fmt: skip
-    return meas, ref, single
-
-
 @njit(cache=True)
 def _compose(v, w_v, u_known, u_f, theta, theta_hat, probe, has_probe, P, backstepping, residual):
     """Per run, from the learner's leader input ``v`` and its follower's answer ``w_v``: the command ``tau``
@@ -399,7 +380,7 @@ class IRLController:
         """The leader's force for the state(s) in ``info`` ((3,) for one vessel, (n, 3) for the batched
         info of a vector env); learns from the last step first. Runs are independent."""
         cfg = self.config
-        meas, ref, single = _read_info(info)
+        meas, ref, single = measured(info)
         n = meas.shape[0]
         if self._n is None:
             self._start(n)

@@ -208,8 +208,8 @@ def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
     # serial kernel's numbers bit for bit (so a large batch equals its runs alone), and the state part
     # is the vessel integrator's
     from usv_envs import load_scenario
+    from usv_envs._fast import PARALLEL_RUNS
     from usv_envs.dynamics import integrate_vessels
-    from usv_envs.kernels import PARALLEL_RUNS
     from usv_envs.simulator import COLUMNS, WIDTH, Simulator, _step
 
     sim = Simulator(load_scenario("paper"), PARALLEL_RUNS + 9)

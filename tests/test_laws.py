@@ -17,7 +17,7 @@ from stackelberg_irl.laws import (
     quadratic_features_gradient,
     weights_to_matrix,
 )
-from usv_envs.kernels import PARALLEL_RUNS
+from usv_envs._fast import PARALLEL_RUNS
 
 
 def test_quadratic_basis_and_weight_mapping():

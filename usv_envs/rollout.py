@@ -13,16 +13,17 @@ the leader's game cost ``J2``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
 
 from .actions import as_array, validate_action
+from .info import StateInfo
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
-from .simulator import COLUMNS, DIVERGED, INFO_GETTERS, INFO_KEYS, SCALARS, Simulator
+from .simulator import COLUMNS, DIVERGED, Simulator
 from .validation import number
 
 __all__ = [
@@ -34,38 +35,7 @@ __all__ = [
 _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_command", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
 TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
 METRIC_KEYS = ("t", "e", "tau", "tau_command", "leader_saturated", "r2")  # what run_metrics (J2 included) reads
-_MEASURED = slice(COLUMNS["eta_meas"][0], COLUMNS["theta_meas"][1])  # eta, nu, e, theta as measured: adjacent
 SETTLING_THRESHOLD = 0.1  # m: the position error a run must stay below to count as settled
-
-
-class _Info(Mapping):
-    """The info of a state, read lazily (a controller reads a few keys of it each step): the batched
-    values, or with ``run=i`` run ``i``'s alone (floats for :data:`usv_envs.simulator.SCALARS`)."""
-
-    __slots__ = ("run", "s")
-
-    def __init__(self, s, run: int | None = None) -> None:
-        self.s, self.run = s, run
-
-    def __getitem__(self, key):
-        v = INFO_GETTERS[key](self.s)
-        if self.run is None:
-            return v
-        v = v[self.run]
-        return SCALARS[key](v) if key in SCALARS else v
-
-    def measured_arrays(self) -> tuple[np.ndarray, np.ndarray, bool]:
-        """``(meas, ref, single)``: ``eta``, ``nu``, ``e``, ``theta`` as measured, (n, 12) (a copy), the
-        reference and its two derivatives (n, 9), and whether this is one run's info: the values of those
-        seven keys in one piece, for a controller that reads them every step (the IRL leader)."""
-        rows = slice(None) if self.run is None else slice(self.run, self.run + 1)
-        return self.s.data[rows, _MEASURED].copy(), self.s.ref[rows], self.run is not None
-
-    def __iter__(self):
-        return iter(INFO_KEYS)
-
-    def __len__(self) -> int:
-        return len(INFO_KEYS)
 
 
 def _as_actions(agent: str, action, n: int) -> np.ndarray:
@@ -141,7 +111,7 @@ def rollouts(
     all_alive = True
     with np.errstate(invalid="ignore", over="ignore"):  # a diverged run's NaNs are not recorded
         for k in range(steps):
-            obs, info = (state.obs[0], _Info(state, 0)) if single else (state.obs, _Info(state))
+            obs, info = (state.obs[0], StateInfo(state, 0)) if single else (state.obs, StateInfo(state))
             u = _as_actions("leader", policy(obs, info), n)
             w = None if other is None else _as_actions("follower", other(obs, info), n)
             if not all_alive:  # a diverged run is no longer recorded: its players' outputs are ignored

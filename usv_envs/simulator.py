@@ -17,7 +17,7 @@ the tracking errors at the new time and flag divergence.
 
 The step is one compiled kernel (numba) over the runs: ``batch=None`` (one vessel) is
 the case ``n = 1`` of the same code, so one env and a batch give the same numbers bit
-for bit (from :data:`usv_envs.kernels.PARALLEL_RUNS` runs up its parallel build splits the runs over
+for bit (from :data:`usv_envs._fast.PARALLEL_RUNS` runs up its parallel build splits the runs over
 threads, each run's arithmetic unchanged). The Gymnasium env, the PettingZoo env and the vector
 envs are thin shells around it.
 """
@@ -31,9 +31,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from ._fast import PARALLEL_RUNS, batch_kernel
 from .disturbances import NormalStream
 from .dynamics import integrate_one, integrator
-from .kernels import PARALLEL_RUNS, batch_kernel
 from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight, costs, errors, observation
