@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from _bench import machine
 
-from baselines.sb3_leaders import SB3Leader
+from baselines.sb3 import SB3Leader
 from stackelberg_irl.experiments.evaluation import parse_seeds
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollouts, run_metrics

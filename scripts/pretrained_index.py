@@ -18,7 +18,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from baselines.sb3_leaders import SB3Leader
+from baselines.sb3 import SB3Leader
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import torch
 
-from baselines.sb3_leaders import FORMAT as SB3_FORMAT
-from baselines.sb3_leaders import FORMAT_VERSION as SB3_VERSION
-from baselines.sb3_leaders import TRAINING_FORMAT, SB3Leader
+from baselines.sb3 import FORMAT as SB3_FORMAT
+from baselines.sb3 import FORMAT_VERSION as SB3_VERSION
+from baselines.sb3 import TRAINING_FORMAT, SB3Leader
 from stackelberg_irl.usv import FORMAT as IRL_FORMAT
 from stackelberg_irl.usv import FORMAT_VERSION as IRL_VERSION
 from stackelberg_irl.usv import IRLController, read_checkpoint

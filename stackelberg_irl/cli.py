@@ -26,7 +26,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from baselines.sb3_leaders import load_hyperparams
+from baselines.sb3 import load_hyperparams
 from usv_envs import __version__
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import BUILTIN_SCENARIOS, describe_builtins, load_scenario

@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from baselines import DOBSMC
-from baselines.sb3_leaders import pretrained_path
+from baselines.sb3 import pretrained_path
 from stackelberg_irl.experiments import make_controller
 from usv_envs import load_scenario
 from usv_envs.rollout import rollouts

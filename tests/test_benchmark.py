@@ -128,7 +128,7 @@ def test_adversarial_robustness_cells(tmp_path, scenarios):
     assert a["follower_energy"] > 0  # the adversary pushed
     assert a["objective"] == "leader-cost"  # the default: it maximizes the leader's J2
     # the adversary trains on its own episodes, never on the evaluation episode (seed 0)
-    from baselines.sb3_leaders import ADVERSARY_ENVS
+    from baselines.sb3 import ADVERSARY_ENVS
     from usv_envs.seeds import TRAINING_SEEDS_FROM, training_seed
 
     assert a["adversary_training_env_seed"] == training_seed(0, ADVERSARY_ENVS) >= TRAINING_SEEDS_FROM
@@ -153,7 +153,7 @@ def test_steps_to_target_on_a_known_signal():
 
 
 def test_sample_efficiency_reads_the_learning_curve(tmp_path):
-    from baselines.sb3_leaders import load_hyperparams, train_sb3
+    from baselines.sb3 import load_hyperparams, train_sb3
     from stackelberg_irl.experiments.benchmark import sample_efficiency
 
     hp = load_hyperparams("ppo")

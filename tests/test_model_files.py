@@ -14,7 +14,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from baselines.sb3_leaders import SB3Leader
+from baselines.sb3 import SB3Leader
 from stackelberg_irl.usv import IRLController
 from usv_envs import load_scenario
 from usv_envs.files import INTEGRITY, digest, load_sealed_torch, load_torch, save_sealed_torch, seal
@@ -183,7 +183,7 @@ def test_an_sb3_leader_saved_again_is_sealed_and_acts_the_same(sb3_copy, tmp_pat
 def test_sb3_folders_name_their_observation_layout_and_older_ones_upgrade(sb3_copy, tmp_path):
     # format 3 records obs_frame; a format-2 folder (the shipped world-frame leaders) still loads, and
     # seal_models.py upgrades it in place, adding the layout its hyperparameters trained with
-    from baselines.sb3_leaders import FORMAT_VERSION
+    from baselines.sb3 import FORMAT_VERSION
 
     assert json.loads((sb3_copy / "config.json").read_text())["version"] == 2
     leader = SB3Leader.load(sb3_copy)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines.sb3_leaders import SB3Leader, load_hyperparams, pretrained_path
+from baselines.sb3 import SB3Leader, load_hyperparams, pretrained_path
 from stackelberg_irl.experiments import make_controller
 from usv_envs import load_scenario
 from usv_envs.rollout import rollout, run_metrics

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from baselines.sb3_leaders import (
+from baselines.sb3 import (
     SB3Leader,
     VecRescaleAction,
     load_hyperparams,
@@ -122,7 +122,7 @@ def test_fixed_follower_is_the_lq_worst_case_within_its_limits():
 def test_reward_scale_multiplies_the_training_reward_and_is_checked(tmp_path):
     # the hyperparameter reward_scale: the agent learns from scale * (-r2 dt); VecMonitor's episode return
     # below it stays the physical one; anything but a positive number is refused before training
-    from baselines.sb3_leaders import VecScaleReward, wrap_env
+    from baselines.sb3 import VecScaleReward, wrap_env
 
     def run(hp):
         venv = USVStackelbergSB3VecEnv(2, "paper", max_episode_steps=5)
@@ -215,7 +215,7 @@ def test_cli_train_and_evaluate_ppo(tmp_path, capsys):
 
 def test_the_control_period_is_an_env_option_in_env_kwargs():
     # the frame skip lives where rl-zoo3 puts env options (env_kwargs), and reaches the training env
-    from baselines.sb3_leaders import env_options
+    from baselines.sb3 import env_options
     from usv_envs.sb3 import USVStackelbergSB3VecEnv
 
     for name in ("ppo", "sac"):
@@ -273,7 +273,7 @@ def test_real_rl_zoo3_entries_train(tmp_path):
     # rl-zoo3's forms: schedules, normalize and policy_kwargs as Python-literal strings (parsed, never eval'ed)
     import torch
 
-    from baselines.sb3_leaders import build_model, wrap_env
+    from baselines.sb3 import build_model, wrap_env
     from usv_envs.sb3 import USVStackelbergSB3VecEnv
 
     path = tmp_path / "zoo.yml"
@@ -324,7 +324,7 @@ def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from baselines.sb3_leaders import SB3Leader
+    from baselines.sb3 import SB3Leader
 
     out = tmp_path / "run"
     assert main(["train", "ppo", "--scenario", "calm", "--steps", "256", "--out", str(out)]) == 0
@@ -349,7 +349,7 @@ def test_the_training_state_round_trips_and_resume_continues(tmp_path, algo, cap
     # VecNormalize statistics, the step count; a resumed run goes on to the total; a mismatch is refused
     import torch
 
-    from baselines.sb3_leaders import build_model, load_training_state, save_training_state, wrap_env
+    from baselines.sb3 import build_model, load_training_state, save_training_state, wrap_env
     from usv_envs.sb3 import USVStackelbergSB3VecEnv
 
     hp = load_hyperparams(algo)
@@ -398,7 +398,7 @@ def test_the_training_state_round_trips_and_resume_continues(tmp_path, algo, cap
 def test_training_envs_start_on_training_seeds_not_evaluation_seeds(tmp_path, monkeypatch, algo, follower):
     # SB3 seeds the env with the model's seed when it builds the model (env i then starts on episode seed + i,
     # an evaluation seed); the training envs must start on usv_envs.seeds.training_seed(seed, i)
-    from baselines.sb3_leaders import ADVERSARY_ENVS
+    from baselines.sb3 import ADVERSARY_ENVS
     from stackelberg_irl.experiments.model_free import train_model_free
     from usv_envs.seeds import training_seed
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from baselines.sb3_leaders import load_hyperparams
+from baselines.sb3 import load_hyperparams
 from stackelberg_irl.cli import main
 from stackelberg_irl.experiments.sweep import apply_overrides, load_space, run_sweep, sample_configs, write_sweep
 from usv_envs import load_scenario
@@ -79,7 +79,7 @@ def test_bad_search_spaces_are_named(space, match):
 
 
 def test_the_shipped_spaces_are_valid():
-    from baselines.sb3_leaders import OWN_KEYS, VecRescaleAction, algorithm
+    from baselines.sb3 import OWN_KEYS, VecRescaleAction, algorithm
     from usv_envs.sb3 import USVStackelbergSB3VecEnv
 
     env = VecRescaleAction(USVStackelbergSB3VecEnv(1, "paper"))

@@ -23,7 +23,7 @@ from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from baselines.sb3_leaders import (
+from baselines.sb3 import (
     ADVERSARY_ENVS,
     NormalizedPolicy,
     ObsStats,

@@ -42,7 +42,7 @@ import numpy as np
 import torch
 from scipy import stats
 
-from baselines.sb3_leaders import pretrained_path
+from baselines.sb3 import pretrained_path
 from usv_envs.files import atomic_write_text, file_digest
 from usv_envs.rollout import METRIC_KEYS, rollout, rollouts, run_metrics
 from usv_envs.scenario import load_scenario

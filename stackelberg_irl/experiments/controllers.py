@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from baselines import DOBSMC, DOBSMCGains
-from baselines.sb3_leaders import SB3Leader, pretrained_path
+from baselines.sb3 import SB3Leader, pretrained_path
 from usv_envs.controller import Controller
 from usv_envs.scenario import Scenario, load_scenario
 

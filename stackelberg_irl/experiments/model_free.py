@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from baselines.sb3_leaders import SB3Leader, train_sb3
+from baselines.sb3 import SB3Leader, train_sb3
 from usv_envs.scenario import Scenario, load_scenario
 
 from ..lq import solve_lq_game, velocity_error_linearization

@@ -60,7 +60,7 @@ import torch
 import yaml
 
 from baselines.dob_smc import DOBSMC, DOBSMCGains
-from baselines.sb3_leaders import ENV_ID, OWN_KEYS, algorithm, load_hyperparams, train_sb3
+from baselines.sb3 import ENV_ID, OWN_KEYS, algorithm, load_hyperparams, train_sb3
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import late_rmse
 from usv_envs.scenario import load_scenario

@@ -1,0 +1,218 @@
+"""rl-zoo3 style hyperparameters: the YAML files of ``baselines/hyperparams/``, read safely and checked.
+
+A file holds one ``USVStackelberg-v0`` entry. rl-zoo3's forms are accepted: ``policy_kwargs`` and
+``normalize`` as Python-literal strings (parsed with :mod:`ast`, never ``eval``'ed), ``lin_X``
+schedules (:data:`SCHEDULED`), the env's options in ``env_kwargs`` (:func:`env_options`). The keys
+:data:`OWN_KEYS` are this project's own (removed before the SB3 constructor sees the rest,
+:func:`sb3_kwargs`); the rl-zoo3 keys training here cannot honour (:data:`UNSUPPORTED`) are named errors.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+from importlib import resources
+from pathlib import Path
+
+import torch
+import yaml
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.utils import LinearSchedule
+
+from usv_envs.tracking import OBS_FRAMES
+from usv_envs.validation import choice, number
+
+__all__ = [
+    "ALGORITHMS",
+    "ENV_ID",
+    "OWN_KEYS",
+    "algorithm",
+    "env_options",
+    "load_adversary_hyperparams",
+    "load_hyperparams",
+    "normalize_options",
+    "sb3_kwargs",
+]
+
+ENV_ID = "USVStackelberg-v0"
+ALGORITHMS = ("ppo", "sac")
+OWN_KEYS = {
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "normalize",
+    "max_episode_steps",
+    "adversarial_rounds",
+    "env_kwargs",
+    "reward_scale",
+}
+# what env_kwargs may set (rl-zoo3's place)
+ENV_KWARGS = ("control_period", "normalize_actions", "obs_dtype", "obs_frame")
+SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")  # rl-zoo3's "lin_X" schedules
+ACTIVATIONS = {"ReLU", "Tanh"}  # the torch.nn activations policy_kwargs may name (those Float64Actor evaluates)
+UNSUPPORTED = {  # rl-zoo3 keys train_sb3 cannot honour: one-line errors instead of silently ignoring them
+    "env_wrapper": "its envs are the batched VecEnv with fixed wrappers",
+    "vec_env_wrapper": "its VecEnv wrappers are fixed (action rescaling, monitor, VecNormalize)",
+    "frame_stack": "the observation is a full state; use rl_zoo3.train for frame stacking",
+    "callback": "it installs its own callbacks",
+    "replay_buffer_class": "it uses SB3's default buffer",
+    "replay_buffer_kwargs": "it uses SB3's default buffer",
+    "noise_type": "action noise is not wired in; use rl_zoo3.train",
+    "noise_std": "action noise is not wired in; use rl_zoo3.train",
+}
+
+
+def env_options(hp: dict) -> dict:
+    """The env options of rl-zoo3 style hyperparameters (``env_kwargs``), checked: ``control_period`` (s,
+    the agent acts every that often: a frame skip of the env, :func:`usv_envs.gym_env.frame_steps`),
+    ``obs_dtype``, ``obs_frame`` (``world`` or ``body``: the policy sees
+    :func:`usv_envs.tracking.body_frame_observation`; :class:`baselines.sb3.NormalizedPolicy` applies the same
+    map to the raw observations it is given); ``normalize_actions`` is accepted for rl-zoo3's runs and is what
+    training here always does (:class:`baselines.sb3.VecRescaleAction`)."""
+    if "control_period" in hp:
+        raise ValueError(
+            "hyperparameter control_period moved to env_kwargs (rl-zoo3's env options): "
+            "env_kwargs: {control_period: ...}"
+        )
+    kw = hp.get("env_kwargs") or {}
+    if not isinstance(kw, dict) or not set(kw) <= set(ENV_KWARGS):
+        raise ValueError(f"hyperparameter env_kwargs must be a mapping with keys among {list(ENV_KWARGS)}, got {kw!r}")
+    if "obs_frame" in kw:
+        choice("hyperparameter env_kwargs.obs_frame", kw["obs_frame"], OBS_FRAMES)
+    if kw.get("normalize_actions", True) is not True:
+        raise ValueError(
+            f"hyperparameter env_kwargs.normalize_actions must be true (training here always acts in "
+            f"[-1, 1]), got {kw['normalize_actions']!r}"
+        )
+    return {k: v for k, v in kw.items() if k != "normalize_actions"}
+
+
+def algorithm(name: str):
+    """The SB3 class of ``ppo`` or ``sac``."""
+    table = {"ppo": PPO, "sac": SAC}
+    if name not in table:
+        raise ValueError(f"algorithm must be one of {list(ALGORITHMS)}, got {name!r}")
+    return table[name]
+
+
+def normalize_options(value) -> dict:
+    """The hyperparameter ``normalize``: true/false (observations and rewards), or a mapping
+    ``{norm_obs: bool, norm_reward: bool}`` (rl-zoo3's form, as YAML rather than a Python string)."""
+    if isinstance(value, bool):
+        return {"norm_obs": value, "norm_reward": value}
+    if (
+        isinstance(value, dict)
+        and set(value) <= {"norm_obs", "norm_reward"}
+        and all(isinstance(v, bool) for v in value.values())
+    ):
+        return {"norm_obs": value.get("norm_obs", True), "norm_reward": value.get("norm_reward", True)}
+    raise ValueError(
+        f"hyperparameter normalize must be true, false or {{norm_obs: bool, norm_reward: bool}}, got {value!r}"
+    )
+
+
+def _literal(node, where: str):
+    """A policy_kwargs value: a literal, a list/tuple/dict of them, ``dict(k=v, ...)``, or an activation
+    ``nn.NAME`` (kept as the string ``"nn.NAME"``); anything else (a call, a name, an operator) is refused."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        return {kw.arg: _literal(kw.value, where) for kw in node.keywords if kw.arg is not None}
+    if isinstance(node, ast.Dict):
+        return {_literal(k, where): _literal(v, where) for k, v in zip(node.keys, node.values)}
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return [_literal(e, where) for e in node.elts]
+    if isinstance(node, ast.Attribute) and node.attr in ACTIVATIONS:
+        base = ast.unparse(node.value)
+        if base in ("nn", "th.nn", "torch.nn"):
+            return f"nn.{node.attr}"
+    try:
+        return ast.literal_eval(node)
+    except ValueError:
+        raise ValueError(
+            f"{where}: {ast.unparse(node)!r} is not a literal or nn.{{{','.join(sorted(ACTIVATIONS))}}} "
+            f"(policy_kwargs strings are parsed, never eval'ed)"
+        ) from None
+
+
+def _zoo_conventions(hp: dict, source: str) -> dict:
+    """rl-zoo3's forms, read safely: ``policy_kwargs`` and ``normalize`` as Python-literal strings
+    (parsed with :mod:`ast`, never ``eval``'ed), ``lin_X`` schedules (checked here, built by
+    :func:`sb3_kwargs`); keys train_sb3 cannot honour are named errors."""
+    for key, why in UNSUPPORTED.items():
+        if key in hp:
+            raise ValueError(f"{source}: hyperparameter {key} is not supported by train ppo|sac ({why})")
+    for key in ("policy_kwargs", "normalize"):
+        value = hp.get(key)
+        if isinstance(value, str):
+            try:
+                tree = ast.parse(value, mode="eval").body
+            except SyntaxError:
+                raise ValueError(f"{source}: {key} {value!r} is not a Python literal") from None
+            hp[key] = _literal(tree, f"{source}: {key}")
+    if "normalize" in hp:
+        normalize_options(hp["normalize"])  # checked now, before any training starts
+    if "reward_scale" in hp:
+        hp["reward_scale"] = number(f"{source}: hyperparameter reward_scale", hp["reward_scale"], positive=True)
+    if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
+        raise ValueError(
+            f"{source}: policy_kwargs must be a mapping (YAML, or a dict(...) string), got {hp['policy_kwargs']!r}"
+        )
+    for key in SCHEDULED:
+        value = hp.get(key)
+        if isinstance(value, str):
+            kind, _, start = value.partition("_")
+            try:
+                ok = kind == "lin" and float(start) > 0
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ValueError(f"{source}: {key} {value!r} must be a number or rl-zoo3's linear schedule 'lin_X'")
+    return hp
+
+
+def _read_hyperparams(text: str, source: str) -> dict:
+    """The checked ``USVStackelberg-v0`` entry of the YAML ``text`` (``source`` names it in errors)."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(f"{source}: not valid YAML ({err})") from None
+    if not isinstance(data, dict) or ENV_ID not in data or not isinstance(data[ENV_ID], dict):
+        raise ValueError(f"{source}: expected a mapping with a {ENV_ID!r} entry (rl-zoo3 format)")
+    return _zoo_conventions(dict(data[ENV_ID]), source)
+
+
+def sb3_kwargs(hp: dict) -> dict:
+    """The SB3 constructor's keyword arguments from checked hyperparameters: schedules and activation
+    classes built, this project's own keys removed (a deep copy: SB3 edits policy_kwargs in place)."""
+    kwargs = copy.deepcopy({k: v for k, v in hp.items() if k not in OWN_KEYS})
+    for key in SCHEDULED:
+        if isinstance(kwargs.get(key), str):  # "lin_X": X at the start, 0 at the end (rl-zoo3's linear schedule)
+            kwargs[key] = LinearSchedule(float(kwargs[key].partition("_")[2]), 0.0, 1.0)
+    pk = kwargs.get("policy_kwargs")
+    if isinstance(pk, dict) and isinstance(pk.get("activation_fn"), str):
+        pk["activation_fn"] = getattr(torch.nn, pk["activation_fn"].removeprefix("nn."))
+    return kwargs
+
+
+def _shipped_hyperparams(name: str) -> dict:
+    """The checked entry of the shipped file ``baselines/hyperparams/NAME.yml``."""
+    text = resources.files("baselines").joinpath("hyperparams", f"{name}.yml").read_text()
+    return _read_hyperparams(text, f"baselines/hyperparams/{name}.yml")
+
+
+def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
+    """The ``USVStackelberg-v0`` entry of an rl-zoo3 style YAML file (default: the shipped one)."""
+    algorithm(algo)
+    if path is None:
+        return _shipped_hyperparams(algo)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"--hyperparams {path}: cannot read it ({getattr(err, 'strerror', None) or err})") from None
+    return _read_hyperparams(text, str(path))
+
+
+def load_adversary_hyperparams() -> dict:
+    """The PPO follower's hyperparameters (``baselines/hyperparams/ppo_adversary.yml``): one setting
+    for every adversary, the one trained in alternation (``follower="adversarial"``) and the
+    worst-case follower of the robustness evaluation."""
+    return _shipped_hyperparams("ppo_adversary")
