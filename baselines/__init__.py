@@ -2,6 +2,8 @@
 
 - :class:`baselines.dob_smc.DOBSMC`: disturbance observer + sliding-mode control
   (the paper's comparison, method.md section 6), built on the scenario's nominal model.
+- :mod:`baselines.sb3`: Stable-Baselines3 PPO and SAC leaders (training, the saved folder format,
+  the shipped models of ``baselines/pretrained/``); imported on demand (it loads torch and SB3).
 """
 
 from .dob_smc import DOBSMC, DOBSMCGains

@@ -162,7 +162,7 @@ class SB3Leader:
         ours = isinstance(raw, dict) and raw.get("format") == FORMAT
         older = ours and raw.get("version") in (1, 2)  # 1: no checksums; 2: no obs_frame field
         upgraded = {**raw, "version": FORMAT_VERSION} if older else raw
-        meta = check_format(upgraded, path, FORMAT, FORMAT_VERSION, f"{FORMAT} folder's")
+        meta = check_format(upgraded, path, fmt=FORMAT, version=FORMAT_VERSION, what=f"{FORMAT} folder's")
         # every file's checksum before anything is unpacked (over the record as written, its version included)
         verify_files(path, raw, legacy=raw.get("version") == 1)
         policy, norm = _read_files(path, meta)

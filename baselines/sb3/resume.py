@@ -16,16 +16,7 @@ import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecNormalize
 
-from usv_envs.files import (
-    atomic_folder,
-    check_finite,
-    check_format,
-    load_json,
-    load_torch,
-    one_line,
-    seal_files,
-    verify_files,
-)
+from usv_envs import files
 
 __all__ = ["TRAINING_FORMAT", "load_training_state", "save_training_state"]
 
@@ -48,7 +39,7 @@ def save_training_state(folder: str | Path, model, env, identity: dict, curve=()
     state_dict), ``optimizers.pt`` (their state_dicts, SAC's ``log_ent_coef``), ``normalization.npz``
     (VecNormalize's running statistics) and ``state.json`` (step count, learning curve so far and the
     run's identity)."""
-    with atomic_folder(folder) as tmp:
+    with files.atomic_folder(folder) as tmp:
         torch.save(model.policy.state_dict(), tmp / "policy.pt")
         extra = {} if getattr(model, "log_ent_coef", None) is None else {"log_ent_coef": model.log_ent_coef.detach()}
         torch.save({**{k: o.state_dict() for k, o in _optimizers(model).items()}, **extra}, tmp / "optimizers.pt")
@@ -66,17 +57,19 @@ def save_training_state(folder: str | Path, model, env, identity: dict, curve=()
             "eval_curve": [list(c) for c in curve],
             **identity,
         }
-        meta = seal_files(tmp, ("policy.pt", "optimizers.pt", "normalization.npz"), meta)
+        meta = files.seal_files(tmp, ("policy.pt", "optimizers.pt", "normalization.npz"), meta)
         (tmp / "state.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
 
 
 def _read_meta(folder: Path, identity: dict) -> dict:
     """The checked ``state.json`` (version 1 read as 2, every file's checksum verified); a run whose
     ``identity`` differs from the saved one is refused."""
-    meta = load_json(folder / "state.json", "training state")
+    meta = files.load_json(folder / "state.json", "training state")
     legacy = isinstance(meta, dict) and meta.get("format") == TRAINING_FORMAT and meta.get("version") == 1
-    meta = check_format({**meta, "version": 2} if legacy else meta, folder, TRAINING_FORMAT, 2, "SB3 training state")
-    verify_files(folder, meta, legacy=legacy)
+    meta = files.check_format(
+        {**meta, "version": 2} if legacy else meta, folder, fmt=TRAINING_FORMAT, version=2, what="SB3 training state"
+    )
+    files.verify_files(folder, meta, legacy=legacy)
     for key, value in identity.items():
         if json.loads(json.dumps(meta.get(key), default=float)) != json.loads(json.dumps(value, default=float)):
             raise ValueError(f"--resume {folder}: it was trained with another {key} than this run's")
@@ -87,10 +80,10 @@ def _restore_weights(folder: Path, model) -> dict:
     """Load the policy, the optimizers (and SAC's entropy coefficient) into ``model``; returns the saved
     normalization statistics. Any malformed content is one named error."""
     try:
-        weights = load_torch(folder / "policy.pt")
-        check_finite(weights, folder / "policy.pt")
+        weights = files.load_torch(folder / "policy.pt")
+        files.check_finite(weights, folder / "policy.pt")
         model.policy.load_state_dict(weights)
-        saved = load_torch(folder / "optimizers.pt")
+        saved = files.load_torch(folder / "optimizers.pt")
         for name, opt in _optimizers(model).items():
             opt.load_state_dict(saved[name])
         if "log_ent_coef" in saved:
@@ -100,7 +93,7 @@ def _restore_weights(folder: Path, model) -> dict:
             return {k: z[k] for k in z.files}
     except Exception as err:  # one named error for any malformed content
         raise ValueError(
-            f"--resume {folder}: not a readable training state ({type(err).__name__}: {one_line(err)})"
+            f"--resume {folder}: not a readable training state ({type(err).__name__}: {files.one_line(err)})"
         ) from None
 
 
