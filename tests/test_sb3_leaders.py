@@ -244,8 +244,8 @@ def test_rl_zoo3_trains_the_shipped_hyperparameters_unmodified(tmp_path):
     from stable_baselines3 import PPO
 
     conf = str(resources.files("baselines").joinpath("hyperparams", "ppo.yml"))
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "USVStackelberg-v0", "-n", "2000",
-           "-conf", conf, "-f", str(tmp_path), "--seed", "0"]  # fmt: skip
+    zoo_args = ["-conf", conf, "-f", str(tmp_path), "--seed", "0"]
+    cmd = [sys.executable, "-m", "rl_zoo3.train", *"--algo ppo --env USVStackelberg-v0 -n 2000".split(), *zoo_args]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "env_kwargs={'control_period': 0.1, 'normalize_actions': True}" in out.stdout
@@ -288,8 +288,8 @@ def test_real_rl_zoo3_entries_train(tmp_path):
     assert model.clip_range(0.25) == pytest.approx(0.05)
     assert any(isinstance(m, torch.nn.ReLU) for m in model.policy.mlp_extractor.policy_net)
     out = tmp_path / "run"
-    assert main(["train", "ppo", "--scenario", "calm", "--steps", "128", "--hyperparams", str(path), "--out",
-                 str(out)]) == 0  # fmt: skip
+    argv = ["train", "ppo", "--scenario", "calm", "--steps", "128", "--hyperparams", str(path), "--out", str(out)]
+    assert main(argv) == 0
     leader = make_controller("ppo", "calm", out / "model")  # the saved config rebuilds the ReLU policy
     assert leader.act(np.zeros(14)).shape == (3,)
 
@@ -307,8 +307,8 @@ def test_real_rl_zoo3_entries_train(tmp_path):
 def test_rl_zoo3_entries_train_sb3_cannot_honour_are_named(tmp_path, line, match, capsys):
     path = tmp_path / "bad.yml"
     path.write_text("USVStackelberg-v0:\n  n_timesteps: 100\n" + line + "\n")
-    assert main(["train", "ppo", "--scenario", "calm", "--steps", "64", "--hyperparams", str(path), "--out",
-                 str(tmp_path / "o")]) == 2  # fmt: skip
+    argv = ["train", "ppo", "--scenario", "calm", "--steps", "64", "--hyperparams", str(path), "--out"]
+    assert main([*argv, str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and "\n" not in err
 
@@ -330,15 +330,16 @@ def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path):
     assert main(["train", "ppo", "--scenario", "calm", "--steps", "256", "--out", str(out)]) == 0
     run = out / "zoo" / "ppo" / "USVStackelberg-v0_1"
     model = PPO.load(run / "USVStackelberg-v0.zip", device="cpu")
-    venv = DummyVecEnv([lambda: gym.make("USVStackelberg-v0", scenario="calm", control_period=0.1,
-                                         normalize_actions=True)])  # fmt: skip
+    venv = DummyVecEnv(
+        [lambda: gym.make("USVStackelberg-v0", scenario="calm", control_period=0.1, normalize_actions=True)]
+    )
     stats = VecNormalize.load(str(run / "USVStackelberg-v0" / "vecnormalize.pkl"), venv)
     obs = venv.reset()
     ours = SB3Leader.load(out / "model").act(obs[0]) / np.array([20.0, 20.0, 10.0])
     theirs = model.predict(stats.normalize_obs(obs), deterministic=True)[0][0]
     np.testing.assert_allclose(ours, np.clip(theirs, -1, 1), atol=1e-5)
-    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "USVStackelberg-v0", "-f",
-           str(out / "zoo"), "--exp-id", "1", "-n", "20", "--no-render"]  # fmt: skip
+    enjoy_args = ["-f", str(out / "zoo"), *"--exp-id 1 -n 20 --no-render".split()]
+    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", *"--algo ppo --env USVStackelberg-v0".split(), *enjoy_args]
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
 
@@ -385,12 +386,11 @@ def test_the_training_state_round_trips_and_resume_continues(tmp_path, algo, cap
     assert main(["train", algo, "--scenario", "calm", "--steps", steps[0], "--out", str(out)]) == 0
     last = out / "checkpoints" / "last"
     assert json.loads((last / "state.json").read_text())["num_timesteps"] >= int(steps[0])
-    assert main(["train", algo, "--scenario", "calm", "--steps", steps[1], "--out", str(out), "--resume",
-                 str(last)]) == 0  # fmt: skip
+    resume = ["--out", str(out), "--resume", str(last)]
+    assert main(["train", algo, "--scenario", "calm", "--steps", steps[1], *resume]) == 0
     assert json.loads((last / "state.json").read_text())["num_timesteps"] >= int(steps[1])
     capsys.readouterr()
-    assert main(["train", algo, "--scenario", "paper", "--steps", steps[1], "--out", str(out), "--resume",
-                 str(last)]) == 2  # fmt: skip
+    assert main(["train", algo, "--scenario", "paper", "--steps", steps[1], *resume]) == 2
     assert "another scenario" in capsys.readouterr().err
 
 
