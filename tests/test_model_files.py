@@ -131,13 +131,14 @@ def test_a_flipped_byte_in_any_tensor_of_an_irl_file_is_refused(irl_file, tmp_pa
 
 def test_the_shipped_models_are_sealed():
     root = Path(str(resources.files("baselines")))
+    studies = Path(__file__).resolve().parents[1] / "studies"  # in the repository, not in the package
     folders = sorted((root / "pretrained").glob("*_*/config.json")) + sorted(
-        (root / "tuning").glob("*/*/config.json")  # seeds_paper, tuned_paper, body_frame, sac_reward_scale
+        studies.glob("*/*/config.json")  # seeds_paper, tuned_paper, body_frame, sac_reward_scale
     )
     assert len(folders) >= 35
     for cfg in folders:
         assert INTEGRITY in json.loads(cfg.read_text()), cfg
-    assert INTEGRITY in load_torch(root / "tuning" / "irl_paper_J2" / "best.pt")
+    assert INTEGRITY in load_torch(studies / "irl_paper_J2" / "best.pt")
 
 
 @pytest.fixture

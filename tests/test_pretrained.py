@@ -17,6 +17,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::UserWarning"
 SHIPPED = sorted(p.name for p in Path(str(resources.files("baselines").joinpath("pretrained"))).iterdir() if p.is_dir())
 
 
+# the study folders are not in the package (nor the wheel): read from the repository root (issue 20)
+STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 INDEX = json.loads(resources.files("baselines").joinpath("pretrained", "index.json").read_text())
 KEYS = ("rmse_position", "rmse_position_after_10s", "rmse_heading", "control_energy", "saturation_fraction")
 
@@ -79,10 +81,10 @@ STUDIES += [("sac_reward_scale", "sac", "0.6.0")]
 
 @pytest.mark.parametrize("folder, algo, version", STUDIES)
 def test_the_training_seed_study_folders_record_their_seeds(folder, algo, version):
-    # baselines/tuning/seeds_paper: three training seeds of each leader with the 0.5 hyperparameters;
+    # studies/seeds_paper: three training seeds of each leader with the 0.5 hyperparameters;
     # tuned_paper: the J2 sweeps' best configurations under 0.5; body_frame: obs_frame body; sac_reward_scale:
     # reward_scale 0.001 (0.6); each with its evaluation on seeds 0-9
-    root = Path(str(resources.files("baselines").joinpath("tuning", folder)))
+    root = STUDIES_DIR / folder
     study = json.loads((root / f"{algo}.json").read_text())
     assert [m["training_seed"] for m in study["models"]] == [0, 1, 2] and study["seeds"] == list(range(10))
     for s in range(3):
@@ -99,7 +101,7 @@ def test_the_training_seed_study_folders_record_their_seeds(folder, algo, versio
 def test_a_tuned_leader_reproduces_its_recorded_evaluation():
     from stackelberg_irl.experiments.evaluation import evaluate
 
-    root = Path(str(resources.files("baselines").joinpath("tuning", "tuned_paper")))
+    root = STUDIES_DIR / "tuned_paper"
     study = json.loads((root / "ppo.json").read_text())
     runs = evaluate(make_controller("ppo", "paper", str(root / "ppo_seed0")), "paper", list(range(10)))["runs"]
     assert np.mean([r["J2"] for r in runs]) == pytest.approx(study["models"][0]["mean"]["J2"], rel=1e-9)

@@ -3,9 +3,9 @@
 # actions in [-1, 1]); policy_kwargs is a YAML mapping here, not a Python string, so nothing is eval'ed.
 # Budget: SB3 PPO runs at about 2,000 env steps/s on a 2-core CPU (about 2,700 with the 0.1 s control
 # period), so the default 600k steps take about 4 minutes.
-# 0.6: the J2 sweep's best configuration (baselines/tuning/ppo_paper_J2/best.yml: learning rate, gamma
+# 0.6: the J2 sweep's best configuration (studies/ppo_paper_J2/best.yml: learning rate, gamma
 # and log_std_init; usv-stackelberg sweep ppo --objective J2 on paper), which lowered J2 by 23 % against
-# the hand-set 0.1-0.5 file over three training seeds (baselines/tuning/tuned_paper). The 0.5 file had
+# the hand-set 0.1-0.5 file over three training seeds (studies/tuned_paper). The 0.5 file had
 # learning_rate 3e-4, gamma 0.99, log_std_init -1.0.
 USVStackelberg-v0:
   n_envs: 8

@@ -1,4 +1,4 @@
-# baselines/tuning/ppo_paper_J2/best.yml (the tuned PPO) with one change: obs_frame: body
+# studies/ppo_paper_J2/best.yml (the tuned PPO) with one change: obs_frame: body
 # best of the sweep: config 6, objective 1.479e+04 (J2) after 300,000 training steps (n_timesteps below is the base file's)
 # usv-stackelberg sweep ppo --scenario paper --samples 8 --steps 300000 --objective J2 --workers 1 --out /tmp/sweeps/ppo_paper_J2
 USVStackelberg-v0:
