@@ -1,4 +1,5 @@
-"""What the bench scripts share: the Pendulum-v1 reference rate and a best-of-three timer.
+"""What the speed benchmarks share: the Pendulum-v1 reference rate, a best-of-three timer, the
+machine record and the JSON writer.
 
 This machine's speed drifts (about 2x), so every figure is reported beside Gymnasium's
 Pendulum-v1 measured in the same process, before and after, and as a ratio to it.
@@ -6,11 +7,14 @@ Pendulum-v1 measured in the same process, before and after, and as a ratio to it
 
 from __future__ import annotations
 
-import platform
 import time
 
 import gymnasium as gym
 import numpy as np
+
+from stackelberg_irl.experiments.studies.common import machine, write_json
+
+__all__ = ["gym_rate", "machine", "pendulum_rate", "timed", "write_json"]
 
 
 def timed(step, n_steps: int, min_time: float) -> float:
@@ -41,11 +45,5 @@ def gym_rate(env_id: str, action, n: int, **kwargs) -> float:
 
 
 def pendulum_rate(n: int = 20000) -> float:
+    """Steps per second of Gymnasium's Pendulum-v1 (the reference every figure is scaled by)."""
     return gym_rate("Pendulum-v1", np.array([0.5], dtype=np.float32), n)
-
-
-def machine() -> dict:
-    import os
-
-    return {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-            "numpy": np.__version__, "gymnasium": gym.__version__, "cpus": os.cpu_count()}  # fmt: skip

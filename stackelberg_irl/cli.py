@@ -8,6 +8,7 @@ Commands:
     sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC or IRL
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
+    study NAME        a research measurement (stackelberg_irl.experiments.studies), JSON
 
 Errors in the input are one line on stderr and exit status 2. This module parses
 arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stackelberg_irl.training`,
@@ -39,6 +40,7 @@ from .experiments.evaluation import evaluate, parse_seeds
 from .experiments.model_free import FOLLOWERS, train_model_free
 from .experiments.paper import reproduce_paper
 from .experiments.simulate import SIMULATE_CONTROLLERS, simulate
+from .experiments.studies import add_study_command
 from .experiments.sweep import SweepInterrupted, execute_sweep, plan_sweep, write_sweep
 from .learner import LEADER_MODES
 from .training import train_irl
@@ -405,6 +407,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenarios", help="list built-in scenarios or print one as YAML")
     s.add_argument("name", nargs="?", help="built-in name or YAML path")
     s.set_defaults(func=cmd_scenarios)
+
+    add_study_command(sub)  # study NAME ...: the research measurements (stackelberg_irl.experiments.studies)
     return p
 
 

@@ -183,7 +183,7 @@ def test_an_sb3_leader_saved_again_is_sealed_and_acts_the_same(sb3_copy, tmp_pat
 
 def test_sb3_folders_name_their_observation_layout_and_older_ones_upgrade(sb3_copy, tmp_path):
     # format 3 records obs_frame; a format-2 folder (the shipped world-frame leaders) still loads, and
-    # seal_models.py upgrades it in place, adding the layout its hyperparameters trained with
+    # scripts/models.py seal upgrades it in place, adding the layout its hyperparameters trained with
     from baselines.sb3_leaders import FORMAT_VERSION
 
     assert json.loads((sb3_copy / "config.json").read_text())["version"] == 2
@@ -225,8 +225,8 @@ def test_a_sealed_torch_file_round_trips_and_its_bytes_are_canonical(tmp_path):
 def _seal_script():
     import importlib.util
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / "seal_models.py"
-    spec = importlib.util.spec_from_file_location("seal_models", path)
+    path = Path(__file__).resolve().parents[1] / "scripts" / "models.py"  # its seal tool
+    spec = importlib.util.spec_from_file_location("models_script", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

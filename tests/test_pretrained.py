@@ -27,7 +27,7 @@ def test_every_builtin_scenario_has_shipped_ppo_and_sac_leaders():
     from usv_envs.scenario import BUILTIN_SCENARIOS
 
     assert SHIPPED == sorted(f"{a}_{s}" for a in ("ppo", "sac") for s in BUILTIN_SCENARIOS)
-    assert sorted(INDEX) == SHIPPED  # scripts/pretrained_index.py wrote an entry for each
+    assert sorted(INDEX) == SHIPPED  # scripts/models.py index wrote an entry for each
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -53,7 +53,7 @@ def test_shipped_leader_is_documented_and_loads(name):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_leader_reproduces_its_indexed_metrics(name):
-    # the numbers scripts/pretrained_index.py measured when the model was shipped: a difference
+    # the numbers scripts/models.py index measured when the model was shipped: a difference
     # means the env, the loading or the normalization changed what the policy sees or does
     algo, scenario = name.split("_", 1)
     leader = make_controller(algo, scenario)  # no --model: the shipped one

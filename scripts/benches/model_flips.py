@@ -2,14 +2,14 @@
 
 A fresh IRL controller is saved (a short paper scenario); for every byte of the file and each of
 ``--bits`` bit positions, the byte is flipped and the file loaded with ``IRLController.load``. A flip
-that loads is counted, with whether its weights equal the original's.
+that loads is counted, with whether its weights equal the original's. (It times nothing, so it runs
+no Pendulum-v1 reference.)
 
-    python scripts/bench_model_flips.py --out results/bench_model_flips.json   # about a minute
+    python scripts/bench.py model-flips --out results/bench_model_flips.json   # about a minute
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import tempfile
 import warnings
@@ -17,17 +17,25 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from _bench import write_json
 
 from stackelberg_irl.usv import IRLController
 from usv_envs import load_scenario
-from usv_envs.files import atomic_write_text
+
+WEIGHTS = ("W1c", "W1a", "W2c", "W2a")
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(p) -> None:
     p.add_argument("--bits", default="0,5", help="bit positions flipped in every byte (default: 0,5)")
     p.add_argument("--out", default="results/bench_model_flips.json")
-    args = p.parse_args()
+
+
+def _same_weights(a: IRLController, b: IRLController) -> bool:
+    same = all(np.array_equal(getattr(a.learner, k), getattr(b.learner, k)) for k in WEIGHTS)
+    return same and np.array_equal(a.Wf, b.Wf)
+
+
+def run(args) -> None:
     bits = [int(b) for b in args.bits.split(",")]
     cfg = yaml.safe_load(load_scenario("paper").to_yaml())
     cfg["horizon"] = 0.5
@@ -49,15 +57,16 @@ def main() -> None:
                 except ValueError:
                     refused += 1
                     continue
-                same = all(np.array_equal(getattr(c.learner, k), getattr(ref.learner, k))
-                           for k in ("W1c", "W1a", "W2c", "W2a")) and np.array_equal(c.Wf, ref.Wf)  # fmt: skip
+                same = _same_weights(c, ref)
                 loaded_same += same
                 loaded_changed += not same
-    out = {"file_bytes": len(raw), "bits": bits, "flips": len(raw) * len(bits), "refused": refused,
-           "loaded_same_weights": loaded_same, "loaded_changed_weights": loaded_changed}  # fmt: skip
+    out = {
+        "file_bytes": len(raw),
+        "bits": bits,
+        "flips": len(raw) * len(bits),
+        "refused": refused,
+        "loaded_same_weights": loaded_same,
+        "loaded_changed_weights": loaded_changed,
+    }
     print(json.dumps(out))
-    atomic_write_text(Path(args.out), json.dumps(out, indent=2) + "\n")
-
-
-if __name__ == "__main__":
-    main()
+    write_json(args.out, out)

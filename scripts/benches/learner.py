@@ -12,25 +12,21 @@ learning throughput (vessel-steps/s, learning and the critics' least-squares sol
 N = 1, 64, 1024 runs in one batch, over at least 1,000 steps (the median of three timings). Each
 timing is scaled by a Pendulum-v1 timing taken just before it.
 
-    python scripts/bench_learner.py --out results/bench_learner.json
+    python scripts/bench.py learner --out results/bench_learner.json
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
-from _bench import machine, pendulum_rate
+from _bench import machine, pendulum_rate, write_json
 
 from baselines import DOBSMC
 from stackelberg_irl.experiments.controllers import make_controller
 from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
 from stackelberg_irl.usv import IRLController
 from usv_envs import cybership2
-from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, rollouts
 
 SYSTEMS = {
@@ -95,16 +91,23 @@ def speed(sizes) -> dict:
         scaled[n] = float(np.median([r / pend * 60_000 for pend, r in pairs]))
     after = pendulum_rate()
     ref = 0.5 * (before + after)
+    targets = {
+        "irl_paper_run_s_at_pendulum_60k": 1.0,
+        "dob_smc_paper_run_s_at_pendulum_60k": 0.2,
+        "irl_vessel_steps_per_s_at_1024": 500_000,
+    }
     out = {
         "pendulum_v1_steps_per_s": {"before": before, "after": after, "mean": ref},
-        "irl_paper_run_s": irl, "irl_paper_run_s_at_pendulum_60k": irl_60k,
-        "irl_backstepping_paper_run_s": irl_bs, "irl_backstepping_paper_run_s_at_pendulum_60k": irl_bs_60k,
-        "dob_smc_paper_run_s": dob, "dob_smc_paper_run_s_at_pendulum_60k": dob_60k,
+        "irl_paper_run_s": irl,
+        "irl_paper_run_s_at_pendulum_60k": irl_60k,
+        "irl_backstepping_paper_run_s": irl_bs,
+        "irl_backstepping_paper_run_s_at_pendulum_60k": irl_bs_60k,
+        "dob_smc_paper_run_s": dob,
+        "dob_smc_paper_run_s_at_pendulum_60k": dob_60k,
         "irl_vessel_steps_per_s": {str(n): r for n, r in rates.items()},
         "irl_vessel_steps_per_s_at_pendulum_60k": {str(n): r for n, r in scaled.items()},
-        "targets": {"irl_paper_run_s_at_pendulum_60k": 1.0, "dob_smc_paper_run_s_at_pendulum_60k": 0.2,
-                    "irl_vessel_steps_per_s_at_1024": 500_000},
-    }  # fmt: skip
+        "targets": targets,
+    }
     print(f"Pendulum-v1        {ref:10,.0f} steps/s (before {before:,.0f}, after {after:,.0f})")
     print(f"IRL paper run      {irl:8.3f} s   ({irl_60k:.3f} s at Pendulum 60k; target 1 s)")
     print(f"irl-backstepping   {irl_bs:8.3f} s   ({irl_bs_60k:.3f} s at Pendulum 60k)")
@@ -114,17 +117,10 @@ def speed(sizes) -> dict:
     return out
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="results/bench_learner.json")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--sizes", default="1,64,1024", help="batch sizes of the IRL throughput")
-    p.add_argument("--skip-accuracy", action="store_true", help="only the speed figures")
-    args = p.parse_args()
-    result = {"machine": machine(), "speed": speed([int(n) for n in args.sizes.split(",")])}
+def accuracy(seed: int) -> list[dict]:
+    """Relative Frobenius errors of the learned P (leader, follower) and K_leader against the LQ game's
+    solution, for every system, leader mode and critic law (the slow gradient case on the vessel skipped)."""
     rows = []
-    if args.skip_accuracy:
-        SYSTEMS.clear()
     for sys_name, (A, B, w) in SYSTEMS.items():
         for mode in ("stackelberg", "nash"):
             exact = solve_lq_game(A, B, **w, leader=mode)
@@ -132,23 +128,35 @@ def main() -> None:
                 if sys_name == "cybership2" and critic == "gradient":
                     continue  # slow modes (eigenvalues ~ -0.3): measured 28 % error on P_leader after 160 rounds (14 s)
                 t0 = time.perf_counter()
-                learned = learn_lq_game(A, B, **w, leader=mode, seed=args.seed, **opts)
-                rows.append({
-                    "system": sys_name, "leader": mode, "critic": critic,
+                learned = learn_lq_game(A, B, **w, leader=mode, seed=seed, **opts)
+                r = {
+                    "system": sys_name,
+                    "leader": mode,
+                    "critic": critic,
                     "rel_error_P_leader": rel(learned.P_leader, exact.P_leader),
                     "rel_error_P_follower": rel(learned.P_follower, exact.P_follower),
                     "rel_error_K_leader": rel(learned.K_leader, exact.K_leader),
                     "wall_time_s": time.perf_counter() - t0,
-                })  # fmt: skip
-                r = rows[-1]
-                print(f"{sys_name:12s} {mode:12s} {critic:14s} P_leader {r['rel_error_P_leader']:.2e}  "
-                      f"P_follower {r['rel_error_P_follower']:.2e}  K_leader {r['rel_error_K_leader']:.2e}  "
-                      f"{r['wall_time_s']:.1f} s")  # fmt: skip
-    out = Path(args.out)
+                }
+                rows.append(r)
+                print(
+                    f"{sys_name:12s} {mode:12s} {critic:14s} P_leader {r['rel_error_P_leader']:.2e}  "
+                    f"P_follower {r['rel_error_P_follower']:.2e}  K_leader {r['rel_error_K_leader']:.2e}  "
+                    f"{r['wall_time_s']:.1f} s"
+                )
+    return rows
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--out", default="results/bench_learner.json")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sizes", default="1,64,1024", help="batch sizes of the IRL throughput")
+    p.add_argument("--skip-accuracy", action="store_true", help="only the speed figures")
+
+
+def run(args) -> None:
+    result = {"machine": machine(), "speed": speed([int(n) for n in args.sizes.split(",")])}
+    rows = [] if args.skip_accuracy else accuracy(args.seed)
     result.update(seed=args.seed, results=rows)
-    atomic_write_text(out, json.dumps(result, indent=2) + "\n")
+    out = write_json(args.out, result)
     print(f"wrote {out}")
-
-
-if __name__ == "__main__":
-    main()

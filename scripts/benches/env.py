@@ -8,23 +8,19 @@ the wall time that makes for a whole 100 s episode at 100 Hz). Each figure is re
 ratio to the Pendulum-v1 rate of the same run. Peak memory of the vector env is measured separately with
 tracemalloc (numpy reports its buffers to it), so it does not slow the timings.
 
-    python scripts/bench_env.py --out results/bench_env.json
+    python scripts/bench.py env --out results/bench_env.json
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import resource
 import tracemalloc
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from _bench import gym_rate, machine, timed
+from _bench import gym_rate, machine, timed, write_json
 
 import usv_envs
-from usv_envs.files import atomic_write_text
 
 
 def pettingzoo_rate(scenario: str, n: int) -> float:
@@ -40,12 +36,17 @@ def pettingzoo_rate(scenario: str, n: int) -> float:
     return 1.0 / timed(step, n, 0.5)
 
 
-def vector_rate(scenario: str, num_envs: int, n: int) -> float:
+def _vector(scenario: str, num_envs: int):
+    """The batched vector env of ``num_envs`` vessels, reset (seed 0), and its constant action."""
     env = gym.make_vec(
         "USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario
     )
     env.reset(seed=0)
-    a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
+    return env, np.tile([1.0, 0.5, 0.1], (num_envs, 1))
+
+
+def vector_rate(scenario: str, num_envs: int, n: int) -> float:
+    env, a = _vector(scenario, num_envs)
     env.step(a)
     return num_envs / timed(lambda: env.step(a), n, 0.5)
 
@@ -66,11 +67,7 @@ def render_rate(scenario: str, n: int) -> float:
 
 def vector_peak_memory(scenario: str, num_envs: int, steps: int = 20) -> float:
     tracemalloc.start()
-    env = gym.make_vec(
-        "USVStackelberg-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario
-    )
-    env.reset(seed=0)
-    a = np.tile([1.0, 0.5, 0.1], (num_envs, 1))
+    env, a = _vector(scenario, num_envs)
     for _ in range(steps):
         env.step(a)
     _, peak = tracemalloc.get_traced_memory()
@@ -79,15 +76,35 @@ def vector_peak_memory(scenario: str, num_envs: int, steps: int = 20) -> float:
     return peak / 2**20
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(p) -> None:
     p.add_argument("--scenario", default="paper")
     p.add_argument("--sizes", default="1,64,1024,8192")
     p.add_argument("--steps", type=int, default=20000, help="steps for the single envs")
     p.add_argument("--out", default="results/bench_env.json")
-    args = p.parse_args()
-    sizes = [int(s) for s in args.sizes.split(",")]
 
+
+def _print(result: dict) -> None:
+    ref = result["pendulum_v1_steps_per_s"]
+    single, pz = result["usv_single_env"]["steps_per_s"], result["usv_pettingzoo_env"]["steps_per_s"]
+    frames = result["rgb_array_frames_per_s"]
+    print(
+        f"Pendulum-v1            {ref['mean']:12,.0f} steps/s (before {ref['before']:,.0f}, after {ref['after']:,.0f})"
+    )
+    print(f"USVStackelberg-v0      {single:12,.0f} steps/s   {single / ref['mean']:5.2f}x Pendulum")
+    print(f"PettingZoo parallel    {pz:12,.0f} steps/s   {pz / ref['mean']:5.2f}x Pendulum")
+    for n, v in result["usv_vector_env"].items():
+        print(
+            f"vector N={int(n):<6d}        {v['vessel_steps_per_s']:12,.0f} vessel-steps/s   "
+            f"{v['vessel_steps_per_s'] / ref['mean']:7.1f}x Pendulum   peak {v['peak_traced_memory_mb']:.1f} MB"
+        )
+    print(
+        f"rgb_array rendering    {frames:12,.0f} frames/s (step + frame): a 100 s episode at 100 Hz in "
+        f"{10_000 / frames:.0f} s"
+    )
+
+
+def run(args) -> None:
+    sizes = [int(s) for s in args.sizes.split(",")]
     pend = np.array([0.5], dtype=np.float32)
     usv = np.array([1.0, 0.5, 0.1])
     pend_before = gym_rate("Pendulum-v1", pend, args.steps)
@@ -102,7 +119,12 @@ def main() -> None:
     for n in sizes:
         vec[n]["peak_traced_memory_mb"] = vector_peak_memory(args.scenario, n)
     ref = 0.5 * (pend_before + pend_after)
-
+    targets = {
+        "single_env_ratio_to_pendulum": 0.5,
+        "vector_8192_vessel_steps_per_s": 2_000_000,
+        "vector_8192_memory_mb": 500,
+        "rendered_episode_s": 60,
+    }
     result = {
         "scenario": args.scenario,
         "dtype": "float64",
@@ -110,26 +132,12 @@ def main() -> None:
         "pendulum_v1_steps_per_s": {"before": pend_before, "after": pend_after, "mean": ref},
         "usv_single_env": {"steps_per_s": single, "ratio_to_pendulum": single / ref},
         "usv_pettingzoo_env": {"steps_per_s": pz, "ratio_to_pendulum": pz / ref},
-        "usv_vector_env": {
-            str(n): {**v, "ratio_to_pendulum": v["vessel_steps_per_s"] / ref} for n, v in vec.items()
-        },
-        "rgb_array_frames_per_s": frames, "rendered_100s_episode_at_100hz_s": 10_000 / frames,
+        "usv_vector_env": {str(n): {**v, "ratio_to_pendulum": v["vessel_steps_per_s"] / ref} for n, v in vec.items()},
+        "rgb_array_frames_per_s": frames,
+        "rendered_100s_episode_at_100hz_s": 10_000 / frames,
         "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "targets": {"single_env_ratio_to_pendulum": 0.5, "vector_8192_vessel_steps_per_s": 2_000_000,
-                    "vector_8192_memory_mb": 500, "rendered_episode_s": 60},
-    }  # fmt: skip
-    out = Path(args.out)
-    atomic_write_text(out, json.dumps(result, indent=2) + "\n")
-    print(f"Pendulum-v1            {ref:12,.0f} steps/s (before {pend_before:,.0f}, after {pend_after:,.0f})")
-    print(f"USVStackelberg-v0      {single:12,.0f} steps/s   {single / ref:5.2f}x Pendulum")
-    print(f"PettingZoo parallel    {pz:12,.0f} steps/s   {pz / ref:5.2f}x Pendulum")
-    for n, v in vec.items():
-        print(f"vector N={n:<6d}        {v['vessel_steps_per_s']:12,.0f} vessel-steps/s   "
-              f"{v['vessel_steps_per_s'] / ref:7.1f}x Pendulum   peak {v['peak_traced_memory_mb']:.1f} MB")  # fmt: skip
-    print(f"rgb_array rendering    {frames:12,.0f} frames/s (step + frame): a 100 s episode at 100 Hz in "
-          f"{10_000 / frames:.0f} s")  # fmt: skip
+        "targets": targets,
+    }
+    out = write_json(args.out, result)
+    _print(result)
     print(f"wrote {out}")
-
-
-if __name__ == "__main__":
-    main()
