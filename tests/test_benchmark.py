@@ -8,7 +8,7 @@ import yaml
 from conftest import write_short_scenarios
 
 from stackelberg_irl.cli import main
-from stackelberg_irl.experiments.benchmark import Cell, _variant_scenario, make_cells, report_markdown, run_benchmark
+from stackelberg_irl.experiments.benchmark import Cell, make_cells, report_markdown, run_benchmark, variant_scenario
 from usv_envs import load_scenario
 
 
@@ -19,8 +19,19 @@ def scenarios(tmp_path_factory):
 
 def test_benchmark_2x2x2_end_to_end(tmp_path, scenarios, capsys):
     out = tmp_path / "bench"
-    argv = ["benchmark", "--controllers", "irl,dob-smc", "--scenarios", ",".join(scenarios), "--seeds", "0,1",
-            "--workers", "2", "--out", str(out)]  # fmt: skip
+    argv = [
+        "benchmark",
+        "--controllers",
+        "irl,dob-smc",
+        "--scenarios",
+        ",".join(scenarios),
+        "--seeds",
+        "0,1",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     res = json.loads((out / "results.json").read_text())
     assert len(res["runs"]) == 8
@@ -41,15 +52,24 @@ def test_benchmark_2x2x2_end_to_end(tmp_path, scenarios, capsys):
 def test_report_marks_the_best_mean_and_what_is_significant():
     # five paired seeds: b is worse than a by 1.0 on every seed (p = 1/32, significant); c differs from a by
     # +-0.5 (not significant: a dagger). A sixth seed only b has must not be paired with anything.
-    from stackelberg_irl.experiments.benchmark import _summary, bootstrap_ci, paired_p_value, significantly_worse
+    from stackelberg_irl.experiments.benchmark import bootstrap_ci, paired_p_value, results_summary, significantly_worse
 
     runs = []
     rows = [(1.0, 2.0, 1.5), (2.0, 3.0, 1.5), (3.0, 4.0, 3.5), (4.0, 5.0, 3.5), (5.0, 6.0, 5.0)]
     for seed, (a, b, c) in enumerate(rows):
         for name, v in (("a", a), ("b", b), ("c", c)):
-            runs.append({"scenario_name": "s", "variant": "nominal", "controller": name, "seed": seed,
-                         "rmse_position": v, "diverged": False, "peak_command": [v, 2 * v, 3 * v]})  # fmt: skip
-    summary = _summary(runs)
+            runs.append(
+                {
+                    "scenario_name": "s",
+                    "variant": "nominal",
+                    "controller": name,
+                    "seed": seed,
+                    "rmse_position": v,
+                    "diverged": False,
+                    "peak_command": [v, 2 * v, 3 * v],
+                }
+            )
+    summary = results_summary(runs)
     cell = summary["s"]["nominal"]["a"]["rmse_position"]
     assert cell["mean"] == pytest.approx(3.0) and cell["values"] == [1.0, 2.0, 3.0, 4.0, 5.0]
     assert cell["ci95"] == list(bootstrap_ci(cell["values"])) and 1.0 <= cell["ci95"][0] < 3.0 < cell["ci95"][1] <= 5
@@ -83,11 +103,11 @@ def test_settling_time_of_a_diverged_run_is_none():
 
 def test_mismatch_scales_the_plant_not_the_nominal_model():
     base = load_scenario("paper")
-    heavy = _variant_scenario("paper", "mass+20%")
+    heavy = variant_scenario("paper", "mass+20%")
     np.testing.assert_allclose(heavy.vessel.mass_matrix, 1.2 * base.vessel.mass_matrix)
     np.testing.assert_allclose(heavy.nominal.mass_matrix, base.nominal.mass_matrix)
     assert heavy.nominal.damping_name == "none"
-    soft = _variant_scenario("paper", "damping-20%")
+    soft = variant_scenario("paper", "damping-20%")
     assert soft.vessel.damping_scale == pytest.approx(0.8) and soft.nominal.damping_scale == 1.0
     cells = make_cells(["dob-smc"], ["paper"], [0, 1], mismatch=True)
     assert len(cells) == 10 and sum(c.keep_path for c in cells) == 1
@@ -117,8 +137,21 @@ def test_adversarial_robustness_cells(tmp_path, scenarios):
     from usv_envs.rollout import leader_cost, rollout
 
     out = tmp_path / "adv"
-    argv = ["benchmark", "--controllers", "dob-smc", "--scenarios", scenarios[0], "--seeds", "0",
-            "--adversary-steps", "600", "--workers", "1", "--out", str(out)]  # fmt: skip
+    argv = [
+        "benchmark",
+        "--controllers",
+        "dob-smc",
+        "--scenarios",
+        scenarios[0],
+        "--seeds",
+        "0",
+        "--adversary-steps",
+        "600",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     res = json.loads((out / "results.json").read_text())
     adv = [r for r in res["runs"] if "adversarial" in r]

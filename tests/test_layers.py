@@ -22,7 +22,7 @@ ALLOWED = {
     "baselines": {"simulator", "baselines"},
     "learner": {"simulator", "learner"},
     "experiments": {"simulator", "baselines", "learner", "experiments"},
-    "cli": {"simulator", "baselines", "learner", "experiments"},
+    "cli": {"simulator", "baselines", "learner", "experiments", "cli"},  # the cli package imports its own modules
 }
 
 
@@ -31,7 +31,7 @@ def layer(module: str) -> str:
         return "simulator"
     if module.split(".")[0] == "baselines":
         return "baselines"
-    if module == "stackelberg_irl.cli":
+    if module == "stackelberg_irl.cli" or module.startswith("stackelberg_irl.cli."):
         return "cli"
     if module.startswith("stackelberg_irl.experiments"):
         return "experiments"
@@ -80,6 +80,7 @@ def test_the_graph_sees_the_whole_project():
     assert {"usv_envs.simulator", "baselines.dob_smc", "stackelberg_irl.learner", "stackelberg_irl.cli"} <= set(GRAPH)
     assert "usv_envs.simulator" in GRAPH["usv_envs.gym_env"]  # a relative import is resolved
     assert "stackelberg_irl.usv" in GRAPH["stackelberg_irl.experiments.controllers"]  # so is '..usv'
+    assert "stackelberg_irl.experiments.benchmark" in GRAPH["stackelberg_irl.cli.benchmark"]  # packages' modules too
 
 
 @pytest.mark.parametrize("name", sorted(GRAPH))
@@ -89,7 +90,9 @@ def test_imports_point_down_the_layers(name):
 
 
 def test_nothing_imports_the_cli():
-    assert not [n for n, deps in GRAPH.items() if "stackelberg_irl.cli" in deps]
+    # the cli package's own modules import each other; nothing outside it imports any of them
+    assert not [n for n, deps in GRAPH.items() if layer(n) != "cli" and any(layer(d) == "cli" for d in deps)]
+    assert layer("stackelberg_irl.cli.benchmark") == "cli" and layer("stackelberg_irl.client") == "learner"
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:

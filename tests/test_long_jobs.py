@@ -13,7 +13,8 @@ import pytest
 from conftest import write_short_scenarios
 
 from stackelberg_irl.experiments import benchmark as bm
-from stackelberg_irl.experiments.benchmark import BenchmarkInterrupted, make_cells, run_benchmark
+from stackelberg_irl.experiments.benchmark import BenchmarkInterrupted, BenchmarkSpec, make_cells, run_benchmark
+from stackelberg_irl.experiments.benchmark import run as bm_run
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,7 @@ def test_an_interrupted_grid_keeps_its_finished_batches_and_resumes_to_the_same_
         if len(seen) == 2:  # the first batch (two seeds) is done and written
             raise KeyboardInterrupt
 
-    with pytest.raises(bm._Interrupted) as stop:
+    with pytest.raises(bm.BatchesInterrupted) as stop:
         run_benchmark(cells, workers=1, on_result=stop_after_first_batch, cells_dir=tmp_path / "cells")
     assert len(stop.value.rows) == 2 and stop.value.rows == full[:2]
     assert len(list((tmp_path / "cells").glob("*.json"))) == 1
@@ -46,19 +47,19 @@ def test_an_interrupted_grid_keeps_its_finished_batches_and_resumes_to_the_same_
 
 
 def test_a_model_retrained_in_place_is_another_batch(tmp_path):
-    from stackelberg_irl.experiments.benchmark import _job_key, batches
+    from stackelberg_irl.experiments.benchmark import batch_key, batches
 
     model = tmp_path / "m.json"
     model.write_text("{}")
     job = batches(make_cells(["dob-smc"], ["paper"], [0], models={"dob-smc": str(model)}))[0]
-    before = _job_key(job)
+    before = batch_key(job)
     model.write_text('{"changed": 1}')
-    assert _job_key(job) != before
+    assert batch_key(job) != before
 
 
 def test_benchmark_writes_partial_results_on_interrupt(tmp_path, short_scenarios, monkeypatch):
     calls = []
-    real = bm.run_cells
+    real = bm_run.run_cells
 
     def interrupt_second(job):
         calls.append(job)
@@ -66,9 +67,9 @@ def test_benchmark_writes_partial_results_on_interrupt(tmp_path, short_scenarios
             raise KeyboardInterrupt
         return real(job)
 
-    monkeypatch.setattr(bm, "run_cells", interrupt_second)
+    monkeypatch.setattr(bm_run, "run_cells", interrupt_second)
     with pytest.raises(BenchmarkInterrupted, match="2 of 8 runs finished") as stop:
-        bm.benchmark(["dob-smc", "irl-no-learning"], short_scenarios, [0, 1], out=tmp_path, workers=1)
+        bm.benchmark(BenchmarkSpec(["dob-smc", "irl-no-learning"], short_scenarios, [0, 1], out=tmp_path, workers=1))
     payload = json.loads((tmp_path / "results.json").read_text())
     assert payload["settings"]["complete"] is False and payload["settings"]["finished_cells"] == 2
     assert len(payload["runs"]) == 2 and stop.value.path == tmp_path / "results.json"
@@ -112,8 +113,14 @@ def _state(pid: int) -> str | None:
         return None
 
 
-GRID = ["--controllers", "irl,dob-smc,irl-nash,irl-no-learning", "--scenarios", "paper,calm,waves,gusts",
-        "--seeds", "0-1"]  # fmt: skip
+GRID = [
+    "--controllers",
+    "irl,dob-smc,irl-nash,irl-no-learning",
+    "--scenarios",
+    "paper,calm,waves,gusts",
+    "--seeds",
+    "0-1",
+]
 
 
 def _interrupt_after_the_first_cell(out: Path, sig: int) -> tuple[int, str]:
@@ -142,8 +149,10 @@ def test_sigint_to_the_cli_keeps_finished_cells_and_resume_completes_them(tmp_pa
     by_key = {(r["controller"], r["scenario"], r["seed"]): r for r in final["runs"]}
     for r in partial["runs"]:
         assert by_key[r["controller"], r["scenario"], r["seed"]] == r
-    fresh = bm.run_benchmark(make_cells(["irl", "dob-smc", "irl-nash", "irl-no-learning"],
-                                        ["paper", "calm", "waves", "gusts"], [0, 1]), workers=2)  # fmt: skip
+    fresh = bm.run_benchmark(
+        make_cells(["irl", "dob-smc", "irl-nash", "irl-no-learning"], ["paper", "calm", "waves", "gusts"], [0, 1]),
+        workers=2,
+    )
     assert json.dumps([{k: v for k, v in r.items() if k != "path"} for r in fresh]) == json.dumps(final["runs"])
 
 
@@ -166,10 +175,10 @@ def test_sigkill_of_the_main_process_leaves_no_worker_behind(tmp_path):
 def test_an_interrupted_local_sweep_keeps_its_finished_trials_and_resumes_to_the_same_numbers(
     tmp_path, short_scenarios
 ):
-    from stackelberg_irl.experiments.sweep import SweepInterrupted, execute_sweep, plan_sweep
+    from stackelberg_irl.experiments.sweep import SweepInterrupted, SweepSpec, execute_sweep, plan_sweep
 
     def plan(out):
-        return plan_sweep("dob-smc", short_scenarios[0], samples=4, eval_seeds=(1000, 1001), out=out)
+        return plan_sweep(SweepSpec("dob-smc", short_scenarios[0], samples=4, eval_seeds=(1000, 1001), out=out))
 
     full = execute_sweep(plan(tmp_path / "full"), workers=1)
     seen = []

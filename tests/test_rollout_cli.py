@@ -94,10 +94,27 @@ def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
     for i, name in enumerate(("trajectories", "errors", "weights", "identifier", "inputs"), start=2):
         assert (out / f"fig{i}_{name}.png").stat().st_size > 20_000
     metrics = json.loads((out / "metrics.json").read_text())
-    keys = {"J2", "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
-            "saturation_fraction", "diverged", "rmse_position_after_10s", "rmse_position_after_30s"}  # fmt: skip
-    for ctrl in ("irl", "dob-smc-paper", "irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping",
-                 "dob-smc"):  # fmt: skip
+    keys = {
+        "J2",
+        "rmse_position",
+        "rmse_heading",
+        "iae",
+        "max_position_error",
+        "control_energy",
+        "saturation_fraction",
+        "diverged",
+        "rmse_position_after_10s",
+        "rmse_position_after_30s",
+    }
+    for ctrl in (
+        "irl",
+        "dob-smc-paper",
+        "irl-no-learning",
+        "irl-nash",
+        "irl-commitment",
+        "irl-backstepping",
+        "dob-smc",
+    ):
         assert keys <= set(metrics[ctrl]) and metrics[ctrl]["diverged"] is False
     # the paper's claim holds against its own comparison (method.md's gains), not against the matched DOB-SMC
     assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc-paper"]["rmse_position_after_10s"]
@@ -163,14 +180,38 @@ def test_evaluate_writes_the_documented_json(tmp_path, capsys):
     assert main(["evaluate", "--controller", "dob-smc", "--scenario", sc, "--seeds", "0-2", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
     assert res["controller"] == "dob-smc" and [r["seed"] for r in res["runs"]] == [0, 1, 2]
-    run_keys = {"seed", "rmse_position", "rmse_heading", "iae", "max_position_error", "control_energy",
-                "saturation_fraction", "diverged"}  # fmt: skip
+    run_keys = {
+        "seed",
+        "rmse_position",
+        "rmse_heading",
+        "iae",
+        "max_position_error",
+        "control_energy",
+        "saturation_fraction",
+        "diverged",
+    }
     assert run_keys <= set(res["runs"][0])
     assert res["summary"]["rmse_position"]["mean"] == pytest.approx(np.mean([r["rmse_position"] for r in res["runs"]]))
     model = tmp_path / "m"
     assert main(["train", "irl", "--scenario", sc, "--episodes", "1", "--out", str(model)]) == 0
-    assert main(["evaluate", "--controller", "irl", "--model", str(model / "model.pt"), "--scenario", sc,
-                 "--seeds", "0,1", "--json", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "evaluate",
+                "--controller",
+                "irl",
+                "--model",
+                str(model / "model.pt"),
+                "--scenario",
+                sc,
+                "--seeds",
+                "0,1",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert len(json.loads(out.read_text())["runs"]) == 2
 
 
@@ -193,8 +234,25 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
 
     sc = _short_yaml(tmp_path)
     out = tmp_path / "c"
-    assert main(["train", "irl", "--scenario", sc, "--episodes", "2", "--leader", "commitment", "--probing", "1.0",
-                 "--out", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "irl",
+                "--scenario",
+                sc,
+                "--episodes",
+                "2",
+                "--leader",
+                "commitment",
+                "--probing",
+                "1.0",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader(open(out / "progress.csv")))
     assert len(rows) == 2 and all(float(r["J2"]) > 0 for r in rows)
     from stackelberg_irl.usv import IRLController
@@ -272,8 +330,9 @@ def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes
     previous = {k: prior[k] for k in ends[0]}
     for k_ep, (start, end) in enumerate(zip(starts, ends)):
         for name in end:
-            np.testing.assert_allclose(start[name], previous[name] + (end[name] - previous[name]) / (k_ep + 1),
-                                       rtol=0, atol=1e-12)  # fmt: skip
+            np.testing.assert_allclose(
+                start[name], previous[name] + (end[name] - previous[name]) / (k_ep + 1), rtol=0, atol=1e-12
+            )
         previous = start
     # the average lags the episodes' ends (the learning moved the weights in a later episode)
     assert any(not np.allclose(e[k], s[k]) for e, s in zip(ends[1:], starts[1:]) for k in e)

@@ -9,7 +9,14 @@ import yaml
 
 from baselines.sb3_leaders import load_hyperparams
 from stackelberg_irl.cli import main
-from stackelberg_irl.experiments.sweep import apply_overrides, load_space, run_sweep, sample_configs, write_sweep
+from stackelberg_irl.experiments.sweep import (
+    SweepSpec,
+    apply_overrides,
+    load_space,
+    run_sweep,
+    sample_configs,
+    write_sweep,
+)
 from usv_envs import load_scenario
 
 pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")]
@@ -31,12 +38,15 @@ def tiny_ppo():
 
 
 def test_sampler_draws_each_distribution_correctly():
-    space = load_space("ppo", {
-        "learning_rate": {"loguniform": [1e-4, 1e-2]},
-        "gamma": {"uniform": [0.9, 0.99]},
-        "n_steps": {"randint": [16, 20]},
-        "policy_kwargs.net_arch": {"choice": [[8], [16, 16]]},
-    })  # fmt: skip
+    space = load_space(
+        "ppo",
+        {
+            "learning_rate": {"loguniform": [1e-4, 1e-2]},
+            "gamma": {"uniform": [0.9, 0.99]},
+            "n_steps": {"randint": [16, 20]},
+            "policy_kwargs.net_arch": {"choice": [[8], [16, 16]]},
+        },
+    )
     configs = sample_configs(space, 4000, seed=7)
     assert configs == sample_configs(space, 4000, seed=7) and configs != sample_configs(space, 4000, seed=8)
     lr = np.log10([c["learning_rate"] for c in configs])
@@ -95,10 +105,10 @@ def test_the_shipped_spaces_are_valid():
 
 def test_ray_tune_gives_the_same_trials_as_the_local_pool(tmp_path, short):
     pytest.importorskip("ray.tune")
-    kw = dict(samples=2, steps=128, train_seeds=[0], eval_seeds=[5], hyperparams=tiny_ppo(), workers=2)
+    kw = dict(samples=2, steps=128, train_seeds=[0], eval_seeds=[5], hyperparams=tiny_ppo())
     space = {"learning_rate": {"loguniform": [1e-4, 1e-2]}, "gamma": {"uniform": [0.95, 0.99]}}
-    local = run_sweep("ppo", short, space, executor="local", out=tmp_path / "local", **kw)
-    ray = run_sweep("ppo", short, space, executor="ray", out=tmp_path / "ray", **kw)
+    local = run_sweep(SweepSpec("ppo", short, space, executor="local", out=tmp_path / "local", **kw), workers=2)
+    ray = run_sweep(SweepSpec("ppo", short, space, executor="ray", out=tmp_path / "ray", **kw), workers=2)
     assert ray["trials"] == local["trials"] and ray["ranking"] == local["ranking"]
     objs = [t["objective"] for t in local["trials"]]
     assert all(math.isfinite(o) for o in objs) and objs[0] != objs[1]  # the configurations differ
@@ -116,11 +126,28 @@ def test_asha_stops_poor_trials_and_ranks_them_last(tmp_path, short):
     # lr 3e-2 is worse than 1e-4 at the 128-step rung here; serial trials (workers=1) so the scheduler sees
     # them in a fixed order, and a draw whose first two trials are the good ones and which has bad ones later
     space = {"learning_rate": {"choice": [1e-4, 3e-2]}}
-    seed = next(k for k in range(100) if [c["learning_rate"] for c in sample_configs(load_space("ppo", space), 5, k)]
-                in ([1e-4, 1e-4, 1e-4, 3e-2, 3e-2], [1e-4, 1e-4, 3e-2, 1e-4, 3e-2]))  # fmt: skip
-    sweep = run_sweep("ppo", short, space, samples=5, steps=256, seed=seed, train_seeds=[0], eval_seeds=[5],
-                      eval_every=64, hyperparams=tiny_ppo(), executor="ray", scheduler="asha", workers=1,
-                      out=tmp_path)  # fmt: skip
+    seed = next(
+        k
+        for k in range(100)
+        if [c["learning_rate"] for c in sample_configs(load_space("ppo", space), 5, k)]
+        in ([1e-4, 1e-4, 1e-4, 3e-2, 3e-2], [1e-4, 1e-4, 3e-2, 1e-4, 3e-2])
+    )
+    spec = SweepSpec(
+        "ppo",
+        short,
+        space,
+        samples=5,
+        steps=256,
+        seed=seed,
+        train_seeds=[0],
+        eval_seeds=[5],
+        eval_every=64,
+        hyperparams=tiny_ppo(),
+        executor="ray",
+        scheduler="asha",
+        out=tmp_path,
+    )
+    sweep = run_sweep(spec, workers=1)
     assert {t["overrides"]["learning_rate"] for t in sweep["trials"] if t["stopped_early"]} == {3e-2}
     stopped = [t for t in sweep["trials"] if t["stopped_early"]]
     done = [t for t in sweep["trials"] if not t["stopped_early"]]
@@ -136,9 +163,27 @@ def test_asha_stops_poor_trials_and_ranks_them_last(tmp_path, short):
 def test_cli_seed_sweep_of_the_base_hyperparameters(tmp_path, short, capsys):
     hp = tmp_path / "hp.yml"
     hp.write_text(yaml.safe_dump({"USVStackelberg-v0": tiny_ppo()}))
-    argv = ["sweep", "ppo", "--scenario", short, "--samples", "0", "--seeds", "0,1", "--eval-seeds", "7",
-            "--hyperparams", str(hp), "--steps", "64", "--workers", "1", "--keep-models",
-            "--out", str(tmp_path / "o")]  # fmt: skip
+    argv = [
+        "sweep",
+        "ppo",
+        "--scenario",
+        short,
+        "--samples",
+        "0",
+        "--seeds",
+        "0,1",
+        "--eval-seeds",
+        "7",
+        "--hyperparams",
+        str(hp),
+        "--steps",
+        "64",
+        "--workers",
+        "1",
+        "--keep-models",
+        "--out",
+        str(tmp_path / "o"),
+    ]
     assert main(argv) == 0
     res = json.loads((tmp_path / "o" / "sweep.json").read_text())
     assert [(t["config"], t["seed"]) for t in res["trials"]] == [(0, 0), (0, 1)]
@@ -175,8 +220,8 @@ def test_untrained_controller_sweeps_score_each_configuration_by_a_direct_evalua
     # leaders; a trial's number is the evaluation of the controller its overrides build, and the best
     # file is that controller
     from baselines.dob_smc import DOBSMC, DOBSMCGains
+    from stackelberg_irl.experiments.controllers import REGISTRY
     from stackelberg_irl.experiments.evaluation import evaluate
-    from stackelberg_irl.experiments.sweep import BUILD
     from stackelberg_irl.usv import IRLController
     from usv_envs.rollout import late_rmse
 
@@ -187,7 +232,7 @@ def test_untrained_controller_sweeps_score_each_configuration_by_a_direct_evalua
     assert sweep["settings"]["steps"] == 0 and len(sweep["trials"]) == 3
     assert all(set(c) == set(load_space(algo)) for c in sweep["configs"])
     sc = load_scenario("paper")
-    build = BUILD[algo][0]
+    build = REGISTRY[algo].configure
     for t in sweep["trials"]:
         runs = evaluate(build(sc, t["overrides"]), sc, [0, 5])["runs"]
         direct = np.mean([late_rmse(r) if objective == "rmse" else r["J2"] for r in runs])
@@ -219,11 +264,11 @@ def test_dob_smc_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra,
 def test_dob_smc_and_irl_spaces_name_their_controllers_settings():
     space = load_space("dob-smc")
     assert set(space) == {"theta_gain", "observer_gain", "gamma1", "eps_scale", "phi"}
-    from stackelberg_irl.experiments.sweep import BUILD
+    from stackelberg_irl.experiments.controllers import REGISTRY
 
     for algo in ("dob-smc", "irl"):  # every drawn configuration builds the controller
         for cfg in sample_configs(load_space(algo), 4, seed=1):
-            BUILD[algo][0](load_scenario("paper"), cfg)
+            REGISTRY[algo].configure(load_scenario("paper"), cfg)
     with pytest.raises(ValueError, match="'gamma1' is not a hyperparameter of irl"):
         load_space("irl", {"gamma1": {"uniform": [0.1, 0.2]}})
     with pytest.raises(ValueError, match="'learning_rate' is not a hyperparameter of dob-smc"):

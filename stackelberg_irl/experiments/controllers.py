@@ -1,9 +1,23 @@
-"""The controller registry: every name the CLI, the evaluation and the benchmark accept, as data.
+"""The controller registry: every name the CLI, the evaluation, the benchmark and the sweeps accept, as data.
 
-Each entry says how to build the controller fresh for a scenario and how to load a saved
-one; ``ppo`` and ``sac`` have no fresh form and, without a model, use the leader shipped
-for a built-in scenario (``baselines/pretrained``). Every controller implements
-:class:`usv_envs.controller.Controller`.
+Each entry (:class:`ControllerSpec`) says how to build the controller fresh for a scenario, how to load
+a saved one, and what the controller needs, so that no code outside this module names a controller:
+
+- ``needs_model``: there is no fresh form (``build`` is None); a trained model is required unless one
+  ships for the scenario (``pretrained``, e.g. ``baselines/pretrained`` for ``ppo`` and ``sac``);
+- ``train``: how ``usv-stackelberg train NAME`` trains it (:data:`TRAINERS`: ``"episodes"``, online
+  IRL over episodes; ``"sb3"``, an offline Stable-Baselines3 leader), None where there is no such command;
+- ``sb3_algorithm``: the Stable-Baselines3 algorithm of an SB3 leader (its hyperparameters are what a
+  sweep samples, its learning curve is what the sample-efficiency measure reads);
+- ``configure``, ``sweep_keys``, ``best_file``: a controller that needs no offline training is swept
+  as a configuration: ``configure(scenario, overrides)`` builds it from the sampled settings
+  (``sweep_keys``), and the sweep saves the best one as ``best_file``.
+
+Every controller implements :class:`usv_envs.controller.Controller`. A new controller is one file (its
+class) plus one entry: in :data:`BUILTINS` below, or at run time with :func:`register` (known to this
+process and to the names the CLI offers when its parser is built afterwards; the workers of a process
+pool import this module afresh, so a controller registered at run time runs with ``workers=1``, or
+registers in a module the workers import).
 """
 
 from __future__ import annotations
@@ -20,18 +34,54 @@ from usv_envs.scenario import Scenario, load_scenario
 from ..learner import IRLConfig
 from ..usv import IRLController, USVIRLConfig
 
-__all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "make_controller"]
+__all__ = [
+    "BUILTINS",
+    "CONTROLLERS",
+    "REGISTRY",
+    "TRAINERS",
+    "ControllerSpec",
+    "make_controller",
+    "register",
+    "sb3_leaders",
+    "sweepable",
+    "trainable",
+]
+
+TRAINERS = ("episodes", "sb3")  # the kinds of ``usv-stackelberg train NAME``
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """How to get one controller: ``build(scenario)`` (None: a trained model is needed) and
-    ``load(path, scenario)``."""
+    """How to get one controller and what it needs (see the module docstring).
+
+    ``build(scenario)`` a fresh one (None: a trained model is needed), ``load(path, scenario)`` a saved
+    one; ``pretrained(scenario)`` the path of a model shipped for ``scenario`` (or None)."""
 
     name: str
     description: str
     build: Callable[[Scenario], Controller] | None
     load: Callable[[str, Scenario], Controller]
+    train: str | None = None
+    sb3_algorithm: str | None = None
+    pretrained: Callable[[Scenario], Path | None] | None = None
+    configure: Callable[[Scenario, dict], Controller] | None = None
+    sweep_keys: tuple[str, ...] = ()
+    best_file: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.train is not None and self.train not in TRAINERS:
+            raise ValueError(f"controller {self.name}: train must be one of {list(TRAINERS)}, got {self.train!r}")
+        if self.configure is not None and (not self.sweep_keys or self.best_file is None):
+            raise ValueError(f"controller {self.name}: a configure function needs sweep_keys and a best_file")
+
+    @property
+    def needs_model(self) -> bool:
+        """No fresh form: a trained model is required (unless :meth:`shipped_model` finds one)."""
+        return self.build is None
+
+    def shipped_model(self, scenario: Scenario) -> Path | None:
+        """The model shipped for ``scenario`` (trained on its nominal form), or None."""
+        return None if self.pretrained is None else self.pretrained(scenario)
 
 
 def _sb3_load(algo: str) -> Callable[[str, Scenario], Controller]:
@@ -44,51 +94,160 @@ def _sb3_load(algo: str) -> Callable[[str, Scenario], Controller]:
     return load
 
 
-def _irl(name: str, description: str, **settings) -> ControllerSpec:
-    """An IRL variant: the default :class:`USVIRLConfig` with ``settings`` (``leader`` goes to the learner).
-    A saved model keeps its own settings, except that ``learning=False`` variants load frozen."""
+def _sb3(algo: str) -> ControllerSpec:
+    """A trained Stable-Baselines3 leader: no fresh form, the shipped leader of a built-in scenario."""
+    return ControllerSpec(
+        name=algo,
+        description=f"a trained Stable-Baselines3 {algo.upper()} leader (baselines.sb3_leaders)",
+        build=None,
+        load=_sb3_load(algo),
+        train="sb3",
+        sb3_algorithm=algo,
+        pretrained=lambda sc: pretrained_path(algo, sc),
+    )
+
+
+# what a DOB-SMC configuration sets: the arguments of DOBSMCGains.matched
+DOB_SMC_KEYS = ("theta_gain", "observer_gain", "gamma1", "eps_scale", "phi")
+# what an IRL configuration sets: fields of USVIRLConfig, and learner.NAME for its IRLConfig
+IRL_KEYS = (
+    "prior_gain",
+    "gamma_theta",
+    "gamma_gamma",
+    "gamma_h",
+    "identifier_gain",
+    "identifier_leak",
+    "observer_gain",
+    "probing",
+)
+IRL_LEARNER_KEYS = ("interval_steps", "ls_intervals", "ls_ridge", "ls_min_excitation", "ls_actor_step")
+
+
+def configure_dob_smc(sc: Scenario, overrides: dict) -> DOBSMC:
+    """DOB-SMC with the gains :meth:`DOBSMCGains.matched` gives for ``overrides``."""
+    return DOBSMC(sc, DOBSMCGains.matched(sc, **overrides))
+
+
+def configure_irl(sc: Scenario, overrides: dict) -> IRLController:
+    """The IRL controller with the default :class:`USVIRLConfig` updated by ``overrides``
+    (``learner.NAME`` sets a field of its :class:`IRLConfig`)."""
+    base = USVIRLConfig()
+    top = {k: v for k, v in overrides.items() if not k.startswith("learner.")}
+    inner = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("learner.")}
+    return IRLController(sc, replace(base, learner=replace(base.learner, **inner), **top))
+
+
+def _irl(name: str, description: str, needs: dict | None = None, **settings) -> ControllerSpec:
+    """An IRL variant: the default :class:`USVIRLConfig` with ``settings`` (``leader`` goes to the learner);
+    ``needs``: more fields of its :class:`ControllerSpec`. A saved model keeps its own settings, except that
+    ``learning=False`` variants load frozen."""
     leader = settings.pop("leader", None)
     base = USVIRLConfig()
     learner = settings.pop("learner", base.learner)
     cfg = replace(base, learner=learner if leader is None else replace(learner, leader=leader), **settings)
     frozen = False if cfg.learning is False else None
-    return ControllerSpec(name, description, lambda sc: IRLController(sc, cfg),
-                          lambda path, sc: IRLController.load(path, learning=frozen, scenario=sc))  # fmt: skip
-
-
-REGISTRY: dict[str, ControllerSpec] = {
-    spec.name: spec
-    for spec in (
-        _irl("irl", "online IRL, feedback Stackelberg leader (stackelberg_irl.usv.IRLController; learned-feedback "
-             "split from the prior)"),
-        _irl("irl-nash", "online IRL, Nash leader (the paper's eq. 15)", leader="nash"),
-        _irl("irl-commitment", "IRL with the commitment leader: the nominal game's commitment gain, critics online",
-             leader="commitment"),
-        _irl("irl-no-learning", "the irl controller with its actor-critic learning off (the prior and the "
-             "identifier alone)", learning=False),
-        _irl("irl-backstepping", "the 0.2 IRL controller: the backstepping value split (known part = a complete "
-             "backstepping law, a learned residual on top) with the paper's gradient laws",
-             value_split="backstepping", learner=IRLConfig()),
-        ControllerSpec("dob-smc", "disturbance observer + sliding-mode control (baselines.DOBSMC), gains matched to "
-                       "the IRL loop (DOBSMCGains.matched)", DOBSMC, lambda path, sc: DOBSMC.load(path, scenario=sc)),
-        ControllerSpec("dob-smc-paper", "DOB-SMC with method.md section 6's gains (DOBSMCGains.paper)",
-                       lambda sc: DOBSMC(sc, DOBSMCGains.paper()), lambda path, sc: DOBSMC.load(path, scenario=sc)),
-        ControllerSpec("ppo", "a trained Stable-Baselines3 PPO leader (baselines.sb3_leaders)", None, _sb3_load("ppo")),
-        ControllerSpec("sac", "a trained Stable-Baselines3 SAC leader (baselines.sb3_leaders)", None, _sb3_load("sac")),
+    return ControllerSpec(
+        name=name,
+        description=description,
+        build=lambda sc: IRLController(sc, cfg),
+        load=lambda path, sc: IRLController.load(path, learning=frozen, scenario=sc),
+        **(needs or {}),
     )
-}  # fmt: skip
-CONTROLLERS = tuple(REGISTRY)
+
+
+def _dob_smc(name: str, description: str, gains: Callable[[Scenario], DOBSMCGains] | None = None, **extra):
+    return ControllerSpec(
+        name=name,
+        description=description,
+        build=DOBSMC if gains is None else (lambda sc: DOBSMC(sc, gains(sc))),
+        load=lambda path, sc: DOBSMC.load(path, scenario=sc),
+        **extra,
+    )
+
+
+BUILTINS: tuple[ControllerSpec, ...] = (
+    _irl(
+        "irl",
+        "online IRL, feedback Stackelberg leader (stackelberg_irl.usv.IRLController; learned-feedback split from "
+        "the prior)",
+        needs={
+            "train": "episodes",
+            "configure": configure_irl,
+            "sweep_keys": (*IRL_KEYS, *(f"learner.{k}" for k in IRL_LEARNER_KEYS)),
+            "best_file": "best.pt",
+        },
+    ),
+    _irl("irl-nash", "online IRL, Nash leader (the paper's eq. 15)", leader="nash"),
+    _irl(
+        "irl-commitment",
+        "IRL with the commitment leader: the nominal game's commitment gain, critics online",
+        leader="commitment",
+    ),
+    _irl(
+        "irl-no-learning",
+        "the irl controller with its actor-critic learning off (the prior and the identifier alone)",
+        learning=False,
+    ),
+    _irl(
+        "irl-backstepping",
+        "the 0.2 IRL controller: the backstepping value split (known part = a complete backstepping law, a "
+        "learned residual on top) with the paper's gradient laws",
+        value_split="backstepping",
+        learner=IRLConfig(),
+    ),
+    _dob_smc(
+        "dob-smc",
+        "disturbance observer + sliding-mode control (baselines.DOBSMC), gains matched to the IRL loop "
+        "(DOBSMCGains.matched)",
+        configure=configure_dob_smc,
+        sweep_keys=DOB_SMC_KEYS,
+        best_file="best.json",
+    ),
+    _dob_smc(
+        "dob-smc-paper",
+        "DOB-SMC with method.md section 6's gains (DOBSMCGains.paper)",
+        gains=lambda sc: DOBSMCGains.paper(),
+    ),
+    _sb3("ppo"),
+    _sb3("sac"),
+)
+REGISTRY: dict[str, ControllerSpec] = {spec.name: spec for spec in BUILTINS}
+CONTROLLERS = tuple(REGISTRY)  # the built-in names (REGISTRY also has those added by register())
+
+
+def register(spec: ControllerSpec) -> ControllerSpec:
+    """Add ``spec`` to :data:`REGISTRY` (a name already there is refused); returns it."""
+    if spec.name in REGISTRY:
+        raise ValueError(f"controller {spec.name!r} is already registered")
+    REGISTRY[spec.name] = spec
+    return spec
+
+
+def trainable(kind: str) -> tuple[str, ...]:
+    """The names ``usv-stackelberg train`` trains with the trainer ``kind`` (:data:`TRAINERS`)."""
+    return tuple(n for n, s in REGISTRY.items() if s.train == kind)
+
+
+def sb3_leaders() -> tuple[str, ...]:
+    """The names of the Stable-Baselines3 leaders."""
+    return tuple(n for n, s in REGISTRY.items() if s.sb3_algorithm is not None)
+
+
+def sweepable() -> tuple[str, ...]:
+    """The names a sweep accepts: the SB3 leaders (their hyperparameters), then the configurable controllers
+    (their settings), each group by name."""
+    return (*sorted(sb3_leaders()), *sorted(n for n, s in REGISTRY.items() if s.configure is not None))
 
 
 def make_controller(name: str, scenario, model: str | Path | None = None) -> Controller:
     """The controller ``name`` for ``scenario``; with ``model``, loaded from that file or folder
-    (ppo and sac without one use the leader shipped for a built-in scenario, if any)."""
+    (one that needs a model uses, without one, the model shipped for a built-in scenario, if any)."""
     if name not in REGISTRY:
-        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
+        raise ValueError(f"controller must be one of {list(REGISTRY)}, got {name!r}")
     spec = REGISTRY[name]
     sc = load_scenario(scenario)
-    if model is None and spec.build is None:
-        model = pretrained_path(name, sc)
+    if model is None and spec.needs_model:
+        model = spec.shipped_model(sc)
         if model is None:
             raise ValueError(
                 f"controller {name} needs --model (a folder written by 'usv-stackelberg train {name}'); "

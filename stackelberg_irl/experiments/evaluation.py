@@ -19,9 +19,16 @@ from usv_envs.scenario import load_scenario
 __all__ = ["METRICS", "evaluate", "flat_metrics", "parse_seeds", "summarize"]
 
 METRICS = (
-    "J2", "rmse_position", "rmse_position_after_30s",
-    "rmse_heading", "iae", "max_position_error", "control_energy", "saturation_fraction", "diverged",
-)  # fmt: skip
+    "J2",
+    "rmse_position",
+    "rmse_position_after_30s",
+    "rmse_heading",
+    "iae",
+    "max_position_error",
+    "control_energy",
+    "saturation_fraction",
+    "diverged",
+)
 
 
 def flat_metrics(run: dict) -> dict:
@@ -60,8 +67,12 @@ def evaluate(controller, scenario, seeds, on_step=None) -> dict:
     runs = [{"seed": seed, **run_metrics(traj)} for seed, traj in zip(seeds, trajs)]
     summary: dict[str, Any] = {"runs": len(runs), "diverged": int(sum(r["diverged"] for r in runs))}
     summary.update(summarize(runs))
-    return {"controller": getattr(controller, "name", type(controller).__name__), "scenario": sc.name,
-            "runs": runs, "summary": summary}  # fmt: skip
+    return {
+        "controller": getattr(controller, "name", type(controller).__name__),
+        "scenario": sc.name,
+        "runs": runs,
+        "summary": summary,
+    }
 
 
 MAX_SEEDS = 100_000  # seeds one command may ask for (each is at least one episode)

@@ -142,8 +142,16 @@ def job_key(ident) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def run_resumable(fn: Callable, items: list, keys: list[str], folder: str | Path | None = None, resume: bool = False,
-                  imap: Callable = imap_local, on_result: Callable[[object], None] | None = None) -> list:  # fmt: skip
+def run_resumable(
+    fn: Callable,
+    items: list,
+    keys: list[str],
+    *,
+    folder: str | Path | None = None,
+    resume: bool = False,
+    imap: Callable = imap_local,
+    on_result: Callable[[object], None] | None = None,
+) -> list:
     """``[fn(x) for x in items]`` through ``imap(fn, items)`` (:func:`imap_local` or :func:`imap_ray`), each
     result written as it finishes to ``folder/KEY.json`` (atomically; ``keys`` are the items' identities,
     e.g. :func:`job_key`). ``resume``: the results found there are reused and only the rest run; without

@@ -46,8 +46,9 @@ METRIC_LABELS = (
 def metrics_markdown(metrics: dict, notes: list[str]) -> str:
     """A metric x controller table, then the notes as a list."""
     names = list(metrics)
-    table = markdown_table(["metric", *names], [[label, *(metrics[n][key] for n in names)]
-                                                for key, label in METRIC_LABELS])  # fmt: skip
+    table = markdown_table(
+        ["metric", *names], [[label, *(metrics[n][key] for n in names)] for key, label in METRIC_LABELS]
+    )
     return table + "\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
 
 
@@ -78,8 +79,10 @@ def reproduce_paper(
         wall[name] = time.perf_counter() - t0
         metrics[name] = run_metrics(trajs[name])
     figures = paper_figures({"irl": trajs["irl"], "dob-smc": trajs["dob-smc-paper"]}, irl.history, out)
-    settings = {name: ({"gains": asdict(c.gains)} if name.startswith("dob-smc") else {"config": c.config.to_dict()})
-                for name, c in runs.items()}  # fmt: skip
+    settings = {
+        name: ({"gains": asdict(c.gains)} if name.startswith("dob-smc") else {"config": c.config.to_dict()})
+        for name, c in runs.items()
+    }
     result = {
         "scenario": "paper",
         "seed": seed,

@@ -14,12 +14,18 @@ from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
-from .controllers import CONTROLLERS, make_controller
+from .controllers import REGISTRY, make_controller
 from .plots import trajectory_plot
 
-__all__ = ["SIMULATE_CONTROLLERS", "simulate", "trajectory_csv"]
+__all__ = ["SIMULATE_CONTROLLERS", "simulate", "simulate_controllers", "trajectory_csv"]
 
-SIMULATE_CONTROLLERS = (*CONTROLLERS, "zero")
+
+def simulate_controllers() -> tuple[str, ...]:
+    """What :func:`simulate` runs: every registered controller, and ``zero`` (no leader force)."""
+    return (*REGISTRY, "zero")
+
+
+SIMULATE_CONTROLLERS = simulate_controllers()  # the built-ins' (a controller registered later is in the above)
 _CSV_COLUMNS = ("eta", "eta_ref", "nu", "e", "theta", "tau", "tau_env")
 
 
@@ -38,8 +44,15 @@ def trajectory_csv(traj: dict) -> str:
     return buf.getvalue()
 
 
-def simulate(controller: str, scenario="paper", seed: int = 0, model=None, out="results/simulate",
-             on_step: Callable[[], object] | None = None) -> dict:  # fmt: skip
+def simulate(
+    controller: str,
+    scenario="paper",
+    *,
+    seed: int = 0,
+    model=None,
+    out="results/simulate",
+    on_step: Callable[[], object] | None = None,
+) -> dict:
     """Run ``controller`` (a registry name or ``zero``) once and write the outputs; returns the metrics."""
     sc = load_scenario(scenario)
     ctrl = zero_force if controller == "zero" else make_controller(controller, sc, model)

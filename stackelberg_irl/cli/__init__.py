@@ -1,0 +1,57 @@
+"""The ``usv-stackelberg`` command line.
+
+Commands:
+    reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
+    train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
+    evaluate          any controller on any scenario and seeds, metrics as JSON
+    benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
+    sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC or IRL
+    simulate          one controller for one episode: CSV, JSON and a plot
+    scenarios [NAME]  list the built-in scenarios, or print one as YAML
+
+Errors in the input are one line on stderr and exit status 2. This module parses
+arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stackelberg_irl.training`,
+:mod:`baselines.sb3_leaders`); nothing else.
+"""
+
+# The package: one module a command or a group of them (runs: reproduce-paper, evaluate, simulate,
+# scenarios; train; benchmark; sweep), each with its parser (add_NAME) and its command function; common:
+# what they share. The docstring above is the parser's description (usv-stackelberg --help).
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from usv_envs import __version__
+
+from .benchmark import add_benchmark
+from .common import Parser, check_outputs
+from .runs import add_evaluate, add_reproduce_paper, add_scenarios, add_simulate
+from .sweep import add_sweep
+from .train import add_train
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every command (one module of this package a command or a group of them)."""
+    p = Parser(prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    for add in (add_reproduce_paper, add_train, add_evaluate, add_benchmark, add_sweep, add_simulate, add_scenarios):
+        add(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        check_outputs(args)
+        return args.func(args)
+    except ValueError as err:
+        print(f"usv-stackelberg: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # outside the benchmark's own handling (which keeps its finished cells)
+        print("usv-stackelberg: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,161 @@
+"""What the commands share: progress bars, the command line for the reports, argument types, the check of
+the output paths before any work, the parser whose usage errors are one line, and SIGTERM as an
+interrupt."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+from collections.abc import Iterable
+from contextlib import contextmanager
+from pathlib import Path
+
+from tqdm import tqdm
+
+from usv_envs.scenario import BUILTIN_SCENARIOS
+
+__all__ = [
+    "NONNEG",
+    "POSITIVE",
+    "SCENARIO_HELP",
+    "Parser",
+    "add_pool_options",
+    "add_resume",
+    "bar",
+    "check_outputs",
+    "command_line",
+    "one_of",
+    "print_report",
+    "same_names",
+    "sigterm_interrupts",
+    "step_bars",
+]
+
+SCENARIO_HELP = f"built-in name ({', '.join(BUILTIN_SCENARIOS)}) or YAML path (default: paper)"
+
+
+def bar(total: int, desc: str, unit: str = "step") -> tqdm:
+    """A progress bar on stderr."""
+    return tqdm(total=total, desc=desc, unit=unit, unit_scale=unit == "step", mininterval=0.5, file=sys.stderr)
+
+
+def command_line() -> str:
+    """The command line as typed, for the reports (empty when not run as ``usv-stackelberg``)."""
+    return "usv-stackelberg " + " ".join(sys.argv[1:]) if sys.argv[0].endswith("usv-stackelberg") else ""
+
+
+def step_bars():
+    """A ``progress(label, steps)`` factory of per-step callbacks, and the bars to close."""
+    bars: list[tqdm] = []
+
+    def progress(label: str, steps: int):
+        if bars:
+            bars[-1].close()  # one bar at a time
+        bars.append(bar(steps, label))
+        return lambda: bars[-1].update(1)
+
+    return progress, bars
+
+
+def add_pool_options(parser: argparse.ArgumentParser, unit: str) -> None:
+    """``--address`` and ``--workers`` of a command whose jobs (``unit``) run in a local pool or on Ray."""
+    parser.add_argument("--address", help="Ray cluster address (default: start a local one)")
+    parser.add_argument("--workers", type=POSITIVE, help=f"parallel {unit} (default: the number of CPUs)")
+
+
+def add_resume(parser: argparse.ArgumentParser, what: str, kept: str) -> None:
+    """``--resume``: continue an interrupted ``what`` whose finished parts (``kept``) stay on disk."""
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help=f"continue an interrupted {what} into the same --out (its finished {kept} are kept)",
+    )
+
+
+def same_names(args: argparse.Namespace, names: Iterable[str]) -> dict:
+    """``{name: args.name}``: the options that a spec's fields take unchanged."""
+    return {name: getattr(args, name) for name in names}
+
+
+def one_of(names: Iterable[str]) -> str:
+    """``"a, b or c"``."""
+    names = list(names)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def print_report(report: Path, paths: list[Path]) -> None:
+    """Print a written report, then the paths written."""
+    print(report.read_text())
+    print("wrote " + ", ".join(str(p) for p in paths))
+
+
+@contextmanager
+def sigterm_interrupts():
+    """Within: SIGTERM stops a long job as SIGINT does (its finished parts are kept). Yields a dict whose
+    ``"status"`` is the exit status of such a stop: 130 (SIGINT) or 143 (SIGTERM), the shells' 128 + N."""
+    state = {"status": 130}
+
+    def on_term(signum, frame):
+        state["status"] = 143
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield state
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _count(low: int):
+    """An argparse type: an int >= ``low`` (a named one-line error otherwise)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    return parse
+
+
+NONNEG, POSITIVE = _count(0), _count(1)
+
+
+def _writable(path: Path, flag: str) -> None:
+    """``path`` can be created or written: its first existing ancestor is a writable folder."""
+    parent = path
+    while not parent.exists():
+        parent = parent.parent
+    if parent != path and not parent.is_dir():
+        raise ValueError(f"{flag} {path}: {parent} is a file, not a folder")
+    if not os.access(parent if parent != path else path, os.W_OK):
+        raise ValueError(f"{flag} {path}: not writable")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """The output paths, checked before any work starts: ``--out`` a folder (or creatable), ``--json`` a file."""
+    out = getattr(args, "out", None)
+    if out is not None:
+        path = Path(out)
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"--out {out}: is a file, not a folder")
+        _writable(path, "--out")
+    js = getattr(args, "json", None)
+    if js is not None:
+        path = Path(js)
+        if path.is_dir():
+            raise ValueError(f"--json {js}: is a folder, not a file")
+        _writable(path.parent, "--json")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as the CLI's one-line errors (exit status 2, no usage dump)."""
+
+    def error(self, message: str):
+        where = self.prog.removeprefix("usv-stackelberg").strip()  # the subcommand, if any
+        raise ValueError(f"{where}: {message}" if where else message)

@@ -1,0 +1,100 @@
+"""The one-shot commands: ``reproduce-paper``, ``evaluate``, ``simulate`` and ``scenarios``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from usv_envs.files import atomic_write_text
+from usv_envs.scenario import describe_builtins, load_scenario
+
+from ..experiments.controllers import REGISTRY, make_controller
+from ..experiments.evaluation import evaluate, parse_seeds
+from ..experiments.paper import reproduce_paper
+from ..experiments.simulate import simulate, simulate_controllers
+from .common import NONNEG, SCENARIO_HELP, bar, step_bars
+
+__all__ = ["add_evaluate", "add_reproduce_paper", "add_scenarios", "add_simulate"]
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    print(describe_builtins() if args.name is None else load_scenario(args.name).to_yaml(), end="")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    with bar(sc.horizon_steps, f"{sc.name} / {args.controller} / seed {args.seed}") as b:
+        summary = simulate(
+            args.controller, sc, seed=args.seed, model=args.model, out=args.out, on_step=lambda: b.update(1)
+        )
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def cmd_reproduce_paper(args: argparse.Namespace) -> int:
+    progress, bars = step_bars()
+    try:
+        md, paths = reproduce_paper(args.out, args.seed, progress)
+    finally:
+        for b in bars:
+            b.close()
+    print(md)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    seeds = parse_seeds(args.seeds)
+    if args.model is not None and not Path(args.model).exists():
+        raise ValueError(f"--model {args.model}: no such file")
+    controller = make_controller(args.controller, sc, args.model)
+    with bar(sc.horizon_steps, f"evaluate {args.controller} on {sc.name} ({len(seeds)} seeds, batched)") as b:
+        result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1))
+    result["controller"] = args.controller
+    result["model"] = args.model
+    text = json.dumps(result, indent=2)
+    if args.json:
+        atomic_write_text(args.json, text + "\n")
+    print(text)
+    return 0
+
+
+def add_reproduce_paper(sub) -> None:
+    s = sub.add_parser("reproduce-paper", help="the paper's simulation: IRL vs DOB-SMC, figures 2-6, metrics")
+    s.add_argument("--out", default="results/paper", help="output folder (default: results/paper)")
+    s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")
+    s.set_defaults(func=cmd_reproduce_paper)
+
+
+def add_evaluate(sub) -> None:
+    names = tuple(REGISTRY)
+    s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
+    s.add_argument("--controller", required=True, choices=names, help=", ".join(names))
+    s.add_argument(
+        "--model",
+        help="a saved controller (without it: IRL learns online from its prior, ppo/sac use the leader shipped "
+        "for a built-in scenario)",
+    )
+    s.add_argument("--scenario", default="paper", help=SCENARIO_HELP)
+    s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
+    s.add_argument("--json", help="write the result to this file")
+    s.set_defaults(func=cmd_evaluate)
+
+
+def add_simulate(sub) -> None:
+    s = sub.add_parser("simulate", help="run one controller for one episode")
+    s.add_argument("--scenario", default="paper", help=SCENARIO_HELP)
+    s.add_argument("--controller", default="dob-smc", choices=simulate_controllers(), help="(default: dob-smc)")
+    s.add_argument("--model", help="a saved controller")
+    s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")
+    s.add_argument("--out", default="results/simulate", help="output folder (default: results/simulate)")
+    s.set_defaults(func=cmd_simulate)
+
+
+def add_scenarios(sub) -> None:
+    s = sub.add_parser("scenarios", help="list built-in scenarios or print one as YAML")
+    s.add_argument("name", nargs="?", help="built-in name or YAML path")
+    s.set_defaults(func=cmd_scenarios)
