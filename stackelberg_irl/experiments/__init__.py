@@ -4,17 +4,19 @@ evaluation, the paper reproduction, reports and plots.
 This is the only code that imports both the baselines (:mod:`baselines`) and the learner
 (:mod:`stackelberg_irl`); the CLI (:mod:`stackelberg_irl.cli`) parses arguments and calls it.
 
-- :mod:`.controllers`: the registry of controller names (``irl``, ``dob-smc``, ``ppo``, ``sac``);
+- :mod:`.controllers`: the registry of controllers (``irl``, ``dob-smc``, ``ppo``, ``sac``, ...) and what
+  each needs; :func:`register` adds one;
 - :mod:`.evaluation`: :func:`evaluate`, one evaluation path for every controller;
-- :mod:`.benchmark`: controllers x scenarios x seeds (x mismatch), local pool or Ray;
-- :mod:`.sweep`: hyperparameter and seed sweeps of the SB3 leaders (local pool or Ray Tune);
+- :mod:`.benchmark`: controllers x scenarios x seeds (x mismatch), local pool or Ray (:class:`BenchmarkSpec`);
+- :mod:`.sweep`: hyperparameter and seed sweeps of the SB3 leaders, configuration sweeps of DOB-SMC and IRL
+  (local pool or Ray Tune; :class:`SweepSpec`);
 - :mod:`.adversarial`: a trained worst-case follower against a fixed leader;
 - :mod:`.model_free`: training the SB3 leaders against the CLI's followers;
 - :mod:`.paper`: the paper reproduction; :mod:`.simulate`: one episode's outputs;
 - :mod:`.executors`, :mod:`.report`, :mod:`.plots`: where jobs run, tables, figures.
 """
 
-from .controllers import CONTROLLERS, REGISTRY, make_controller
+from .controllers import CONTROLLERS, REGISTRY, ControllerSpec, make_controller, register
 from .evaluation import evaluate, parse_seeds
 
-__all__ = ["CONTROLLERS", "REGISTRY", "evaluate", "make_controller", "parse_seeds"]
+__all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "evaluate", "make_controller", "parse_seeds", "register"]

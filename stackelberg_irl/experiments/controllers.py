@@ -155,13 +155,17 @@ def _irl(name: str, description: str, needs: dict | None = None, **settings) -> 
     )
 
 
-def _dob_smc(name: str, description: str, gains: Callable[[Scenario], DOBSMCGains] | None = None, **extra):
+def _dob_smc(
+    name: str, description: str, gains: Callable[[Scenario], DOBSMCGains] | None = None, **needs
+) -> ControllerSpec:
+    """A DOB-SMC variant: ``gains(scenario)`` (None: :meth:`DOBSMCGains.matched`, DOBSMC's default);
+    ``needs``: more fields of its :class:`ControllerSpec`."""
     return ControllerSpec(
         name=name,
         description=description,
         build=DOBSMC if gains is None else (lambda sc: DOBSMC(sc, gains(sc))),
         load=lambda path, sc: DOBSMC.load(path, scenario=sc),
-        **extra,
+        **needs,
     )
 
 

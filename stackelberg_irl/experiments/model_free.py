@@ -27,7 +27,7 @@ def lq_worst_case_follower(scenario: Scenario | str) -> Callable[[np.ndarray], n
     follower's limits. Works on one observation or a batch."""
     sc = load_scenario(scenario)
     A, B = velocity_error_linearization(sc.nominal)
-    Kw = solve_lq_game(A, B, sc.Q, sc.R, sc.G).K_follower
+    Kw = solve_lq_game(A, B, Q=sc.Q, R=sc.R, G=sc.G).K_follower
     lim = np.asarray(sc.follower_limits)
 
     def follower(obs):

@@ -80,7 +80,7 @@ def reproduce_paper(
         metrics[name] = run_metrics(trajs[name])
     figures = paper_figures({"irl": trajs["irl"], "dob-smc": trajs["dob-smc-paper"]}, irl.history, out)
     settings = {
-        name: ({"gains": asdict(c.gains)} if name.startswith("dob-smc") else {"config": c.config.to_dict()})
+        name: ({"gains": asdict(c.gains)} if isinstance(c, DOBSMC) else {"config": c.config.to_dict()})
         for name, c in runs.items()
     }
     result = {

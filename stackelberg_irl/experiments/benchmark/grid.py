@@ -96,7 +96,7 @@ def make_cells(
     variants = list(VARIANTS) if mismatch else ["nominal"]
     first = min(seeds)
     cells = [
-        Cell(c, s, int(seed), v, chosen[c, s], keep_path=(v == "nominal" and seed == first))
+        Cell(c, s, int(seed), variant=v, model=chosen[c, s], keep_path=(v == "nominal" and seed == first))
         for c in controllers
         for s in scenarios
         for v in variants

@@ -161,7 +161,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         "objective": OBJECTIVES[spec.objective],
         "objective_key": spec.objective,
     }
-    return SweepPlan(settings, configs, trials, out, spec.address)
+    return SweepPlan(settings=settings, configs=configs, trials=trials, out=out, address=spec.address)
 
 
 class SweepInterrupted(Exception):
