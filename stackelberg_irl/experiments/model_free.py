@@ -2,7 +2,7 @@
 
 ``fixed`` is the worst-case follower of the linear-quadratic game (:func:`lq_worst_case_follower`),
 the only follower that needs the learner's ground truth (:mod:`stackelberg_irl.lq`); the
-others are :func:`baselines.sb3_leaders.train_sb3`'s own.
+others are :func:`baselines.sb3.train_sb3`'s own.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def lq_worst_case_follower(scenario: Scenario | str) -> Callable[[np.ndarray], n
     follower's limits. Works on one observation or a batch."""
     sc = load_scenario(scenario)
     A, B = velocity_error_linearization(sc.nominal)
-    Kw = solve_lq_game(A, B, sc.Q, sc.R, sc.G).K_follower
+    Kw = solve_lq_game(A, B, Q=sc.Q, R=sc.R, G=sc.G).K_follower
     lim = np.asarray(sc.follower_limits)
 
     def follower(obs):
@@ -39,7 +39,7 @@ def lq_worst_case_follower(scenario: Scenario | str) -> Callable[[np.ndarray], n
 
 
 def train_model_free(algo: str, scenario="paper", follower: str = "none", **kwargs) -> SB3Leader:
-    """:func:`baselines.sb3_leaders.train_sb3` with ``follower`` one of :data:`FOLLOWERS`."""
+    """:func:`baselines.sb3.train_sb3` with ``follower`` one of :data:`FOLLOWERS`."""
     if follower not in FOLLOWERS:
         raise ValueError(f"follower must be one of {list(FOLLOWERS)}, got {follower!r}")
     sc = load_scenario(scenario)
