@@ -38,10 +38,11 @@ import numpy as np
 from _bench import machine
 
 from stackelberg_irl.experiments.controllers import make_controller
+from stackelberg_irl.experiments.lq_learning import learn_lq_commitment, learn_lq_game
+from stackelberg_irl.experiments.training import train_irl
 from stackelberg_irl.laws import matrix_to_weights
-from stackelberg_irl.lq import learn_lq_commitment, learn_lq_game, solve_lq_game, velocity_error_linearization
-from stackelberg_irl.training import train_irl
-from stackelberg_irl.usv import IRLController, USVIRLConfig, canceled_game, value_error
+from stackelberg_irl.lq import solve_lq_game, velocity_error_linearization
+from stackelberg_irl.vessel import IRLController, USVIRLConfig, canceled_game, value_error
 from usv_envs import cybership2
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics

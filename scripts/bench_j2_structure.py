@@ -41,7 +41,7 @@ from scipy.optimize import minimize
 
 from baselines.dob_smc import DOBSMC, DOBSMCGains
 from stackelberg_irl.experiments.controllers import make_controller
-from stackelberg_irl.usv import IRLController, USVIRLConfig
+from stackelberg_irl.vessel import IRLController, USVIRLConfig
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario

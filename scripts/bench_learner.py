@@ -27,8 +27,9 @@ from _bench import machine, pendulum_rate
 
 from baselines import DOBSMC
 from stackelberg_irl.experiments.controllers import make_controller
-from stackelberg_irl.lq import learn_lq_game, solve_lq_game, velocity_error_linearization
-from stackelberg_irl.usv import IRLController
+from stackelberg_irl.experiments.lq_learning import learn_lq_game
+from stackelberg_irl.lq import solve_lq_game, velocity_error_linearization
+from stackelberg_irl.vessel import IRLController
 from usv_envs import cybership2
 from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, rollouts

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from stackelberg_irl.usv import IRLController
+from stackelberg_irl.vessel import IRLController
 from usv_envs import load_scenario
 from usv_envs.files import atomic_write_text
 

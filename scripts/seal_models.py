@@ -24,9 +24,9 @@ import torch
 from baselines.sb3_leaders import FORMAT as SB3_FORMAT
 from baselines.sb3_leaders import FORMAT_VERSION as SB3_VERSION
 from baselines.sb3_leaders import TRAINING_FORMAT, SB3Leader
-from stackelberg_irl.usv import FORMAT as IRL_FORMAT
-from stackelberg_irl.usv import FORMAT_VERSION as IRL_VERSION
-from stackelberg_irl.usv import IRLController, read_checkpoint
+from stackelberg_irl.vessel import FORMAT as IRL_FORMAT
+from stackelberg_irl.vessel import FORMAT_VERSION as IRL_VERSION
+from stackelberg_irl.vessel import IRLController, read_checkpoint
 from usv_envs.files import INTEGRITY, atomic_write_text, digest, load_json, load_torch, save_sealed_torch, seal_files
 
 

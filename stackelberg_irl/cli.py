@@ -40,9 +40,9 @@ from .experiments.model_free import FOLLOWERS, train_model_free
 from .experiments.paper import reproduce_paper
 from .experiments.simulate import SIMULATE_CONTROLLERS, simulate
 from .experiments.sweep import SweepInterrupted, execute_sweep, plan_sweep, write_sweep
+from .experiments.training import train_irl
 from .learner import LEADER_MODES
-from .training import train_irl
-from .usv import VALUE_SPLITS
+from .vessel import VALUE_SPLITS
 
 
 def _bar(total: int, desc: str, unit: str = "step") -> tqdm:

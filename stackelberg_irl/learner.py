@@ -36,7 +36,7 @@ the leader's actor from its critic. ``commitment``: the leader's policy is a dir
 gain ``u = K x`` (:attr:`StackelbergIRL.K2`, set by :meth:`set_leader_gain`); the leader's
 critic only evaluates it (its cost against the follower's learned best response) and the
 gain is improved from outside, by descending that learned cost
-(:func:`stackelberg_irl.lq.learn_lq_commitment`).
+(:func:`stackelberg_irl.experiments.lq_learning.learn_lq_commitment`).
 """
 
 from __future__ import annotations
@@ -48,20 +48,8 @@ import numpy as np
 from usv_envs._fast import PARALLEL_RUNS
 from usv_envs.validation import choice, matrix, number, positive_int
 
-from .laws import (
-    NONE2,
-    NONE3,
-    actor_law,
-    bellman_error,
-    critic_law,
-    follower_policy,
-    gradient_times,
-    interval_accumulate,
-    leader_policy,
-    quadratic_features_gradient,
-    sample_terms,
-    weights_to_matrix,
-)
+from ._fast.laws import NONE2, NONE3, features_gradient, gradient_times, learner_kernels
+from .laws import actor_law, bellman_error, critic_law, weights_to_matrix
 
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
@@ -98,8 +86,8 @@ class IRLConfig:
         for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak", "ls_ridge", "ls_min_excitation"):
             number(f"IRLConfig.{name}", getattr(self, name), nonneg=True)
         if self.ls_min_excitation >= 1.0:
-            raise ValueError(f"IRLConfig.ls_min_excitation must be in [0, 1) (a ratio of singular values), got "
-                             f"{self.ls_min_excitation!r}")  # fmt: skip
+            bad = self.ls_min_excitation
+            raise ValueError(f"IRLConfig.ls_min_excitation must be in [0, 1) (a ratio of singular values), got {bad!r}")
         step = number("IRLConfig.ls_actor_step", self.ls_actor_step, positive=True)
         if step > 1.0:
             raise ValueError(f"IRLConfig.ls_actor_step must be in (0, 1], got {self.ls_actor_step!r}")
@@ -126,6 +114,12 @@ class StackelbergIRL:
         leader_weights, follower_weights: initial actor (and critic) weights ``(batch, k)``
             or ``(k,)``; a stabilizing initial policy is the caller's responsibility
             (zero is stabilizing when ``f`` is).
+        leader_gain: the commitment leader's initial gain ``K`` ((m, n) or (batch, m, n); default 0).
+        known_part: the leader's value has a known part (eq. 31): every :meth:`observe` then gives its
+            value and gradient at both ends (``known0``, ``known1``) and :meth:`act` its gradient.
+
+    The compiled kernels of the learner's variant (leader mode, known part or not) are chosen here,
+    once (:func:`stackelberg_irl._fast.laws.learner_kernels`).
     """
 
     def __init__(
@@ -137,15 +131,20 @@ class StackelbergIRL:
         G,
         cross=None,
         config: IRLConfig | None = None,
+        *,
         batch: int = 1,
         leader_weights=None,
         follower_weights=None,
         leader_gain=None,
+        known_part: bool = False,
     ) -> None:
         self.n, self.m, self.batch = n, m, batch
-        self._sample_terms = sample_terms.parallel if batch >= PARALLEL_RUNS else sample_terms.serial  # built once
         self.k = n * (n + 1) // 2
         self.config = config or IRLConfig()
+        self.known_part = bool(known_part)
+        self._kernels = learner_kernels(self.config.leader, self.known_part)
+        kernel = self._kernels.sample
+        self._sample_terms = kernel.parallel if batch >= PARALLEL_RUNS else kernel.serial  # built once
         self.Q = _matrix("Q", Q, n)
         self.R = _matrix("R", R, m)
         self.G = _matrix("G", G, m)
@@ -157,6 +156,9 @@ class StackelbergIRL:
         self.G_inv = np.linalg.inv(self.G)
         self.T = -0.5 * self.G_inv @ self.C.T  # follower's reaction slope dw/du
         self.anticipation = np.eye(m) + self.T if self.config.leader == "stackelberg" else None
+        # the kernels' matrices (Rinv_t, Ginv_t, C, Q, R, G) and the anticipation (a placeholder for nash, commitment)
+        self._mats = (self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G)
+        self._A = NONE2 if self.anticipation is None else self.anticipation
         self.commitment = self.config.leader == "commitment"
         if leader_gain is not None and not self.commitment:
             raise ValueError("leader_gain is for the commitment leader mode only")
@@ -209,15 +211,22 @@ class StackelbergIRL:
         """``(u, w)``: the leader acts on its actor, then the follower responds to ``u``.
 
         ``x`` (B, n), ``g`` (B, n, m) or (n, m), ``known_grad`` the gradient of the leader's
-        known value part (B, n) or None.
+        known value part (B, n), given exactly when the learner was built with ``known_part``.
         """
         return self.act_with_gradient(x, g, known_grad)[:2]
 
     def act_with_gradient(self, x: np.ndarray, g: np.ndarray, known_grad: np.ndarray | None = None):
         """``(u, w, dphi(x))``."""
-        gp = quadratic_features_gradient(x)
+        self._check_known(known_grad)
+        gp = features_gradient(np.asarray(x, dtype=DTYPE))
         u, w = self._policies(x, gp, g, known_grad)
         return u, w, gp
+
+    def _check_known(self, *known) -> None:
+        given = [k is not None for k in known]
+        if any(given) != self.known_part or not (all(given) or not any(given)):
+            need = "needs" if self.known_part else "was built without"
+            raise ValueError(f"StackelbergIRL: this learner {need} a known value part (known_part={self.known_part})")
 
     def last_sample_policies(self):
         """``(u, w, dphi)`` at the state that the last :meth:`observe` ended on (its ``x1``, ``g1`` and
@@ -227,25 +236,36 @@ class StackelbergIRL:
         return None if last is None else (last["u"], last["w"], last["gp"])
 
     def _policies(self, x, gp, g, known_grad):
-        u = leader_policy(gp, g, self.W2a, self.R_inv, self.anticipation, known_grad, self.K2, x)
-        w = follower_policy(gp, g, self.W1a, self.G_inv, self.C, u)
-        return u, w
+        g3 = g if g.ndim == 3 else g[None]
+        kg = NONE2 if known_grad is None else known_grad
+        K, xk = (self.K2, x) if self.commitment else (NONE3, NONE2)
+        return self._kernels.policies(gp, g3, self.W1a, self.W2a, kg, self._A, K, xk, self._mats)
 
     def _sample(self, x, g, known_value, known_grad):
-        has_kg, has_A = known_grad is not None, self.anticipation is not None
-        phi, gp, u, w, r1, r2, gpg, kgg = self._sample_terms(
-            x, g if g.ndim == 3 else g[None], self.W1a, self.W2a, known_grad if has_kg else NONE2, has_kg,
-            self.anticipation if has_A else NONE2, has_A, self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G,
-            self.K2 if self.commitment else NONE3, self.commitment,
-        )  # fmt: skip
+        g3 = g if g.ndim == 3 else g[None]
+        kg = NONE2 if known_grad is None else known_grad
+        K = self.K2 if self.commitment else NONE3
+        phi, gp, u, w, r1, r2, gpg, kgg = self._sample_terms(x, g3, self.W1a, self.W2a, kg, self._A, K, self._mats)
         if self.config.pi_coupling:
             # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
             # method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
             # leader's state weight, and no stabilizing solution exists for the paper's weights.
             r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
-        kg = kgg if has_kg else None
-        return {"x": x.copy(), "phi": phi, "gp": gp, "gpg": gpg, "u": u, "w": w, "pi": u + w, "r1": r1, "r2": r2,
-                "kv": known_value, "kg": kg, "known_grad": known_grad}  # fmt: skip
+        kg = kgg if self.known_part else None
+        return dict(
+            x=x.copy(),
+            phi=phi,
+            gp=gp,
+            gpg=gpg,
+            u=u,
+            w=w,
+            pi=u + w,
+            r1=r1,
+            r2=r2,
+            kv=known_value,
+            kg=kg,
+            known_grad=known_grad,
+        )
 
     # ------------------------------------------------------------------ data
     def _reset_interval(self) -> None:
@@ -266,6 +286,7 @@ class StackelbergIRL:
         g1 = g0 if g1 is None else g1
         kv0, kg0 = (None, None) if known0 is None else known0
         kv1, kg1 = (None, None) if known1 is None else known1
+        self._check_known(known0, known1)
         last = self._last
         x0 = np.asarray(x0)
         # the last sample is reused when it was taken at this state (the same bits: a cheap exact test)
@@ -276,10 +297,9 @@ class StackelbergIRL:
         b = self._sample(x1, g1, kv1, kg1)
         if self._start is None:
             self._start = a
-        has_kg = a["kg"] is not None
-        interval_accumulate(self._corr, self._r1, self._r2, self._kcorr, a["gpg"], b["gpg"], a["pi"], b["pi"],
-                            np.asarray(tau, dtype=DTYPE), a["r1"], b["r1"], a["r2"], b["r2"],
-                            a["kg"] if has_kg else NONE2, b["kg"] if has_kg else NONE2, has_kg, 0.5 * dt)  # fmt: skip
+        ends = [(s["gpg"], s["pi"], s["r1"], s["r2"], NONE2 if s["kg"] is None else s["kg"]) for s in (a, b)]
+        tau = np.asarray(tau, dtype=DTYPE)
+        self._kernels.accumulate(self._corr, self._r1, self._r2, self._kcorr, *ends, tau, 0.5 * dt)
         self._last = b
         self._steps += 1
         if self._steps < self.config.interval_steps:
@@ -401,10 +421,8 @@ class StackelbergIRL:
         return Ku, Kw
 
     def state_dict(self) -> dict:
-        out = {
-            "W1c": self.W1c.copy(), "W1a": self.W1a.copy(), "W2c": self.W2c.copy(), "W2a": self.W2a.copy(),
-            "intervals": self.intervals, "iterations": self.iterations,
-        }  # fmt: skip
+        out = {name: getattr(self, name).copy() for name in ("W1c", "W1a", "W2c", "W2a")}
+        out.update(intervals=self.intervals, iterations=self.iterations)
         if self.commitment:
             out["K2"] = self.K2.copy()
         return out

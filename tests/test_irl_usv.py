@@ -7,7 +7,7 @@ import yaml
 
 from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
-from stackelberg_irl.usv import IRLController, USVIRLConfig, canceled_game, value_error
+from stackelberg_irl.vessel import IRLController, USVIRLConfig, canceled_game, value_error
 from usv_envs import load_scenario
 from usv_envs.files import save_sealed_torch
 from usv_envs.rollout import rollout, tracking_metrics
@@ -268,3 +268,103 @@ def test_bad_value_split_settings_are_clear_errors():
         IRLConfig(ls_actor_step=1.5)
     with pytest.raises(ValueError, match="definite_values"):
         IRLConfig(definite_values=1)
+
+
+def _step_inputs(B, seed=5):
+    """Random inputs of the vessel step: meas, ref, theta_hat, Wf and the previous step's four arrays."""
+    rng = np.random.default_rng(seed)
+
+    def r(*shape):
+        return rng.normal(size=(B, *shape))
+
+    return r(12), r(9), r(3), 0.1 * r(13, 3), (r(3), r(13), r(3), 10.0 * r(3))
+
+
+def test_the_parallel_vessel_step_kernel_gives_each_run_the_serial_numbers():
+    from stackelberg_irl._fast.vessel import FIRST_STEP, NEXT_STEP, NO_PREVIOUS
+    from usv_envs._fast import PARALLEL_RUNS
+
+    B = PARALLEL_RUNS + 3
+    ctrl = IRLController("paper")
+    meas, ref, theta_hat, Wf, prev = _step_inputs(B)
+
+    def run(fn, rows, first):
+        th, W = theta_hat[rows].copy(), Wf[rows].copy()
+        previous = NO_PREVIOUS if first else (a[rows] for a in prev)
+        return (*fn(meas[rows], ref[rows], th, W, *previous, ctrl._step_P), th, W)
+
+    for kernel, first in ((NEXT_STEP, False), (FIRST_STEP, True)):
+        fast, slow = run(kernel.parallel, slice(None), first), run(kernel.serial, slice(None), first)
+        one = run(kernel.serial, slice(9, 10), first)
+        for a, b, c in zip(fast, slow, one):
+            np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(a[9:10], c)
+
+
+@pytest.mark.parametrize("split", ["learned-feedback", "backstepping"])
+def test_the_compiled_vessel_step_equals_its_numpy_specification(split):
+    # the kernels the controller runs (stackelberg_irl._fast.vessel) against the readable numpy of
+    # stackelberg_irl.vessel.identifier and .split: equal to 1e-12 (numpy sums and multiplies matrices in its
+    # own order; the spec computes C(nu) + D(nu) from the matrices, the kernel from their entries)
+    from stackelberg_irl._fast.vessel import FIRST_STEP, NEXT_STEP, NO_PREVIOUS, STEP
+    from stackelberg_irl.vessel.identifier import identifier_features, identifier_step, known_drift
+    from stackelberg_irl.vessel.split import known_part
+
+    close = dict(rtol=1e-12, atol=1e-12)
+    ctrl = IRLController("paper", USVIRLConfig(value_split=split))
+    P = ctrl._step_P
+    c = {name: STEP.read(P, name) for name in STEP.SHAPES}
+    meas, ref, theta_hat, Wf, prev = _step_inputs(6)
+    theta, nu = meas[:, 9:12], meas[:, 3:6]
+    gains = {k: c[k] for k in ("gamma_theta", "gamma_gamma", "gamma_h")}
+    for first in (True, False):
+        th, W = theta_hat.copy(), Wf.copy()
+        if first:
+            drift, sigma, kg, kv, uk, uf = FIRST_STEP.serial(meas, ref, th, W, *NO_PREVIOUS, P)
+            np.testing.assert_array_equal(th, theta)  # the estimate starts at the measurement
+            np.testing.assert_array_equal(W, Wf)
+        else:
+            drift, sigma, kg, kv, uk, uf = NEXT_STEP.serial(meas, ref, th, W, *prev, P)
+            th_spec, W_spec = identifier_step(
+                theta_hat,
+                Wf,
+                prev,
+                Minv=c["Minv"],
+                dt=c["dt"],
+                observer_gain=c["observer_gain"],
+                gain=c["identifier_gain"],
+                leak=c["identifier_leak"],
+            )
+            np.testing.assert_allclose(th, th_spec, **close)
+            np.testing.assert_allclose(W, W_spec, **close)
+        np.testing.assert_allclose(drift, known_drift(meas, ref, ctrl.model, ctrl.scenario.gamma1), **close)
+        np.testing.assert_array_equal(sigma, identifier_features(theta, nu))
+        f_hat = drift + np.einsum("bp,bpj->bj", sigma, W)
+        for a, b in zip((kg, kv, uk, uf), known_part(meas, f_hat, S=c["S"], M=c["M"], **gains)):
+            np.testing.assert_allclose(a, b, **close)
+
+
+@pytest.mark.parametrize("backstepping", [False, True])
+@pytest.mark.parametrize("residual", [False, True])
+@pytest.mark.parametrize("probing", [False, True])
+def test_the_compiled_command_equals_its_numpy_specification(backstepping, residual, probing):
+    from stackelberg_irl._fast.vessel import COMPOSE, compose_kernel
+    from stackelberg_irl.vessel.split import compose
+
+    rng = np.random.default_rng(7)
+    v, w_v, uk, uf, theta, theta_hat, probe = (rng.normal(scale=3.0, size=(5, 3)) for _ in range(7))
+    ctrl = IRLController("paper")
+    P = COMPOSE.pack(
+        **{
+            **{k: COMPOSE.read(ctrl._compose_P, k) for k in COMPOSE.SHAPES},
+            "backstepping": float(backstepping),
+            "residual_input": float(residual),
+        }
+    )
+    got = compose_kernel(probing)(v, w_v, uk, uf, theta, theta_hat, probe if probing else v, P)
+    spec = compose(
+        v, w_v, uk, uf, theta, theta_hat, probe if probing else None, P={k: COMPOSE.read(P, k) for k in COMPOSE.SHAPES}
+    )
+    for a, b in zip(got, spec):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(got[1], np.clip(got[0], -ctrl.limits, ctrl.limits))  # saturation is exact

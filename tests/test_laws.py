@@ -110,48 +110,126 @@ def test_bad_learner_configuration_is_rejected():
         StackelbergIRL(2, 1, np.eye(2), 1.0, 1.0, leader_weights=np.zeros(4))
 
 
-def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
-    # sample_terms splits many runs over threads (numba.prange); every run must get the numbers of the
-    # serial kernel, bit for bit, so a large batch equals its runs alone
-    from stackelberg_irl import laws
+def _sample_args(rng, B):
+    """Random inputs of the stackelberg sample kernel with a known part: x, g3, W1a, W2a, kg, A, K, mats."""
+    mats = (np.eye(3) * 2.6, np.eye(3) * 1.1, np.eye(3) * 0.38, np.eye(3) * 20.3, np.eye(3) * 0.38, np.eye(3) * 0.89)
+    r = rng.normal
+    return (
+        r(size=(B, 3)),
+        r(size=(B, 3, 3)),
+        r(size=(B, 6)),
+        r(size=(B, 6)),
+        r(size=(B, 3)),
+        r(size=(3, 3)),
+        r(size=(B, 3, 3)),
+        mats,
+    )
 
-    rng = np.random.default_rng(3)
+
+def test_the_parallel_sample_kernel_gives_each_run_the_serial_numbers():
+    # the sample kernel splits many runs over threads (numba.prange); every run must get the numbers of the
+    # serial kernel, bit for bit, so a large batch equals its runs alone
+    from stackelberg_irl._fast.laws import learner_kernels
+
+    kernel = learner_kernels("stackelberg", known=True).sample
     B = PARALLEL_RUNS + 7
-    args = (rng.normal(size=(B, 3)), rng.normal(size=(B, 3, 3)), rng.normal(size=(B, 6)), rng.normal(size=(B, 6)),
-            rng.normal(size=(B, 3)), True, rng.normal(size=(3, 3)), True, np.eye(3) * 2.6, np.eye(3) * 1.1,
-            np.eye(3) * 0.38, np.eye(3) * 20.3, np.eye(3) * 0.38, np.eye(3) * 0.89, rng.normal(size=(B, 3, 3)),
-            False)  # fmt: skip
-    fast = laws.sample_terms.parallel(*args)
-    slow = laws.sample_terms.serial(*args)
+    args = _sample_args(np.random.default_rng(3), B)
+    fast = kernel.parallel(*args)
+    slow = kernel.serial(*args)
     for a, b in zip(fast, slow):
         np.testing.assert_array_equal(a, b)
-    one = laws.sample_terms.serial(*(a[5:6] if isinstance(a, np.ndarray) and a.shape[:1] == (B,) else a for a in args))
+    one = kernel.serial(*(a[5:6] if isinstance(a, np.ndarray) and a.shape[:1] == (B,) else a for a in args))
     for a, b in zip(fast, one):
         np.testing.assert_array_equal(a[5:6], b)
 
 
-def test_the_parallel_vessel_step_kernel_gives_each_run_the_serial_numbers():
-    from stackelberg_irl.usv import IRLController, _vessel_step
+@pytest.mark.parametrize("mode", ["stackelberg", "nash", "commitment"])
+@pytest.mark.parametrize("known", [False, True])
+def test_the_compiled_learner_kernels_equal_the_readable_laws(mode, known):
+    # the kernels the learner runs (stackelberg_irl._fast.laws) against their numpy specification
+    # (stackelberg_irl.laws): equal to 1e-12, the loops sum in their own fixed order
+    from stackelberg_irl._fast import laws as fast
+    from stackelberg_irl.laws import gradient_times, running_costs
 
-    rng = np.random.default_rng(5)
-    B, p = PARALLEL_RUNS + 3, 13
-    ctrl = IRLController("paper")
+    rng = np.random.default_rng(11)
+    x, g3, W1a, W2a, kg, A, K, mats = _sample_args(rng, 5)
+    Rinv_t, Ginv_t, C, Q, R, G = mats
+    kernels = fast.learner_kernels(mode, known)
+    kg_in = kg if known else fast.NONE2
+    A_in = A if mode == "stackelberg" else fast.NONE2
+    K_in = K if mode == "commitment" else fast.NONE3
+    phi, gp, u, w, r1, r2, gpg, kgg = kernels.sample.serial(x, g3, W1a, W2a, kg_in, A_in, K_in, mats)
+    close = dict(rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(phi, quadratic_features(x), **close)
+    np.testing.assert_allclose(gp, quadratic_features_gradient(x), **close)
+    np.testing.assert_allclose(gpg, np.einsum("bkn,bnm->bkm", gp, g3), **close)
+    u_spec = leader_policy(
+        gp,
+        g3,
+        W2a,
+        Rinv_t.T,
+        A_in if mode == "stackelberg" else None,
+        kg if known else None,
+        K if mode == "commitment" else None,
+        x,
+    )
+    w_spec = follower_policy(gp, g3, W1a, Ginv_t.T, C, u)
+    np.testing.assert_allclose(u, u_spec, **close)
+    np.testing.assert_allclose(w, w_spec, **close)
+    for a, b in zip((r1, r2), running_costs(x, u, w, Q, R, G, C)):
+        np.testing.assert_allclose(a, b, **close)
+    if known:
+        np.testing.assert_allclose(kgg, np.einsum("bn,bnm->bm", kg, g3), **close)
+    # the policies kernel (acting) gives the sample kernel's numbers bit for bit
+    xk = x if mode == "commitment" else fast.NONE2
+    pu, pw = kernels.policies(gp, g3, W1a, W2a, kg_in, A_in, K_in, xk, mats)
+    np.testing.assert_array_equal(pu, u)
+    np.testing.assert_array_equal(pw, w)
+    np.testing.assert_allclose(fast.gradient_times(gp, W1a), gradient_times(gp, W1a), **close)
+    sigma, res, Wf = rng.normal(size=(5, 13)), rng.normal(size=(5, 3)), rng.normal(size=(5, 13, 3))
+    np.testing.assert_allclose(
+        fast.identifier(sigma, res, Wf, 200.0, 1e-3), identifier_law(sigma, res, Wf, 200.0, 1e-3), **close
+    )
 
-    def r(*shape):
-        return rng.normal(size=(B, *shape))
 
-    # meas, ref, theta_hat and Wf (updated in place), prev_theta, prev_sigma, prev_drift, prev_tau; S, M, P, gains
-    meas, ref, theta_hat, Wf, prev = r(12), r(9), r(3), r(p, 3), (r(3), r(p), r(3), r(3))
+def test_the_interval_integrals_are_the_trapezoid_rule():
+    # one step's trapezoid (the compiled accumulate) against the equations written out in numpy
+    from stackelberg_irl._fast.laws import NONE2, learner_kernels
 
-    def run(fn, rows, start):
-        th, W = theta_hat[rows].copy(), Wf[rows].copy()
-        out = fn(meas[rows], ref[rows], th, W, *(a[rows] for a in prev), ctrl.S, ctrl.M, ctrl._P, ctrl._gains, start,
-                 True)  # fmt: skip
-        return (*out, th, W)
+    rng = np.random.default_rng(2)
+    B, k, m = 4, 6, 3
+    ends = [
+        (
+            rng.normal(size=(B, k, m)),
+            rng.normal(size=(B, m)),
+            rng.normal(size=B),
+            rng.normal(size=B),
+            rng.normal(size=(B, m)),
+        )
+        for _ in range(2)
+    ]
+    tau, h = rng.normal(size=(B, m)), 0.005
+    for known in (False, True):
+        corr, r1, r2, kcorr = np.ones((B, k)), np.ones(B), np.ones(B), np.ones(B)
+        a, b = ends if known else [(*e[:4], NONE2) for e in ends]
+        learner_kernels("nash", known).accumulate(corr, r1, r2, kcorr, a, b, tau, h)
+        (ga, pa, r1a, r2a, ka), (gb, pb, r1b, r2b, kb) = ends
+        dphi = np.einsum("bkm,bm->bk", ga, tau - pa) + np.einsum("bkm,bm->bk", gb, tau - pb)
+        np.testing.assert_allclose(corr, 1 + h * dphi, rtol=1e-12)
+        np.testing.assert_allclose(r1, 1 + h * (r1a + r1b), rtol=1e-12)
+        np.testing.assert_allclose(r2, 1 + h * (r2a + r2b), rtol=1e-12)
+        known_corr = ((tau - pa) * ka).sum(1) + ((tau - pb) * kb).sum(1)
+        np.testing.assert_allclose(kcorr, 1 + h * known_corr if known else 1.0, rtol=1e-12)
 
-    for start in (False, True):
-        fast, slow = run(_vessel_step.parallel, slice(None), start), run(_vessel_step.serial, slice(None), start)
-        one = run(_vessel_step.serial, slice(9, 10), start)
-        for a, b, c in zip(fast, slow, one):
-            np.testing.assert_array_equal(a, b)
-            np.testing.assert_array_equal(a[9:10], c)
+
+def test_a_learner_built_without_a_known_part_refuses_one():
+    from stackelberg_irl.learner import StackelbergIRL
+
+    x, g = np.ones((1, 2)), np.eye(2)
+    plain = StackelbergIRL(2, 2, np.eye(2), 1.0, 1.0)
+    with pytest.raises(ValueError, match="known value part"):
+        plain.act(x, g, known_grad=np.ones((1, 2)))
+    known = StackelbergIRL(2, 2, np.eye(2), 1.0, 1.0, known_part=True)
+    with pytest.raises(ValueError, match="known value part"):
+        known.act(x, g)
+    assert known.act(x, g, known_grad=np.zeros((1, 2)))[0].shape == (1, 2)

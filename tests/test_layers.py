@@ -79,7 +79,7 @@ GRAPH = {name: imports(name, path, modules()) for name, path in modules().items(
 def test_the_graph_sees_the_whole_project():
     assert {"usv_envs.simulator", "baselines.dob_smc", "stackelberg_irl.learner", "stackelberg_irl.cli"} <= set(GRAPH)
     assert "usv_envs.simulator" in GRAPH["usv_envs.gym_env"]  # a relative import is resolved
-    assert "stackelberg_irl.usv" in GRAPH["stackelberg_irl.experiments.controllers"]  # so is '..usv'
+    assert "stackelberg_irl.vessel" in GRAPH["stackelberg_irl.experiments.controllers"]  # so is '..vessel'
 
 
 @pytest.mark.parametrize("name", sorted(GRAPH))
@@ -120,7 +120,7 @@ def test_no_import_cycle():
 def test_the_checks_can_fail():
     # an upward import is outside the allowed layers, and a cycle (direct or through a third module) is found
     assert layer("stackelberg_irl.experiments.benchmark") not in ALLOWED[layer("baselines.dob_smc")]
-    assert layer("baselines") not in ALLOWED[layer("stackelberg_irl.usv")]
+    assert layer("baselines") not in ALLOWED[layer("stackelberg_irl.vessel")]
     assert layer("stackelberg_irl.learner") not in ALLOWED[layer("usv_envs.gym_env")]
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None

@@ -6,14 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import block_diag, solve_continuous_are
 
+from stackelberg_irl.experiments.lq_learning import learn_lq_commitment, learn_lq_game, learn_lq_games
 from stackelberg_irl.lq import (
     NoStabilizingSolution,
     PlayerCost,
     follower_best_response,
     leader_cost,
-    learn_lq_commitment,
-    learn_lq_game,
-    learn_lq_games,
     paper_costs,
     solve_lq_game,
     solve_lq_game_general,

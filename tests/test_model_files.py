@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines.sb3_leaders import SB3Leader
-from stackelberg_irl.usv import IRLController
+from stackelberg_irl.vessel import IRLController
 from usv_envs import load_scenario
 from usv_envs.files import INTEGRITY, digest, load_sealed_torch, load_torch, save_sealed_torch, seal
 
@@ -233,7 +233,7 @@ def _seal_script():
 
 @pytest.mark.parametrize("version", [1, 2, 3])
 def test_sealing_an_old_irl_file_keeps_what_it_means(tmp_path, version):
-    from stackelberg_irl.usv import USVIRLConfig
+    from stackelberg_irl.vessel import USVIRLConfig
 
     ctrl = IRLController(short(), USVIRLConfig(value_split="backstepping" if version < 3 else "learned-feedback"))
     payload = ctrl.state()

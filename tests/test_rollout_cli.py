@@ -197,7 +197,7 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
                  "--out", str(out)]) == 0  # fmt: skip
     rows = list(csv.DictReader(open(out / "progress.csv")))
     assert len(rows) == 2 and all(float(r["J2"]) > 0 for r in rows)
-    from stackelberg_irl.usv import IRLController
+    from stackelberg_irl.vessel import IRLController
 
     ctrl = IRLController.load(out / "model.pt")
     assert ctrl.config.learner.leader == "commitment" and ctrl.config.probing == 1.0
@@ -256,8 +256,8 @@ def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes
     # checked exactly: the update rule, the checkpoint and the resume
     import torch
 
-    from stackelberg_irl.training import train_irl
-    from stackelberg_irl.usv import IRLController
+    from stackelberg_irl.experiments.training import train_irl
+    from stackelberg_irl.vessel import IRLController
 
     sc = _short_yaml(tmp_path, horizon=20.0)
     starts, ends = [], []
@@ -291,7 +291,7 @@ def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes
 
 
 def test_end_episode_step_is_checked():
-    from stackelberg_irl.usv import IRLController
+    from stackelberg_irl.vessel import IRLController
 
     ctrl = IRLController()
     for bad in (0.0, -0.5, 1.5, float("nan")):

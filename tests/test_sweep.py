@@ -177,7 +177,7 @@ def test_untrained_controller_sweeps_score_each_configuration_by_a_direct_evalua
     from baselines.dob_smc import DOBSMC, DOBSMCGains
     from stackelberg_irl.experiments.evaluation import evaluate
     from stackelberg_irl.experiments.sweep import BUILD
-    from stackelberg_irl.usv import IRLController
+    from stackelberg_irl.vessel import IRLController
     from usv_envs.rollout import late_rmse
 
     out = tmp_path / "sw"

@@ -18,7 +18,7 @@ from usv_envs.controller import Controller
 from usv_envs.scenario import Scenario, load_scenario
 
 from ..learner import IRLConfig
-from ..usv import IRLController, USVIRLConfig
+from ..vessel import IRLController, USVIRLConfig
 
 __all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "make_controller"]
 

@@ -20,7 +20,7 @@ from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
-from ..usv import IRLController
+from ..vessel import IRLController
 from .controllers import make_controller
 from .plots import paper_figures
 from .report import markdown_table

@@ -66,7 +66,7 @@ from usv_envs.rollout import late_rmse
 from usv_envs.scenario import load_scenario
 from usv_envs.seeds import TRAINING_SEEDS_FROM
 
-from ..usv import IRLController, USVIRLConfig
+from ..vessel import IRLController, USVIRLConfig
 from .evaluation import evaluate
 from .executors import EXECUTORS, Interrupted, imap_local, job_key, ray_session, run_resumable
 from .report import markdown_table

@@ -28,16 +28,29 @@ from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 from usv_envs.seeds import training_seed
 
-from .usv import IRLController, USVIRLConfig, read_checkpoint
+from ..vessel import IRLController, USVIRLConfig, read_checkpoint
 
 __all__ = ["PROGRESS_COLUMNS", "checkpoint_meta", "train_irl"]
 
 ENV_SEEDS = "training_seed"  # the checkpoints' record of how episodes map to env seeds (usv_envs.seeds)
 PROGRESS_COLUMNS = (
-    "J2", "rmse_position", "rmse_position_after_10s", "rmse_position_after_30s", "rmse_heading", "iae",
-    "max_position_error", "control_energy", "saturation_fraction", "settling_time", "saturated_time", "diverged",
-    "norm_W1c", "norm_W1a", "norm_W2c", "norm_W2a",
-)  # fmt: skip
+    "J2",
+    "rmse_position",
+    "rmse_position_after_10s",
+    "rmse_position_after_30s",
+    "rmse_heading",
+    "iae",
+    "max_position_error",
+    "control_energy",
+    "saturation_fraction",
+    "settling_time",
+    "saturated_time",
+    "diverged",
+    "norm_W1c",
+    "norm_W1a",
+    "norm_W2c",
+    "norm_W2a",
+)
 
 
 def checkpoint_meta(path) -> dict:
@@ -89,23 +102,31 @@ def train_irl(
         if meta.get("seed") != seed:
             raise ValueError(f"--resume {resume} was trained with --seed {meta.get('seed')}, not {seed}")
         if meta.get("env_seeds") != ENV_SEEDS:
-            raise ValueError(f"--resume {resume} was trained on env seeds seed + episode (before 0.4), which overlap "
-                             f"the evaluation seeds; start a fresh run")  # fmt: skip
+            raise ValueError(
+                f"--resume {resume} was trained on env seeds seed + episode (before 0.4), which overlap "
+                f"the evaluation seeds; start a fresh run"
+            )
         saved = ctrl.config
-        for flag, given, kept in (("--leader", leader, saved.learner.leader), ("--probing", probing, saved.probing),
-                                  ("--value-split", value_split, saved.value_split),
-                                  ("--average", average, bool(meta.get("average", False)))):  # fmt: skip
+        for flag, given, kept in (
+            ("--leader", leader, saved.learner.leader),
+            ("--probing", probing, saved.probing),
+            ("--value-split", value_split, saved.value_split),
+            ("--average", average, bool(meta.get("average", False))),
+        ):
             if given != kept:
                 raise ValueError(f"--resume {resume} trains with {flag} {kept!r} (its saved settings), not {given!r}")
         start = int(meta["episode"]) + 1
         if start >= episodes:
-            raise ValueError(f"--resume {resume} already holds episode {start - 1}; --episodes {episodes} leaves "
-                             f"nothing to train (ask for more episodes)")  # fmt: skip
+            raise ValueError(
+                f"--resume {resume} already holds episode {start - 1}; --episodes {episodes} leaves "
+                f"nothing to train (ask for more episodes)"
+            )
     else:
         base = USVIRLConfig()
         if config is None:
-            config = replace(base, learner=replace(base.learner, leader=leader), probing=probing,
-                             value_split=value_split)  # fmt: skip
+            config = replace(
+                base, learner=replace(base.learner, leader=leader), probing=probing, value_split=value_split
+            )
         elif (leader, probing, value_split) != ("stackelberg", 0.0, "learned-feedback"):
             raise ValueError("train_irl: pass leader, probing and value_split inside config, not beside it")
         ctrl = IRLController(sc, config)
@@ -122,8 +143,10 @@ def train_irl(
         with open(csv_path, newline="") as f:
             first = next(csv.reader(f), None)
         if first != header:
-            raise ValueError(f"{csv_path}: its columns are not this version's ({', '.join(header)}); resume into a "
-                             f"fresh --out folder, or move the old progress.csv away")  # fmt: skip
+            raise ValueError(
+                f"{csv_path}: its columns are not this version's ({', '.join(header)}); resume into a "
+                f"fresh --out folder, or move the old progress.csv away"
+            )
         # a row written after the checkpoint it belongs to was lost (a kill in between) would appear twice:
         # keep only the rows of the episodes the checkpoint holds
         with open(csv_path, newline="") as f:
@@ -149,8 +172,13 @@ def train_irl(
             norms = {f"norm_{k}": float(np.linalg.norm(kept[k])) for k in ("W1c", "W1a", "W2c", "W2a")}
             row = {**run_metrics(traj), **norms}
             line = [ep, training_seed(seed, ep), *("" if row[c] is None else row[c] for c in PROGRESS_COLUMNS)]
-            record = {"episode": ep, "seed": seed, "env_seeds": ENV_SEEDS, "average": average,
-                      "progress_row": [str(x) for x in line]}  # fmt: skip
+            record = {
+                "episode": ep,
+                "seed": seed,
+                "env_seeds": ENV_SEEDS,
+                "average": average,
+                "progress_row": [str(x) for x in line],
+            }
             ctrl.save(out / "checkpoints" / f"episode_{ep:04d}.pt", extra=record)  # the checkpoint first, then
             ctrl.save(out / "last.pt", extra=record)  # its row (a resume restores a row a kill left unwritten)
             w.writerow(line)

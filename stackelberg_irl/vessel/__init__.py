@@ -1,0 +1,27 @@
+"""The IRL Stackelberg controller for the vessel, one module per job.
+
+- :mod:`~stackelberg_irl.vessel.controller`: :class:`IRLController` (the method, step by step);
+- :mod:`~stackelberg_irl.vessel.config`: its settings, :class:`USVIRLConfig`;
+- :mod:`~stackelberg_irl.vessel.identifier` and :mod:`~stackelberg_irl.vessel.split`: the identifier, the
+  known part of the leader's value and the command, as readable numpy (the specification of the compiled
+  step in :mod:`stackelberg_irl._fast.vessel`);
+- :mod:`~stackelberg_irl.vessel.game`: the ground truth of the learned-feedback split (:func:`canceled_game`,
+  :func:`value_error`);
+- :mod:`~stackelberg_irl.vessel.checkpoint`: the file format (:func:`read_checkpoint`, migrations).
+"""
+
+from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint
+from .config import VALUE_SPLITS, USVIRLConfig
+from .controller import IRLController
+from .game import canceled_game, value_error
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "VALUE_SPLITS",
+    "IRLController",
+    "USVIRLConfig",
+    "canceled_game",
+    "read_checkpoint",
+    "value_error",
+]
