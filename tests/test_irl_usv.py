@@ -306,7 +306,7 @@ def test_the_compiled_vessel_step_equals_its_numpy_specification(split):
     # the kernels the controller runs (stackelberg_irl._fast.vessel) against the readable numpy of
     # stackelberg_irl.vessel.identifier and .split: equal to 1e-12 (numpy sums and multiplies matrices in its
     # own order; the spec computes C(nu) + D(nu) from the matrices, the kernel from their entries)
-    from stackelberg_irl._fast.vessel import FIRST_STEP, NEXT_STEP, NO_PREVIOUS, STEP
+    from stackelberg_irl._fast.vessel import FIRST_STEP, MEASURED, NEXT_STEP, NO_PREVIOUS, STEP
     from stackelberg_irl.vessel.identifier import identifier_features, identifier_step, known_drift
     from stackelberg_irl.vessel.split import known_part
 
@@ -315,7 +315,7 @@ def test_the_compiled_vessel_step_equals_its_numpy_specification(split):
     P = ctrl._step_P
     c = {name: STEP.read(P, name) for name in STEP.SHAPES}
     meas, ref, theta_hat, Wf, prev = _step_inputs(6)
-    theta, nu = meas[:, 9:12], meas[:, 3:6]
+    theta, nu = meas[:, MEASURED.slot("theta")], meas[:, MEASURED.slot("nu")]
     gains = {k: c[k] for k in ("gamma_theta", "gamma_gamma", "gamma_h")}
     for first in (True, False):
         th, W = theta_hat.copy(), Wf.copy()

@@ -145,12 +145,18 @@ def nominal_model():
 
 @pytest.mark.parametrize(
     "system, expected",
-    [("test_vector", (2.786504, 2.776872, 2.775059)), ("cybership2", (211.779841, 210.365838, 208.4427)),
-     ("nominal", (307.461706, 305.822448, 302.249614))],
-)  # fmt: skip
+    [
+        ("test_vector", (2.786504, 2.776872, 2.775059)),
+        ("cybership2", (211.779841, 210.365838, 208.4427)),
+        ("nominal", (307.461706, 305.822448, 302.249614)),
+    ],
+)
 def test_commitment_is_the_leaders_best_and_reproduces_method_md(system, expected):
-    (A, B), w = {"test_vector": ((A_TV, B_TV), TV), "cybership2": (cs2_linearization(), CS2),
-                 "nominal": (nominal_model(), CS2)}[system]  # fmt: skip
+    (A, B), w = {
+        "test_vector": ((A_TV, B_TV), TV),
+        "cybership2": (cs2_linearization(), CS2),
+        "nominal": (nominal_model(), CS2),
+    }[system]
     costs = {m: np.trace(solve_lq_game(A, B, **w, leader=m).P_leader) for m in ("stackelberg", "nash", "commitment")}
     np.testing.assert_allclose([costs["stackelberg"], costs["nash"], costs["commitment"]], expected, rtol=2e-6)
     assert costs["commitment"] <= costs["nash"] <= costs["stackelberg"]

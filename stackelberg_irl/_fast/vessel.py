@@ -23,10 +23,13 @@ from usv_envs.tracking import nu_d_dot
 
 from .laws import identifier_row, row_times
 
-__all__ = ["COMPOSE", "FIRST_STEP", "NEXT_STEP", "N_FEATURES", "NO_PREVIOUS", "STEP", "compose_kernel"]
+__all__ = ["COMPOSE", "FIRST_STEP", "MEASURED", "NEXT_STEP", "N_FEATURES", "NO_PREVIOUS", "STEP", "compose_kernel"]
 
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
 
+# the columns of a step's measured array (usv_envs.info.measured): pose, velocity, tracking error, velocity error
+MEASURED = layout("Measured", eta=3, nu=3, e=3, theta=3)
+ME = MEASURED
 # the constants of a controller's vessel step: the nominal M, M^-1 and the coefficients of C(nu) + D(nu)
 # (usv_envs.vessel.DynamicsCoefficients), the scenario's Gamma1 (and whether it is diagonal), the step, the
 # identifier's observer gain, gain and leak, the backstepping split's metric S and gains Gt, Gg, Gh
@@ -98,15 +101,20 @@ def _step_kernel(start: bool):
                 np.empty(3),
                 np.empty(3),
             )
-            x, y, psi, u, vv, r = meas[b, 0], meas[b, 1], meas[b, 2], meas[b, 3], meas[b, 4], meas[b, 5]
-            th = meas[b, 9:12]
+            eta, nu, e, th = (
+                meas[b, ME.eta : ME.eta_end],
+                meas[b, ME.nu : ME.nu_end],
+                meas[b, ME.e : ME.e_end],
+                meas[b, ME.theta : ME.theta_end],
+            )
+            x, y, psi, u, vv, r = eta[0], eta[1], eta[2], nu[0], nu[1], nu[2]
             a = nu_d_dot(x, y, psi, u, vv, r, ref[b], G1, g1diag)
             cd = coriolis_damping_force(u, vv, r, k)
             for j in range(3):
                 drift[b, j] = -(Minv[j, 0] * cd[0] + Minv[j, 1] * cd[1] + Minv[j, 2] * cd[2]) - a[j]
             cs, sn = math.cos(psi), math.sin(psi)
-            jte[0], jte[1] = earth_to_body(cs, sn, meas[b, 6], meas[b, 7])
-            jte[2] = meas[b, 8]
+            jte[0], jte[1] = earth_to_body(cs, sn, e[0], e[1])
+            jte[2] = e[2]
             sigma[b, 0] = 1.0
             z = (th[0], th[1], th[2], u, vv, r)
             for j in range(6):

@@ -71,6 +71,7 @@ def train_irl(
     out: str | Path = "runs/train",
     leader: str = "stackelberg",
     resume: str | Path | None = None,
+    *,
     on_step: Callable[[], object] | None = None,
     probing: float = 0.0,
     value_split: str = "learned-feedback",

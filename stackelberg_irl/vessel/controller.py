@@ -84,7 +84,7 @@ from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight
 from usv_envs.validation import matrix, number
 
-from .._fast.vessel import COMPOSE, FIRST_STEP, NEXT_STEP, NO_PREVIOUS, STEP, compose_kernel
+from .._fast.vessel import COMPOSE, FIRST_STEP, MEASURED, NEXT_STEP, NO_PREVIOUS, STEP, compose_kernel
 from ..laws import matrix_to_weights
 from ..learner import StackelbergIRL
 from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint, read_weights
@@ -241,7 +241,7 @@ class IRLController:
             self._start(n)
         elif n != self._n:
             raise ValueError(f"IRLController.act: {n} vessels, but this episode started with {self._n}; call reset()")
-        theta = meas[:, 9:12].copy()
+        theta = meas[:, MEASURED.slot("theta")].copy()
         if self._prev is None:  # the episode's first step: the identifier's estimate starts at theta
             self.theta_hat = np.empty((n, 3))
             step = self._first_step(meas, ref, self.theta_hat, self.Wf, *NO_PREVIOUS, self._step_P)

@@ -19,7 +19,7 @@ import numpy as np
 from usv_envs.tracking import virtual_control_derivative
 from usv_envs.vessel import VesselParams, coriolis_matrix, damping_matrix
 
-from .._fast.vessel import N_FEATURES
+from .._fast.vessel import MEASURED, N_FEATURES
 from ..laws import identifier_law
 
 __all__ = ["N_FEATURES", "identifier_features", "identifier_step", "known_drift"]
@@ -35,7 +35,7 @@ def known_drift(meas: np.ndarray, ref: np.ndarray, model: VesselParams, gamma1) 
     """The known drift of the velocity error, ``-M^-1 (C(nu) + D(nu)) nu - nu_d_dot`` (the nominal model
     ``model``; ``nu_d_dot`` with the scenario's Gamma1): ``meas`` (B, 12) (``eta``, ``nu``, ``e``,
     ``theta``), ``ref`` (B, 9) (the reference and its two derivatives) -> (B, 3)."""
-    eta, nu = meas[:, 0:3], meas[:, 3:6]
+    eta, nu = meas[:, MEASURED.slot("eta")], meas[:, MEASURED.slot("nu")]
     force = np.einsum("bij,bj->bi", coriolis_matrix(model, nu) + damping_matrix(model, nu), nu)
     a = np.stack(virtual_control_derivative(eta.T, nu.T, ref.T, gamma1), axis=1)
     return -np.linalg.solve(model.mass_matrix, force.T).T - a
@@ -50,5 +50,5 @@ def identifier_step(theta_hat, Wf, previous, *, Minv, dt, observer_gain, gain, l
     estimate = np.einsum("bp,bpj->bj", sigma, Wf)
     theta_hat = theta_hat + dt * (drift + estimate + tau @ Minv.T + observer_gain * residual)
     if gain != 0.0:
-        Wf = Wf + dt * identifier_law(sigma, residual, Wf, gain, leak)
+        Wf = Wf + dt * identifier_law(sigma, residual, Wf, gain=gain, leak=leak)
     return theta_hat, Wf

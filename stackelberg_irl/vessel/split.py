@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._fast.vessel import MEASURED
+
 __all__ = ["compose", "known_part"]
 
 
 def _jte(meas: np.ndarray) -> np.ndarray:
     """``J(psi)' e`` (B, 3): the position error in the body frame and the heading error."""
-    psi, e = meas[:, 2], meas[:, 6:9]
+    psi, e = meas[:, MEASURED.slot("eta")][:, 2], meas[:, MEASURED.slot("e")]
     c, s = np.cos(psi), np.sin(psi)
     return np.stack([c * e[:, 0] + s * e[:, 1], -s * e[:, 0] + c * e[:, 1], e[:, 2]], axis=1)
 
@@ -26,7 +28,7 @@ def known_part(meas, f_hat, *, S, M, gamma_theta, gamma_gamma, gamma_h):
     ``inner = Gt theta + Gg J'e + Gh f_hat``, ``kv = theta' S (Gt theta + 2 Gg J'e + 2 Gh f_hat)``, the
     learned-feedback split's ``u_known = -M (Gg J'e + Gh f_hat)`` and ``u_f = -M f_hat``. Returns
     ``(kg, kv, u_known, u_f)``."""
-    theta, jte = meas[:, 9:12], _jte(meas)
+    theta, jte = meas[:, MEASURED.slot("theta")], _jte(meas)
     inner = gamma_theta * theta + gamma_gamma * jte + gamma_h * f_hat
     kg = 2.0 * inner @ S.T
     kv = np.einsum("bi,ij,bj->b", theta, S, gamma_theta * theta + 2 * gamma_gamma * jte + 2 * gamma_h * f_hat)
