@@ -217,16 +217,15 @@ class StackelbergIRL:
 
     def act_with_gradient(self, x: np.ndarray, g: np.ndarray, known_grad: np.ndarray | None = None):
         """``(u, w, dphi(x))``."""
-        self._check_known(known_grad)
+        if (known_grad is not None) != self.known_part:
+            self._refuse_known()
         gp = features_gradient(np.asarray(x, dtype=DTYPE))
         u, w = self._policies(x, gp, g, known_grad)
         return u, w, gp
 
-    def _check_known(self, *known) -> None:
-        given = [k is not None for k in known]
-        if any(given) != self.known_part or not (all(given) or not any(given)):
-            need = "needs" if self.known_part else "was built without"
-            raise ValueError(f"StackelbergIRL: this learner {need} a known value part (known_part={self.known_part})")
+    def _refuse_known(self):
+        need = "needs" if self.known_part else "was built without"
+        raise ValueError(f"StackelbergIRL: this learner {need} a known value part (known_part={self.known_part})")
 
     def last_sample_policies(self):
         """``(u, w, dphi)`` at the state that the last :meth:`observe` ended on (its ``x1``, ``g1`` and
@@ -251,21 +250,9 @@ class StackelbergIRL:
             # method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
             # leader's state weight, and no stabilizing solution exists for the paper's weights.
             r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
-        kg = kgg if self.known_part else None
-        return dict(
-            x=x.copy(),
-            phi=phi,
-            gp=gp,
-            gpg=gpg,
-            u=u,
-            w=w,
-            pi=u + w,
-            r1=r1,
-            r2=r2,
-            kv=known_value,
-            kg=kg,
-            known_grad=known_grad,
-        )
+        pi = u + w
+        ends = (gpg, pi, r1, r2, kgg if self.known_part else NONE2)  # what the trapezoid reads
+        return {"x": x.copy(), "phi": phi, "gp": gp, "u": u, "w": w, "kv": known_value, "ends": ends}
 
     # ------------------------------------------------------------------ data
     def _reset_interval(self) -> None:
@@ -286,7 +273,8 @@ class StackelbergIRL:
         g1 = g0 if g1 is None else g1
         kv0, kg0 = (None, None) if known0 is None else known0
         kv1, kg1 = (None, None) if known1 is None else known1
-        self._check_known(known0, known1)
+        if (known0 is not None) != self.known_part or (known1 is not None) != self.known_part:
+            self._refuse_known()
         last = self._last
         x0 = np.asarray(x0)
         # the last sample is reused when it was taken at this state (the same bits: a cheap exact test)
@@ -297,9 +285,8 @@ class StackelbergIRL:
         b = self._sample(x1, g1, kv1, kg1)
         if self._start is None:
             self._start = a
-        ends = [(s["gpg"], s["pi"], s["r1"], s["r2"], NONE2 if s["kg"] is None else s["kg"]) for s in (a, b)]
         tau = np.asarray(tau, dtype=DTYPE)
-        self._kernels.accumulate(self._corr, self._r1, self._r2, self._kcorr, *ends, tau, 0.5 * dt)
+        self._kernels.accumulate(self._corr, self._r1, self._r2, self._kcorr, a["ends"], b["ends"], tau, 0.5 * dt)
         self._last = b
         self._steps += 1
         if self._steps < self.config.interval_steps:

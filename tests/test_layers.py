@@ -124,7 +124,8 @@ def test_the_checks_can_fail():
     assert layer("stackelberg_irl.learner") not in ALLOWED[layer("usv_envs.gym_env")]
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None
-    # the lq <-> learner cycle that a function-level import once hid would be found
+    # a cycle that a function-level import could hide (the learner importing the controller that imports it)
+    # would be found
     graph = {k: set(v) for k, v in GRAPH.items()}
-    graph["stackelberg_irl.learner"].add("stackelberg_irl.lq")
+    graph["stackelberg_irl.learner"].add("stackelberg_irl.vessel.controller")
     assert find_cycle(graph) is not None

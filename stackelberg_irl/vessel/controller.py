@@ -269,9 +269,8 @@ class IRLController:
             v, w_v, u_known, u_f, theta, self.theta_hat, probe, self._compose_P
         )
         self.last_follower = follower[0] if single else follower
-        self._prev = dict(
-            theta=theta, sigma=sigma, known_drift=known_drift, tau=applied, kv=kv, kg=kg, tau_learner=tau_learner
-        )
+        self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
+        self._prev["tau_learner"] = tau_learner
         if self.record:
             h = self.history
             h["t"].append(float(np.asarray(info["t"]).reshape(-1)[0]))
