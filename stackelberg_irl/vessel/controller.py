@@ -233,7 +233,14 @@ class IRLController:
 
     def act(self, obs, info: dict) -> np.ndarray:
         """The leader's force for the state(s) in ``info`` ((3,) for one vessel, (n, 3) for the batched
-        info of a vector env); learns from the last step first. Runs are independent."""
+        info of a vector env); learns from the last step first. Runs are independent.
+
+        The model-based work runs as compiled kernels (:mod:`stackelberg_irl._fast.vessel`), each tested
+        equal to its numpy specification: the identifier's step and the known drift
+        (:func:`~stackelberg_irl.vessel.identifier.identifier_step`,
+        :func:`~stackelberg_irl.vessel.identifier.known_drift`), the known part of the value
+        (:func:`~stackelberg_irl.vessel.split.known_part`) and the command
+        (:func:`~stackelberg_irl.vessel.split.compose`)."""
         cfg = self.config
         meas, ref, single = measured(info)
         n = meas.shape[0]
