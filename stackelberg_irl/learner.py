@@ -252,7 +252,7 @@ class StackelbergIRL:
             r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
         pi = u + w
         ends = (gpg, pi, r1, r2, kgg if self.known_part else NONE2)  # what the trapezoid reads
-        return {"x": x.copy(), "phi": phi, "gp": gp, "u": u, "w": w, "kv": known_value, "ends": ends}
+        return dict(x=x.copy(), phi=phi, gp=gp, u=u, w=w, r1=r1, r2=r2, kv=known_value, ends=ends)
 
     # ------------------------------------------------------------------ data
     def _reset_interval(self) -> None:
