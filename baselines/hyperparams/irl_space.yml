@@ -1,5 +1,5 @@
 # Default IRL search space for `usv-stackelberg sweep irl` (stackelberg_irl/experiments/sweep.py): each key is a
-# field of stackelberg_irl.usv.USVIRLConfig, or learner.NAME of its IRLConfig; each value one of choice /
+# field of stackelberg_irl.vessel.USVIRLConfig, or learner.NAME of its IRLConfig; each value one of choice /
 # uniform / loguniform / randint [low, high). The defaults sit inside each range. The learned feedback itself
 # is not a parameter: the critics converge to the game that the scenario's Q, R, G define.
 prior_gain: {loguniform: [0.2, 2.0]}             # the starting policy v = -prior_gain M theta (1/s); default 0.5

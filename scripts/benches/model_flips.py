@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 from _bench import write_json
 
-from stackelberg_irl.usv import IRLController
+from stackelberg_irl.vessel import IRLController
 from usv_envs import load_scenario
 
 WEIGHTS = ("W1c", "W1a", "W2c", "W2a")

@@ -11,7 +11,7 @@ Commands:
     study NAME        a research measurement (stackelberg_irl.experiments.studies), JSON
 
 Errors in the input are one line on stderr and exit status 2. This module parses
-arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stackelberg_irl.training`,
+arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stackelberg_irl.experiments.training`,
 :mod:`baselines.sb3`); nothing else.
 """
 

@@ -12,9 +12,9 @@ from usv_envs.seeds import training_seed
 
 from ..experiments.controllers import REGISTRY, trainable
 from ..experiments.model_free import FOLLOWERS, train_model_free
+from ..experiments.training import train_irl
 from ..learner import LEADER_MODES
-from ..training import train_irl
-from ..usv import VALUE_SPLITS
+from ..vessel import VALUE_SPLITS
 from .common import NONNEG, POSITIVE, SCENARIO_HELP, bar, one_of
 
 __all__ = ["add_train"]

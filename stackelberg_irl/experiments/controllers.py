@@ -32,7 +32,7 @@ from usv_envs.controller import Controller
 from usv_envs.scenario import Scenario, load_scenario
 
 from ..learner import IRLConfig
-from ..usv import IRLController, USVIRLConfig
+from ..vessel import IRLController, USVIRLConfig
 
 __all__ = [
     "BUILTINS",
@@ -172,7 +172,7 @@ def _dob_smc(
 BUILTINS: tuple[ControllerSpec, ...] = (
     _irl(
         "irl",
-        "online IRL, feedback Stackelberg leader (stackelberg_irl.usv.IRLController; learned-feedback split from "
+        "online IRL, feedback Stackelberg leader (stackelberg_irl.vessel.IRLController; learned-feedback split from "
         "the prior)",
         needs={
             "train": "episodes",

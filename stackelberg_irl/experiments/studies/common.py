@@ -15,7 +15,7 @@ import numpy as np
 
 from usv_envs.files import atomic_write_text
 
-from ...usv import IRLController, USVIRLConfig
+from ...vessel import IRLController, USVIRLConfig
 
 
 def machine() -> dict:

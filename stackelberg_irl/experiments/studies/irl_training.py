@@ -12,9 +12,9 @@ import numpy as np
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 
-from ...training import train_irl
-from ...usv import IRLController, USVIRLConfig, canceled_game, value_error
+from ...vessel import IRLController, USVIRLConfig, canceled_game, value_error
 from ..controllers import make_controller
+from ..training import train_irl
 
 EVAL_SEED = 10_000  # the held-out episode every training stage is evaluated on (training: usv_envs.seeds)
 

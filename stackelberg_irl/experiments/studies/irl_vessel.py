@@ -38,9 +38,10 @@ from usv_envs.rollout import rollout
 from usv_envs.scenario import BUILTIN_SCENARIOS, load_scenario
 
 from ...laws import matrix_to_weights
-from ...lq import learn_lq_commitment, learn_lq_game, solve_lq_game, velocity_error_linearization
-from ...usv import canceled_game
+from ...lq import solve_lq_game, velocity_error_linearization
+from ...vessel import canceled_game
 from ..controllers import make_controller
+from ..lq_learning import learn_lq_commitment, learn_lq_game
 from .common import add_sections_argument, fixed_linear_law, machine, previous_result, write_json
 from .irl_training import TRAINING_SECTIONS, best_response, metrics, training
 

@@ -28,7 +28,7 @@ successive halving stops poor trials early on the intermediate evaluations
 same machinery, sampler, evaluation seeds and objective, so "tuned against tuned" is one command per
 method. A DOB-SMC configuration is a set of arguments of :meth:`baselines.DOBSMCGains.matched`
 (``theta_gain``, ``observer_gain``, ``gamma1``, ``eps_scale``, ``phi``); an IRL configuration sets
-fields of :class:`stackelberg_irl.usv.USVIRLConfig` (``prior_gain``, ``observer_gain``,
+fields of :class:`stackelberg_irl.vessel.USVIRLConfig` (``prior_gain``, ``observer_gain``,
 ``identifier_gain``, ..., and ``learner.NAME`` for its :class:`~stackelberg_irl.learner.IRLConfig`:
 ``ls_ridge``, ``interval_steps``, ...), and each of its evaluation episodes learns online from the
 configuration's start, as the benchmark's ``irl`` row does. Default spaces:
