@@ -24,23 +24,22 @@ References:
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 from scipy.linalg import expm
 
-from usv_envs.dynamics import coriolis_damping_force
 from usv_envs.files import atomic_write_text, check_format, load_json
-from usv_envs.frames import earth_to_body
+from usv_envs.model import J, coriolis_matrix, damping_matrix
 from usv_envs.scenario import Scenario, load_scenario
-from usv_envs.simulator import DIVERGED, ETA, NU, step_kernel
-from usv_envs.tracking import Weight, errors, nu_d_dot
+from usv_envs.tracking import Weight, tracking_errors, virtual_control_derivative
 from usv_envs.validation import check_keys, number, vector
 
-__all__ = ["DOBSMC", "DOBSMCGains"]
+from ._fast.dob_smc import DOB, episode_kernel
+from ._fast.dob_smc import act as act_kernel
+
+__all__ = ["DOBSMC", "DOBSMCGains", "dob_smc_act"]
 
 FORMAT = "usv-stackelberg/dob-smc"
 FORMAT_VERSION = 1
@@ -71,8 +70,15 @@ class DOBSMCGains:
         return cls()
 
     @classmethod
-    def matched(cls, scenario="paper", theta_gain: float = 2.2, observer_gain: float = 10.0, gamma1=None,
-                eps_scale: float = 1.0, phi: float = 0.05) -> DOBSMCGains:  # fmt: skip
+    def matched(
+        cls,
+        scenario="paper",
+        theta_gain: float = 2.2,
+        observer_gain: float = 10.0,
+        gamma1=None,
+        eps_scale: float = 1.0,
+        phi: float = 0.05,
+    ) -> DOBSMCGains:
         """The IRL loop's gains on ``scenario``: the scenario's Gamma1 (the IRL controller's virtual
         control), the surface gain ``K = theta_gain * diag(M)`` of the nominal mass matrix (the paper's
         Gamma_theta = 2.2 of the backstepping law, ``-Gamma_theta M theta``), and the observer bandwidth of
@@ -83,93 +89,35 @@ class DOBSMCGains:
         theta_gain = number("DOBSMCGains.matched.theta_gain", theta_gain, positive=True)
         observer_gain = number("DOBSMCGains.matched.observer_gain", observer_gain, positive=True)
         eps_scale = number("DOBSMCGains.matched.eps_scale", eps_scale, nonneg=True)
-        g1 = tuple(np.diag(sc.gamma1)) if gamma1 is None else vector("DOBSMCGains.matched.gamma1", gamma1,
-                                                                        positive=True, scalar_ok=True)  # fmt: skip
-        return cls(gamma1=g1, K=tuple(theta_gain * np.diag(sc.nominal.mass_matrix)), K0=(observer_gain,) * 3,
-                   eps=tuple(eps_scale * np.array(cls.eps)), phi=phi)  # fmt: skip
+        if gamma1 is None:
+            g1 = tuple(np.diag(sc.gamma1))
+        else:
+            g1 = vector("DOBSMCGains.matched.gamma1", gamma1, positive=True, scalar_ok=True)
+        K = tuple(theta_gain * np.diag(sc.nominal.mass_matrix))
+        return cls(gamma1=g1, K=K, K0=(observer_gain,) * 3, eps=tuple(eps_scale * np.array(cls.eps)), phi=phi)
 
 
-# P: M (0:9), K0 M (9:18), Phi (18:27), K (27:30), eps (30:33), limits (33:36), nominal coefficients (36:59),
-# Gamma1 (59:68), 1/phi, Gamma1 diagonal (ints, not slices: numba freezes int globals as constants)
-_INV_PHI, _G1DIAG, _NP = 68, 69, 70
-
-
-@njit(cache=True)
-def _act(eta, nu, r0, r1, r2, xi, w, start, P):
-    """One DOB-SMC step for ``n`` vessels: ``(command, d_hat, xi, w)`` (see the module docstring); ``start``
-    (n,) bool: the runs whose observer starts now (``d_hat = 0``)."""
-    n = eta.shape[0]
-    M, K0M, Phi = P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:27].reshape(3, 3)
-    Ks, eps, lim, k, G1 = P[27:30], P[30:33], P[33:36], P[36:59], P[59:68].reshape(3, 3)
-    inv_phi, g1diag = P[_INV_PHI], P[_G1DIAG] != 0.0
-    tau, d_hat, xi1, w1 = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    ref = np.empty(9)
-    for i in range(n):
-        x, y, psi, u, v, r = eta[i, 0], eta[i, 1], eta[i, 2], nu[i, 0], nu[i, 1], nu[i, 2]
-        ref[0:3], ref[3:6], ref[6:9] = r0[i], r1[i], r2[i]
-        k0m_nu = (K0M[0, 0] * u + K0M[0, 1] * v + K0M[0, 2] * r, K0M[1, 0] * u + K0M[1, 1] * v + K0M[1, 2] * r,
-                  K0M[2, 0] * u + K0M[2, 1] * v + K0M[2, 2] * r)  # K0 M nu  # fmt: skip
-        for j in range(3):
-            if start[i]:
-                xi1[i, j] = -k0m_nu[j]  # d_hat(0) = 0
-            else:
-                xi1[i, j] = (Phi[j, 0] * xi[i, 0] + Phi[j, 1] * xi[i, 1] + Phi[j, 2] * xi[i, 2]
-                             + (Phi[j, 0] * w[i, 0] + Phi[j, 1] * w[i, 1] + Phi[j, 2] * w[i, 2]) - w[i, j])  # fmt: skip
-            d_hat[i, j] = xi1[i, j] + k0m_nu[j]
-        # nominal C(nu) nu and D(nu) nu (no current)
-        cd = coriolis_damping_force(u, v, r, k)
-        e, _, s = errors(x, y, psi, u, v, r, ref, G1, g1diag)
-        a = nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag)
-        c, sn = math.cos(psi), math.sin(psi)
-        jte = (*earth_to_body(c, sn, e[0], e[1]), e[2])  # J(psi)' e
-        for j in range(3):
-            sat = min(max(s[j] * inv_phi, -1.0), 1.0)
-            cmd = cd[j] + (M[j, 0] * a[0] + M[j, 1] * a[1] + M[j, 2] * a[2]) - d_hat[i, j] - jte[j] - Ks[j] * s[j]
-            tau[i, j] = cmd - eps[j] * sat
-            applied = min(max(tau[i, j], -lim[j]), lim[j])  # what the actuators will deliver
-            w1[i, j] = -cd[j] + applied + k0m_nu[j]
-    return tau, d_hat, xi1, w1
-
-
-@njit(cache=True)
-def _episode(D, rows, P_sim, P, steps, cols):
-    """A whole episode of ``n`` vessels in compiled code: DOB-SMC (:func:`_act`) and the simulator
-    (:func:`usv_envs.simulator.step_kernel`) in turn, the same calls in the same order as a rollout's
-    Python loop. Returns the recorded columns ``cols`` of every step, each run's length and alive flag,
-    the observer state and the first step (or -1) at which a live run's command was not finite."""
-    n = D.shape[0]
-    out = np.zeros((steps + 1, n, cols.shape[0]))
-    for c in range(cols.shape[0]):
-        out[0, :, c] = D[:, cols[c]]
-    length = np.full(n, steps)
-    alive = np.ones(n, np.bool_)
-    xi, w, d_hat = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-    zeros, cur, meas = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 6))
-    R0, R1, R2, REF1, ENV = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)), np.empty((n, 3))
-    first, later = np.ones(n, np.bool_), np.zeros(n, np.bool_)
-    for k in range(steps):
-        for i in range(n):
-            R0[i], R1[i], R2[i], ENV[i] = rows[k, 1:4], rows[k, 4:7], rows[k, 7:10], rows[k, 10:13]
-            REF1[i] = rows[k + 1, 1:10]
-        tau, d_hat, xi, w = _act(D[:, ETA : ETA + 3], D[:, NU : NU + 3], R0, R1, R2, xi, w, first if k == 0 else later,
-                                 P)  # fmt: skip
-        for i in range(n):
-            if not alive[i]:
-                tau[i] = 0.0
-            elif not (math.isfinite(tau[i, 0]) and math.isfinite(tau[i, 1]) and math.isfinite(tau[i, 2])):
-                return out, length, alive, xi, w, d_hat, k
-        D = step_kernel(D, tau, zeros, ENV, cur, REF1, meas, P_sim)
-        for c in range(cols.shape[0]):
-            out[k + 1, :, c] = D[:, cols[c]]
-        any_alive = False
-        for i in range(n):
-            if alive[i] and D[i, DIVERGED] != 0.0:
-                length[i] = k + 1
-                alive[i] = False
-            any_alive = any_alive or alive[i]
-        if not any_alive:
-            break
-    return out, length, alive, xi, w, d_hat, -1
+def dob_smc_act(law: DOBSMC, eta, nu, ref, xi, w, start: bool):
+    """The specification of one DOB-SMC step for one vessel, in numpy (the module docstring's equations;
+    :func:`baselines._fast.dob_smc.act` is its compiled form, tested equal to 1e-12: the matrix products
+    sum in another order). ``law`` supplies the gains and the nominal model; ``eta``, ``nu`` (3,), ``ref``
+    the reference's nine components, ``xi``, ``w`` (3,) the observer's state and the last step's input
+    (ignored when ``start``, the observer starting now with ``d_hat = 0``). Returns ``(tau, d_hat, xi, w)``."""
+    eta, nu = np.asarray(eta, dtype=float), np.asarray(nu, dtype=float)
+    ref = [float(c) for c in ref]
+    k0m_nu = law.K0 @ law.M @ nu
+    xi = -k0m_nu if start else law.Phi @ xi + law.Phi @ w - w  # xi+ = Phi xi + (Phi - I) w
+    d_hat = xi + k0m_nu
+    m = law.model
+    cd = coriolis_matrix(m, nu) @ nu + damping_matrix(m, nu) @ nu  # C(nu) nu + D_nom(nu) nu
+    e, _, s = (np.array(a) for a in tracking_errors(eta.tolist(), nu.tolist(), ref, law.gamma1))
+    nu_d_dot = np.array(virtual_control_derivative(eta.tolist(), nu.tolist(), ref, law.gamma1))
+    g = law.gains
+    sat = np.clip(s / g.phi, -1.0, 1.0)
+    tau = cd + law.M @ nu_d_dot - d_hat - J(eta[2]).T @ e - law.K * s - law.eps * sat
+    applied = np.clip(tau, -law.limits, law.limits)  # what the actuators will deliver
+    w = -cd + applied + k0m_nu  # the observer's input over the next step
+    return tau, d_hat, xi, w
 
 
 class DOBSMC:
@@ -180,11 +128,15 @@ class DOBSMC:
             reference and actuator limits are used.
         gains: :class:`DOBSMCGains` (default: :meth:`DOBSMCGains.matched` for this scenario; method.md's
             gains are :meth:`DOBSMCGains.paper`).
+        compiled: ``act`` through the compiled kernel (the default), or through the numpy specification
+            :func:`dob_smc_act` (the same numbers to 1e-12; slower).
     """
 
     name = "dob-smc"
 
-    def __init__(self, scenario: str | Scenario | dict = "paper", gains: DOBSMCGains | None = None) -> None:
+    def __init__(
+        self, scenario: str | Scenario | dict = "paper", gains: DOBSMCGains | None = None, compiled: bool = True
+    ) -> None:
         self.scenario = load_scenario(scenario)
         self.gains = gains or DOBSMCGains.matched(self.scenario)
         g = self.gains
@@ -196,19 +148,20 @@ class DOBSMC:
         self.eps = np.array(g.eps)
         self.limits = np.array(self.scenario.actuator_limits)
         self.Phi = expm(-self.K0 * self.scenario.dt)
-        self._K0M = self.K0 @ self.M
         g1 = Weight(self.gamma1)
-        P = np.zeros(_NP)
-        P[0:9], P[9:18], P[18:27] = self.M.ravel(), self._K0M.ravel(), self.Phi.ravel()
-        P[27:30], P[30:33], P[33:36], P[36:59], P[59:68] = (
-            self.K,
-            self.eps,
-            self.limits,
-            self.model.coefficients.array,
-            g1.m.ravel(),
+        self._P = DOB.pack(
+            M=self.M,
+            K0M=self.K0 @ self.M,
+            Phi=self.Phi,
+            K=self.K,
+            eps=self.eps,
+            limits=self.limits,
+            coefficients=self.model.coefficients.array,
+            gamma1=g1.m,
+            inv_phi=1.0 / g.phi,
+            gamma1_diag=g1.diag,
         )
-        P[_INV_PHI], P[_G1DIAG] = 1.0 / g.phi, g1.diag
-        self._P = P
+        self.compiled = compiled
         self.reset()
 
     def reset(self) -> None:
@@ -238,14 +191,19 @@ class DOBSMC:
         eta = eta.reshape(-1, 3)
         n = eta.shape[0]
         nu = np.asarray(info["nu"], dtype=np.float64).reshape(n, 3)
-        ref = [np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in ("eta_ref", "eta_ref_dot", "eta_ref_ddot")]
+        keys = ("eta_ref", "eta_ref_dot", "eta_ref_ddot")
+        ref = np.concatenate([np.asarray(info[k], dtype=np.float64).reshape(n, 3) for k in keys], axis=1)
         start = self.xi is None
         if not start and self.xi.shape[0] != n:
             raise ValueError(f"DOBSMC.act: {n} vessels, but this episode started with {self.xi.shape[0]}; call reset()")
         xi, w = (np.zeros((n, 3)), np.zeros((n, 3))) if start else (self.xi, self._w)
         first = np.full(n, start) if self._restart is None or start else self._restart
         self._restart = None
-        tau, d_hat, self.xi, self._w = _act(eta, nu, *ref, xi, w, first, self._P)
+        if self.compiled:
+            tau, d_hat, self.xi, self._w = act_kernel(eta, nu, ref, xi, w, first, self._P)
+        else:
+            rows = [dob_smc_act(self, eta[i], nu[i], ref[i], xi[i], w[i], bool(first[i])) for i in range(n)]
+            tau, d_hat, self.xi, self._w = (np.array(a) for a in zip(*rows))
         self.d_hat = d_hat[0] if single else d_hat
         return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 
@@ -258,9 +216,11 @@ class DOBSMC:
         inputs = sim.compiled_inputs(steps) if self.xi is None else None
         if inputs is None:
             return None
-        P_sim, rows = inputs
-        out, length, alive, self.xi, self._w, d_hat, bad = _episode(state.data, rows, P_sim, self._P, steps,
-                                                                    np.asarray(cols, dtype=np.int64))  # fmt: skip
+        step, P_sim, rows = inputs
+        run = episode_kernel(step)
+        out, length, alive, self.xi, self._w, d_hat, bad = run(
+            state.data, rows, P_sim, self._P, steps, np.asarray(cols, dtype=np.int64)
+        )
         self.d_hat = d_hat[0] if single else d_hat
         if bad >= 0:
             raise ValueError(f"DOBSMC.episode: the command at step {bad} is not finite")
@@ -270,8 +230,11 @@ class DOBSMC:
     def save(self, path: str | Path) -> None:
         """Write the gains and the scenario name as JSON, atomically."""
         payload = {
-            "format": FORMAT, "version": FORMAT_VERSION, "scenario": self.scenario.config, "gains": asdict(self.gains)
-        }  # fmt: skip
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "scenario": self.scenario.config,
+            "gains": asdict(self.gains),
+        }
         atomic_write_text(path, json.dumps(payload, indent=2))
 
     @classmethod

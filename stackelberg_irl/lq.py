@@ -42,8 +42,8 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import minimize, root
 
+from usv_envs.model import damping_matrix
 from usv_envs.validation import matrix, number, positive_int
-from usv_envs.vessel import damping_matrix
 
 from .learner import IRLConfig, StackelbergIRL
 

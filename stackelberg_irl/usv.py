@@ -79,8 +79,7 @@ import numpy as np
 import torch
 from numba import njit, prange
 
-from usv_envs._fast import PARALLEL_RUNS, batch_kernel
-from usv_envs.dynamics import coriolis_damping_force
+from usv_envs._fast import PARALLEL_RUNS, batch_kernel, coriolis_damping_force, earth_to_body, nu_d_dot
 from usv_envs.files import (
     check_format,
     check_sealed_bytes,
@@ -90,10 +89,9 @@ from usv_envs.files import (
     save_sealed_torch,
     verify,
 )
-from usv_envs.frames import earth_to_body
 from usv_envs.info import measured
 from usv_envs.scenario import Scenario, load_scenario
-from usv_envs.tracking import Weight, nu_d_dot
+from usv_envs.tracking import Weight
 from usv_envs.validation import check_keys, choice, matrix, number
 
 from .laws import NONE2, identifier_row, matrix_to_weights, row_times, weights_to_matrix

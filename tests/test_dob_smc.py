@@ -9,7 +9,7 @@ import yaml
 from baselines import DOBSMC, DOBSMCGains
 from usv_envs import load_scenario
 from usv_envs.rollout import rollout, tracking_metrics
-from usv_envs.vessel import damping_matrix
+from usv_envs.model import damping_matrix
 
 
 @pytest.fixture(scope="module")
@@ -105,3 +105,26 @@ def test_the_matched_default_is_the_irl_loops_gains_and_holds_the_paper_scenario
     assert max(late) <= 0.01 and np.std(late) > 0  # measured 0.0027 +- 0.0003 m
     with pytest.raises(ValueError, match="theta_gain"):
         DOBSMCGains.matched(sc, theta_gain=0.0)
+
+
+def test_the_compiled_kernel_is_the_numpy_specification():
+    # DOBSMC(compiled=False) runs dob_smc_act (numpy matrices) per vessel; the kernel writes the products
+    # out in another order, so the two agree to 1e-12 (not bit for bit), observer state included
+    sc = load_scenario("paper")
+    rng = np.random.default_rng(5)
+    fast, spec = DOBSMC(sc), DOBSMC(sc, compiled=False)
+    n = 4
+    for step in range(3):
+        info = {
+            "eta": rng.normal(size=(n, 3)),
+            "nu": rng.normal(scale=0.3, size=(n, 3)),
+            "eta_ref": rng.normal(size=(n, 3)),
+            "eta_ref_dot": rng.normal(scale=0.2, size=(n, 3)),
+            "eta_ref_ddot": rng.normal(scale=0.1, size=(n, 3)),
+        }
+        if step == 2:
+            fast.reset_runs([1]), spec.reset_runs([1])
+        a, b = fast.act(None, info), spec.act(None, info)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(fast.d_hat, spec.d_hat, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(fast.xi, spec.xi, rtol=1e-12, atol=1e-10)

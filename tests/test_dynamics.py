@@ -9,8 +9,10 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from usv_envs import cybership2, integrate, scaled, vessel_derivative
+from usv_envs import model
 from usv_envs.dynamics import INTEGRATORS
-from usv_envs.vessel import DAMPING_SETS, coriolis_matrix, damping_matrix, mass_matrix
+from usv_envs.model import coriolis_matrix, damping_matrix, mass_matrix
+from usv_envs.vessel import DAMPING_SETS
 
 
 def test_cybership2_mass_matrix_matches_skjetne():
@@ -195,12 +197,49 @@ def test_the_compiled_vessel_integrator_is_integrate_bit_for_bit(method):
     T = rng.normal(scale=5.0, size=(5, 3))
     C = rng.normal(scale=0.1, size=(5, 2))
     for substeps in (1, 3):
-        out = integrate_vessels(X, T, C, p.coefficients.array, 0.05, substeps, INTEGRATORS[method].code)
+        out = integrate_vessels(method, X, T, C, p, dt=0.05, substeps=substeps)
         for i in range(5):
             tau, cur = T[i].tolist(), C[i].tolist()
-            ref = integrate(method, lambda t, x, tau=tau, cur=cur: vessel_derivative(t, x, tau, p, cur), 0.0,
-                            X[i].tolist(), 0.05, substeps)  # fmt: skip
+            f = lambda t, x, tau=tau, cur=cur: vessel_derivative(t, x, tau, p, cur)  # noqa: E731
+            ref = integrate(method, f, 0.0, X[i].tolist(), 0.05, substeps)
             np.testing.assert_array_equal(out[i], ref)
+
+
+def test_the_compiled_model_is_the_numpy_specification():
+    # usv_envs.model (matrices, np.linalg.solve) against the compiled model (M^-1 precomputed, the
+    # products written out): the order of the operations differs, so equal to 1e-12, not bit for bit
+    rng = np.random.default_rng(3)
+    for damping in ("skjetne2004", "paper"):
+        p = cybership2(damping, mass_scale=1.1, damping_scale=0.9)
+        for _ in range(50):
+            x, tau, cur = rng.normal(size=6), rng.normal(scale=5.0, size=3), rng.normal(scale=0.2, size=2)
+            spec = model.vessel_derivative(0.0, x, tau, p, cur)
+            fast = vessel_derivative(0.0, x.tolist(), tau.tolist(), p, cur.tolist())
+            np.testing.assert_allclose(fast, spec, rtol=1e-12, atol=1e-12)
+        nu = rng.normal(size=(4, 3))  # the batched matrices are the single ones
+        for i in range(4):
+            np.testing.assert_array_equal(coriolis_matrix(p, nu)[i], coriolis_matrix(p, nu[i]))
+            np.testing.assert_array_equal(damping_matrix(p, nu)[i], damping_matrix(p, nu[i]))
+    from usv_envs._fast import coriolis_damping_force
+
+    p = cybership2("paper")
+    nu = np.array([0.3, -0.2, 0.4])
+    cd = coriolis_matrix(p, nu) @ nu + damping_matrix(p, nu) @ nu
+    np.testing.assert_allclose(coriolis_damping_force(*nu, p.coefficients.array), cd, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(model.J(0.3) @ model.J(0.3).T, np.eye(3), atol=1e-15)
+
+
+def test_an_integrator_without_a_kernel_is_refused_not_replaced(monkeypatch):
+    from usv_envs import Simulator, load_scenario
+    from usv_envs.dynamics import Integrator, MissingKernelError, integrate_vessels
+
+    bare = Integrator("heun", INTEGRATORS["euler"].step, 2)  # a Python step, no compiled kernel
+    with pytest.raises(MissingKernelError, match="heun"):
+        integrate_vessels(bare, np.zeros((1, 6)), np.zeros((1, 3)), np.zeros((1, 2)), cybership2(), dt=0.1)
+    monkeypatch.setitem(INTEGRATORS, "heun", bare)  # a table entry without a kernel, and a scenario naming it
+    sc = load_scenario({**load_scenario("paper").config, "integrator": {"method": "heun", "dt": 0.01, "substeps": 1}})
+    with pytest.raises(MissingKernelError, match="no compiled kernel"):
+        Simulator(sc)
 
 
 def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
@@ -210,9 +249,10 @@ def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
     from usv_envs import load_scenario
     from usv_envs._fast import PARALLEL_RUNS
     from usv_envs.dynamics import integrate_vessels
-    from usv_envs.simulator import COLUMNS, WIDTH, Simulator, _step
+    from usv_envs.simulator import COLUMNS, WIDTH, Simulator
 
     sim = Simulator(load_scenario("paper"), PARALLEL_RUNS + 9)
+    _step = sim._step
     rng = np.random.default_rng(11)
     n = sim.n
     D0 = rng.normal(size=(n, WIDTH))
@@ -228,6 +268,5 @@ def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
     force = fast[:, a:b] + fast[:, COLUMNS["tau_follower"][0] : COLUMNS["tau_follower"][1]] + env
     lim = np.array(sim.act_limits)
     np.testing.assert_array_equal(fast[:, a:b], np.clip(lead, -lim, lim))
-    x1 = integrate_vessels(D0[:, 0:6], force, cur, sim.params.coefficients.array, sim.dt, sim.substeps,
-                           sim.integrator.code)  # fmt: skip
+    x1 = integrate_vessels(sim.integrator, D0[:, 0:6], force, cur, sim.params, dt=sim.dt, substeps=sim.substeps)
     np.testing.assert_array_equal(fast[:, 0:6], x1)

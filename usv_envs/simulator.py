@@ -29,14 +29,14 @@ from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
 
-from ._fast import PARALLEL_RUNS, batch_kernel
+from ._fast import PARALLEL_RUNS
+from ._fast.step import REC, SIM, new_records, observe, step_kernel
 from .disturbances import NormalStream
-from .dynamics import integrate_one, integrator
+from .dynamics import integrator
 from .scenario import Scenario
 from .timegrid import TimeGrid
-from .tracking import OBS_DIM, Weight, costs, errors, observation
+from .tracking import OBS_DIM, Weight
 
 __all__ = [
     "COLUMNS",
@@ -48,33 +48,25 @@ __all__ = [
     "WIDTH",
     "SimState",
     "Simulator",
-    "step_kernel",
 ]
 
 
 PiTerm = Callable[[Sequence, Sequence, Sequence], object]
 
 
-# Columns of SimState.data, the packed per-run record the kernel writes in one piece
-COLUMNS = {
-    "eta": (0, 3), "nu": (3, 6), "e": (6, 9), "nu_d": (9, 12), "theta": (12, 15), "tau": (15, 18),
-    "tau_follower": (18, 21), "tau_env": (21, 24), "r1": (24, 25), "r2": (25, 26), "leader_saturated": (26, 29),
-    "follower_saturated": (29, 32), "diverged": (32, 33), "obs": (33, 47), "tau_command": (47, 50),
-    "eta_meas": (50, 53), "nu_meas": (53, 56), "e_meas": (56, 59), "theta_meas": (59, 62), "diverged_reason": (62, 63),
-}  # fmt: skip
+# Columns of SimState.data, the packed per-run record the kernel writes in one piece (its layout REC)
+COLUMNS = {name: (getattr(REC, name), getattr(REC, name) + math.prod(shape)) for name, shape in REC.SHAPES.items()}
 # why a run diverged (the code in the "diverged_reason" column and the info's "diverged_reason")
-DIVERGED_REASONS = ("", "non-finite state", "position error beyond max_position_error", "non-finite observation",
-                    "non-finite running cost")  # fmt: skip
-WIDTH = max(b for _, b in COLUMNS.values())
+DIVERGED_REASONS = (
+    "",
+    "non-finite state",
+    "position error beyond max_position_error",
+    "non-finite observation",
+    "non-finite running cost",
+)
+WIDTH = REC.size
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
-# the first column of each block, as int globals (numba freezes them as constants in the kernels)
-ETA, NU, E, NU_D, THETA = (COLUMNS[k][0] for k in ("eta", "nu", "e", "nu_d", "theta"))
-TAU, TAU_F, TAU_ENV, R1, R2 = (COLUMNS[k][0] for k in ("tau", "tau_follower", "tau_env", "r1", "r2"))
-LSAT, FSAT, DIVERGED, OBS = (COLUMNS[k][0] for k in ("leader_saturated", "follower_saturated", "diverged", "obs"))
-TAU_CMD = COLUMNS["tau_command"][0]
-ETA_M, NU_M, E_M, THETA_M = (COLUMNS[k][0] for k in ("eta_meas", "nu_meas", "e_meas", "theta_meas"))
-REASON = COLUMNS["diverged_reason"][0]
-OBS_END = COLUMNS["obs"][1]
+DIVERGED = REC.diverged  # the divergence flag's column
 
 
 def _column(name: str):
@@ -139,117 +131,11 @@ INFO_GETTERS = {
     "diverged": lambda s: s.diverged, "diverged_reason": lambda s: s.diverged_reason.astype(np.int64),
 }  # fmt: skip
 INFO_KEYS = tuple(INFO_GETTERS)
+# the blocks of one vessel's record its info views
+_M = {k: REC.slot(k) for k in ("eta_meas", "nu_meas", "e_meas", "theta_meas", "tau", "tau_follower", "tau_env", "obs")}
+_FLAG_BLOCK = slice(REC.leader_saturated, REC.diverged + 1)
 # one vessel's scalar info values
 SCALARS = {"t": float, "r1": float, "r2": float, "diverged": bool, "diverged_reason": int}
-
-
-@njit(cache=True)
-def _observe_row(ref, G1, g1diag, max_err2, D, i, meas, sense):
-    """Tracking errors, divergence and observation of run ``i``'s state ``D[i, 0:6]`` at its reference
-    ``ref[i]``; with ``sense`` the measured state is ``D[i, 0:6] + meas[i]`` (else the true one), and its
-    tracking errors and the observation are the measured ones."""
-    x0, x1, x2, x3, x4, x5 = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
-    ei, ni, ti = errors(x0, x1, x2, x3, x4, x5, ref[i], G1, g1diag)
-    for j in range(3):
-        D[i, E + j], D[i, NU_D + j], D[i, THETA + j] = ei[j], ni[j], ti[j]
-    total = x0 + x1 + x2 + x3 + x4 + x5
-    far = ei[0] * ei[0] + ei[1] * ei[1] > max_err2
-    reason = 1.0 if not math.isfinite(total) else (2.0 if far else 0.0)
-    if sense:
-        m0, m1, m2 = x0 + meas[i, 0], x1 + meas[i, 1], x2 + meas[i, 2]
-        m3, m4, m5 = x3 + meas[i, 3], x4 + meas[i, 4], x5 + meas[i, 5]
-        ei, ni, ti = errors(m0, m1, m2, m3, m4, m5, ref[i], G1, g1diag)
-        x0, x1, x2, x3, x4, x5 = m0, m1, m2, m3, m4, m5
-    D[i, ETA_M], D[i, ETA_M + 1], D[i, ETA_M + 2], D[i, NU_M], D[i, NU_M + 1], D[i, NU_M + 2] = x0, x1, x2, x3, x4, x5
-    for j in range(3):
-        D[i, E_M + j], D[i, THETA_M + j] = ei[j], ti[j]
-    observation(D[i, OBS:OBS_END], ei, ti, x3, x4, x5, ref[i], x2)
-    if reason == 0.0:  # no silent NaN: a non-finite observation (e.g. a NaN reference) ends the run too
-        acc = 0.0
-        for j in range(OBS, OBS_END):
-            acc += D[i, j]
-        if not math.isfinite(acc):
-            reason = 3.0
-    D[i, DIVERGED] = reason != 0.0
-    D[i, REASON] = reason
-
-
-@njit(cache=True)
-def _observe(ref, G1, g1diag, max_err2, D, meas, sense):
-    """:func:`_observe_row` for every run of ``D``."""
-    for i in range(D.shape[0]):
-        _observe_row(ref, G1, g1diag, max_err2, D, i, meas, sense)
-
-
-@njit(cache=True)
-def _saturate_row(a, lim, D, col, flag, i):
-    """Run ``i``'s ``a[i]`` saturated at ``lim`` into ``D[i, col:col+3]``, the flags into ``D[i, flag:flag+3]``."""
-    for j in range(3):
-        v, m = a[i, j], lim[j]
-        sat = v > m or v < -m
-        D[i, flag + j] = sat
-        D[i, col + j] = (m if v > 0 else -m) if sat else v
-
-
-# the constants of a simulator, packed in one float64 array P (fewer kernel arguments, one signature):
-# coefficients 0:23, limits 23:29, Q, R, G 29:56, Gamma1 56:65, then the scalars below
-# (ints, not slices: numba freezes an int global as a constant, a slice global is unpickled at every call)
-_WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2 = 65, 66, 67, 68, 69, 70
-# sensors on (1/0), actuator dynamics on (1/0), the thruster lag's step factor 1 - exp(-dt / T) (1: none),
-# the slew-rate limits per axis at 74:77 (inf: none)
-_SENSE, _LAG, _ALPHA, _RATE, _NP = 71, 72, 73, 74, 77
-
-
-def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
-    """One step of ``n`` vessels from the packed record ``D0``; returns the next one (see :meth:`Simulator.step`).
-    Per run: saturate both players' forces (the leader's then through its thrusters' lag and slew-rate
-    limit, from the force it delivered over the last step), the running costs at the start of the step,
-    the integration with the disturbance force and current held over it, then the tracking errors at the
-    new time, true and as measured (``meas`` (n, 6): the sensors' bias plus noise at the new time)."""
-    n = D0.shape[0]
-    k = P[0:23]
-    lims = P[23:29].reshape(2, 3)
-    W = P[29:56].reshape(3, 3, 3)
-    G1 = P[56:65].reshape(3, 3)
-    wdiag, g1diag = P[_WDIAG] != 0.0, P[_G1DIAG] != 0.0
-    dt, substeps, method, max_err2 = P[_DT], int(P[_SUBSTEPS]), int(P[_METHOD]), P[_MAXERR2]
-    sense, lag, alpha = P[_SENSE] != 0.0, P[_LAG] != 0.0, P[_ALPHA]
-    D = np.empty((n, WIDTH))
-    for ii in prange(n):
-        i = np.int64(ii)
-        _saturate_row(lead, lims[0], D, TAU, LSAT, i)
-        if lag:
-            for j in range(3):
-                f0 = D0[i, TAU + j]
-                df = alpha * (D[i, TAU + j] - f0)
-                dmax = P[_RATE + j] * dt
-                if df > dmax or df < -dmax:
-                    df = dmax if df > 0 else -dmax
-                    D[i, LSAT + j] = 1.0
-                D[i, TAU + j] = f0 + df
-        _saturate_row(fol, lims[1], D, TAU_F, FSAT, i)
-        for j in range(3):
-            D[i, TAU_CMD + j] = lead[i, j]  # the leader's command before the actuators saturate it
-        D[i, R1], D[i, R2] = costs(D0[i, THETA], D0[i, THETA + 1], D0[i, THETA + 2], D[i, TAU], D[i, TAU + 1],
-                                   D[i, TAU + 2], D[i, TAU_F], D[i, TAU_F + 1], D[i, TAU_F + 2], W[0], W[1], W[2],
-                                   wdiag)  # fmt: skip
-        for j in range(3):
-            D[i, TAU_ENV + j] = tau_env[i, j]
-        D[i, ETA], D[i, ETA + 1], D[i, ETA + 2], D[i, NU], D[i, NU + 1], D[i, NU + 2] = integrate_one(
-            D0[i, ETA], D0[i, ETA + 1], D0[i, ETA + 2], D0[i, NU], D0[i, NU + 1], D0[i, NU + 2],
-            D[i, TAU] + D[i, TAU_F] + tau_env[i, 0], D[i, TAU + 1] + D[i, TAU_F + 1] + tau_env[i, 1],
-            D[i, TAU + 2] + D[i, TAU_F + 2] + tau_env[i, 2], cur[i, 0], cur[i, 1], k, dt, substeps, method,
-        )  # fmt: skip
-        _observe_row(ref1, G1, g1diag, max_err2, D, i, meas, sense)
-        if D[i, REASON] == 0.0 and not math.isfinite(D[i, R1] + D[i, R2]):  # no silent NaN in the rewards either
-            D[i, DIVERGED], D[i, REASON] = 1.0, 4.0
-    return D
-
-
-_step = batch_kernel(_step_runs)
-step_kernel = _step.serial  # one step of a batch, serial: what a controller's compiled episode loop calls
-step_kernel.__doc__ = """One step of ``n`` vessels (serial build of :func:`_step_runs`); a controller with a
-compiled episode loop calls it with :meth:`Simulator.compiled_inputs`'s ``P``."""
 
 
 class Simulator:
@@ -265,28 +151,25 @@ class Simulator:
         self.integrator = integrator(sc.integrator)
         self.substeps = sc.substeps
         weights = [Weight(w) for w in (sc.Q, sc.R, sc.G)]
-        g1 = Weight(sc.gamma1)
-        self._G1, self._g1diag = g1.m, g1.diag
         self.act_limits = tuple(float(x) for x in sc.actuator_limits)
         self.fol_limits = tuple(float(x) for x in sc.follower_limits)
-        self._max_err2 = math.inf if sc.max_position_error is None else sc.max_position_error**2
-        self._P = np.zeros(_NP)
-        self._P[0:23] = sc.vessel.coefficients.array
-        self._P[23:29] = np.array([self.act_limits, self.fol_limits]).ravel()
-        self._P[29:56] = np.array([w.m for w in weights]).ravel()
-        self._P[56:65] = self._G1.ravel()
-        self._P[[_WDIAG, _G1DIAG, _DT, _SUBSTEPS, _METHOD, _MAXERR2]] = (
-            all(w.diag for w in weights),
-            self._g1diag,
-            self.dt,
-            self.substeps,
-            self.integrator.code,
-            self._max_err2,
-        )
+        max_err2 = math.inf if sc.max_position_error is None else sc.max_position_error**2
         lag = sc.thruster_time_constant
-        alpha = 1.0 - math.exp(-self.dt / lag) if lag else 1.0
-        self._P[[_SENSE, _LAG, _ALPHA]] = sc.sensing, sc.actuator_dynamics, alpha
-        self._P[_RATE : _RATE + 3] = math.inf if sc.rate_limits is None else sc.rate_limits
+        self._P = SIM.pack(
+            coefficients=sc.vessel.coefficients.array,
+            limits=[self.act_limits, self.fol_limits],
+            weights=[w.m for w in weights],
+            gamma1=Weight(sc.gamma1).m,
+            weights_diag=all(w.diag for w in weights),
+            gamma1_diag=Weight(sc.gamma1).diag,
+            dt=self.dt,
+            substeps=self.substeps,
+            max_err2=max_err2,
+            sensing=sc.sensing,
+            lag=sc.actuator_dynamics,
+            alpha=1.0 - math.exp(-self.dt / lag) if lag else 1.0,
+            rate=np.full(3, math.inf) if sc.rate_limits is None else sc.rate_limits,
+        )
         self.disturbances = sc.build_disturbances(n)
         time_only = [d for d in self.disturbances if d.time_only]
         self._forces = [d for d in self.disturbances if d.provides_force and not d.time_only]
@@ -296,7 +179,8 @@ class Simulator:
             raise ValueError("scenario.disturbances: at most one 'current' entry is allowed")
         self._current = currents[0] if currents else None
         self._zeros3 = np.zeros((n, 3))  # no force (the kernels only read it)
-        self._kernel = _step.parallel if n >= PARALLEL_RUNS else _step.serial  # the batch kernel's build for n
+        self._step = step_kernel(self.integrator.compiled())  # MissingKernelError for an entry without one
+        self._kernel = self._step.parallel if n >= PARALLEL_RUNS else self._step.serial  # the build for n
         self._no_current = np.zeros((n, 2))
         self._offset = np.zeros(n, dtype=np.int64)  # per run: steps of the exogenous signals' time offset
         self._scale = np.ones(n)  # per run: the disturbance forces' scale
@@ -336,7 +220,7 @@ class Simulator:
         if state is None:
             x, k = np.zeros((self.n, 6)), np.zeros(self.n, dtype=np.int64)
         else:
-            x, k = state.data[:, ETA : NU + 3].copy(), state.k.copy()
+            x, k = np.concatenate([state.eta, state.nu], axis=1), state.k.copy()
         sc = self.scenario
         for i in idx:
             x[i] = self._initial_state(rng[i])
@@ -351,15 +235,12 @@ class Simulator:
             k[i] = 0
         if self._noise is not None:  # the restarted runs' first measurement; the others keep theirs
             self._meas[idx] = self._bias + self._noise_std * self._noise.next(idx)
-        D = np.zeros((self.n, WIDTH))
-        D[:, ETA : NU + 3] = x
-        if state is not None:  # the runs that go on keep their last step's forces, costs and flags
-            keep = np.ones(self.n, bool)
-            keep[idx] = False
-            D[keep, TAU:DIVERGED] = state.data[keep, TAU:DIVERGED]
-            D[keep, TAU_CMD : TAU_CMD + 3] = state.data[keep, TAU_CMD : TAU_CMD + 3]
+        keep = np.ones(self.n, bool)
+        keep[idx] = False
+        # the runs that go on keep their last step's forces, costs and flags
+        D = new_records(x, None if state is None else state.data, keep)
         t, ref, time_force = self._grid(k)
-        _observe(ref, self._G1, self._g1diag, self._max_err2, D, self._meas, self.scenario.sensing)
+        observe(D, ref, self._meas, self._P)
         return SimState(k, t, D, ref, self._current_now(), time_force)
 
     def time_offset(self, run: int = 0) -> float:
@@ -399,8 +280,9 @@ class Simulator:
         return np.stack([np.broadcast_to(vx, (self.n,)), np.broadcast_to(vy, (self.n,))], axis=1)
 
     def compiled_inputs(self, steps: int):
-        """``(P, rows)`` for a controller that runs a whole episode in compiled code (e.g.
-        :meth:`baselines.DOBSMC.episode`): the constants of :func:`step_kernel` and the time grid's
+        """``(step, P, rows)`` for a controller that runs a whole episode in compiled code (e.g.
+        :meth:`baselines.DOBSMC.episode`): the step's batch kernel (:func:`usv_envs._fast.step_kernel`; its
+        ``.serial`` build is what a compiled loop calls), its constants and the time grid's
         rows ``(steps + 1, 13)`` from step 0 (``t``, the reference's nine components, the time-only
         disturbance force). None when the episode needs Python between steps: a disturbance force
         or a current that is not a function of time alone, a Pi term, or sensors (the players then
@@ -410,7 +292,7 @@ class Simulator:
         if np.ptp(self._offset) or np.ptp(self._scale):  # the runs see different exogenous signals
             return None
         k = np.arange(steps + 1)
-        return self._P, self._grid_rows(k)
+        return self._step, self._P, self._grid_rows(k)
 
     def _grid_rows(self, k: np.ndarray) -> np.ndarray:
         """The grid rows ``(len(k), 13)`` that every run of this batch sees (one offset and scale)."""
@@ -427,10 +309,10 @@ class Simulator:
         divergence flag and observation recomputed for them."""
         D = state.data.copy()
         if eta is not None:
-            D[:, ETA : ETA + 3] = eta
+            D[:, REC.slot("eta")] = eta
         if nu is not None:
-            D[:, NU : NU + 3] = nu
-        _observe(state.ref, self._G1, self._g1diag, self._max_err2, D, self._meas, self.scenario.sensing)
+            D[:, REC.slot("nu")] = nu
+        observe(D, state.ref, self._meas, self._P)
         return state._replace(data=D)
 
     def disturbance_force(self, state: SimState) -> np.ndarray:
@@ -459,10 +341,11 @@ class Simulator:
             self._meas = self._bias + self._noise_std * self._noise.next()
         D = self._kernel(state.data, lead, fol, tau_env, state.current, ref, self._meas, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
-            parts = [tuple(a.T) for a in (state.theta, D[:, TAU : TAU + 3], D[:, TAU_F : TAU_F + 3])]
+            new = SimState(k, t, D, ref, state.current, time_force)
+            parts = [tuple(a.T) for a in (state.theta, new.tau, new.tau_follower)]
             if self.batch is None:
                 parts = [tuple(float(c[0]) for c in p) for p in parts]
-            D[:, R2] += self.pi_term(*parts)
+            D[:, REC.r2] += self.pi_term(*parts)
         for d in self.disturbances:
             d.advance()
         return SimState(k, t, D, ref, self._current_now(), time_force)
@@ -488,13 +371,26 @@ class Simulator:
         """``(obs, info)`` of one vessel: the values of :data:`INFO_GETTERS` for run 0 (floats for
         :data:`SCALARS`), built from one copy of the row (tested equal)."""
         d = s.data[0].copy()  # one allocation: the observation and the info are views of it
-        sat = d[LSAT : DIVERGED + 1] != 0.0  # the three flag blocks are adjacent
+        sat = d[_FLAG_BLOCK] != 0.0  # the three flag blocks are adjacent
         r = s.ref[0].copy()
         info = {
-            "t": float(s.t[0]), "eta": d[ETA_M : ETA_M + 3], "nu": d[NU_M : NU_M + 3], "eta_ref": r[0:3],
-            "eta_ref_dot": r[3:6], "eta_ref_ddot": r[6:9], "e": d[E_M : E_M + 3], "theta": d[THETA_M : THETA_M + 3],
-            "tau": d[TAU : TAU + 3], "tau_follower": d[TAU_F : TAU_F + 3], "tau_env": d[TAU_ENV : TAU_ENV + 3],
-            "current": s.current[0].copy(), "r1": float(d[R1]), "r2": float(d[R2]), "leader_saturated": sat[0:3],
-            "follower_saturated": sat[3:6], "diverged": bool(sat[6]), "diverged_reason": int(d[REASON]),
-        }  # fmt: skip
-        return d[OBS:OBS_END], info
+            "t": float(s.t[0]),
+            "eta": d[_M["eta_meas"]],
+            "nu": d[_M["nu_meas"]],
+            "eta_ref": r[0:3],
+            "eta_ref_dot": r[3:6],
+            "eta_ref_ddot": r[6:9],
+            "e": d[_M["e_meas"]],
+            "theta": d[_M["theta_meas"]],
+            "tau": d[_M["tau"]],
+            "tau_follower": d[_M["tau_follower"]],
+            "tau_env": d[_M["tau_env"]],
+            "current": s.current[0].copy(),
+            "r1": float(d[REC.r1]),
+            "r2": float(d[REC.r2]),
+            "leader_saturated": sat[0:3],
+            "follower_saturated": sat[3:6],
+            "diverged": bool(sat[6]),
+            "diverged_reason": int(d[REC.diverged_reason]),
+        }
+        return d[_M["obs"]], info

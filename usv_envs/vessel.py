@@ -38,9 +38,6 @@ __all__ = [
     "DynamicsCoefficients",
     "VesselParams",
     "cybership2",
-    "coriolis_matrix",
-    "damping_matrix",
-    "mass_matrix",
     "scaled",
 ]
 
@@ -128,17 +125,16 @@ class VesselParams:
         M = self.mass_matrix
         Minv = np.linalg.inv(M)
         k = self.damping_scale
-        return DynamicsCoefficients(
-            float(M[0, 0]), float(M[1, 1]), float(0.5 * (M[1, 2] + M[2, 1])),
-            *(float(Minv[i, j]) for i, j in ((0, 0), (1, 1), (1, 2), (2, 1), (2, 2))),
-            *(float(k * c) for c in self.damping_surge),
-            *(float(k * c) for row in self.damping_sway_yaw for c in row),
-        )  # fmt: skip
+        masses = (float(M[0, 0]), float(M[1, 1]), float(0.5 * (M[1, 2] + M[2, 1])))
+        inverse = (float(Minv[i, j]) for i, j in ((0, 0), (1, 1), (1, 2), (2, 1), (2, 2)))
+        damping = (float(k * c) for c in (*self.damping_surge, *(c for row in self.damping_sway_yaw for c in row)))
+        return DynamicsCoefficients(*masses, *inverse, *damping)
 
 
 class DynamicsCoefficients(NamedTuple):
-    """What :func:`usv_envs.dynamics.vessel_derivative` needs, derived once from :class:`VesselParams`.
-    ``array`` is the same numbers as a float64 array, in field order, for the compiled kernels."""
+    """The numbers the compiled model (:mod:`usv_envs._fast.dynamics`) reads, derived once from
+    :class:`VesselParams`. ``array`` is the same numbers as a float64 array, in field order (the layout
+    :data:`usv_envs._fast.dynamics.COEF` names its slots), for the compiled kernels."""
 
     m11: float  # M entries (kg, kg m); m23 the mean of the off-diagonal pair
     m22: float
@@ -205,37 +201,3 @@ def scaled(params: VesselParams, mass: float = 1.0, damping: float = 1.0) -> Ves
     return dataclasses.replace(
         params, mass_scale=params.mass_scale * mass, damping_scale=params.damping_scale * damping
     )
-
-
-def mass_matrix(params: VesselParams) -> np.ndarray:
-    """M (3x3)."""
-    return params.mass_matrix.copy()
-
-
-def coriolis_matrix(params: VesselParams, nu) -> np.ndarray:
-    """C(nu), skew-symmetric (c13 = -m22 v - m23 r, c23 = m11 u): (3, 3) for one ``nu``, (n, 3, 3) for (n, 3)."""
-    k = params.coefficients
-    m11, m22, m23 = k.m11, k.m22, k.m23
-    nu = np.asarray(nu, dtype=float)
-    u, v, r = nu[..., 0], nu[..., 1], nu[..., 2]
-    C = np.zeros((*nu.shape[:-1], 3, 3))
-    C[..., 0, 2] = -m22 * v - m23 * r
-    C[..., 1, 2] = m11 * u
-    C[..., 2, 0] = -C[..., 0, 2]
-    C[..., 2, 1] = -C[..., 1, 2]
-    return C
-
-
-def damping_matrix(params: VesselParams, nu) -> np.ndarray:
-    """D(nu) of the Skjetne structure (its symmetric part need not be definite): (3, 3) or (n, 3, 3)."""
-    k = params.coefficients
-    nu = np.abs(np.asarray(nu, dtype=float))
-    u, v, r = nu[..., 0], nu[..., 1], nu[..., 2]
-    d22 = k.b220 + k.b221 * v + k.b222 * r
-    d23 = k.b230 + k.b231 * v + k.b232 * r
-    d32 = k.b320 + k.b321 * v + k.b322 * r
-    d33 = k.b330 + k.b331 * v + k.b332 * r
-    D = np.zeros((*nu.shape[:-1], 3, 3))
-    D[..., 0, 0] = k.a0 + k.a1 * u + k.a2 * u * u
-    D[..., 1, 1], D[..., 1, 2], D[..., 2, 1], D[..., 2, 2] = d22, d23, d32, d33
-    return D

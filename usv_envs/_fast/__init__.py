@@ -1,13 +1,43 @@
 """The compiled fast path of the simulator and the controllers, behind one seam.
 
 Everything here is private: the readable specifications live outside (the model in
-:mod:`usv_envs.model`, the simulator's step in :mod:`usv_envs.simulator`, each controller's ``act``),
-and each kernel here is tested equal to its specification. Packed arrays are read only through a
-named :func:`~usv_envs._fast.layout.layout`; nothing outside this package (and the controllers'
-own ``_fast`` modules) knows a memory layout.
+:mod:`usv_envs.model`, the integrators' Python steps in :mod:`usv_envs.dynamics`, the simulator's
+step in :mod:`usv_envs.simulator`, each controller's ``act``), and each kernel here is tested equal
+to its specification. Packed arrays are read only through a named :func:`~usv_envs._fast.layout.layout`;
+nothing outside this package (and the controllers' own ``_fast`` modules) knows a memory layout.
+
+- :mod:`.layout`: :func:`layout`, named slots of a packed array.
+- :mod:`.batch`: :func:`batch_kernel` (serial and parallel builds), :func:`specialize` (one build per
+  bound global, e.g. per integrator).
+- :mod:`.frames`: ``J(psi)`` on components (:func:`body_to_earth`, :func:`earth_to_body`), :func:`wrap_angle`.
+- :mod:`.dynamics`: the vessel model (:data:`COEF`, :func:`derivative`, :func:`coriolis_damping_force`)
+  and the integrators' kernels.
+- :mod:`.tracking`: :func:`errors`, :func:`nu_d_dot`, :func:`costs`, :func:`observation`.
+- :mod:`.step`: the simulator's record (:data:`REC`), constants (:data:`SIM`) and step
+  (:func:`step_kernel`, built per integrator; ``.serial`` is what a controller's compiled loop calls).
+
+What the controllers' kernels use is re-exported here.
 """
 
-from .batch import PARALLEL_RUNS, batch_kernel
+from .batch import PARALLEL_RUNS, batch_kernel, specialize
+from .dynamics import COEF, coriolis_damping_force
+from .frames import body_to_earth, earth_to_body
 from .layout import layout
+from .step import REC, SIM, step_kernel
+from .tracking import errors, nu_d_dot
 
-__all__ = ["PARALLEL_RUNS", "batch_kernel", "layout"]
+__all__ = [
+    "COEF",
+    "PARALLEL_RUNS",
+    "REC",
+    "SIM",
+    "batch_kernel",
+    "body_to_earth",
+    "coriolis_damping_force",
+    "earth_to_body",
+    "errors",
+    "layout",
+    "nu_d_dot",
+    "specialize",
+    "step_kernel",
+]

@@ -13,7 +13,7 @@ import types
 
 from numba import njit
 
-__all__ = ["PARALLEL_RUNS", "batch_kernel"]
+__all__ = ["PARALLEL_RUNS", "batch_kernel", "specialize"]
 
 PARALLEL_RUNS = 256  # from this many runs on, a batch kernel splits them over threads (numba.prange)
 
@@ -25,10 +25,7 @@ def batch_kernel(fn):
     parallel build is a separately named function, so numba's on-disk cache (keyed on the name, not the
     flags) keeps the two apart. ``call.serial`` is the serial dispatcher (callable from compiled code)."""
     serial = njit(cache=True)(fn)
-    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel", fn.__defaults__,
-                              fn.__closure__)  # fmt: skip
-    twin.__qualname__ = fn.__qualname__ + "_parallel"
-    parallel = njit(cache=True, parallel=True)(twin)
+    parallel = njit(cache=True, parallel=True)(specialize(fn, "parallel"))
 
     def call(*args):
         return (parallel if args[0].shape[0] >= PARALLEL_RUNS else serial)(*args)
@@ -36,3 +33,16 @@ def batch_kernel(fn):
     call.serial, call.parallel = serial, parallel
     call.__doc__, call.__name__ = fn.__doc__, fn.__name__.lstrip("_")
     return call
+
+
+def specialize(fn, suffix: str, **names):
+    """A copy of the Python function ``fn`` named ``<name>_<suffix>`` that reads the globals ``names``
+    (e.g. ``STEP=rk4_step``) in place of its module's: one source, one compiled build per binding. The
+    name keeps numba's on-disk cache (keyed on the name) apart per binding; bind once the module is
+    loaded (the copy sees its globals as they are then)."""
+    scope = dict(fn.__globals__)
+    scope.update(names)
+    twin = types.FunctionType(fn.__code__, scope, f"{fn.__name__}_{suffix}", fn.__defaults__, fn.__closure__)
+    twin.__qualname__ = f"{fn.__qualname__}_{suffix}"
+    twin.__doc__ = fn.__doc__
+    return twin

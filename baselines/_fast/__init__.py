@@ -1,0 +1,1 @@
+"""The baselines' compiled kernels (private; each tested equal to its controller's numpy ``act``)."""
