@@ -32,11 +32,12 @@ from scipy.linalg import expm
 
 from usv_envs.files import atomic_write_text, check_format, load_json
 from usv_envs.model import J, coriolis_matrix, damping_matrix
+from usv_envs.rollout import CompiledAct
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, tracking_errors, virtual_control_derivative
 from usv_envs.validation import check_keys, number, vector
 
-from ._fast.dob_smc import DOB, episode_kernel
+from ._fast.dob_smc import DOB, episode_act
 from ._fast.dob_smc import act as act_kernel
 
 __all__ = ["DOBSMC", "DOBSMCGains", "dob_smc_act"]
@@ -207,24 +208,19 @@ class DOBSMC:
         self.d_hat = d_hat[0] if single else d_hat
         return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
 
-    def episode(self, sim, state, steps: int, cols, single: bool = False):
-        """The rollout of ``steps`` steps from ``state`` in one compiled loop, when ``sim`` allows it
-        (:meth:`usv_envs.simulator.Simulator.compiled_inputs`), else None: ``(recorded columns
-        (steps + 1, n, len(cols)), lengths, alive, grid rows)``, the numbers of the step-by-step loop.
-        Starts this controller's episode (after :meth:`reset`); ``single``: one vessel's view (as ``act``
-        on one vessel's info leaves it)."""
-        inputs = sim.compiled_inputs(steps) if self.xi is None else None
-        if inputs is None:
+    def compiled_act(self, single: bool = False) -> CompiledAct | None:
+        """The act as a compiled kernel, for :func:`usv_envs.rollout.rollouts`' compiled
+        episodes (the protocol of :mod:`usv_envs.rollout`); None in the middle of an episode (after an
+        ``act`` since :meth:`reset`). ``single``: the episode leaves one vessel's view (as ``act`` on one
+        vessel's info does)."""
+        if self.xi is not None:
             return None
-        step, P_sim, rows = inputs
-        run = episode_kernel(step)
-        out, length, alive, self.xi, self._w, d_hat, bad = run(
-            state.data, rows, P_sim, self._P, steps, np.asarray(cols, dtype=np.int64)
-        )
-        self.d_hat = d_hat[0] if single else d_hat
-        if bad >= 0:
-            raise ValueError(f"DOBSMC.episode: the command at step {bad} is not finite")
-        return out, length, alive, rows
+
+        def finish(memory: np.ndarray) -> None:
+            self.xi, self._w, d_hat = (memory[:, a : a + 3].copy() for a in (0, 3, 6))
+            self.d_hat = d_hat[0] if single else d_hat
+
+        return CompiledAct(episode_act, self._P, 9, finish)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:

@@ -100,7 +100,7 @@ def test_the_single_vessel_info_is_the_batched_info_of_one_run():
 
 
 class _StepByStep(DOBSMC):
-    episode = None  # no compiled episode: the Python loop of rollouts
+    compiled_act = None  # no compiled act: the Python loop of rollouts
 
 
 @pytest.mark.parametrize("max_error", [None, 2.45])  # 2.45 m: the runs leave the bound at different steps
@@ -110,7 +110,7 @@ def test_dob_smcs_compiled_episode_is_the_step_by_step_loop(max_error):
     cfg["randomize"] = {"eta": [0.3, 0.3, 0.2], "nu": [0.2, 0.1, 0.0], "time_offset": 0.0, "disturbance_scale": 0.0}
     sc = load_scenario(cfg)
     ctrl = DOBSMC(sc)
-    assert ctrl.episode(Simulator(sc, 3), Simulator(sc, 3).reset([np.random.default_rng(0)] * 3), 5, [0]) is not None
+    assert ctrl.compiled_act() is not None and Simulator(sc, 3).compiled_inputs(5) is not None
     for seeds in ([2], [0, 3, 5]):
         fast, slow = rollouts(DOBSMC(sc), sc, seeds), rollouts(_StepByStep(sc), sc, seeds)
         for a, b in zip(fast, slow):
@@ -124,4 +124,4 @@ def test_dob_smcs_compiled_episode_is_the_step_by_step_loop(max_error):
 def test_a_state_dependent_disturbance_takes_the_step_by_step_loop():
     sc = short("gusts")
     assert Simulator(sc).compiled_inputs(10) is None
-    assert DOBSMC(sc).episode(Simulator(sc), Simulator(sc).reset(np.random.default_rng(0)), 10, [0]) is None
+    assert DOBSMC(sc).compiled_act() is not None  # the controller offers it, the simulator declines

@@ -91,11 +91,11 @@ def test_sinusoid_matches_paper_disturbance():
 def test_gauss_markov_gusts_have_the_configured_statistics():
     dt, T, sigma = 0.1, 2.0, np.array([2.0, 1.0, 0.5])
     g = Gusts(None, dt, mean=[1.0, -0.5, 0.2], intensity=sigma, time_constant=T)
-    g.reset(np.random.default_rng(3))
+    st = g.start(np.random.default_rng(3))
     xs = []
     for _ in range(100_000):
-        xs.append(g.force(0.0, None, None))
-        g.advance()
+        xs.append(g.force(0.0, None, None, st))
+        st = g.advance(st)
     xs = np.array(xs)
     np.testing.assert_allclose(xs.mean(axis=0), [1.0, -0.5, 0.2], atol=0.1)
     np.testing.assert_allclose(xs.std(axis=0), sigma, rtol=0.05)
@@ -106,30 +106,31 @@ def test_gauss_markov_gusts_have_the_configured_statistics():
 def test_gauss_markov_batch_draws_the_same_numbers_as_single_runs():
     batch = Gusts(2, 0.01, intensity=1.0)
     singles = [Gusts(None, 0.01, intensity=1.0) for _ in range(2)]
-    for i in range(2):
-        batch.reset(np.random.default_rng(10 + i), i)
-        singles[i].reset(np.random.default_rng(10 + i))
-    for _ in range(300):  # crosses two noise blocks
-        fb = batch.force(0.0, None, None)
+    sb = batch.start(np.random.default_rng(10), 0)
+    sb = batch.start(np.random.default_rng(11), 1, sb)
+    ss = [g.start(np.random.default_rng(10 + i)) for i, g in enumerate(singles)]
+    for k in range(300):  # crosses two noise blocks; run 1 restarts mid-block, as after a vector env's autoreset
+        if k == 50:
+            sb = batch.start(np.random.default_rng(12), 1, sb)
+            ss[1] = singles[1].start(np.random.default_rng(12))
+        fb = batch.force(0.0, None, None, sb)
         for i in range(2):
-            assert [float(c[i]) for c in fb] == list(singles[i].force(0.0, None, None))
-        batch.advance()
-        for s in singles:
-            s.advance()
+            assert [float(c[i]) for c in fb] == list(singles[i].force(0.0, None, None, ss[i]))
+        sb = batch.advance(sb)
+        ss = [g.advance(s) for g, s in zip(singles, ss)]
 
 
 def test_current_velocity_and_variation():
     c = Current(None, 0.01, speed=0.2, direction=math.pi / 2)
-    c.reset(np.random.default_rng(0))
-    vx, vy = c.current()
+    vx, vy = c.current(c.start(np.random.default_rng(0)))
     assert vx == pytest.approx(0.0, abs=1e-15) and vy == pytest.approx(0.2)
     assert c.force(0.0, None, None) is None
     cv = Current(None, 0.01, speed=0.2, direction=0.0, speed_sigma=0.05, time_constant=1.0)
-    cv.reset(np.random.default_rng(0))
+    st = cv.start(np.random.default_rng(0))
     speeds = []
     for _ in range(20000):
-        cv.advance()
-        speeds.append(math.hypot(*cv.current()))
+        st = cv.advance(st)
+        speeds.append(math.hypot(*cv.current(st)))
     assert np.std(speeds) == pytest.approx(0.05, rel=0.15)
 
 
@@ -150,3 +151,49 @@ def test_current_velocity_and_variation():
 def test_invalid_disturbance_configs_name_the_field(config, match):
     with pytest.raises(ValueError, match=match):
         make_disturbance(config, V)
+
+
+def test_the_step_is_pure_with_gusts_current_and_sensor_noise():
+    # the disturbance processes and the sensors' noise stream live in the state: stepping a copied state
+    # twice gives the same numbers, and the state it was given is left as it was (blocks refilled too)
+    import copy
+
+    from usv_envs import Simulator, load_scenario
+
+    base = load_scenario("paper").config
+    sc = load_scenario(
+        {
+            **base,
+            "disturbances": [
+                {"type": "gusts", "intensity": [1.0, 1.0, 0.2], "time_constant": 2.0},
+                {"type": "current", "speed": 0.1, "speed_sigma": 0.05, "direction_sigma": 0.2, "time_constant": 5.0},
+            ],
+            "sensors": {
+                "eta_noise": [0.01, 0.01, 0.005],
+                "nu_noise": [0.02, 0.02, 0.01],
+                "eta_bias": [0.0, 0.01, 0.0],
+                "nu_bias": 0.0,
+            },
+        }
+    )
+    for batch in (None, 3):
+        sim = Simulator(sc, batch)
+        rng = np.random.default_rng(1) if batch is None else [np.random.default_rng(i) for i in range(3)]
+        s = sim.reset(rng)
+        u = np.full((sim.n, 3), 0.5)
+        for _ in range(120):  # close to the end of a noise block
+            s = sim.step(s, u, None)
+        before = copy.deepcopy(s)
+        a, b = s, copy.deepcopy(s)
+        for _ in range(20):  # across a refill
+            a, b = sim.step(a, u, None), sim.step(b, u, None)
+        again = s
+        for _ in range(20):
+            again = sim.step(again, u, None)
+        for x in (b, again):
+            np.testing.assert_array_equal(a.data, x.data)
+            np.testing.assert_array_equal(a.current, x.current)
+            np.testing.assert_array_equal(a.meas, x.meas)
+        np.testing.assert_array_equal(s.data, before.data)
+        np.testing.assert_array_equal(s.noise.buf, before.noise.buf)
+        assert not np.array_equal(a.meas, s.meas) and not np.array_equal(a.current, s.current)

@@ -8,8 +8,8 @@ import yaml
 
 from baselines import DOBSMC, DOBSMCGains
 from usv_envs import load_scenario
-from usv_envs.rollout import rollout, tracking_metrics
 from usv_envs.model import damping_matrix
+from usv_envs.rollout import rollout, tracking_metrics
 
 
 @pytest.fixture(scope="module")
@@ -51,9 +51,12 @@ def test_observer_starts_at_zero_estimate():
     assert not traj["leader_saturated"][1].any()
     ctrl.reset()
     info = {
-        "eta": np.array([0.0, 0.0, 0.0]), "nu": np.array([0.5, 0.0, 0.0]),
-        "eta_ref": np.zeros(3), "eta_ref_dot": np.zeros(3), "eta_ref_ddot": np.zeros(3),
-    }  # fmt: skip
+        "eta": np.array([0.0, 0.0, 0.0]),
+        "nu": np.array([0.5, 0.0, 0.0]),
+        "eta_ref": np.zeros(3),
+        "eta_ref_dot": np.zeros(3),
+        "eta_ref_ddot": np.zeros(3),
+    }
     ctrl.act(None, info)
     np.testing.assert_allclose(ctrl.d_hat, 0.0, atol=1e-12)
 

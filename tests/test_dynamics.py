@@ -8,8 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from usv_envs import cybership2, integrate, scaled, vessel_derivative
-from usv_envs import model
+from usv_envs import cybership2, integrate, model, scaled, vessel_derivative
 from usv_envs.dynamics import INTEGRATORS
 from usv_envs.model import coriolis_matrix, damping_matrix, mass_matrix
 from usv_envs.vessel import DAMPING_SETS

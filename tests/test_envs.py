@@ -384,8 +384,14 @@ def test_every_api_truncates_at_the_scenarios_horizon(control_period):
     env = gym.make("USVStackelberg-v0", scenario=SHORT, max_episode_steps=100 // per, **kw)
     env.reset(seed=0)
     assert _episode_length(single) == (100 // per, pytest.approx(10.0))
-    vec = gym.make_vec("USVStackelberg-v0", num_envs=2, vectorization_mode="vector_entry_point", scenario=SHORT,
-                       max_episode_steps=300 // per, **kw)  # fmt: skip
+    vec = gym.make_vec(
+        "USVStackelberg-v0",
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        scenario=SHORT,
+        max_episode_steps=300 // per,
+        **kw,
+    )
     vec.reset(seed=0)
     assert _episode_length(vector) == (300 // per, pytest.approx(30.0))  # the vector env's own limit, in agent steps
 
@@ -408,8 +414,9 @@ def test_the_frame_skip_holds_the_action_over_the_simulator_steps():
         np.testing.assert_array_equal(oc, of)
         np.testing.assert_array_equal(ic["eta"], fi["eta"])
         assert rc == pytest.approx(total, rel=1e-14)
-    vec = USVStackelbergVectorEnv(2, RANDOM, follower=lambda obs: obs[:, 0:1] * np.array([1.0, -0.5, 0.2]),
-                                  control_period=0.25)  # fmt: skip
+    vec = USVStackelbergVectorEnv(
+        2, RANDOM, follower=lambda obs: obs[:, 0:1] * np.array([1.0, -0.5, 0.2]), control_period=0.25
+    )
     vec.reset(seed=3)
     coarse.reset(seed=3)
     for _ in range(3):
@@ -642,8 +649,12 @@ def test_record_video_plays_in_simulated_time(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     short = {**RANDOM, "horizon": 2.0}
-    env = RecordVideo(gym.make("USVStackelbergRL-v0", scenario=short, render_mode="rgb_array"), str(tmp_path),
-                      episode_trigger=lambda e: True, disable_logger=True)  # fmt: skip
+    env = RecordVideo(
+        gym.make("USVStackelbergRL-v0", scenario=short, render_mode="rgb_array"),
+        str(tmp_path),
+        episode_trigger=lambda e: True,
+        disable_logger=True,
+    )
     assert env.metadata["render_fps"] == 10  # one frame per 0.1 s control period
     env.reset(seed=0)
     done = False
@@ -718,8 +729,13 @@ def test_vector_env_takes_a_controller_object_as_the_other_player():
     from baselines import DOBSMC
     from usv_envs.rollout import rollout
 
-    vec = gym.make_vec("USVStackelberg-v0", num_envs=3, vectorization_mode="vector_entry_point", agent="follower",
-                       leader=DOBSMC("paper"))  # fmt: skip
+    vec = gym.make_vec(
+        "USVStackelberg-v0",
+        num_envs=3,
+        vectorization_mode="vector_entry_point",
+        agent="follower",
+        leader=DOBSMC("paper"),
+    )
     vec.reset(seed=[0, 1, 2])
     for _ in range(200):
         *_, info = vec.step(np.zeros((3, 3)))

@@ -15,8 +15,7 @@ from usv_envs.rollout import rollouts
 
 FUZZ_EXAMPLES = int(os.environ.get("USV_FUZZ_EXAMPLES", "60"))
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.sampled_from([1e308, -1e308, 1e-320, 0.0])
-DTYPES = ["float16", "float32", "float64", "longdouble", "int8", "int64", "uint8", "bool", "complex128", "object",
-          "U3"]  # fmt: skip
+DTYPES = ["float16", "float32", "float64", "longdouble", "int8", "int64", "uint8", "bool", "complex128", "object", "U3"]
 
 
 @st.composite
@@ -59,8 +58,12 @@ def _named(err: ValueError, agent: str) -> None:
 
 @pytest.fixture(scope="module")
 def envs():
-    return {"gym": gym.make("USVStackelberg-v0"), "rl": gym.make("USVStackelbergRL-v0"), "pz": parallel_env(),
-            "vec": USVStackelbergVectorEnv(2)}  # fmt: skip
+    return {
+        "gym": gym.make("USVStackelberg-v0"),
+        "rl": gym.make("USVStackelbergRL-v0"),
+        "pz": parallel_env(),
+        "vec": USVStackelbergVectorEnv(2),
+    }
 
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

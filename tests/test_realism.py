@@ -25,8 +25,15 @@ def _run(cfg, forces, seeds=(0,)):
 
 
 def test_sensors_change_what_the_players_see_and_nothing_else():
-    noisy = {**CALM, "sensors": {"eta_noise": [0.01, 0.02, 0.003], "nu_noise": [0.05, 0.0, 0.01],
-                                 "eta_bias": [0.1, 0.0, -0.02], "nu_bias": 0.0}}  # fmt: skip
+    noisy = {
+        **CALM,
+        "sensors": {
+            "eta_noise": [0.01, 0.02, 0.003],
+            "nu_noise": [0.05, 0.0, 0.01],
+            "eta_bias": [0.1, 0.0, -0.02],
+            "nu_bias": 0.0,
+        },
+    }
     forces = np.random.default_rng(1).normal(scale=5.0, size=(2000, 3))
     a, b = _run(CALM, forces), _run(noisy, forces)
     for s0, s1 in zip(a, b):  # the physics, the costs and the true errors do not see the sensors

@@ -139,14 +139,23 @@ def test_scenario_round_trips_through_yaml(tmp_path):
 
 # ---------------------------------------------------------------- randomize: seeds are real repetitions
 def _randomized(offset=3.0, scale=0.25):
-    return load_scenario({
-        "name": "r", "vessel": {"damping": "paper"}, "nominal": {"damping": "none"}, "horizon": 2.0,
-        "initial": {"eta": [-1.0, -1.0, 0.0], "nu": [0.3, 0.0, 0.0]},
-        "randomize": {"eta": [0.5, 0.5, 0.2], "nu": [0.1, 0.1, 0.05], "time_offset": offset,
-                      "disturbance_scale": scale},
-        "reference": {"type": "paper"},
-        "disturbances": [{"type": "sinusoid", "amplitude": [-7.5, 2.6, -3.0], "omega": [1.0, 1.1, 1.0]}],
-    })  # fmt: skip
+    return load_scenario(
+        {
+            "name": "r",
+            "vessel": {"damping": "paper"},
+            "nominal": {"damping": "none"},
+            "horizon": 2.0,
+            "initial": {"eta": [-1.0, -1.0, 0.0], "nu": [0.3, 0.0, 0.0]},
+            "randomize": {
+                "eta": [0.5, 0.5, 0.2],
+                "nu": [0.1, 0.1, 0.05],
+                "time_offset": offset,
+                "disturbance_scale": scale,
+            },
+            "reference": {"type": "paper"},
+            "disturbances": [{"type": "sinusoid", "amplitude": [-7.5, 2.6, -3.0], "omega": [1.0, 1.1, 1.0]}],
+        }
+    )
 
 
 def test_randomize_shifts_the_exogenous_signals_and_scales_the_forces_per_run():
@@ -217,12 +226,14 @@ def test_work_multipliers_are_bounded_and_overflowing_values_are_the_fields_erro
     cases = [
         ({"integrator": {"substeps": 10**30}}, r"integrator\.substeps must be at most 1000"),
         ({"horizon": 1e9}, r"horizon / integrator\.dt must be at most 10,000,000 steps"),
-        ({"disturbances": [{"type": "waves", "hs": 0.04, "tp": 1.2, "components": 10**7}]},
-         r"components must be at most 10000"),
+        (
+            {"disturbances": [{"type": "waves", "hs": 0.04, "tp": 1.2, "components": 10**7}]},
+            r"components must be at most 10000",
+        ),
         ({"reference": {"type": "figure8", "period": 1e-300}}, r"scenario\.reference: its values do not give"),
         ({"disturbances": [{"type": "waves", "hs": 1e308, "tp": 1.2}]}, r"disturbances\[waves\]: its values"),
         ({"disturbances": [{"type": "waves", "hs": 0.04, "tp": 1e-300}]}, r"disturbances\[waves\]: its values"),
-    ]  # fmt: skip
+    ]
     for change, match in cases:
         with pytest.raises(ValueError, match=match):
             load_scenario({**base, **change})
@@ -247,17 +258,37 @@ def test_scenario_files_are_read_safely(tmp_path):
 
 FUZZ_EXAMPLES = int(os.environ.get("USV_FUZZ_EXAMPLES", "120"))  # more in a long local run
 _VALUES = st.one_of(
-    st.none(), st.booleans(), st.integers(-(10**40), 10**40), st.text(max_size=5),
-    st.floats(allow_nan=True, allow_infinity=True), st.lists(st.floats(allow_nan=True), max_size=4),
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**40), 10**40),
+    st.text(max_size=5),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.lists(st.floats(allow_nan=True), max_size=4),
     st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
-)  # fmt: skip
+)
 _FIELDS = [
-    ("horizon",), ("gamma1",), ("max_position_error",), ("actuator_limits",), ("initial", "eta"), ("initial", "nu"),
-    ("integrator", "dt"), ("integrator", "substeps"), ("integrator", "method"), ("costs", "Q"), ("costs", "R"),
-    ("randomize", "eta"), ("randomize", "time_offset"), ("sensors", "eta_noise"), ("actuators", "time_constant"),
-    ("actuators", "rate_limits"), ("reference", "type"), ("vessel", "mass_scale"), ("vessel", "damping"),
-    ("nominal", "mass_scale"), ("disturbances",),
-]  # fmt: skip
+    ("horizon",),
+    ("gamma1",),
+    ("max_position_error",),
+    ("actuator_limits",),
+    ("initial", "eta"),
+    ("initial", "nu"),
+    ("integrator", "dt"),
+    ("integrator", "substeps"),
+    ("integrator", "method"),
+    ("costs", "Q"),
+    ("costs", "R"),
+    ("randomize", "eta"),
+    ("randomize", "time_offset"),
+    ("sensors", "eta_noise"),
+    ("actuators", "time_constant"),
+    ("actuators", "rate_limits"),
+    ("reference", "type"),
+    ("vessel", "mass_scale"),
+    ("vessel", "damping"),
+    ("nominal", "mass_scale"),
+    ("disturbances",),
+]
 
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])

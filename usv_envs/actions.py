@@ -32,8 +32,13 @@ def validate_action(agent: str, action, batch: int | None):
     """
     # the fast path for float64/32/16 (``tolist`` gives Python floats); a longdouble array goes the general way,
     # cast to float64 like every other action
-    if (batch is None and isinstance(action, np.ndarray) and action.shape == (3,) and action.dtype.kind == "f"
-            and action.dtype.itemsize <= 8):  # fmt: skip
+    if (
+        batch is None
+        and isinstance(action, np.ndarray)
+        and action.shape == (3,)
+        and action.dtype.kind == "f"
+        and action.dtype.itemsize <= 8
+    ):
         a0, a1, a2 = action.tolist()
         if math.isfinite(a0 + a1 + a2):
             return a0, a1, a2

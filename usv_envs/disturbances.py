@@ -5,25 +5,27 @@ Each disturbance is a small stateful object built from a config dict by
 (``batch=None``: floats in, floats out) or for a batch of ``n`` vessels (arrays of
 shape ``(n,)``), with the same code. Interface:
 
-- ``reset(rng, index=None)``: draw this run's randomness (wave phases, the seed of
-  a Gauss-Markov noise stream) from the environment's generator ``rng``; ``index``
-  picks the batch row.
-- ``force(t, eta, nu) -> (X, Y, N)`` (N, N, N m, body frame) or ``None`` for a
+- ``reset(rng, index=None)``: draw run ``index``'s randomness from the environment's generator
+  ``rng`` (wave phases are kept by the disturbance, constant over the episode; a Gauss-Markov
+  process returns its run's draws, for :meth:`~Disturbance.restart`).
+- ``initial_state()``, ``restart(state, draws) -> state``: the process's state (a value the
+  simulator's state carries; None for a disturbance without one) before any reset, and with the
+  runs of ``draws`` (index -> what ``reset`` returned) restarted.
+- ``force(t, eta, nu, state) -> (X, Y, N)`` (N, N, N m, body frame) or ``None`` for a
   disturbance that is not a force (the current).
-- ``current() -> (V_x, V_y)`` earth-frame current velocity (m/s) or ``None``.
-- ``advance()``: move internal processes on by one environment step ``dt``.
+- ``current(state) -> (V_x, V_y)`` earth-frame current velocity (m/s) or ``None``.
+- ``advance(state) -> state``: the process one environment step ``dt`` later; the state it was
+  given is left as it was (:mod:`usv_envs.noise`).
 
 Forces are evaluated at the start of each step and held over it, like the control
 forces, so the force reported in ``info["tau_env"]`` is exactly what entered the
 dynamics. The current acts through the relative velocity in the damping (see
 :mod:`usv_envs.dynamics`).
 
-Gauss-Markov processes use the exact discretization of the Ornstein-Uhlenbeck
-equation ``dx = -(x - mean)/T dt + sigma sqrt(2/T) dW``:
-``x_{k+1} = mean + a (x_k - mean) + sigma sqrt(1 - a^2) w_k``, ``a = exp(-dt/T)``,
-started from the stationary distribution. Each run's noise comes from its own
-generator, seeded from ``rng`` at reset and drawn in blocks, so a batch of runs
-draws exactly the numbers the same runs draw one at a time.
+Gauss-Markov processes (:class:`usv_envs.noise.GaussMarkov`) use the exact discretization of the
+Ornstein-Uhlenbeck equation, started from the stationary distribution; each run's noise comes from
+its own generator, seeded from ``rng`` at reset, so a batch of runs draws exactly the numbers the
+same runs draw one at a time.
 """
 
 from __future__ import annotations
@@ -34,10 +36,11 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from numba import njit
 from scipy import integrate as _integrate
 
+from ._fast.waves import wave_force
 from .frames import ops_for
+from .noise import GaussMarkov
 from .validation import check_keys, choice, number, positive_int, vector
 from .vessel import VesselParams
 
@@ -46,7 +49,6 @@ __all__ = [
     "Current",
     "Disturbance",
     "Gusts",
-    "NormalStream",
     "SinusoidForce",
     "Waves",
     "make_disturbance",
@@ -71,25 +73,39 @@ class Disturbance:
 
     type_name = "base"
     provides_force = False
+    provides_current = False
     time_only = False  # True: the force depends on t alone (tabulated by the core)
 
     def __init__(self, batch: int | None, dt: float) -> None:
         self.batch = batch
         self.dt = dt
 
-    def reset(self, rng: np.random.Generator, index: int | None = None) -> None:
-        """Draw this run's randomness from ``rng`` (deterministic disturbances draw nothing)."""
+    def reset(self, rng: np.random.Generator, index: int | None = None):
+        """Draw run ``index``'s randomness from ``rng``; what a process's :meth:`restart` needs (or None)."""
 
-    def force(self, t, eta, nu):
+    def initial_state(self):
+        """The process's state before any reset (None: no process)."""
+
+    def restart(self, state, draws: dict):
+        """``state`` with the runs of ``draws`` (index -> :meth:`reset`'s value) restarted."""
+        return state
+
+    def start(self, rng: np.random.Generator, index: int | None = None, state=None):
+        """:meth:`reset` then :meth:`restart` of one run (from :meth:`initial_state` when ``state`` is None)."""
+        draw = self.reset(rng, index)
+        return self.restart(self.initial_state() if state is None else state, {index: draw})
+
+    def force(self, t, eta, nu, state=None):
         """Body-frame force ``(X, Y, N)`` at the start of the step, or ``None``."""
         return None
 
-    def current(self):
+    def current(self, state=None):
         """Earth-frame current velocity ``(V_x, V_y)``, or ``None``."""
         return None
 
-    def advance(self) -> None:
-        """Advance internal state by one step ``dt``."""
+    def advance(self, state):
+        """The process's state one step ``dt`` later (a new value)."""
+        return state
 
 
 class SinusoidForce(Disturbance):
@@ -118,7 +134,7 @@ class SinusoidForce(Disturbance):
             if self.amplitude[i] != 0.0
         ]
 
-    def force(self, t, eta, nu):
+    def force(self, t, eta, nu, state=None):
         sin = ops_for(t).sin
         z = 0.0 * t
         out = [self._bias[0] + z, self._bias[1] + z, self._bias[2] + z]
@@ -159,43 +175,6 @@ def _shape_m0(spectrum, tp, gamma):
     lo, _ = _integrate.quad(f, 1e-3 * wp, wp, limit=200)
     hi, _ = _integrate.quad(f, wp, np.inf, limit=200)
     return lo + hi
-
-
-@njit(cache=True, inline="always")
-def _h(z):
-    """``(sin z - z cos z) / z^2``, smooth at 0 (``~ z/3``)."""
-    if abs(z) < 1e-4:
-        return z / 3.0
-    return (math.sin(z) - z * math.cos(z)) / (z * z)
-
-
-@njit(cache=True, inline="always")
-def _sinc(z):
-    """``sin z / z`` (1 at 0)."""
-    return 1.0 if z == 0.0 else math.sin(z) / z
-
-
-@njit(cache=True)
-def _wave_force(t, x, y, psi, omega, k, phase, c, direction, L, B):
-    """The Froude-Krylov box-hull force of every run (see :class:`Waves`): X, Y, N as (n,) arrays;
-    ``omega``, ``k``, ``phase``, ``c = 2 rho g a Dk`` (n, components)."""
-    n, m = omega.shape
-    cb, sb = math.cos(direction), math.sin(direction)
-    hl, hb = 0.5 * L, 0.5 * B
-    X, Y, N = np.zeros(n), np.zeros(n), np.zeros(n)
-    for i in range(n):
-        chi = direction - psi[i]
-        cc, sc = math.cos(chi), math.sin(chi)
-        along = x[i] * cb + y[i] * sb
-        for j in range(m):
-            phi = omega[i, j] * t[i] - k[i, j] * along + phase[i, j]
-            kx, ky = k[i, j] * cc, k[i, j] * sc
-            sx, sy = math.sin(kx * hl), math.sin(ky * hb)
-            s_phi, c_phi = math.sin(phi), math.cos(phi)
-            X[i] -= c[i, j] * B * _sinc(ky * hb) * sx * s_phi
-            Y[i] -= c[i, j] * L * _sinc(kx * hl) * sy * s_phi
-            N[i] += c[i, j] * (sy * 2.0 * hl * hl * _h(kx * hl) - sx * 2.0 * hb * hb * _h(ky * hb)) * c_phi
-    return X, Y, N
 
 
 class Waves(Disturbance):
@@ -290,74 +269,16 @@ class Waves(Disturbance):
         """Wave elevation ``zeta`` (m) at time ``t`` and earth point ``(x, y)``."""
         return np.sum(self.amp * np.cos(self._phase(t, x, y)), axis=-1)
 
-    def force(self, t, eta, nu):
+    def force(self, t, eta, nu, state=None):
         n = 1 if self.batch is None else self.batch
         t, x, y, psi = (np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (t, *eta))
         coef = [
             np.asarray(a, dtype=np.float64).reshape(n, -1) for a in (self.omega, self.k, self.phase, self.rho_g_a_D)
         ]
-        X, Y, N = _wave_force(t, x, y, psi, *coef, self.direction, self.L, self.B)  # compiled (see Speed)
+        X, Y, N = wave_force(t, x, y, psi, *coef, self.direction, self.L, self.B)  # compiled (see Speed)
         if self.batch is None:
             return float(X[0]), float(Y[0]), float(N[0])
         return X, Y, N
-
-
-class NormalStream:
-    """Per-run streams of standard normal vectors (``dim``), drawn in blocks from each run's own
-    generator, so a run's sequence depends only on its generator and how often it was read."""
-
-    BLOCK = 128
-
-    def __init__(self, dim: int, n: int) -> None:
-        self.dim, self.n = dim, n
-        self._buf = np.zeros((n, self.BLOCK, dim))
-        self._pos = np.full(n, self.BLOCK)
-        self._gen: list = [None] * n
-
-    def reset(self, gen: np.random.Generator, index: int) -> None:
-        """Run ``index`` reads from ``gen`` from now on."""
-        self._gen[index], self._pos[index] = gen, self.BLOCK
-
-    def next(self, indices=None) -> np.ndarray:
-        """The next vector of each run in ``indices`` (all if None): (len, dim)."""
-        idx = np.arange(self.n) if indices is None else np.asarray(indices, dtype=np.intp)
-        for i in idx[self._pos[idx] == self.BLOCK]:
-            if self._gen[i] is None:
-                raise RuntimeError("a noise stream was read before reset(rng)")
-            self._buf[i] = self._gen[i].standard_normal((self.BLOCK, self.dim))
-            self._pos[i] = 0
-        w = self._buf[idx, self._pos[idx]]
-        self._pos[idx] += 1
-        return w
-
-
-class _GaussMarkov:
-    """Vector Ornstein-Uhlenbeck process, batched, with per-run block-drawn noise (:class:`NormalStream`)."""
-
-    def __init__(self, mean, sigma, time_constant, dt, batch):
-        self.mean = np.asarray(mean, dtype=float)
-        self.sigma = np.asarray(sigma, dtype=float)
-        self.dim = self.mean.shape[0]
-        self.a = math.exp(-dt / time_constant)
-        self.b = self.sigma * math.sqrt(1.0 - self.a * self.a)
-        self.batch = batch
-        self._stream = NormalStream(self.dim, 1 if batch is None else batch)
-        self.x = self.mean.copy() if batch is None else np.tile(self.mean, (batch, 1))
-
-    def reset(self, rng, index):
-        gen = np.random.Generator(np.random.PCG64(int(rng.integers(0, 2**63))))
-        x0 = self.mean + self.sigma * gen.standard_normal(self.dim)
-        self._stream.reset(gen, 0 if self.batch is None else index)
-        if self.batch is None:
-            self.x = x0
-        else:
-            self.x[index] = x0
-
-    def advance(self):
-        w = self._stream.next()
-        if self.batch is None:
-            w = w[0]
-        self.x = self.mean + self.a * (self.x - self.mean) + self.b * w
 
 
 class Gusts(Disturbance):
@@ -373,19 +294,25 @@ class Gusts(Disturbance):
         self.mean = _vec3("mean", mean, o)
         self.intensity = _vec3("intensity", intensity, o, nonneg=True)
         self.time_constant = _scalar("time_constant", time_constant, o, positive=True)
-        self.process = _GaussMarkov(self.mean, self.intensity, self.time_constant, dt, batch)
+        self.process = GaussMarkov(self.mean, self.intensity, self.time_constant, dt, batch)
 
     def reset(self, rng, index=None):
-        self.process.reset(rng, index)
+        return self.process.draw(rng)
 
-    def force(self, t, eta, nu):
-        x = self.process.x
+    def initial_state(self):
+        return self.process.initial()
+
+    def restart(self, state, draws):
+        return self.process.restart(state, draws)
+
+    def force(self, t, eta, nu, state=None):
+        x = state.x
         if self.batch is None:
             return float(x[0]), float(x[1]), float(x[2])
         return x[:, 0], x[:, 1], x[:, 2]
 
-    def advance(self):
-        self.process.advance()
+    def advance(self, state):
+        return self.process.advance(state)
 
 
 class Current(Disturbance):
@@ -394,11 +321,20 @@ class Current(Disturbance):
     ``time_constant``). It is not a force: it enters the damping as relative velocity."""
 
     type_name = "current"
+    provides_current = True
 
     def __init__(
-        self, batch, dt, *, speed=0.1, direction=0.0, speed_sigma=0.0, direction_sigma=0.0,
-        time_constant=30.0, vessel=None,
-    ):  # fmt: skip
+        self,
+        batch,
+        dt,
+        *,
+        speed=0.1,
+        direction=0.0,
+        speed_sigma=0.0,
+        direction_sigma=0.0,
+        time_constant=30.0,
+        vessel=None,
+    ):
         super().__init__(batch, dt)
         o = self.type_name
         self.speed = _scalar("speed", speed, o)
@@ -407,32 +343,32 @@ class Current(Disturbance):
         self.direction_sigma = _scalar("direction_sigma", direction_sigma, o, nonneg=True)
         self.time_constant = _scalar("time_constant", time_constant, o, positive=True)
         self.varying = self.speed_sigma > 0 or self.direction_sigma > 0
-        self.process = _GaussMarkov(
+        self.process = GaussMarkov(
             [self.speed, self.direction], [self.speed_sigma, self.direction_sigma], self.time_constant, dt, batch
         )
-        self._update()
+        self._steady = self._velocity(self.process.initial().x)  # the velocity without variation
 
-    def _update(self):
-        x = self.process.x
+    def _velocity(self, x):
         if self.batch is None:
             s, d = float(x[0]), float(x[1])
-            self._vel = (s * math.cos(d), s * math.sin(d))
-        else:
-            s, d = x[:, 0], x[:, 1]
-            self._vel = (s * np.cos(d), s * np.sin(d))
+            return s * math.cos(d), s * math.sin(d)
+        s, d = x[:, 0], x[:, 1]
+        return s * np.cos(d), s * np.sin(d)
 
     def reset(self, rng, index=None):
-        if self.varying:
-            self.process.reset(rng, index)
-            self._update()
+        return self.process.draw(rng) if self.varying else None
 
-    def current(self):
-        return self._vel
+    def initial_state(self):
+        return self.process.initial() if self.varying else None
 
-    def advance(self):
-        if self.varying:
-            self.process.advance()
-            self._update()
+    def restart(self, state, draws):
+        return self.process.restart(state, draws) if self.varying else state
+
+    def current(self, state=None):
+        return self._velocity(state.x) if self.varying else self._steady
+
+    def advance(self, state):
+        return self.process.advance(state) if self.varying else state
 
 
 DISTURBANCES: dict[str, type[Disturbance]] = {cls.type_name: cls for cls in (SinusoidForce, Waves, Gusts, Current)}

@@ -31,11 +31,29 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
-    "INTEGRITY", "atomic_folder", "atomic_write", "atomic_write_text", "check_finite", "check_format",
-    "check_sealed_bytes", "digest", "file_digest", "library_versions", "load_json", "load_sealed_torch",
-    "load_torch", "load_torch_bytes", "one_line", "read_model_bytes", "save_sealed_torch", "seal", "seal_files",
-    "torch_bytes", "verify", "verify_files",
-]  # fmt: skip
+    "INTEGRITY",
+    "atomic_folder",
+    "atomic_write",
+    "atomic_write_text",
+    "check_finite",
+    "check_format",
+    "check_sealed_bytes",
+    "digest",
+    "file_digest",
+    "library_versions",
+    "load_json",
+    "load_sealed_torch",
+    "load_torch",
+    "load_torch_bytes",
+    "one_line",
+    "read_model_bytes",
+    "save_sealed_torch",
+    "seal",
+    "seal_files",
+    "torch_bytes",
+    "verify",
+    "verify_files",
+]
 
 INTEGRITY = "integrity"  # the payload key of the checksum record: {"sha256": ..., "versions": {...}}
 
@@ -158,8 +176,10 @@ def check_sealed_bytes(payload, raw: bytes, path: str | Path, legacy: bool = Fal
         import torch
 
         if record.get("versions", {}).get("torch") == torch.__version__ and torch_bytes(payload) != raw:
-            raise ValueError(f"{path}: the file's bytes are not the canonical bytes of its content (damaged after "
-                             f"it was written, or not written by save_sealed_torch)")  # fmt: skip
+            raise ValueError(
+                f"{path}: the file's bytes are not the canonical bytes of its content (damaged after "
+                f"it was written, or not written by save_sealed_torch)"
+            )
 
 
 def load_json(path: str | Path, what: str) -> Any:
@@ -259,8 +279,10 @@ def seal(payload: dict, versions: dict | None = None) -> dict:
     A sealed torch payload is written with :func:`save_sealed_torch` (its canonical bytes), which
     :func:`check_sealed_bytes` expects; ``torch.save`` to a path names the archive after the file."""
     check_finite(payload, "the payload to save")
-    sealed = {**{k: v for k, v in payload.items() if k != INTEGRITY},
-              INTEGRITY: {"versions": dict(versions or library_versions())}}  # fmt: skip
+    sealed = {
+        **{k: v for k, v in payload.items() if k != INTEGRITY},
+        INTEGRITY: {"versions": dict(versions or library_versions())},
+    }
     sealed[INTEGRITY]["sha256"] = digest(sealed)
     return sealed
 
@@ -272,8 +294,12 @@ def verify(payload, path: str | Path, legacy: bool = False) -> None:
         raise ValueError(f"{path}: not a checkpoint (a {type(payload).__name__}, expected a mapping)")
     record = payload.get(INTEGRITY)
     if record is None and legacy:
-        warnings.warn(f"{path}: written before model files carried a checksum; its content cannot be verified "
-                      f"(save it again to add one)", UserWarning, stacklevel=3)  # fmt: skip
+        warnings.warn(
+            f"{path}: written before model files carried a checksum; its content cannot be verified "
+            f"(save it again to add one)",
+            UserWarning,
+            stacklevel=3,
+        )
     elif not isinstance(record, dict) or not isinstance(record.get("sha256"), str):
         raise ValueError(f"{path}: no checksum record ({INTEGRITY!r}); the file is damaged or not this project's")
     elif digest(payload) != record["sha256"]:
@@ -321,8 +347,12 @@ def verify_files(folder: str | Path, meta: dict, legacy: bool = False) -> None:
     folder = Path(folder)
     record = meta.get(INTEGRITY)
     if record is None and legacy:
-        warnings.warn(f"{folder}: written before model folders carried checksums; its files cannot be verified "
-                      f"(save it again to add them)", UserWarning, stacklevel=3)  # fmt: skip
+        warnings.warn(
+            f"{folder}: written before model folders carried checksums; its files cannot be verified "
+            f"(save it again to add them)",
+            UserWarning,
+            stacklevel=3,
+        )
         return
     if not isinstance(record, dict) or not isinstance(record.get("files"), dict):
         raise ValueError(f"{folder}: no checksum record ({INTEGRITY!r}) in its JSON; damaged or not this project's")

@@ -18,9 +18,16 @@ from .tracking import OBS_FRAMES, body_frame_observation
 from .validation import choice, number
 
 __all__ = [
-    "AGENTS", "OBS_DTYPES", "RESET_OPTIONS", "USVStackelbergEnv", "apply_reset_options", "frame_steps", "other_player",
-    "play_step", "player_spaces",
-]  # fmt: skip
+    "AGENTS",
+    "OBS_DTYPES",
+    "RESET_OPTIONS",
+    "USVStackelbergEnv",
+    "apply_reset_options",
+    "frame_steps",
+    "other_player",
+    "play_step",
+    "player_spaces",
+]
 
 AGENTS = ("leader", "follower")
 OBS_DTYPES = ("float64", "float32")
@@ -35,11 +42,14 @@ def frame_steps(scenario: Scenario, control_period: float | None) -> int:
     ratio = period / scenario.dt
     k = int(round(ratio))
     if k < 1 or abs(ratio - k) > 1e-9 * ratio:
-        raise ValueError(f"control_period must be a positive multiple of the scenario's dt = {scenario.dt} s, "
-                         f"got {control_period!r}")  # fmt: skip
+        raise ValueError(
+            f"control_period must be a positive multiple of the scenario's dt = {scenario.dt} s, got {control_period!r}"
+        )
     if scenario.horizon_steps % k:
-        raise ValueError(f"control_period {period} s must divide scenario {scenario.name!r}'s horizon "
-                         f"({scenario.horizon} s = {scenario.horizon_steps} steps of {scenario.dt} s)")  # fmt: skip
+        raise ValueError(
+            f"control_period {period} s must divide scenario {scenario.name!r}'s horizon "
+            f"({scenario.horizon} s = {scenario.horizon_steps} steps of {scenario.dt} s)"
+        )
     return k
 
 
@@ -77,15 +87,18 @@ def apply_reset_options(sim: Simulator, state, options: dict | None):
         raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
     unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
     if unknown:
-        gym.logger.warn(f"USVStackelberg: reset options {unknown} are not options of this env (known: "
-                        f"{list(RESET_OPTIONS)}); ignored")  # fmt: skip
+        gym.logger.warn(
+            f"USVStackelberg: reset options {unknown} are not options of this env (known: "
+            f"{list(RESET_OPTIONS)}); ignored"
+        )
     given = {}
     for key in RESET_OPTIONS:
         if key in options:
             v = np.asarray(options[key], dtype=np.float64) if _real(options[key]) else None
             if v is None or v.shape not in ((3,), (sim.n, 3)) or not np.isfinite(v).all():
-                raise ValueError(f"reset option {key} must be 3 finite numbers (or {sim.n} rows of 3), "
-                                 f"got {options[key]!r}")  # fmt: skip
+                raise ValueError(
+                    f"reset option {key} must be 3 finite numbers (or {sim.n} rows of 3), got {options[key]!r}"
+                )
             given[key] = np.broadcast_to(v, (sim.n, 3))
     return sim.with_vessel(state, **given) if given else state
 
@@ -108,8 +121,9 @@ def player_limits(scenario: Scenario, agent: str) -> np.ndarray:
     return np.asarray(scenario.actuator_limits if agent == "leader" else scenario.follower_limits, dtype=np.float64)
 
 
-def player_spaces(scenario: Scenario, agent: str, normalize_actions: bool = False,
-                  obs_dtype: str = "float64") -> tuple[spaces.Box, spaces.Box]:  # fmt: skip
+def player_spaces(
+    scenario: Scenario, agent: str, normalize_actions: bool = False, obs_dtype: str = "float64"
+) -> tuple[spaces.Box, spaces.Box]:
     """``(action_space, observation_space)`` of one player: forces within its limits (N, N, N m), or
     ``[-1, 1]`` float32 with ``normalize_actions`` (times the limits inside the env), and the 14
     observation components in ``obs_dtype``."""
@@ -117,8 +131,11 @@ def player_spaces(scenario: Scenario, agent: str, normalize_actions: bool = Fals
         raise ValueError(f"normalize_actions must be true or false, got {normalize_actions!r}")
     dtype = np.dtype(choice("obs_dtype", obs_dtype, OBS_DTYPES))
     lim = player_limits(scenario, agent)
-    act = (spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32) if normalize_actions
-           else spaces.Box(-lim, lim, shape=(3,), dtype=np.float64))  # fmt: skip
+    act = (
+        spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        if normalize_actions
+        else spaces.Box(-lim, lim, shape=(3,), dtype=np.float64)
+    )
     return act, spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=dtype)
 
 
@@ -252,6 +269,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         agent: str = "leader",
         follower: Any = None,
         leader: Any = None,
+        *,
         pi_term=None,
         render_mode: str | None = None,
         control_period: float | None = None,

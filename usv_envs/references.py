@@ -111,7 +111,12 @@ class Sinusoid(Reference):
         aw = a * w
         aww = aw * w
         return _rotate(
-            self.direction, self.start, self.speed * t, a * sn, self.speed + z, aw * cs, z, -aww * sn, z, -aww * w * cs
+            self.direction,
+            self.start,
+            (self.speed * t, a * sn),
+            (self.speed + z, aw * cs),
+            (z, -aww * sn),
+            (z, -aww * w * cs),
         )
 
 
@@ -134,7 +139,7 @@ class Line(Reference):
 
     def path(self, t):
         z = 0.0 * t
-        return _rotate(self.course, self.start, self.speed * t, z, self.speed + z, z, z, z, z, z)
+        return _rotate(self.course, self.start, (self.speed * t, z), (self.speed + z, z), (z, z), (z, z))
 
 
 @dataclass(frozen=True)
@@ -160,11 +165,15 @@ class Circle(Reference):
         c, s = xp.cos(arg), xp.sin(arg)
         cx, cy = self.center
         return (
-            cx + R * c, cy + R * s,
-            -R * w * s, R * w * c,
-            -R * w * w * c, -R * w * w * s,
-            R * w * w * w * s, -R * w * w * w * c,
-        )  # fmt: skip
+            cx + R * c,
+            cy + R * s,
+            -R * w * s,
+            R * w * c,
+            -R * w * w * c,
+            -R * w * w * s,
+            R * w * w * w * s,
+            -R * w * w * w * c,
+        )
 
 
 @dataclass(frozen=True)
@@ -188,11 +197,15 @@ class Figure8(Reference):
         B = 0.5 * A
         cx, cy = self.center
         return (
-            cx + A * s1, cy + B * s2,
-            A * w * c1, 2.0 * B * w * c2,
-            -A * w * w * s1, -4.0 * B * w * w * s2,
-            -A * w ** 3 * c1, -8.0 * B * w ** 3 * c2,
-        )  # fmt: skip
+            cx + A * s1,
+            cy + B * s2,
+            A * w * c1,
+            2.0 * B * w * c2,
+            -A * w * w * s1,
+            -4.0 * B * w * w * s2,
+            -A * w**3 * c1,
+            -8.0 * B * w**3 * c2,
+        )
 
 
 @dataclass(frozen=True)
@@ -224,17 +237,16 @@ class Piecewise(Reference):
         return tuple(np.choose(idx, [o[k] for o in outs]) for k in range(9))
 
 
-def _rotate(theta, start, px, py, vx, vy, ax, ay, jx, jy):
+def _rotate(theta, start, p, v, a, j):
+    """A planar path's position ``p``, velocity ``v``, acceleration ``a`` and jerk ``j`` (each an ``(x, y)``
+    pair, in the path's own frame) rotated by ``theta`` and the position shifted to ``start``: 8 components."""
     x0, y0 = start
     if theta == 0.0:
-        return (x0 + px, y0 + py, vx, vy, ax, ay, jx, jy)
+        return (x0 + p[0], y0 + p[1], *v, *a, *j)
     c, s = math.cos(theta), math.sin(theta)
-    return (
-        x0 + c * px - s * py, y0 + s * px + c * py,
-        c * vx - s * vy, s * vx + c * vy,
-        c * ax - s * ay, s * ax + c * ay,
-        c * jx - s * jy, s * jx + c * jy,
-    )  # fmt: skip
+    px, py = p
+    rotated = [(c * x - s * y, s * x + c * y) for x, y in (v, a, j)]
+    return (x0 + c * px - s * py, y0 + s * px + c * py, *rotated[0], *rotated[1], *rotated[2])
 
 
 def paper_reference() -> Sinusoid:

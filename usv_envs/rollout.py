@@ -9,27 +9,46 @@ alone (the simulator is one kernel over runs, and the controllers' batched code 
 runs independently; tested). :func:`rollout` is the one-seed case. :func:`tracking_metrics`
 and :func:`run_metrics` reduce a trajectory to the usual numbers, :func:`leader_cost` to
 the leader's game cost ``J2``.
+
+Compiled episodes. A controller may offer ``compiled_act(single) -> CompiledAct | None``: its act as a
+compiled kernel (:class:`CompiledAct`), or None to decline (e.g. in the middle of an episode). When it
+does, there is no follower and the simulator allows it (:meth:`Simulator.compiled_inputs`: every
+exogenous signal a function of time alone, no sensors, no Pi term), :func:`rollouts` runs the whole
+episode in one compiled loop (:mod:`usv_envs._fast.episode`): the controller's kernel and the
+simulator's step in turn, the calls of the Python loop in its order, so the same numbers. This is
+the one place that knows about it: a controller does not see the simulator's kernel or its record.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
 
+from ._fast.episode import episode_kernel
 from .actions import as_array, validate_action
 from .info import StateInfo
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
-from .simulator import COLUMNS, DIVERGED, Simulator
+from .simulator import COLUMNS, Simulator
 from .validation import number
 
 __all__ = [
-    "METRIC_KEYS", "SETTLING_THRESHOLD", "TRAJECTORY_KEYS", "late_rmse", "leader_cost", "rollout", "rollouts",
-    "run_metrics", "settling_time", "tracking_metrics",
-]  # fmt: skip
+    "METRIC_KEYS",
+    "SETTLING_THRESHOLD",
+    "TRAJECTORY_KEYS",
+    "CompiledAct",
+    "late_rmse",
+    "leader_cost",
+    "rollout",
+    "rollouts",
+    "run_metrics",
+    "settling_time",
+    "tracking_metrics",
+]
 
 # a trajectory's arrays: name -> columns of SimState.data (flags as bools)
 _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_command", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
@@ -64,10 +83,10 @@ def rollouts(
     ``n * steps * 8`` bytes per recorded component. The players see the batch (``obs`` (n, 14) and
     the info with a leading batch axis), or with ``single`` (one seed) one vessel's (14,) and info.
 
-    A controller with an ``episode(sim, state, steps, cols, single)`` method (DOB-SMC) may run the whole
-    episode in one compiled loop when the scenario allows it (no follower, no state-dependent
-    disturbance): the same calls in the same order, so the same numbers (tested), without the
-    per-step Python (``on_step`` is then called once per step at the end)."""
+    A controller that offers a compiled act (:class:`CompiledAct`, the module docstring) runs the whole
+    episode in one compiled loop when the episode allows it: the same calls in the same order, so the
+    same numbers (tested), without the per-step Python (``on_step`` is then called once per step at the
+    end)."""
     sc = load_scenario(scenario)
     seeds = [int(s) for s in seeds]
     n = len(seeds)
@@ -91,9 +110,8 @@ def rollouts(
     keys = [k for k in _RECORDED if k in record]
     cols = np.array([c for k in keys for c in range(*COLUMNS[k])], dtype=np.intp)
     with_ref = "eta_ref" in record
-    episode = getattr(controller, "episode", None)
-    compiled = None if other is not None or not callable(episode) else episode(sim, state, steps, cols, single)
-    if compiled is not None:  # the controller ran the whole episode in compiled code: the same numbers
+    compiled = None if other is not None else _compiled_episode(controller, sim, state, steps, cols, single)
+    if compiled is not None:  # the whole episode ran in compiled code: the same numbers
         data, length, alive, rows = compiled
         times = np.repeat(rows[:, 0:1], n, axis=1)  # every run is at the same step
         refs = np.repeat(rows[:, None, 1:4], n, axis=1) if with_ref else None
@@ -126,7 +144,7 @@ def rollouts(
                 refs[k + 1] = state.ref[:, 0:3]
             if on_step is not None:
                 on_step()
-            if state.data[:, DIVERGED].any():
+            if state.diverged.any():
                 ended = state.diverged & alive
                 length[ended] = k + 1
                 alive &= ~ended
@@ -148,6 +166,40 @@ def rollouts(
         run["diverged"] = np.asarray(not alive[i])
         out.append(run)
     return out
+
+
+@dataclass(frozen=True)
+class CompiledAct:
+    """A controller's act as a compiled kernel (the module docstring's protocol).
+
+    ``kernel(eta, nu, ref, memory, start, P) -> (tau, memory)``: the commands (n, 3) of ``n`` vessels at
+    poses ``eta``, velocities ``nu`` (n, 3) and references ``ref`` (n, 9: the nine components), from the
+    controller's per-run ``memory`` (n, ``width``; zeros at the start) and constants ``P``; ``start`` (n,)
+    bool marks the episode's first step. ``finish(memory)`` hands the final memory back to the controller
+    (its state after the episode, as ``act`` step by step would leave it)."""
+
+    kernel: Callable
+    P: np.ndarray
+    width: int
+    finish: Callable[[np.ndarray], None]
+
+
+def _compiled_episode(controller, sim: Simulator, state, steps: int, cols, single: bool):
+    """The episode through :func:`usv_envs._fast.episode.episode_kernel`, or None when the controller offers
+    no compiled act (or declines, returning None) or the simulator needs Python between steps."""
+    offer = getattr(controller, "compiled_act", None)
+    inputs = sim.compiled_inputs(steps) if callable(offer) else None
+    act = offer(single) if inputs is not None else None
+    if act is None:
+        return None
+    step, P_sim, rows = inputs
+    run = episode_kernel(step, act.kernel)
+    memory = np.zeros((state.data.shape[0], act.width))
+    out, length, alive, memory, bad = run(state.data, rows, P_sim, act.P, memory, steps, np.asarray(cols, np.int64))
+    act.finish(memory)
+    if bad >= 0:
+        raise ValueError(f"{type(controller).__name__}.episode: the command at step {bad} is not finite")
+    return out, length, alive, rows
 
 
 def rollout(

@@ -44,8 +44,10 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
         self._reset_seeds()
         options = self._options[0] if self._options else {}
         if any(o != options for o in self._options):
-            raise ValueError("USVStackelbergSB3VecEnv.reset: per-env reset options must be the same for every env "
-                             "(pass rows of 3 in one dict for per-run states)")  # fmt: skip
+            raise ValueError(
+                "USVStackelbergSB3VecEnv.reset: per-env reset options must be the same for every env "
+                "(pass rows of 3 in one dict for per-run states)"
+            )
         self._reset_options()
         self._b.reset_runs(idx, options or None)
         self._obs = self._b.observation()
@@ -60,8 +62,9 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         with np.errstate(invalid="ignore", over="ignore"):
-            reward, terminated, truncated = self._b.step(self._actions, self._b.sim.observation(self._b.state),
-                                                         self._info_now)  # fmt: skip
+            reward, terminated, truncated = self._b.step(
+                self._actions, self._b.sim.observation(self._b.state), self._info_now
+            )
         self.last_info = self._b.sim.info(self._b.state)
         obs = self._b.observation()
         done = terminated | truncated

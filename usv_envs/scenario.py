@@ -172,8 +172,9 @@ class Scenario:
 
         horizon = number("scenario.horizon", cfg["horizon"], positive=True)
         if horizon > MAX_STEPS * dt:  # checked before any arithmetic on it
-            raise ValueError(f"scenario.horizon / integrator.dt must be at most {MAX_STEPS:,} steps, got "
-                             f"{horizon} / {dt}")  # fmt: skip
+            raise ValueError(
+                f"scenario.horizon / integrator.dt must be at most {MAX_STEPS:,} steps, got {horizon} / {dt}"
+            )
         steps = horizon / dt
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
             raise ValueError(f"scenario.horizon ({horizon}) must be a whole number of steps of dt = {dt}")
@@ -191,8 +192,9 @@ class Scenario:
             raise ValueError(f"scenario.randomize.time_offset must be at most 1e6 s, got {offset!r}")
         scale = number("scenario.randomize.disturbance_scale", rnd["disturbance_scale"], nonneg=True)
         if scale >= 1.0:
-            raise ValueError(f"scenario.randomize.disturbance_scale must be in [0, 1) (a force scale 1 +- it), "
-                             f"got {scale!r}")  # fmt: skip
+            raise ValueError(
+                f"scenario.randomize.disturbance_scale must be in [0, 1) (a force scale 1 +- it), got {scale!r}"
+            )
 
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):  # overflow (a period of 1e-300 s) ...
@@ -226,21 +228,44 @@ class Scenario:
         mpe = cfg["max_position_error"]
         mpe = None if mpe is None else number("scenario.max_position_error", mpe, positive=True)
         sen = check_keys("scenario.sensors", cfg["sensors"], {"eta_noise", "nu_noise", "eta_bias", "nu_bias"})
-        noise = sum((vector(f"scenario.sensors.{k}", sen[k], nonneg=True, scalar_ok=True)
-                     for k in ("eta_noise", "nu_noise")), ())  # fmt: skip
+        noise = sum(
+            (vector(f"scenario.sensors.{k}", sen[k], nonneg=True, scalar_ok=True) for k in ("eta_noise", "nu_noise")),
+            (),
+        )
         bias = sum((vector(f"scenario.sensors.{k}", sen[k], scalar_ok=True) for k in ("eta_bias", "nu_bias")), ())
         act_cfg = check_keys("scenario.actuators", cfg["actuators"], {"time_constant", "rate_limits"})
         lag = number("scenario.actuators.time_constant", act_cfg["time_constant"], nonneg=True)
         rates = act_cfg["rate_limits"]
         rates = None if rates is None else vector("scenario.actuators.rate_limits", rates, positive=True)
         return cls(
-            name=name, vessel=vessel, nominal=nominal, integrator=method, dt=dt, substeps=substeps,
-            horizon=horizon, eta0=eta0, nu0=nu0, spread_eta=spread_eta, spread_nu=spread_nu,
-            time_offset_steps=int(round(offset / dt)), disturbance_scale=scale, reference=reference,
-            disturbances=tuple(dict(d) for d in dist_cfg), actuator_limits=act, follower_limits=fol, Q=Q, R=R, G=G,
-            gamma1=gamma1, max_position_error=mpe, sensor_noise=noise, sensor_bias=bias,
-            thruster_time_constant=lag, rate_limits=rates, config=cfg,
-        )  # fmt: skip
+            name=name,
+            vessel=vessel,
+            nominal=nominal,
+            integrator=method,
+            dt=dt,
+            substeps=substeps,
+            horizon=horizon,
+            eta0=eta0,
+            nu0=nu0,
+            spread_eta=spread_eta,
+            spread_nu=spread_nu,
+            time_offset_steps=int(round(offset / dt)),
+            disturbance_scale=scale,
+            reference=reference,
+            disturbances=tuple(dict(d) for d in dist_cfg),
+            actuator_limits=act,
+            follower_limits=fol,
+            Q=Q,
+            R=R,
+            G=G,
+            gamma1=gamma1,
+            max_position_error=mpe,
+            sensor_noise=noise,
+            sensor_bias=bias,
+            thruster_time_constant=lag,
+            rate_limits=rates,
+            config=cfg,
+        )
 
     @property
     def sensing(self) -> bool:

@@ -22,6 +22,7 @@ def training_seed(seed: int, offset: int = 0) -> int:
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"training seed must be an integer >= 0, got {seed!r}")
     if isinstance(offset, bool) or not isinstance(offset, int) or not 0 <= offset < TRAINING_SEEDS_PER_RUN:
-        raise ValueError(f"training episode/env offset must be an integer in [0, {TRAINING_SEEDS_PER_RUN}), "
-                         f"got {offset!r}")  # fmt: skip
+        raise ValueError(
+            f"training episode/env offset must be an integer in [0, {TRAINING_SEEDS_PER_RUN}), got {offset!r}"
+        )
     return TRAINING_SEEDS_FROM + seed * TRAINING_SEEDS_PER_RUN + offset

@@ -2,12 +2,11 @@
 
 In the spirit of Brax's ``step(state, action) -> state``: a :class:`SimState` is an
 immutable value (a ``NamedTuple``) and :meth:`Simulator.step` returns the next one
-without touching its argument. A :class:`Simulator` holds what does not change during
-an episode (vessel parameters, integrator, limits, cost weights, the time grid of
-the reference) and the scenario's disturbance processes. Those are the one stateful
-part: a Gauss-Markov gust or current has a per-run noise stream that advances once
-per step (like reading the next sample of a recorded signal), so stepping the same
-state twice gives the same vessel motion only for deterministic disturbances.
+without touching its argument or anything else. A :class:`Simulator` holds what does not change
+during an episode (vessel parameters, integrator, limits, cost weights, the time grid of
+the reference, the disturbances' parameters, drawn at reset); the state carries everything that
+moves, the disturbance processes (a Gauss-Markov gust or current) and the sensors' noise stream
+included (:mod:`usv_envs.noise`), so stepping a copy of a state twice gives the same numbers.
 
 One step (:meth:`Simulator.step`): saturate the players' forces at the scenario's
 limits (the one place anything is clipped, and it is reported), add the scenario's
@@ -32,8 +31,8 @@ import numpy as np
 
 from ._fast import PARALLEL_RUNS
 from ._fast.step import REC, SIM, new_records, observe, step_kernel
-from .disturbances import NormalStream
 from .dynamics import integrator
+from .noise import NormalStream, StreamState, run_generator
 from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight
@@ -42,6 +41,7 @@ __all__ = [
     "COLUMNS",
     "INFO_GETTERS",
     "INFO_KEYS",
+    "RUN_FIELDS",
     "OBS_DIM",
     "DIVERGED_REASONS",
     "SCALARS",
@@ -65,6 +65,8 @@ DIVERGED_REASONS = (
     "non-finite running cost",
 )
 WIDTH = REC.size
+# the fields of SimState that hold one row per run (the others: the processes' and the noise's states)
+RUN_FIELDS = ("k", "t", "data", "ref", "current", "time_force")
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
 DIVERGED = REC.diverged  # the divergence flag's column
 
@@ -97,6 +99,9 @@ class SimState(NamedTuple):
     ref: np.ndarray  # (n, 9) the reference's nine components at t
     current: np.ndarray  # (n, 2) earth-frame current velocity (m/s)
     time_force: np.ndarray  # (n, 3) the time-only disturbance force at t (tabulated)
+    processes: tuple = ()  # each disturbance's process state (None for one without), usv_envs.noise
+    noise: StreamState | None = None  # the sensors' noise stream (None without sensor noise)
+    meas: np.ndarray | None = None  # (n, 6) the sensors' bias plus noise at t (what is added to the truth)
 
     eta = _column("eta")
     nu = _column("nu")
@@ -123,13 +128,25 @@ class SimState(NamedTuple):
 # the info of a state: key -> its value for every run (a leading batch axis). The players' info:
 # pose, velocity and tracking errors as measured (the scenario's sensors)
 INFO_GETTERS = {
-    "t": lambda s: s.t, "eta": lambda s: s.eta_meas, "nu": lambda s: s.nu_meas, "eta_ref": lambda s: s.ref[:, 0:3],
-    "eta_ref_dot": lambda s: s.ref[:, 3:6], "eta_ref_ddot": lambda s: s.ref[:, 6:9], "e": lambda s: s.e_meas,
-    "theta": lambda s: s.theta_meas, "tau": lambda s: s.tau, "tau_follower": lambda s: s.tau_follower,
-    "tau_env": lambda s: s.tau_env, "current": lambda s: s.current, "r1": lambda s: s.r1, "r2": lambda s: s.r2,
-    "leader_saturated": lambda s: s.leader_saturated, "follower_saturated": lambda s: s.follower_saturated,
-    "diverged": lambda s: s.diverged, "diverged_reason": lambda s: s.diverged_reason.astype(np.int64),
-}  # fmt: skip
+    "t": lambda s: s.t,
+    "eta": lambda s: s.eta_meas,
+    "nu": lambda s: s.nu_meas,
+    "eta_ref": lambda s: s.ref[:, 0:3],
+    "eta_ref_dot": lambda s: s.ref[:, 3:6],
+    "eta_ref_ddot": lambda s: s.ref[:, 6:9],
+    "e": lambda s: s.e_meas,
+    "theta": lambda s: s.theta_meas,
+    "tau": lambda s: s.tau,
+    "tau_follower": lambda s: s.tau_follower,
+    "tau_env": lambda s: s.tau_env,
+    "current": lambda s: s.current,
+    "r1": lambda s: s.r1,
+    "r2": lambda s: s.r2,
+    "leader_saturated": lambda s: s.leader_saturated,
+    "follower_saturated": lambda s: s.follower_saturated,
+    "diverged": lambda s: s.diverged,
+    "diverged_reason": lambda s: s.diverged_reason.astype(np.int64),
+}
 INFO_KEYS = tuple(INFO_GETTERS)
 # the blocks of one vessel's record its info views
 _M = {k: REC.slot(k) for k in ("eta_meas", "nu_meas", "e_meas", "theta_meas", "tau", "tau_follower", "tau_env", "obs")}
@@ -172,22 +189,36 @@ class Simulator:
         )
         self.disturbances = sc.build_disturbances(n)
         time_only = [d for d in self.disturbances if d.time_only]
-        self._forces = [d for d in self.disturbances if d.provides_force and not d.time_only]
+        self._forces = [(j, d) for j, d in enumerate(self.disturbances) if d.provides_force and not d.time_only]
         self.grid = TimeGrid(sc.reference, time_only, sc.dt)
-        currents = [d for d in self.disturbances if d.current() is not None]
+        currents = [d for d in self.disturbances if d.provides_current]
         if len(currents) > 1:
             raise ValueError("scenario.disturbances: at most one 'current' entry is allowed")
         self._current = currents[0] if currents else None
         self._zeros3 = np.zeros((n, 3))  # no force (the kernels only read it)
-        self._step = step_kernel(self.integrator.compiled())  # MissingKernelError for an entry without one
-        self._kernel = self._step.parallel if n >= PARALLEL_RUNS else self._step.serial  # the build for n
+        self._kernel = self._build(n)  # MissingKernelError for an integrator without a compiled kernel
         self._no_current = np.zeros((n, 2))
         self._offset = np.zeros(n, dtype=np.int64)  # per run: steps of the exogenous signals' time offset
         self._scale = np.ones(n)  # per run: the disturbance forces' scale
         # the sensors: per run, the measurement's offset from the truth (bias + noise) at the current step
         self._bias, self._noise_std = np.array(sc.sensor_bias), np.array(sc.sensor_noise)
-        self._meas = np.tile(self._bias, (n, 1))
+        self._meas0 = np.tile(self._bias, (n, 1))  # without noise, what every state measures
         self._noise = NormalStream(6, n) if any(sc.sensor_noise) else None
+
+    @property
+    def _step(self):
+        """The step's batch kernel for this scenario's integrator (built once per integrator)."""
+        return step_kernel(self.integrator.compiled())
+
+    def _build(self, n: int):
+        return self._step.parallel if n >= PARALLEL_RUNS else self._step.serial  # the batch kernel's build for n
+
+    def __getstate__(self) -> dict:  # the compiled kernel is rebuilt, not pickled
+        return {k: v for k, v in self.__dict__.items() if k != "_kernel"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._kernel = self._build(self.n)
 
     # ------------------------------------------------------------------ reset
     def _initial_state(self, rng: np.random.Generator) -> list[float]:
@@ -217,6 +248,7 @@ class Simulator:
         idx = list(range(self.n)) if indices is None else list(indices)
         if state is None and len(idx) != self.n:
             raise ValueError("Simulator.reset: restarting some runs of a batch needs the current state")
+        draws, gens = [{} for _ in self.disturbances], {}
         if state is None:
             x, k = np.zeros((self.n, 6)), np.zeros(self.n, dtype=np.int64)
         else:
@@ -228,20 +260,28 @@ class Simulator:
                 self._offset[i] = rng[i].integers(0, sc.time_offset_steps + 1)
             if sc.disturbance_scale:
                 self._scale[i] = rng[i].uniform(1.0 - sc.disturbance_scale, 1.0 + sc.disturbance_scale)
-            for d in self.disturbances:
-                d.reset(rng[i], i)
+            for j, d in enumerate(self.disturbances):
+                draws[j][None if self.batch is None else i] = d.reset(rng[i], i)
             if self._noise is not None:
-                self._noise.reset(np.random.Generator(np.random.PCG64(int(rng[i].integers(0, 2**63)))), i)
+                gens[i] = run_generator(rng[i])
             k[i] = 0
+        old = state if state is not None else SimState(*(None,) * 6, self._initial_processes(), None, self._meas0)
+        processes = tuple(d.restart(p, dr) for d, p, dr in zip(self.disturbances, old.processes, draws))
+        noise, meas = None, self._meas0
         if self._noise is not None:  # the restarted runs' first measurement; the others keep theirs
-            self._meas[idx] = self._bias + self._noise_std * self._noise.next(idx)
+            noise, first = self._noise.start(self._noise.initial() if state is None else state.noise, gens, read=True)
+            meas = old.meas.copy()
+            meas[idx] = self._bias + self._noise_std * first
         keep = np.ones(self.n, bool)
         keep[idx] = False
         # the runs that go on keep their last step's forces, costs and flags
         D = new_records(x, None if state is None else state.data, keep)
         t, ref, time_force = self._grid(k)
-        observe(D, ref, self._meas, self._P)
-        return SimState(k, t, D, ref, self._current_now(), time_force)
+        observe(D, ref, meas, self._P)
+        return SimState(k, t, D, ref, self._current_now(processes), time_force, processes, noise, meas)
+
+    def _initial_processes(self) -> tuple:
+        return tuple(d.initial_state() for d in self.disturbances)
 
     def time_offset(self, run: int = 0) -> float:
         """Run ``run``'s time offset of the exogenous signals (s; ``randomize.time_offset``, drawn at reset)."""
@@ -273,10 +313,10 @@ class Simulator:
             row[:, 10:13] *= self._scale[:, None]
         return row[:, 0], row[:, 1:10], row[:, 10:13]
 
-    def _current_now(self) -> np.ndarray:
+    def _current_now(self, processes: tuple) -> np.ndarray:
         if self._current is None:
             return self._no_current
-        vx, vy = self._current.current()
+        vx, vy = self._current.current(processes[self.disturbances.index(self._current)])
         return np.stack([np.broadcast_to(vx, (self.n,)), np.broadcast_to(vy, (self.n,))], axis=1)
 
     def compiled_inputs(self, steps: int):
@@ -312,7 +352,7 @@ class Simulator:
             D[:, REC.slot("eta")] = eta
         if nu is not None:
             D[:, REC.slot("nu")] = nu
-        observe(D, state.ref, self._meas, self._P)
+        observe(D, state.ref, state.meas, self._P)
         return state._replace(data=D)
 
     def disturbance_force(self, state: SimState) -> np.ndarray:
@@ -322,8 +362,8 @@ class Simulator:
             F = F.copy()
             eta, nu = tuple(state.eta.T), tuple(state.nu.T)
             s = self._scale if self.scenario.disturbance_scale else 1.0
-            for d in self._forces:
-                fx, fy, fn = d.force(state.t, eta, nu)
+            for j, d in self._forces:
+                fx, fy, fn = d.force(state.t, eta, nu, state.processes[j])
                 F[:, 0] += s * fx
                 F[:, 1] += s * fy
                 F[:, 2] += s * fn
@@ -337,18 +377,19 @@ class Simulator:
         tau_env = self.disturbance_force(state)
         k = state.k + 1
         t, ref, time_force = self._grid(k)
-        if self._noise is not None:  # the sensors' noise at the new step
-            self._meas = self._bias + self._noise_std * self._noise.next()
-        D = self._kernel(state.data, lead, fol, tau_env, state.current, ref, self._meas, self._P)
+        noise, meas = state.noise, state.meas
+        if noise is not None:  # the sensors' noise at the new step
+            w, noise = self._noise.next(noise)
+            meas = self._bias + self._noise_std * w
+        D = self._kernel(state.data, lead, fol, tau_env, state.current, ref, meas, self._P)
         if self.pi_term is not None:  # components as floats for one vessel, (n,) arrays for a batch
             new = SimState(k, t, D, ref, state.current, time_force)
             parts = [tuple(a.T) for a in (state.theta, new.tau, new.tau_follower)]
             if self.batch is None:
                 parts = [tuple(float(c[0]) for c in p) for p in parts]
             D[:, REC.r2] += self.pi_term(*parts)
-        for d in self.disturbances:
-            d.advance()
-        return SimState(k, t, D, ref, self._current_now(), time_force)
+        processes = tuple(d.advance(p) for d, p in zip(self.disturbances, state.processes))
+        return SimState(k, t, D, ref, self._current_now(processes), time_force, processes, noise, meas)
 
     # ------------------------------------------------------------------ views
     def observation(self, s: SimState) -> np.ndarray:

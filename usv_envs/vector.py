@@ -27,7 +27,7 @@ from .gym_env import apply_reset_options, frame_steps, other_player, play_step, 
 from .policies import _Call
 from .render import Renderer
 from .scenario import Scenario, load_scenario
-from .simulator import SimState, Simulator
+from .simulator import RUN_FIELDS, SimState, Simulator
 from .tracking import OBS_FRAMES, body_frame_observation
 from .validation import choice, positive_int
 
@@ -47,8 +47,10 @@ def _batched_policy(obj: Any, role: str):
         return _Call(obj, "predict"), None, None
     if callable(obj):
         return _Call(obj, "obs"), None, None
-    raise ValueError(f"{role} must be None, a controller with act(obs, info), a callable f(obs_batch) -> (n, 3) "
-                     f"or an SB3-style model")  # fmt: skip
+    raise ValueError(
+        f"{role} must be None, a controller with act(obs, info), a callable f(obs_batch) -> (n, 3) "
+        f"or an SB3-style model"
+    )
 
 
 class _Batch:
@@ -61,6 +63,7 @@ class _Batch:
         agent: str = "leader",
         follower: Any = None,
         leader: Any = None,
+        *,
         max_episode_steps: int | None = None,
         pi_term=None,
         control_period: float | None = None,
@@ -116,8 +119,10 @@ class _Batch:
         elif self._other_reset_runs is not None:
             self._other_reset_runs(list(indices))
         elif self._other_reset is not None:
-            raise ValueError(f"the {self.other} ({self._other_name}) cannot restart single runs (it has no "
-                             f"reset_runs(indices)), and runs {list(indices)} ended before the others")  # fmt: skip
+            raise ValueError(
+                f"the {self.other} ({self._other_name}) cannot restart single runs (it has no "
+                f"reset_runs(indices)), and runs {list(indices)} ended before the others"
+            )
 
     def observation(self) -> np.ndarray:
         """The batch's observation in the env's dtype."""
@@ -153,19 +158,19 @@ class _Batch:
             died = alive & np.asarray(s.diverged)
             if died.any() and j < self.frame - 1:
                 if terminal is None:  # every per-run field of the state: data, step, time, reference, ...
-                    terminal = [np.empty_like(np.asarray(f)) for f in s]
-                for f, t in zip(s, terminal):
-                    t[died] = np.asarray(f)[died]
+                    terminal = {name: np.empty_like(getattr(s, name)) for name in RUN_FIELDS}
+                for name, t in terminal.items():
+                    t[died] = getattr(s, name)[died]
                 frozen |= died
             alive &= ~died
             self.state = s
         if terminal is not None:  # a run that diverged inside the frame ends there, as in the single env
-            fields = []
-            for f, t in zip(self.state, terminal):
-                f = np.array(f, copy=True)
+            fields = {}
+            for name, t in terminal.items():
+                f = np.array(getattr(self.state, name), copy=True)
                 f[frozen] = t[frozen]
-                fields.append(f)
-            self.state = type(self.state)(*fields)
+                fields[name] = f
+            self.state = self.state._replace(**fields)  # the processes and the noise go on (reset restarts them)
         self.steps += 1
         terminated = ~alive
         truncated = (self.steps >= self.max_steps) & ~terminated

@@ -1,5 +1,5 @@
-"""DOB-SMC compiled: the kernel of :func:`baselines.dob_smc.dob_smc_act` (tested equal to it) and a
-whole episode of it with the simulator's step.
+"""DOB-SMC compiled: the kernel of :func:`baselines.dob_smc.dob_smc_act` (tested equal to it), also in
+the form of a compiled episode's act (:func:`usv_envs.rollout.rollouts`).
 
 The controller's constants are one array ``P`` with the layout :data:`DOB`: ``M``, ``K0 M``, ``Phi``
 (3, 3 each), the surface gain ``K``, the switching gain ``eps``, the actuator limits (3 each), the
@@ -14,9 +14,9 @@ import math
 import numpy as np
 from numba import njit
 
-from usv_envs._fast import COEF, REC, coriolis_damping_force, earth_to_body, errors, layout, nu_d_dot, specialize
+from usv_envs._fast import COEF, coriolis_damping_force, earth_to_body, errors, layout, nu_d_dot
 
-__all__ = ["DOB", "act", "episode_kernel"]
+__all__ = ["DOB", "act", "episode_act"]
 
 DOB = layout(
     "DOBSMCConstants",
@@ -75,55 +75,11 @@ def act(eta, nu, ref, xi, w, start, P):
     return tau, d_hat, xi1, w1
 
 
-STEP = None  # the simulator's serial step kernel, bound per integrator by episode_kernel
-
-
-def _episode(D, rows, P_sim, P, steps, cols):
-    """A whole episode of ``n`` vessels in compiled code: DOB-SMC (:func:`act`) and the simulator's step
-    in turn, the same calls in the same order as a rollout's Python loop. Returns the recorded columns
-    ``cols`` of every step, each run's length and alive flag, the observer state and the first step (or
-    -1) at which a live run's command was not finite."""
-    n = D.shape[0]
-    out = np.zeros((steps + 1, n, cols.shape[0]))
-    for c in range(cols.shape[0]):
-        out[0, :, c] = D[:, cols[c]]
-    length = np.full(n, steps)
-    alive = np.ones(n, np.bool_)
-    xi, w, d_hat = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-    zeros, cur, meas = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 6))
-    REF0, REF1, ENV = np.empty((n, 9)), np.empty((n, 9)), np.empty((n, 3))
-    first, later = np.ones(n, np.bool_), np.zeros(n, np.bool_)
-    for k in range(steps):
-        for i in range(n):
-            REF0[i], ENV[i] = rows[k, 1:10], rows[k, 10:13]
-            REF1[i] = rows[k + 1, 1:10]
-        eta, nu = D[:, REC.eta : REC.eta_end], D[:, REC.nu : REC.nu_end]
-        tau, d_hat, xi, w = act(eta, nu, REF0, xi, w, first if k == 0 else later, P)
-        for i in range(n):
-            if not alive[i]:
-                tau[i] = 0.0
-            elif not (math.isfinite(tau[i, 0]) and math.isfinite(tau[i, 1]) and math.isfinite(tau[i, 2])):
-                return out, length, alive, xi, w, d_hat, k
-        D = STEP(D, tau, zeros, ENV, cur, REF1, meas, P_sim)
-        for c in range(cols.shape[0]):
-            out[k + 1, :, c] = D[:, cols[c]]
-        any_alive = False
-        for i in range(n):
-            if alive[i] and D[i, REC.diverged] != 0.0:
-                length[i] = k + 1
-                alive[i] = False
-            any_alive = any_alive or alive[i]
-        if not any_alive:
-            break
-    return out, length, alive, xi, w, d_hat, -1
-
-
-_BUILT: dict = {}
-
-
-def episode_kernel(step):
-    """:func:`_episode` compiled with the simulator's batch step kernel ``step`` (its serial build), once
-    per step kernel."""
-    if step.__name__ not in _BUILT:
-        _BUILT[step.__name__] = njit(cache=True)(specialize(_episode, step.__name__, STEP=step.serial))
-    return _BUILT[step.__name__]
+@njit(cache=True)
+def episode_act(eta, nu, ref, memory, start, P):
+    """:func:`act` in the form of :func:`usv_envs.rollout.rollouts`' compiled episodes: the observer's
+    ``xi``, ``w`` and ``d_hat`` are the per-run memory (n, 9)."""
+    tau, d_hat, xi, w = act(eta, nu, ref, memory[:, 0:3], memory[:, 3:6], start, P)
+    out = np.empty_like(memory)
+    out[:, 0:3], out[:, 3:6], out[:, 6:9] = xi, w, d_hat
+    return tau, out

@@ -154,9 +154,20 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
         th = REC.theta
         a, b = REC.tau, REC.tau_follower
         D[i, REC.r1], D[i, REC.r2] = costs(
-            D0[i, th], D0[i, th + 1], D0[i, th + 2], D[i, a], D[i, a + 1], D[i, a + 2],
-            D[i, b], D[i, b + 1], D[i, b + 2], W[0], W[1], W[2], wdiag,
-        )  # fmt: skip
+            D0[i, th],
+            D0[i, th + 1],
+            D0[i, th + 2],
+            D[i, a],
+            D[i, a + 1],
+            D[i, a + 2],
+            D[i, b],
+            D[i, b + 1],
+            D[i, b + 2],
+            W[0],
+            W[1],
+            W[2],
+            wdiag,
+        )
         for j in range(3):
             D[i, REC.tau_env + j] = tau_env[i, j]
         s = (D0[i, 0], D0[i, 1], D0[i, 2], D0[i, 3], D0[i, 4], D0[i, 5])
