@@ -37,7 +37,7 @@ from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight, tracking_errors, virtual_control_derivative
 from usv_envs.validation import check_keys, number, vector
 
-from ._fast.dob_smc import DOB, episode_act
+from ._fast.dob_smc import DOB, MEM, episode_act
 from ._fast.dob_smc import act as act_kernel
 
 __all__ = ["DOBSMC", "DOBSMCGains", "dob_smc_act"]
@@ -217,10 +217,10 @@ class DOBSMC:
             return None
 
         def finish(memory: np.ndarray) -> None:
-            self.xi, self._w, d_hat = (memory[:, a : a + 3].copy() for a in (0, 3, 6))
+            self.xi, self._w, d_hat = (memory[:, MEM.slot(name)].copy() for name in ("xi", "w", "d_hat"))
             self.d_hat = d_hat[0] if single else d_hat
 
-        return CompiledAct(episode_act, self._P, 9, finish)
+        return CompiledAct(episode_act, self._P, MEM.size, finish)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:

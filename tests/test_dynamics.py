@@ -269,3 +269,20 @@ def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
     np.testing.assert_array_equal(fast[:, a:b], np.clip(lead, -lim, lim))
     x1 = integrate_vessels(sim.integrator, D0[:, 0:6], force, cur, sim.params, dt=sim.dt, substeps=sim.substeps)
     np.testing.assert_array_equal(fast[:, 0:6], x1)
+
+
+def test_the_simulators_constants_and_record_are_read_by_name():
+    # the packed arrays of the kernels are named layouts: what Simulator packs reads back by name
+    from usv_envs import Simulator, load_scenario
+    from usv_envs._fast import REC, SIM
+    from usv_envs.simulator import COLUMNS, WIDTH
+
+    sc = load_scenario("paper")
+    sim = Simulator(sc)
+    assert SIM.read(sim._P, "dt") == sc.dt and SIM.read(sim._P, "substeps") == sc.substeps
+    np.testing.assert_array_equal(SIM.read(sim._P, "coefficients"), sc.vessel.coefficients.array)
+    np.testing.assert_array_equal(SIM.read(sim._P, "limits")[0], sc.actuator_limits)
+    np.testing.assert_array_equal(SIM.read(sim._P, "weights")[1], sc.R)
+    assert WIDTH == REC.size and COLUMNS["obs"] == (REC.obs, REC.obs_end) and COLUMNS["r1"] == (REC.r1, REC.r1 + 1)
+    s = sim.reset(np.random.default_rng(0))
+    np.testing.assert_array_equal(REC.read(s.data[0], "eta"), s.eta[0])

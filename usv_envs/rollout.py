@@ -29,6 +29,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from ._fast.episode import episode_kernel
+from ._fast.step import GRID, REF
 from .actions import as_array, validate_action
 from .info import StateInfo
 from .policies import as_policy
@@ -50,6 +51,7 @@ __all__ = [
     "tracking_metrics",
 ]
 
+_REF_ETA = REF.slot("eta")  # the reference's pose in SimState.ref
 # a trajectory's arrays: name -> columns of SimState.data (flags as bools)
 _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_command", "tau_follower", "tau_env", "r1", "r2", "leader_saturated")
 TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
@@ -113,8 +115,8 @@ def rollouts(
     compiled = None if other is not None else _compiled_episode(controller, sim, state, steps, cols, single)
     if compiled is not None:  # the whole episode ran in compiled code: the same numbers
         data, length, alive, rows = compiled
-        times = np.repeat(rows[:, 0:1], n, axis=1)  # every run is at the same step
-        refs = np.repeat(rows[:, None, 1:4], n, axis=1) if with_ref else None
+        times = np.repeat(rows[:, GRID.t : GRID.t + 1], n, axis=1)  # every run is at the same step
+        refs = np.repeat(rows[:, None, GRID.ref + REF.eta : GRID.ref + REF.eta_end], n, axis=1) if with_ref else None
         if on_step is not None:
             for _ in range(int(length.max())):
                 on_step()
@@ -123,7 +125,7 @@ def rollouts(
         data = np.zeros((steps + 1, n, len(cols)))
         times = np.zeros((steps + 1, n))
         refs = np.zeros((steps + 1 if with_ref else 1, n, 3))
-        data[0], times[0], refs[0] = state.data[:, cols], state.t, state.ref[:, 0:3]
+        data[0], times[0], refs[0] = state.data[:, cols], state.t, state.ref[:, _REF_ETA]
         length = np.full(n, steps)
         alive = np.ones(n, bool)
     all_alive = True
@@ -141,7 +143,7 @@ def rollouts(
             state = sim.step(state, u, w)
             data[k + 1], times[k + 1] = state.data[:, cols], state.t
             if with_ref:
-                refs[k + 1] = state.ref[:, 0:3]
+                refs[k + 1] = state.ref[:, _REF_ETA]
             if on_step is not None:
                 on_step()
             if state.diverged.any():

@@ -11,7 +11,8 @@ included (:mod:`usv_envs.noise`), so stepping a copy of a state twice gives the 
 One step (:meth:`Simulator.step`): saturate the players' forces at the scenario's
 limits (the one place anything is clipped, and it is reported), add the scenario's
 disturbance force, evaluate the running costs at the start of the step, integrate
-with :func:`usv_envs.dynamics.integrate_one` (forces held over the step), then compute
+with the scenario's integrator's compiled kernel (:data:`usv_envs.dynamics.INTEGRATORS`; forces held
+over the step), then compute
 the tracking errors at the new time and flag divergence.
 
 The step is one compiled kernel (numba) over the runs: ``batch=None`` (one vessel) is
@@ -30,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._fast import PARALLEL_RUNS
-from ._fast.step import REC, SIM, new_records, observe, step_kernel
+from ._fast.step import GRID, REC, REF, SIM, new_records, observe, step_kernel
 from .dynamics import integrator
 from .noise import NormalStream, StreamState, run_generator
 from .scenario import Scenario
@@ -65,6 +66,8 @@ DIVERGED_REASONS = (
     "non-finite running cost",
 )
 WIDTH = REC.size
+_R = {name: REF.slot(name) for name in REF.SHAPES}  # the reference's blocks in SimState.ref
+_REF, _FORCE = GRID.slot("ref"), GRID.slot("force")  # the blocks of a time-grid row
 # the fields of SimState that hold one row per run (the others: the processes' and the noise's states)
 RUN_FIELDS = ("k", "t", "data", "ref", "current", "time_force")
 _FLAGS = ("leader_saturated", "follower_saturated", "diverged")
@@ -90,7 +93,10 @@ class SimState(NamedTuple):
     (n, 14; :data:`usv_envs.tracking.OBS_NAMES`), ``tau_command`` (the leader's command before the
     actuators). What the players measure (the scenario's ``sensors``; equal to the truth without them):
     ``eta_meas``, ``nu_meas``, ``e_meas``, ``theta_meas`` (n, 3), and ``obs`` is computed from them.
-    The costs, the divergence flag and the true views above use the true state.
+    The costs, the divergence flag and the true views above use the true state. ``processes``, ``noise``
+    and ``meas`` are what moves besides the vessel: the disturbances' process states, the sensors' noise
+    stream and the measurement's offset from the truth (:mod:`usv_envs.noise`), so a state is the whole
+    world and :meth:`Simulator.step` a pure function of it.
     """
 
     k: np.ndarray  # (n,) steps since reset
@@ -131,9 +137,9 @@ INFO_GETTERS = {
     "t": lambda s: s.t,
     "eta": lambda s: s.eta_meas,
     "nu": lambda s: s.nu_meas,
-    "eta_ref": lambda s: s.ref[:, 0:3],
-    "eta_ref_dot": lambda s: s.ref[:, 3:6],
-    "eta_ref_ddot": lambda s: s.ref[:, 6:9],
+    "eta_ref": lambda s: s.ref[:, _R["eta"]],
+    "eta_ref_dot": lambda s: s.ref[:, _R["eta_dot"]],
+    "eta_ref_ddot": lambda s: s.ref[:, _R["eta_ddot"]],
     "e": lambda s: s.e_meas,
     "theta": lambda s: s.theta_meas,
     "tau": lambda s: s.tau,
@@ -195,6 +201,7 @@ class Simulator:
         if len(currents) > 1:
             raise ValueError("scenario.disturbances: at most one 'current' entry is allowed")
         self._current = currents[0] if currents else None
+        self._current_index = self.disturbances.index(self._current) if currents else None
         self._zeros3 = np.zeros((n, 3))  # no force (the kernels only read it)
         self._kernel = self._build(n)  # MissingKernelError for an integrator without a compiled kernel
         self._no_current = np.zeros((n, 2))
@@ -298,35 +305,34 @@ class Simulator:
             if kk0 < g.columns_t.shape[0]:
                 row = g.columns_t[kk0 : kk0 + 1].copy()  # (1, 13), a copy: states must not share the cache
                 if sc.time_offset_steps:
-                    row[0, 0] = k0 * self.dt  # the episode's own time
+                    row[0, GRID.t] = k0 * self.dt  # the episode's own time
                 if sc.disturbance_scale:
-                    row[0, 10:13] *= self._scale[0]
-                return row[:, 0], row[:, 1:10], row[:, 10:13]
+                    row[0, _FORCE] *= self._scale[0]
+                return row[:, GRID.t], row[:, _REF], row[:, _FORCE]
         kk = k + self._offset if sc.time_offset_steps else k
         if sc.time_offset_steps and int(kk.max()) < g.columns.shape[1]:
             row = g.columns_t[kk]  # (n, 13): one gathered row per run (a copy)
         else:
             row = np.ascontiguousarray(g.batch(kk).T)
         if sc.time_offset_steps:
-            row[:, 0] = k * self.dt  # the episode's own time
+            row[:, GRID.t] = k * self.dt  # the episode's own time
         if sc.disturbance_scale:
-            row[:, 10:13] *= self._scale[:, None]
-        return row[:, 0], row[:, 1:10], row[:, 10:13]
+            row[:, _FORCE] *= self._scale[:, None]
+        return row[:, GRID.t], row[:, _REF], row[:, _FORCE]
 
     def _current_now(self, processes: tuple) -> np.ndarray:
         if self._current is None:
             return self._no_current
-        vx, vy = self._current.current(processes[self.disturbances.index(self._current)])
+        vx, vy = self._current.current(processes[self._current_index])
         return np.stack([np.broadcast_to(vx, (self.n,)), np.broadcast_to(vy, (self.n,))], axis=1)
 
     def compiled_inputs(self, steps: int):
-        """``(step, P, rows)`` for a controller that runs a whole episode in compiled code (e.g.
-        :meth:`baselines.DOBSMC.episode`): the step's batch kernel (:func:`usv_envs._fast.step_kernel`; its
-        ``.serial`` build is what a compiled loop calls), its constants and the time grid's
-        rows ``(steps + 1, 13)`` from step 0 (``t``, the reference's nine components, the time-only
-        disturbance force). None when the episode needs Python between steps: a disturbance force
-        or a current that is not a function of time alone, a Pi term, or sensors (the players then
-        measure something other than the state the compiled loop reads)."""
+        """``(step, P, rows)`` for a compiled episode (the protocol of :mod:`usv_envs.rollout`): the step's
+        batch kernel (:func:`usv_envs._fast.step_kernel`; its ``.serial`` build is what a compiled loop
+        calls), its constants and the time grid's rows ``(steps + 1, GRID.size)`` from step 0 (``t``, the
+        reference's nine components, the time-only disturbance force). None when the episode needs Python
+        between steps: a disturbance force or a current that is not a function of time alone, a Pi term,
+        or sensors (the players then measure something other than the state the compiled loop reads)."""
         if self._forces or self._current is not None or self.pi_term is not None or self.scenario.sensing:
             return None
         if np.ptp(self._offset) or np.ptp(self._scale):  # the runs see different exogenous signals
@@ -339,9 +345,9 @@ class Simulator:
         sc = self.scenario
         rows = np.ascontiguousarray(self.grid.batch(k + self._offset[0]).T)
         if sc.time_offset_steps:
-            rows[:, 0] = k * self.dt
+            rows[:, GRID.t] = k * self.dt
         if sc.disturbance_scale:
-            rows[:, 10:13] *= self._scale[0]
+            rows[:, _FORCE] *= self._scale[0]
         return rows
 
     def with_vessel(self, state: SimState, eta=None, nu=None) -> SimState:
@@ -418,9 +424,9 @@ class Simulator:
             "t": float(s.t[0]),
             "eta": d[_M["eta_meas"]],
             "nu": d[_M["nu_meas"]],
-            "eta_ref": r[0:3],
-            "eta_ref_dot": r[3:6],
-            "eta_ref_ddot": r[6:9],
+            "eta_ref": r[_R["eta"]],
+            "eta_ref_dot": r[_R["eta_dot"]],
+            "eta_ref_ddot": r[_R["eta_ddot"]],
             "e": d[_M["e_meas"]],
             "theta": d[_M["theta_meas"]],
             "tau": d[_M["tau"]],

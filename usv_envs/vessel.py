@@ -1,4 +1,5 @@
-"""Vessel parameters for the 3-DOF surface-vessel model (surge, sway, yaw).
+"""Vessel parameters for the 3-DOF surface-vessel model (surge, sway, yaw); the equations that use
+them are :mod:`usv_envs.model` (the specification) and :mod:`usv_envs._fast.dynamics` (compiled).
 
 The model class is Fossen's port-starboard symmetric vessel::
 

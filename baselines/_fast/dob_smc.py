@@ -16,7 +16,7 @@ from numba import njit
 
 from usv_envs._fast import COEF, coriolis_damping_force, earth_to_body, errors, layout, nu_d_dot
 
-__all__ = ["DOB", "act", "episode_act"]
+__all__ = ["DOB", "MEM", "act", "episode_act"]
 
 DOB = layout(
     "DOBSMCConstants",
@@ -31,6 +31,8 @@ DOB = layout(
     inv_phi=1,
     gamma1_diag=1,
 )
+
+MEM = layout("DOBSMCMemory", xi=3, w=3, d_hat=3)  # a run's observer state in a compiled episode
 
 
 @njit(cache=True)
@@ -78,8 +80,9 @@ def act(eta, nu, ref, xi, w, start, P):
 @njit(cache=True)
 def episode_act(eta, nu, ref, memory, start, P):
     """:func:`act` in the form of :func:`usv_envs.rollout.rollouts`' compiled episodes: the observer's
-    ``xi``, ``w`` and ``d_hat`` are the per-run memory (n, 9)."""
-    tau, d_hat, xi, w = act(eta, nu, ref, memory[:, 0:3], memory[:, 3:6], start, P)
+    ``xi``, ``w`` and ``d_hat`` are the per-run memory (n, MEM.size)."""
+    xi0, w0 = memory[:, MEM.xi : MEM.xi_end], memory[:, MEM.w : MEM.w_end]
+    tau, d_hat, xi, w = act(eta, nu, ref, xi0, w0, start, P)
     out = np.empty_like(memory)
-    out[:, 0:3], out[:, 3:6], out[:, 6:9] = xi, w, d_hat
+    out[:, MEM.xi : MEM.xi_end], out[:, MEM.w : MEM.w_end], out[:, MEM.d_hat : MEM.d_hat_end] = xi, w, d_hat
     return tau, out

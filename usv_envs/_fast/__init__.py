@@ -23,13 +23,15 @@ from .batch import PARALLEL_RUNS, batch_kernel, specialize
 from .dynamics import COEF, coriolis_damping_force
 from .frames import body_to_earth, earth_to_body
 from .layout import layout
-from .step import REC, SIM, step_kernel
+from .step import GRID, REC, REF, SIM, step_kernel
 from .tracking import errors, nu_d_dot
 
 __all__ = [
     "COEF",
+    "GRID",
     "PARALLEL_RUNS",
     "REC",
+    "REF",
     "SIM",
     "batch_kernel",
     "body_to_earth",

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from .batch import specialize
-from .step import REC
+from .step import GRID, REC
 
 __all__ = ["episode_kernel"]
 
@@ -38,8 +38,8 @@ def _episode(D, rows, P_sim, P, memory, steps, cols):
     first, later = np.ones(n, np.bool_), np.zeros(n, np.bool_)
     for k in range(steps):
         for i in range(n):
-            REF0[i], ENV[i] = rows[k, 1:10], rows[k, 10:13]
-            REF1[i] = rows[k + 1, 1:10]
+            REF0[i], ENV[i] = rows[k, GRID.ref : GRID.ref_end], rows[k, GRID.force : GRID.force_end]
+            REF1[i] = rows[k + 1, GRID.ref : GRID.ref_end]
         eta, nu = D[:, REC.eta : REC.eta_end], D[:, REC.nu : REC.nu_end]
         tau, memory = ACT(eta, nu, REF0, memory, first if k == 0 else later, P)
         for i in range(n):

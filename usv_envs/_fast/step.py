@@ -21,7 +21,12 @@ from .dynamics import COEF
 from .layout import layout
 from .tracking import costs, errors, observation
 
-__all__ = ["REC", "SIM", "observe", "observe_row", "step_kernel"]
+__all__ = ["GRID", "REC", "REF", "SIM", "observe", "observe_row", "step_kernel"]
+
+# a reference's value at a time: its pose, velocity and acceleration (earth frame)
+REF = layout("Reference", eta=3, eta_dot=3, eta_ddot=3)
+# a row of the time grid (usv_envs.timegrid.TimeGrid): t, the reference, the time-only disturbance force
+GRID = layout("GridRow", t=1, ref=REF.size, force=3)
 
 # one run's record: the state, the tracking errors, the forces of the step that led here, the costs,
 # the flags, the observation and what the players measure (see SimState)
