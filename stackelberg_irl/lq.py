@@ -42,8 +42,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import minimize, root
 
+from usv_envs.model import damping_matrix
 from usv_envs.validation import matrix
-from usv_envs.vessel import damping_matrix
 
 EQUILIBRIUM_MODES = ("stackelberg", "nash")  # coupled equations (game_gains)
 LQ_MODES = (*EQUILIBRIUM_MODES, "commitment")

@@ -16,10 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from usv_envs._fast import batch_kernel, layout
-from usv_envs.dynamics import coriolis_damping_force
-from usv_envs.frames import earth_to_body
-from usv_envs.tracking import nu_d_dot
+from usv_envs._fast import batch_kernel, coriolis_damping_force, earth_to_body, layout, nu_d_dot
 
 from .laws import identifier_row, row_times
 

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from usv_envs.model import coriolis_matrix, damping_matrix
 from usv_envs.tracking import virtual_control_derivative
-from usv_envs.vessel import VesselParams, coriolis_matrix, damping_matrix
+from usv_envs.vessel import VesselParams
 
 from .._fast.vessel import MEASURED, N_FEATURES
 from ..laws import identifier_law
