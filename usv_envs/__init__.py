@@ -71,7 +71,7 @@ __all__ = [
     "virtual_control_derivative",
 ]
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"
 
 
 env = aec_env  # PettingZoo's convention: usv_envs.env() is the AEC env, usv_envs.parallel_env() the parallel one

@@ -55,6 +55,7 @@ OBS_NAMES_BODY = (
     "u_ref", "v_ref", "r_ref",
     "cos_e_psi", "sin_e_psi",
 )  # fmt: skip
+_EX, _EY, _EPSI, _COS, _SIN = (OBS_NAMES.index(k) for k in ("e_x", "e_y", "e_psi", "cos_psi", "sin_psi"))
 
 
 def body_frame_observation(obs) -> np.ndarray:
@@ -71,10 +72,10 @@ def body_frame_observation(obs) -> np.ndarray:
     if obs.ndim < 1 or obs.shape[-1] != OBS_DIM:
         raise ValueError(f"body_frame_observation: expected observations of shape (..., {OBS_DIM}), got {obs.shape}")
     out = obs.copy()
-    c, s = obs[..., 12], obs[..., 13]
-    ex, ey = obs[..., 0], obs[..., 1]
-    out[..., 0], out[..., 1] = c * ex + s * ey, c * ey - s * ex  # earth_to_body, on arrays
-    out[..., 12], out[..., 13] = np.cos(obs[..., 2]), np.sin(obs[..., 2])
+    c, s = obs[..., _COS], obs[..., _SIN]
+    ex, ey = obs[..., _EX], obs[..., _EY]
+    out[..., _EX], out[..., _EY] = c * ex + s * ey, c * ey - s * ex  # earth_to_body, on arrays
+    out[..., _COS], out[..., _SIN] = np.cos(obs[..., _EPSI]), np.sin(obs[..., _EPSI])
     return out
 
 

@@ -55,7 +55,7 @@ def on_reference(name: str):
     sc = load_scenario(name)
     cfg = yaml.safe_load(sc.to_yaml())
     cfg["randomize"] = {k: v for k, v in (cfg.get("randomize") or {}).items() if k == "disturbance_scale"}
-    ref = Simulator(load_scenario(cfg)).grid.columns[1:10, 0]
+    ref = Simulator(load_scenario(cfg)).reset(np.random.default_rng(0)).ref[0]  # the reference at t = 0
     c, s = np.cos(ref[2]), np.sin(ref[2])
     nu = [c * ref[3] + s * ref[4], -s * ref[3] + c * ref[4], ref[5]]
     cfg["initial"] = {"eta": [float(x) for x in ref[:3]], "nu": [float(x) for x in nu]}
