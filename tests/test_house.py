@@ -1,6 +1,6 @@
 """The house rules a reader relies on, parsed from the source (issue 20's targets, kept from rotting).
 
-- No file of the packages or scripts over :data:`MAX_LINES` lines.
+- No file of the packages, scripts or tests over :data:`MAX_LINES` lines.
 - No function outside a ``_fast`` kernel package with more than :data:`MAX_POSITIONAL` positional
   parameters (keyword-only ones are fine: a call must name them).
 - No magic offset into a packed array outside a ``_fast`` package: a subscript whose index is an
@@ -68,7 +68,7 @@ def magic_offsets(tree: ast.AST) -> list[int]:
     return lines
 
 
-@pytest.mark.parametrize("path", python_files(), ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize("path", python_files(with_tests=True), ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_file_is_too_long(path):
     n = len(path.read_text().splitlines())
     assert n <= MAX_LINES, f"{path.relative_to(ROOT)} has {n} lines (at most {MAX_LINES})"
