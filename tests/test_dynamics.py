@@ -241,6 +241,40 @@ def test_an_integrator_without_a_kernel_is_refused_not_replaced(monkeypatch):
         Simulator(sc)
 
 
+def test_an_entry_that_reuses_a_name_runs_its_own_kernel():
+    # the compiled builds are keyed on (name, kernel): a table entry named "rk4" with euler's kernel
+    # integrates by euler, never by the rk4 build made first (review of 0.7)
+    from usv_envs.dynamics import Integrator, integrate_vessels
+
+    x0, tau, cur = np.array([[0.0, 0.0, 0.3, 0.5, 0.1, 0.2]]), np.array([[2.0, 1.0, 0.5]]), np.zeros((1, 2))
+    rk4 = integrate_vessels("rk4", x0, tau, cur, cybership2(), dt=0.1)
+    euler = integrate_vessels("euler", x0, tau, cur, cybership2(), dt=0.1)
+    impostor = Integrator("rk4", INTEGRATORS["euler"].step, 1, INTEGRATORS["euler"].kernel)
+    assert impostor.compiled().step is INTEGRATORS["euler"].kernel
+    np.testing.assert_array_equal(integrate_vessels(impostor, x0, tau, cur, cybership2(), dt=0.1), euler)
+    assert not np.array_equal(rk4, euler)
+
+
+def test_two_controllers_whose_episode_kernels_share_a_name_get_their_own_loops():
+    # the compiled episode is keyed on the controller's kernel itself, not its short name
+    from numba import njit
+
+    from baselines._fast.dob_smc import episode_act
+    from usv_envs import Simulator, load_scenario
+    from usv_envs._fast.episode import episode_kernel
+
+    def other(eta, nu, ref, memory, start, P):
+        return np.zeros((eta.shape[0], 3)), memory
+
+    other.__name__ = other.__qualname__ = "episode_act"  # the natural name, copied from DOB-SMC
+    other = njit(other)
+    step = Simulator(load_scenario("paper"))._step
+    mine, theirs = episode_kernel(step, episode_act), episode_kernel(step, other)
+    assert mine is not theirs and mine is episode_kernel(step, episode_act)
+    assert theirs.py_func.__globals__["ACT"] is other and mine.py_func.__globals__["ACT"] is episode_act
+    assert mine.py_func.__name__ != theirs.py_func.__name__  # numba's disk cache keeps them apart too
+
+
 def test_the_parallel_step_kernel_gives_each_run_the_serial_numbers():
     # from PARALLEL_RUNS runs up Simulator.step splits the runs over threads; each run must get the
     # serial kernel's numbers bit for bit (so a large batch equals its runs alone), and the state part

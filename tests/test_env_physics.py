@@ -162,3 +162,32 @@ def test_a_run_that_diverges_inside_a_frame_ends_there_in_every_api():
     assert vterm[0] and vinfo["diverged"][0] and vinfo["t"][0] == info["t"] and info["t"] % 1.5 != 0.0
     np.testing.assert_array_equal(vobs[0], obs)
     assert vrew[0] == rew
+
+
+@pytest.mark.parametrize("full_gamma", [False, True])
+def test_the_tracking_kernels_equal_their_numpy_specification(full_gamma):
+    # usv_envs.tracking's numpy functions are the specification; the compiled kernels the simulator and the
+    # controllers run sum in another order (written-out products against matmul/einsum): equal to 1e-12
+    from usv_envs._fast.tracking import costs, errors_batch
+    from usv_envs.tracking import Weight, running_costs, tracking_errors, virtual_control_derivative
+
+    rng = np.random.default_rng(3)
+    n = 50
+    X = rng.normal(scale=[5, 5, 3, 1, 0.5, 0.5], size=(n, 6))
+    ref = rng.normal(scale=[5, 5, 3, 1, 1, 0.5, 0.3, 0.3, 0.2], size=(n, 9))
+    G1 = np.diag([2.9, 2.5, 3.1]) + (0.3 * rng.normal(size=(3, 3)) if full_gamma else 0.0)
+    W = Weight(G1)
+    spec = np.concatenate([np.array(a) for a in tracking_errors(X[:, 0:3].T, X[:, 3:6].T, ref.T, G1)])
+    np.testing.assert_allclose(errors_batch(X.T.copy(), ref.T.copy(), W.m, W.diag, 0), spec, rtol=1e-12, atol=1e-12)
+    spec_dot = np.array(virtual_control_derivative(X[:, 0:3].T, X[:, 3:6].T, ref.T, G1))
+    kernel_dot = errors_batch(X.T.copy(), ref.T.copy(), W.m, W.diag, 1)[0:3]
+    np.testing.assert_allclose(kernel_dot, spec_dot, rtol=1e-12, atol=1e-12)
+    one = tracking_errors(X[0, 0:3].tolist(), X[0, 3:6].tolist(), ref[0], G1)  # one vessel: floats
+    assert all(isinstance(x, float) for part in one for x in part)
+    np.testing.assert_allclose(np.concatenate(one), spec[:, 0], rtol=1e-14, atol=1e-14)  # numpy sums (1, 3) vs (n, 3)
+    skew = 0.1 if full_gamma else 0.0
+    Q, R, Gw = (np.diag(rng.uniform(0.2, 20, 3)) + skew * rng.normal(size=(3, 3)) for _ in range(3))
+    diag = not full_gamma
+    for th, u, w in rng.normal(scale=3.0, size=(20, 3, 3)):
+        kernel = costs(*th, *u, *w, Q, R, Gw, diag)
+        np.testing.assert_allclose(kernel, running_costs(th, u, w, Q, R, Gw), rtol=1e-12, atol=1e-12)

@@ -206,3 +206,22 @@ def test_unreadable_actions_are_one_named_error(make):
     env.reset(seed=0)
     obs, *_ = env.step(np.ones(3, dtype=np.longdouble))
     assert obs.dtype == np.float64 and env.sim_state.data.dtype == np.float64
+
+
+def test_measured_reads_a_rollout_info_and_an_env_info_alike():
+    # usv_envs.info.measured: the rollout's lazy info in one piece, any other mapping key by key, same numbers
+    from usv_envs.info import MEASURED, StateInfo, measured
+    from usv_envs.simulator import Simulator
+
+    sim = Simulator(load_scenario("realistic"), 2)  # sensors on: the measured values are not the truth
+    state = sim.reset([np.random.default_rng(0), np.random.default_rng(1)])
+    state = sim.step(state, np.ones((2, 3)), None)
+    for info in (StateInfo(state), StateInfo(state, 1)):
+        (fast, ref_fast, one_fast), (slow, ref_slow, one_slow) = measured(info), measured(dict(info))
+        np.testing.assert_array_equal(fast, slow)
+        np.testing.assert_array_equal(ref_fast, ref_slow)
+        assert one_fast == one_slow == (info.run is not None)
+    meas = measured(StateInfo(state))[0]
+    np.testing.assert_array_equal(meas[:, MEASURED.theta : MEASURED.theta_end], state.theta_meas)
+    np.testing.assert_array_equal(meas[:, MEASURED.eta : MEASURED.eta_end], state.eta_meas)
+    assert not np.array_equal(state.eta_meas, state.eta)

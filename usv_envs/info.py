@@ -13,11 +13,17 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ._fast.layout import layout
 from .simulator import COLUMNS, INFO_GETTERS, INFO_KEYS, SCALARS
 
-__all__ = ["StateInfo", "measured"]
+__all__ = ["MEASURED", "StateInfo", "measured"]
 
-_MEASURED = slice(COLUMNS["eta_meas"][0], COLUMNS["theta_meas"][1])  # eta, nu, e, theta as measured: adjacent
+# the columns of measured()'s first array (a controller's kernel reads them by these names)
+MEASURED = layout("Measured", eta=3, nu=3, e=3, theta=3)
+_MEASURED = slice(COLUMNS["eta_meas"][0], COLUMNS["theta_meas"][1])  # the state's record holds them in one block
+_ORDER = [COLUMNS[f"{k}_meas"][0] - _MEASURED.start for k in MEASURED.SHAPES]
+if _ORDER != [getattr(MEASURED, k) for k in MEASURED.SHAPES]:
+    raise ImportError("usv_envs.info: the record's measured columns are not in MEASURED's order")
 
 
 class StateInfo(Mapping):

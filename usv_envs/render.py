@@ -34,7 +34,7 @@ class Renderer:
     The artists are made once and only their data change per frame. ``rgb_array`` blits: the axes,
     ticks, legend and reference path are drawn into a background only when the 12 m view re-centres
     (the vessel more than 3 m from its centre), and each frame restores it and draws the vessel, its
-    trail, the target and the arrows on top (``scripts/bench_env.py`` times a frame). The reference
+    trail, the target and the arrows on top (``scripts/bench.py env`` times a frame). The reference
     path is the episode's: from the run's time offset (``randomize.time_offset``) over the horizon."""
 
     def __init__(self, scenario, mode: str, trail_length: int = 5000, run: int = 0) -> None:

@@ -200,7 +200,7 @@ def _compiled_episode(controller, sim: Simulator, state, steps: int, cols, singl
     out, length, alive, memory, bad = run(state.data, rows, P_sim, act.P, memory, steps, np.asarray(cols, np.int64))
     act.finish(memory)
     if bad >= 0:
-        raise ValueError(f"{type(controller).__name__}.episode: the command at step {bad} is not finite")
+        raise ValueError(f"{type(controller).__name__}.compiled_act: the command at step {bad} is not finite")
     return out, length, alive, rows
 
 

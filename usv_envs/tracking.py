@@ -1,4 +1,4 @@
-"""Tracking maths: the observation's names and frames, weights, and the Python faces of the kernels.
+"""Tracking maths: the observation's names and frames, weights, and the numpy specification of the kernels.
 
 The compiled forms (:mod:`usv_envs._fast.tracking`, for one vessel's floats; the simulator and the
 controllers' kernels call them):
@@ -15,8 +15,8 @@ A reference's value at a time is its nine components ``(x, y, psi, x', y', psi',
 y'', psi'')`` (:mod:`usv_envs.references`). A 3x3 weight ``W`` comes with a flag ``diag``:
 a diagonal weight is applied as ``W_ii a_i`` (no products with its zeros), as before
 compilation, so every number is what the component-wise Python gave. :func:`tracking_errors`,
-:func:`virtual_control_derivative` and :func:`running_costs` are the Python faces (floats,
-or arrays of shape ``(n,)``).
+:func:`virtual_control_derivative` and :func:`running_costs` are the readable numpy specifications
+of those kernels (floats, or arrays of shape ``(n,)``; tested equal to them to 1e-12).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._fast.tracking import costs, errors_batch
+from .model import J
 
 __all__ = [
     "OBS_DIM",
@@ -91,30 +91,67 @@ class Weight:
         return m if isinstance(m, Weight) else cls(m)
 
 
-def _batch(eta, nu, ref, gamma1, which):
-    W = Weight.of(gamma1)
-    X6 = np.array([np.asarray(a, dtype=float) for a in (*eta, *nu)]).reshape(6, -1)
-    n = X6.shape[1]
-    REF = np.array([np.broadcast_to(np.asarray(a, dtype=float), (n,)) for a in ref])
-    return errors_batch(X6, REF, W.m, W.diag, which)
+def _columns(parts, n: int | None = None) -> np.ndarray:
+    """Components (floats, or arrays of shape (n,)) as an (n, k) array."""
+    cols = [np.asarray(a, dtype=np.float64).ravel() for a in parts]
+    n = max(c.size for c in cols) if n is None else n
+    return np.stack([np.broadcast_to(c, (n,)) for c in cols], axis=1)
+
+
+def _gamma(m) -> np.ndarray:
+    m = m.m if isinstance(m, Weight) else np.asarray(m, dtype=np.float64)
+    return np.diag(m) if m.ndim == 1 else m
+
+
+def _errors(eta, nu, ref, gamma1):
+    """``(e, nu_d, theta, J(psi), Gamma1, eta_d_dot, eta_d_ddot, nu)`` as (n, 3) / (n, 3, 3) arrays."""
+    E, V = _columns(eta), _columns(nu)
+    Rf = _columns(ref, len(E))
+    eta_d, eta_d_dot, eta_d_ddot = Rf[:, 0:3], Rf[:, 3:6], Rf[:, 6:9]
+    G1 = _gamma(gamma1)
+    e = E - eta_d
+    e[:, 2] = np.pi - (np.pi - e[:, 2]) % (2.0 * np.pi)  # the heading error wrapped to (-pi, pi]
+    Jpsi = J(E[:, 2])
+    nu_d = np.einsum("nji,nj->ni", Jpsi, eta_d_dot - e @ G1.T)  # J(psi)' (-Gamma1 e + eta_d_dot), eq. 4
+    return e, nu_d, V - nu_d, Jpsi, G1, eta_d_dot, eta_d_ddot, V
+
+
+def _faces(single: bool, *arrays):
+    """(n, 3) arrays as 3-tuples of floats (one vessel) or of (n,) arrays."""
+    out = tuple(tuple(float(x) for x in a[0]) if single else tuple(a.T) for a in arrays)
+    return out if len(out) > 1 else out[0]
 
 
 def tracking_errors(eta: Sequence, nu: Sequence, ref: Sequence, gamma1):
-    """``(e, nu_d, theta)`` as 3-tuples (floats, or arrays of shape (n,)); ``ref`` a reference's 9 components."""
-    out = _batch(eta, nu, ref, gamma1, 0)
-    if np.ndim(eta[0]) == 0:
-        out = out[:, 0].tolist()
-    return tuple(out[0:3]), tuple(out[3:6]), tuple(out[6:9])
+    """``(e, nu_d, theta)`` as 3-tuples (floats, or arrays of shape (n,)); ``ref`` a reference's 9 components:
+    ``e = eta - eta_d`` (heading wrapped to (-pi, pi]), ``nu_d = J(psi)' (-Gamma1 e + eta_d_dot)`` (the
+    paper's eq. 4), ``theta = nu - nu_d``. Plain numpy: the specification of the compiled
+    :func:`usv_envs._fast.tracking.errors` (tested equal to 1e-12)."""
+    e, nu_d, theta, *_ = _errors(eta, nu, ref, gamma1)
+    return _faces(np.ndim(eta[0]) == 0, e, nu_d, theta)
 
 
 def virtual_control_derivative(eta: Sequence, nu: Sequence, ref: Sequence, gamma1):
-    """``nu_d_dot`` (see :func:`nu_d_dot`) as a 3-tuple (floats, or arrays of shape (n,))."""
-    out = _batch(eta, nu, ref, gamma1, 1)
-    return tuple(out[0:3, 0].tolist()) if np.ndim(eta[0]) == 0 else tuple(out[0:3])
+    """``nu_d_dot = J_dot(psi)' w + J(psi)' (-Gamma1 e_dot + eta_d_ddot)`` with ``w = -Gamma1 e + eta_d_dot``
+    and ``e_dot = J(psi) nu - eta_d_dot`` (method.md section 2), as a 3-tuple (floats, or arrays of shape
+    (n,)). Plain numpy: the specification of the compiled :func:`usv_envs._fast.tracking.nu_d_dot`."""
+    e, _, _, Jpsi, G1, eta_d_dot, eta_d_ddot, V = _errors(eta, nu, ref, gamma1)
+    c, s = Jpsi[:, 0, 0], Jpsi[:, 1, 0]
+    J_dot = np.zeros_like(Jpsi)  # d/dt J(psi) = r [[-s, -c, 0], [c, -s, 0], [0, 0, 0]]
+    J_dot[:, 0, 0], J_dot[:, 0, 1], J_dot[:, 1, 0], J_dot[:, 1, 1] = -s, -c, c, -s
+    J_dot *= V[:, 2, None, None]
+    w = eta_d_dot - e @ G1.T
+    e_dot = np.einsum("nij,nj->ni", Jpsi, V) - eta_d_dot
+    z = eta_d_ddot - e_dot @ G1.T
+    out = np.einsum("nji,nj->ni", J_dot, w) + np.einsum("nji,nj->ni", Jpsi, z)
+    return _faces(np.ndim(eta[0]) == 0, out)
 
 
 def running_costs(theta: Sequence, pi_rc: Sequence, pi_rd: Sequence, Q, R, G):
-    """``(r1, r2)`` of :func:`costs` for one vessel (floats)."""
-    Qw, Rw, Gw = Weight.of(Q), Weight.of(R), Weight.of(G)
-    args = [float(a) for a in (*theta, *pi_rc, *pi_rd)]
-    return costs(*args, Qw.m, Rw.m, Gw.m, Qw.diag and Rw.diag and Gw.diag)
+    """``(r1, r2)`` for one vessel (floats): ``r1 = pi_rd' G pi_rd + pi_rc' R pi_rd - theta' Q theta``
+    (the follower's, eq. 6) and ``r2 = theta' Q theta + pi_rc' R pi_rc`` (the leader's, eq. 7, without the
+    optional Pi term). Plain numpy: the specification of the compiled :func:`usv_envs._fast.tracking.costs`."""
+    th, u, w = (np.asarray(a, dtype=np.float64) for a in (theta, pi_rc, pi_rd))
+    Qm, Rm, Gm = (_gamma(m) for m in (Q, R, G))
+    tq = float(th @ Qm @ th)
+    return float(w @ Gm @ w + u @ Rm @ w) - tq, tq + float(u @ Rm @ u)

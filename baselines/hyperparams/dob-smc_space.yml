@@ -1,4 +1,4 @@
-# Default DOB-SMC search space for `usv-stackelberg sweep dob-smc` (stackelberg_irl/experiments/sweep.py): each key
+# Default DOB-SMC search space for `usv-stackelberg sweep dob-smc` (stackelberg_irl/experiments/sweep/): each key
 # is an argument of baselines.DOBSMCGains.matched (the gains matched to the IRL loop at theta_gain 2.2,
 # observer_gain 10, the scenario's gamma1, eps_scale 1, phi 0.05), each value one of choice / uniform /
 # loguniform / randint [low, high). The ranges bracket the matched point by about 4x each way.

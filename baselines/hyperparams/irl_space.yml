@@ -1,4 +1,4 @@
-# Default IRL search space for `usv-stackelberg sweep irl` (stackelberg_irl/experiments/sweep.py): each key is a
+# Default IRL search space for `usv-stackelberg sweep irl` (stackelberg_irl/experiments/sweep/): each key is a
 # field of stackelberg_irl.vessel.USVIRLConfig, or learner.NAME of its IRLConfig; each value one of choice /
 # uniform / loguniform / randint [low, high). The defaults sit inside each range. The learned feedback itself
 # is not a parameter: the critics converge to the game that the scenario's Q, R, G define.

@@ -1,4 +1,4 @@
-# Default SAC search space for `usv-stackelberg sweep sac` (stackelberg_irl/experiments/sweep.py): each key is a
+# Default SAC search space for `usv-stackelberg sweep sac` (stackelberg_irl/experiments/sweep/): each key is a
 # hyperparameter of baselines/hyperparams/sac.yml (policy_kwargs.NAME reaches into policy_kwargs),
 # each value one of choice / uniform / loguniform / randint [low, high).
 learning_rate: {loguniform: [1.0e-4, 1.0e-3]}

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from usv_envs._fast import batch_kernel, coriolis_damping_force, earth_to_body, layout, nu_d_dot
+from usv_envs.info import MEASURED
 
 from .laws import identifier_row, row_times
 
@@ -24,8 +25,7 @@ __all__ = ["COMPOSE", "FIRST_STEP", "MEASURED", "NEXT_STEP", "N_FEATURES", "NO_P
 
 N_FEATURES = 13  # sigma(z) = [1, z, z |z|], z = [theta, nu]
 
-# the columns of a step's measured array (usv_envs.info.measured): pose, velocity, tracking error, velocity error
-MEASURED = layout("Measured", eta=3, nu=3, e=3, theta=3)
+# the columns of a step's measured array: usv_envs.info.MEASURED (pose, velocity, tracking error, velocity error)
 ME = MEASURED
 # the constants of a controller's vessel step: the nominal M, M^-1 and the coefficients of C(nu) + D(nu)
 # (usv_envs.vessel.DynamicsCoefficients), the scenario's Gamma1 (and whether it is diagonal), the step, the

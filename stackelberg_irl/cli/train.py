@@ -115,7 +115,7 @@ def _add_sb3(algos, name: str) -> None:
 
 
 def add_train(sub) -> None:
-    episodes, sb3 = trainable("episodes"), trainable("sb3")
+    episodes, sb3 = trainable("irl-episodes"), trainable("sb3")
     what = one_of([*(f"{n} (episodes of online learning)" for n in episodes), *sb3])
     s = sub.add_parser("train", help=f"train a controller: {what}")
     algos = s.add_subparsers(dest="algo", required=True, metavar="{" + ",".join((*episodes, *sb3)) + "}")

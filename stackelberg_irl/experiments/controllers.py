@@ -5,8 +5,10 @@ a saved one, and what the controller needs, so that no code outside this module 
 
 - ``needs_model``: there is no fresh form (``build`` is None); a trained model is required unless one
   ships for the scenario (``pretrained``, e.g. ``baselines/pretrained`` for ``ppo`` and ``sac``);
-- ``train``: how ``usv-stackelberg train NAME`` trains it (:data:`TRAINERS`: ``"episodes"``, online
-  IRL over episodes; ``"sb3"``, an offline Stable-Baselines3 leader), None where there is no such command;
+- ``train``: how ``usv-stackelberg train NAME`` trains it (:data:`TRAINERS`: ``"irl-episodes"``, the IRL
+  vessel controller's online learning over episodes (:func:`~stackelberg_irl.experiments.training.train_irl`,
+  so only an :class:`~stackelberg_irl.vessel.IRLController` variant may name it); ``"sb3"``, an offline
+  Stable-Baselines3 leader), None where there is no such command;
 - ``sb3_algorithm``: the Stable-Baselines3 algorithm of an SB3 leader (its hyperparameters are what a
   sweep samples, its learning curve is what the sample-efficiency measure reads);
 - ``configure``, ``sweep_keys``, ``best_file``: a controller that needs no offline training is swept
@@ -47,7 +49,7 @@ __all__ = [
     "trainable",
 ]
 
-TRAINERS = ("episodes", "sb3")  # the kinds of ``usv-stackelberg train NAME``
+TRAINERS = ("irl-episodes", "sb3")  # the kinds of ``usv-stackelberg train NAME`` (irl-episodes: train_irl)
 
 
 @dataclass(frozen=True)
@@ -175,7 +177,7 @@ BUILTINS: tuple[ControllerSpec, ...] = (
         "online IRL, feedback Stackelberg leader (stackelberg_irl.vessel.IRLController; learned-feedback split from "
         "the prior)",
         needs={
-            "train": "episodes",
+            "train": "irl-episodes",
             "configure": configure_irl,
             "sweep_keys": (*IRL_KEYS, *(f"learner.{k}" for k in IRL_LEARNER_KEYS)),
             "best_file": "best.pt",
@@ -253,8 +255,8 @@ def make_controller(name: str, scenario, model: str | Path | None = None) -> Con
     if model is None and spec.needs_model:
         model = spec.shipped_model(sc)
         if model is None:
+            made = f"a folder written by 'usv-stackelberg train {name}'" if spec.train else "a saved model of it"
             raise ValueError(
-                f"controller {name} needs --model (a folder written by 'usv-stackelberg train {name}'); "
-                f"no pre-trained {name} leader ships for scenario {sc.name!r}"
+                f"controller {name} needs --model ({made}); no pre-trained {name} leader ships for scenario {sc.name!r}"
             )
     return spec.build(sc) if model is None else spec.load(str(model), sc)

@@ -22,7 +22,7 @@ Per environment step (:meth:`IRLController.act`):
      ``M K (theta - theta_hat)`` (``residual_input``; without it the exogenous, time-varying
      residual biases the interval Bellman equations: 30 training episodes with 1 N probing drove
      the value error to 1.5 on ``paper`` and 19.9 on ``calm``, against 0.10 and 0.87 with it;
-     ``scripts/bench_irl_vessel.py``). So after cancellation
+     ``usv-stackelberg study irl-vessel``). So after cancellation
      ``theta_dot ~ g (v + w)`` (``A = 0``) and its value is the analytic game of
      :func:`canceled_game` (the ground truth, :func:`value_error`). The learner starts from a
      weak stabilizing prior, ``v = -prior_gain M theta`` (``prior_gain = 0.5`` 1/s: a 2 s

@@ -1,10 +1,14 @@
 """The compiled fast path of the simulator and the controllers, behind one seam.
 
 Everything here is private: the readable specifications live outside (the model in
-:mod:`usv_envs.model`, the integrators' Python steps in :mod:`usv_envs.dynamics`, the simulator's
-step in :mod:`usv_envs.simulator`, each controller's ``act``), and each kernel here is tested equal
-to its specification. Packed arrays are read only through a named :func:`~usv_envs._fast.layout.layout`;
-nothing outside this package (and the controllers' own ``_fast`` modules) knows a memory layout.
+:mod:`usv_envs.model`, the integrators' Python steps in :mod:`usv_envs.dynamics`, the tracking maths
+in :mod:`usv_envs.tracking`, each controller's numpy ``act``), and each kernel here is tested equal
+to its specification. The simulator's step kernel composes those kernels (saturation, costs,
+integration, errors, observation); its outputs are tested against the model through the envs
+(``tests/test_env_physics.py``: the rewards are the costs, the disturbance reported is the one that
+entered, the error dynamics hold). Kernels read packed arrays only through a named
+:func:`~usv_envs._fast.layout.layout`; outside the kernel packages, the simulator, the rollout and
+the info read the record through these layouts by name (``REC.eta``), never by a literal offset.
 
 - :mod:`.layout`: :func:`layout`, named slots of a packed array.
 - :mod:`.batch`: :func:`batch_kernel` (serial and parallel builds), :func:`specialize` (one build per

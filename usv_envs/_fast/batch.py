@@ -9,6 +9,7 @@ do not depend on the batch or the build (tested).
 
 from __future__ import annotations
 
+import re
 import types
 
 from numba import njit
@@ -33,6 +34,13 @@ def batch_kernel(fn):
     call.serial, call.parallel = serial, parallel
     call.__doc__, call.__name__ = fn.__doc__, fn.__name__.lstrip("_")
     return call
+
+
+def binding_name(*fns) -> str:
+    """A suffix that names compiled functions ``fns`` by module and qualified name (an identifier), so
+    two bindings of one source never share a name, in memory or in numba's on-disk cache."""
+    text = "__".join(f"{f.__module__}.{getattr(f, '__qualname__', f.__name__)}" for f in fns)
+    return re.sub(r"\W", "_", text)
 
 
 def specialize(fn, suffix: str, **names):

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ..vessel import DynamicsCoefficients
-from .batch import specialize
+from .batch import binding_name, specialize
 from .frames import body_to_earth, earth_to_body
 from .layout import layout
 
@@ -160,9 +160,12 @@ _BUILT: dict = {}
 def integrator_kernels(name: str, step) -> SimpleNamespace:
     """The compiled integration built from the one-step kernel ``step`` of integrator ``name`` (once per
     name): ``integrate(s, f, k, dt, substeps) -> s`` (one vessel, tuples) and ``vessels(x, tau, current,
-    k, dt, substeps)`` (arrays)."""
-    if name not in _BUILT:
-        integrate = njit(cache=True)(specialize(_integrate, name, STEP=step))
-        vessels = njit(cache=True)(specialize(_vessels, name, INTEGRATE=integrate))
-        _BUILT[name] = SimpleNamespace(name=name, step=step, integrate=integrate, vessels=vessels)
-    return _BUILT[name]
+    k, dt, substeps)`` (arrays). Built once per pair (name, kernel): an entry that reuses a name with
+    another kernel gets its own build, never the first one's."""
+    key = (name, step)
+    if key not in _BUILT:
+        suffix = f"{name}__{binding_name(step)}"
+        integrate = njit(cache=True)(specialize(_integrate, suffix, STEP=step))
+        vessels = njit(cache=True)(specialize(_vessels, suffix, INTEGRATE=integrate))
+        _BUILT[key] = SimpleNamespace(name=name, step=step, integrate=integrate, vessels=vessels)
+    return _BUILT[key]

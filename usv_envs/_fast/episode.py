@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .batch import specialize
+from .batch import binding_name, specialize
 from .step import GRID, REC
 
 __all__ = ["episode_kernel"]
@@ -66,8 +66,10 @@ _BUILT: dict = {}
 
 def episode_kernel(step, act):
     """:func:`_episode` compiled with the simulator's batch step kernel ``step`` (its serial build) and the
-    controller's compiled ``act``, once per pair."""
-    key = f"{step.__name__}_{act.__name__}"
+    controller's compiled ``act``, once per pair (keyed on the functions themselves, and named by their
+    modules and qualified names, so two controllers whose kernels share a short name stay apart)."""
+    key = (step, act)
     if key not in _BUILT:
-        _BUILT[key] = njit(cache=True)(specialize(_episode, key, STEP=step.serial, ACT=act))
+        suffix = binding_name(step, act)
+        _BUILT[key] = njit(cache=True)(specialize(_episode, suffix, STEP=step.serial, ACT=act))
     return _BUILT[key]

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .batch import batch_kernel, specialize
+from .batch import batch_kernel, binding_name, specialize
 from .dynamics import COEF
 from .layout import layout
 from .tracking import costs, errors, observation
@@ -198,10 +198,12 @@ _KERNELS: dict = {}
 def step_kernel(kernels):
     """The batch kernel (:func:`usv_envs._fast.batch_kernel`: ``.serial``, ``.parallel``) of the step with
     the integrator ``kernels`` (:func:`usv_envs._fast.dynamics.integrator_kernels`), built once per
-    integrator: ``kernel(D0, lead, fol, tau_env, cur, ref1, meas, P) -> D``."""
-    if kernels.name not in _KERNELS:
-        _KERNELS[kernels.name] = batch_kernel(specialize(_step_runs, kernels.name, INTEGRATE=kernels.integrate))
-    return _KERNELS[kernels.name]
+    integrator (name and kernel): ``kernel(D0, lead, fol, tau_env, cur, ref1, meas, P) -> D``."""
+    key = (kernels.name, kernels.step)
+    if key not in _KERNELS:
+        suffix = f"{kernels.name}__{binding_name(kernels.step)}"
+        _KERNELS[key] = batch_kernel(specialize(_step_runs, suffix, INTEGRATE=kernels.integrate))
+    return _KERNELS[key]
 
 
 def new_records(x: np.ndarray, old: np.ndarray | None = None, keep: np.ndarray | None = None) -> np.ndarray:

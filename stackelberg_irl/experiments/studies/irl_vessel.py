@@ -4,8 +4,9 @@ Sections (every number of the README's "What the learning does" tables):
 
 - ``lq_modes``: the leader's cost trace(P2) against a best-responding follower of the three
   leader modes, model-based (:func:`stackelberg_irl.lq.solve_lq_game`) and learned model-free
-  (:func:`~stackelberg_irl.lq.learn_lq_game`, :func:`~stackelberg_irl.lq.learn_lq_commitment`), on
-  the method.md test vector, the CyberShip II linearization and the canceled nominal model (A = 0).
+  (:func:`~stackelberg_irl.experiments.lq_learning.learn_lq_game`,
+  :func:`~stackelberg_irl.experiments.lq_learning.learn_lq_commitment`), on the method.md test vector,
+  the CyberShip II linearization and the canceled nominal model (A = 0).
 - ``vessel_modes``: the IRL controller in each leader mode on ``paper`` (one online episode), with
   no follower and with the follower applied as its best response to that mode's gain in the
   canceled game (``w = clip(Kw theta)``).
