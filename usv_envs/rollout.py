@@ -34,7 +34,7 @@ from .actions import as_array, validate_action
 from .info import StateInfo
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
-from .simulator import COLUMNS, Simulator
+from .simulator import COLUMNS, DIVERGED, Simulator
 from .validation import number
 
 __all__ = [
@@ -146,7 +146,7 @@ def rollouts(
                 refs[k + 1] = state.ref[:, _REF_ETA]
             if on_step is not None:
                 on_step()
-            if state.diverged.any():
+            if state.data[:, DIVERGED].any():
                 ended = state.diverged & alive
                 length[ended] = k + 1
                 alive &= ~ended

@@ -32,6 +32,7 @@ import numpy as np
 
 from ._fast import PARALLEL_RUNS
 from ._fast.step import GRID, REC, REF, SIM, new_records, observe, step_kernel
+from .disturbances import Disturbance
 from .dynamics import integrator
 from .noise import NormalStream, StreamState, run_generator
 from .scenario import Scenario
@@ -196,6 +197,8 @@ class Simulator:
         self.disturbances = sc.build_disturbances(n)
         time_only = [d for d in self.disturbances if d.time_only]
         self._forces = [(j, d) for j, d in enumerate(self.disturbances) if d.provides_force and not d.time_only]
+        # whether any disturbance has a process that moves (the others' states are passed on as they are)
+        self._advancing = any(type(d).advance is not Disturbance.advance for d in self.disturbances)
         self.grid = TimeGrid(sc.reference, time_only, sc.dt)
         currents = [d for d in self.disturbances if d.provides_current]
         if len(currents) > 1:
@@ -394,7 +397,9 @@ class Simulator:
             if self.batch is None:
                 parts = [tuple(float(c[0]) for c in p) for p in parts]
             D[:, REC.r2] += self.pi_term(*parts)
-        processes = tuple(d.advance(p) for d, p in zip(self.disturbances, state.processes))
+        processes = state.processes
+        if self._advancing:
+            processes = tuple(d.advance(p) for d, p in zip(self.disturbances, processes))
         return SimState(k, t, D, ref, self._current_now(processes), time_force, processes, noise, meas)
 
     # ------------------------------------------------------------------ views
