@@ -12,7 +12,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from stackelberg_irl.experiments.studies.common import machine, write_json
+from usv_envs.files import machine, write_json
 
 __all__ = ["gym_rate", "machine", "pendulum_rate", "timed", "write_json"]
 

@@ -23,12 +23,20 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from baselines.sb3 import FORMAT as SB3_FORMAT
 from baselines.sb3 import FORMAT_VERSION as SB3_VERSION
 from baselines.sb3 import TRAINING_FORMAT, SB3Leader
-from stackelberg_irl.experiments.studies.common import write_json
 from stackelberg_irl.experiments.studies.tools import Tool, run_tool
 from stackelberg_irl.vessel import FORMAT as IRL_FORMAT
 from stackelberg_irl.vessel import FORMAT_VERSION as IRL_VERSION
 from stackelberg_irl.vessel import IRLController, read_checkpoint
-from usv_envs.files import INTEGRITY, atomic_write_text, digest, load_json, load_torch, save_sealed_torch, seal_files
+from usv_envs.files import (
+    INTEGRITY,
+    atomic_write_text,
+    digest,
+    load_json,
+    load_torch,
+    save_sealed_torch,
+    seal_files,
+    write_json,
+)
 from usv_envs.rollout import rollout, run_metrics
 
 # --- seal ---------------------------------------------------------------------------------------------

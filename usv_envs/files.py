@@ -22,6 +22,7 @@ import hashlib
 import json
 import math
 import os
+import platform
 import shutil
 import tempfile
 import warnings
@@ -29,6 +30,9 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import gymnasium as gym
+import numpy as np
 
 __all__ = [
     "INTEGRITY",
@@ -39,6 +43,8 @@ __all__ = [
     "check_format",
     "check_sealed_bytes",
     "digest",
+    "machine",
+    "write_json",
     "file_digest",
     "library_versions",
     "load_json",
@@ -208,8 +214,6 @@ def _is_tensor(x) -> bool:
 def _feed(h, obj, where: str) -> None:
     """Feed ``obj`` to the hash ``h`` canonically: mappings by sorted key, sequences in order, tensors and
     arrays as dtype, shape and bytes, anything else as its JSON."""
-    import numpy as np
-
     if isinstance(obj, dict):
         h.update(b"{")
         for key in sorted(obj, key=str):
@@ -364,3 +368,21 @@ def verify_files(folder: str | Path, meta: dict, legacy: bool = False) -> None:
             raise ValueError(f"{folder}: {name} is missing")
         if file_digest(path) != expected:
             raise ValueError(f"{path}: checksum mismatch: the file was changed or damaged after it was written")
+
+
+def machine() -> dict:
+    """The Python, processor, numpy and Gymnasium versions and the CPU count, recorded beside a result."""
+    return {
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.machine(),
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "cpus": os.cpu_count(),
+    }
+
+
+def write_json(path: str | Path, result: dict, indent: int = 2) -> Path:
+    """``result`` as JSON at ``path`` (written atomically; the folders made as needed)."""
+    path = Path(path)
+    atomic_write_text(path, json.dumps(result, indent=indent) + "\n")
+    return path

@@ -5,35 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 from dataclasses import replace
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
-from usv_envs.files import atomic_write_text
-
 from ...vessel import IRLController, USVIRLConfig
-
-
-def machine() -> dict:
-    """The Python, processor, numpy and Gymnasium versions and the CPU count, recorded beside a result."""
-    return {
-        "python": platform.python_version(),
-        "processor": platform.processor() or platform.machine(),
-        "numpy": np.__version__,
-        "gymnasium": gym.__version__,
-        "cpus": os.cpu_count(),
-    }
-
-
-def write_json(path: str | Path, result: dict, indent: int = 2) -> Path:
-    """``result`` as JSON at ``path`` (written atomically; the folders made as needed)."""
-    path = Path(path)
-    atomic_write_text(path, json.dumps(result, indent=indent) + "\n")
-    return path
 
 
 def add_sections_argument(p: argparse.ArgumentParser, names: tuple[str, ...]) -> None:

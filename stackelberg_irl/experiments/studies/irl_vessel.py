@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from usv_envs import cybership2
+from usv_envs.files import machine, write_json
 from usv_envs.rollout import rollout
 from usv_envs.scenario import BUILTIN_SCENARIOS, load_scenario
 
@@ -43,7 +44,7 @@ from ...lq import solve_lq_game, velocity_error_linearization
 from ...vessel import canceled_game
 from ..controllers import make_controller
 from ..lq_learning import learn_lq_commitment, learn_lq_game
-from .common import add_sections_argument, fixed_linear_law, machine, previous_result, write_json
+from .common import add_sections_argument, fixed_linear_law, previous_result
 from .irl_training import TRAINING_SECTIONS, best_response, metrics, training
 
 MODES = ("stackelberg", "nash", "commitment")

@@ -37,12 +37,13 @@ import yaml
 from scipy.optimize import minimize
 
 from baselines.dob_smc import DOBSMC, DOBSMCGains
+from usv_envs.files import machine, write_json
 from usv_envs.rollout import rollout, run_metrics
 from usv_envs.scenario import load_scenario
 from usv_envs.simulator import Simulator
 
 from ..controllers import make_controller
-from .common import add_sections_argument, fixed_linear_law, machine, previous_result, write_json
+from .common import add_sections_argument, fixed_linear_law, previous_result
 
 CONTROLLERS = ("irl", "irl-no-learning", "irl-backstepping", "dob-smc")
 SCENARIOS = ("paper", "waves", "gusts", "calm")

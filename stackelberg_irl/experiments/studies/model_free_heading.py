@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from baselines.sb3 import SB3Leader
+from usv_envs.files import machine, write_json
 from usv_envs.rollout import rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
 from ..evaluation import parse_seeds
-from .common import machine, write_json
 
 STEADY_KEYS = ("heading_share", "theta_share", "yaw_feedback", "yaw_moment_mean", "yaw_moment_std")
 RMSE_KEYS = ("rmse_position_after_30s", "rmse_heading_after_30s")

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from usv_envs.files import write_json
 from usv_envs.scenario import load_scenario
 
 from ..controllers import make_controller
 from ..evaluation import evaluate, parse_seeds
-from .common import write_json
 
 KEYS = ("J2", "rmse_position_after_30s", "rmse_heading_after_30s", "settling_time", "saturated_time")
 
