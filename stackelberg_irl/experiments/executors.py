@@ -98,6 +98,12 @@ def imap_local(fn: Callable, items: list, workers: int | None = None) -> Iterato
                 proc.terminate()
             for proc in processes:
                 proc.join(timeout=5)
+            # and the executor's manager thread, which then closes its wakeup pipe: CPython's exit hook
+            # (concurrent.futures.process._python_exit) writes to that pipe without the executor's lock, so a
+            # thread still closing it at exit prints "OSError: Bad file descriptor" (seen on a loaded CI machine)
+            manager = getattr(pool, "_executor_manager_thread", None)
+            if manager is not None:
+                manager.join(timeout=5)
 
 
 def map_local(fn: Callable, items: list, workers: int | None = None, on_result: Callable[[], None] | None = None):
