@@ -23,7 +23,7 @@ import numpy as np
 
 from .model import J as rotation
 
-__all__ = ["ARRAY", "SCALAR", "cos_sin", "ops_for", "rotation"]
+__all__ = ["ARRAY", "SCALAR", "ops_for", "rotation"]
 
 
 def _scalar_atan2(y: float, x: float) -> float:
@@ -37,10 +37,3 @@ ARRAY = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2)
 def ops_for(x: object) -> SimpleNamespace:
     """The namespace for ``x``: ``SCALAR`` for a float, ``ARRAY`` otherwise."""
     return SCALAR if isinstance(x, float) else ARRAY
-
-
-def cos_sin(psi):
-    """``(cos psi, sin psi)`` for a float or an array."""
-    if isinstance(psi, float):
-        return math.cos(psi), math.sin(psi)
-    return np.cos(psi), np.sin(psi)

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from usv_envs._fast import batch_kernel, coriolis_damping_force, earth_to_body, layout, nu_d_dot
+from usv_envs._fast import COEF, batch_kernel, coriolis_damping_force, earth_to_body, layout, nu_d_dot
 from usv_envs.info import MEASURED
 
 from .laws import identifier_row, row_times
@@ -35,7 +35,7 @@ STEP = layout(
     M=(3, 3),
     Minv=(3, 3),
     S=(3, 3),
-    coefficients=23,
+    coefficients=COEF.size,
     gamma1=(3, 3),
     gamma1_diag=1,
     dt=1,
