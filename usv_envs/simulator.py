@@ -297,6 +297,11 @@ class Simulator:
         """Run ``run``'s time offset of the exogenous signals (s; ``randomize.time_offset``, drawn at reset)."""
         return float(self._offset[run]) * self.dt
 
+    def disturbance_scale(self, run: int = 0) -> float:
+        """Run ``run``'s factor on every disturbance force (``randomize.disturbance_scale``, drawn at reset; 1
+        without it)."""
+        return float(self._scale[run]) if self.scenario.disturbance_scale else 1.0
+
     def _grid(self, k):
         """``(t, ref (n, 9), time_force (n, 3))`` at steps ``k``, as contiguous arrays: the reference and
         the time-only force at each run's ``k + offset``, scaled by its disturbance scale (``randomize``)."""
