@@ -36,3 +36,11 @@ def write_short_scenarios(folder, names, horizon: float) -> list[str]:
         path.write_text(yaml.safe_dump(cfg))
         paths.append(str(path))
     return paths
+
+
+@pytest.fixture(autouse=True)
+def _optimum_cache(tmp_path_factory, monkeypatch):
+    """The oracle's cache in a folder of this test session (never the user's), its programs in CasADi's
+    virtual machine (a compiled program costs a C compilation per structure; tests/test_optimum.py compiles one)."""
+    monkeypatch.setenv("USV_STACKELBERG_CACHE", str(tmp_path_factory.getbasetemp() / "optimum-cache"))
+    monkeypatch.setenv("USV_STACKELBERG_COMPILE", "0")

@@ -3,7 +3,8 @@
 Commands:
     reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
     train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
-    evaluate          any controller on any scenario and seeds, metrics as JSON
+    evaluate          any controller on any scenario and seeds, metrics as JSON (--regret: beside the optimum)
+    optimum           the perfect-knowledge optimum of J2 per seed (CasADi + IPOPT), JSON
     benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
     sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC or IRL
     simulate          one controller for one episode: CSV, JSON and a plot
@@ -26,9 +27,11 @@ import sys
 
 from usv_envs import __version__
 
+from ..experiments.optimum import OptimumError
 from ..experiments.studies import add_study_command
 from .benchmark import add_benchmark
 from .common import Parser, check_outputs
+from .optimum import add_optimum
 from .runs import add_evaluate, add_reproduce_paper, add_scenarios, add_simulate
 from .sweep import add_sweep
 from .train import add_train
@@ -41,7 +44,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="usv-stackelberg", description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    for add in (add_reproduce_paper, add_train, add_evaluate, add_benchmark, add_sweep, add_simulate, add_scenarios):
+    for add in (
+        add_reproduce_paper,
+        add_train,
+        add_evaluate,
+        add_optimum,
+        add_benchmark,
+        add_sweep,
+        add_simulate,
+        add_scenarios,
+    ):
         add(sub)
     add_study_command(sub)  # study NAME ...: the research measurements (stackelberg_irl.experiments.studies)
     return p
@@ -52,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         check_outputs(args)
         return args.func(args)
-    except ValueError as err:
+    except (ValueError, OptimumError) as err:
         print(f"usv-stackelberg: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # outside the benchmark's own handling (which keeps its finished cells)

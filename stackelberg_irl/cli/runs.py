@@ -11,9 +11,11 @@ from usv_envs.scenario import describe_builtins, load_scenario
 
 from ..experiments.controllers import REGISTRY, make_controller
 from ..experiments.evaluation import evaluate, parse_seeds
+from ..experiments.optimum import add_regret
 from ..experiments.paper import reproduce_paper
 from ..experiments.simulate import simulate, simulate_controllers
 from .common import NONNEG, SCENARIO_HELP, bar, step_bars
+from .optimum import add_scenario_variants, scenario_variant
 
 __all__ = ["add_evaluate", "add_reproduce_paper", "add_scenarios", "add_simulate"]
 
@@ -46,13 +48,16 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    sc = load_scenario(args.scenario)
+    sc = scenario_variant(args)
     seeds = parse_seeds(args.seeds)
     if args.model is not None and not Path(args.model).exists():
         raise ValueError(f"--model {args.model}: no such file")
     controller = make_controller(args.controller, sc, args.model)
     with bar(sc.horizon_steps, f"evaluate {args.controller} on {sc.name} ({len(seeds)} seeds, batched)") as b:
         result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1))
+    if args.regret:
+        with bar(len(seeds), f"optimum of {sc.name} per seed (cached after the first solve)", unit="seed") as b:
+            add_regret(result, sc, on_seed=lambda: b.update(1))
     result["controller"] = args.controller
     result["model"] = args.model
     text = json.dumps(result, indent=2)
@@ -80,6 +85,13 @@ def add_evaluate(sub) -> None:
     )
     s.add_argument("--scenario", default="paper", help=SCENARIO_HELP)
     s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
+    add_scenario_variants(s)
+    s.add_argument(
+        "--regret",
+        action="store_true",
+        help="add each run's J2_optimal (the perfect-knowledge optimum, usv-stackelberg optimum) and regret = "
+        "J2 / J2_optimal - 1",
+    )
     s.add_argument("--json", help="write the result to this file")
     s.set_defaults(func=cmd_evaluate)
 

@@ -21,10 +21,11 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from usv_envs.disturbances import Current, Gusts, SinusoidForce, Waves
+from usv_envs.model import J
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.simulator import Simulator
 
-__all__ = ["Episode", "UnsupportedDisturbance", "record_episode"]
+__all__ = ["Episode", "UnsupportedDisturbance", "record_episode", "started_on_reference"]
 
 # disturbances whose force or current is a function of time and their own process only
 _EXOGENOUS = (SinusoidForce, Gusts, Current)
@@ -99,8 +100,20 @@ def record_episode(scenario, seed: int, steps: int | None = None) -> Episode:
         t[k], ref[k], current[k] = state.t[0], state.ref[0], state.current[0]
         f = state.time_force[0].copy()
         for j, d in pushes:
-            f += scale * np.asarray(d.force(state.t, eta, nu, state.processes[j]), dtype=float)
+            f += scale * np.asarray(d.force(state.t, eta, nu, state.processes[j]), dtype=float).reshape(3)
         force[k] = f
         state = sim.step(state, zero, None)
     waves = tuple((d, scale) for d in sim.disturbances if isinstance(d, Waves))
     return Episode(sc, int(seed), x0, t, ref, force, current, waves)
+
+
+def started_on_reference(scenario) -> Scenario:
+    """``scenario`` with the vessel started on its reference: ``eta(0) = eta_d(0)``, ``nu(0) = nu_d(0) =
+    J(psi_d)' eta_d_dot(0)`` (zero tracking error), the initial-state spread and the time offset off (the
+    other randomizations kept)."""
+    sc = load_scenario(scenario)
+    r = np.asarray(sc.reference(0.0), dtype=float)
+    nu = J(r[2]).T @ r[3:6]
+    rnd = {**sc.config.get("randomize", {}), "eta": 0.0, "nu": 0.0, "time_offset": 0.0}
+    initial = {"eta": [float(a) for a in r[0:3]], "nu": [float(a) for a in nu]}
+    return Scenario.from_dict({**sc.config, "initial": initial, "randomize": rnd})

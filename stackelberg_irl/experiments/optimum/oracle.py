@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from gymnasium.utils import seeding
 
 from usv_envs.files import atomic_write
+from usv_envs.model import J
 from usv_envs.rollout import rollouts
 from usv_envs.scenario import load_scenario
 from usv_envs.simulator import Simulator
@@ -169,26 +170,36 @@ def optimum(
     return opt
 
 
-def replay(opt: Optimum, scenario, *, gain: float = 0.0, on_step: Callable[[], object] | None = None) -> dict:
-    """Run ``opt``'s commands through the simulator on its seed's episode, each command plus ``gain`` times
-    the mass-scaled deviation of the true state from the optimum's predicted state at each interval's
-    start (0: open loop); returns ``{"J2", "diverged"}`` of that run (the simulator's J2)."""
+def replay(opt: Optimum, scenario, *, gain: float = 0.0, steps: int | None = None) -> dict:
+    """Run ``opt``'s commands through the simulator on its seed's episode (``steps``: the optimum's own
+    if None), each interval's command corrected by a feedback on the deviation of the true state from the
+    optimum's predicted state at the interval's start: ``- M (gain^2 J(psi)' d_eta + 2 gain d_nu)`` (a
+    critically damped loop of bandwidth ``gain`` rad/s; 0: open loop). The commands are clipped to the
+    limits first (IPOPT honours its bounds to within 1e-8). Returns the simulator's ``J2``, ``diverged`` and
+    the position RMSE after 30 s, ``rmse_position_after_30s`` (m; None for an episode that ends before
+    then), as :func:`usv_envs.rollout.run_metrics` measures it."""
     sc = load_scenario(scenario)
     sim = Simulator(sc, None)
     state = sim.reset(seeding.np_random(opt.seed)[0])
     m = round(opt.interval / sc.dt)
-    r2 = np.zeros(len(opt.commands) * m)
-    for k in range(len(r2)):
+    n = len(opt.commands) * m if steps is None else int(steps)
+    lim = np.asarray(sc.actuator_limits, dtype=float)
+    M = sc.nominal.mass_matrix  # what a controller would know of the vessel
+    r2, pos = np.zeros(n), np.zeros(n + 1)
+    pos[0] = np.hypot(*state.e[0, :2])
+    for k in range(n):
         j = k // m
-        u = opt.commands[j]
-        if gain and k % m == 0:
-            err = np.concatenate([state.eta[0], state.nu[0]]) - opt.states[j, :6]
-            u = u - gain * (err[:3] + err[3:])
+        if k % m == 0:
+            u = np.clip(opt.commands[j], -lim, lim)
+            if gain:
+                d = np.concatenate([state.eta[0], state.nu[0]]) - opt.states[j, :6]
+                d[2] = (d[2] + np.pi) % (2.0 * np.pi) - np.pi
+                u = u - M @ (gain * gain * (J(state.eta[0, 2]).T @ d[:3]) + 2.0 * gain * d[3:])
         state = sim.step(state, u, None)
-        r2[k] = state.r2[0]
-        if on_step is not None:
-            on_step()
-    return {"J2": float(np.sum(r2) * sc.dt), "diverged": bool(state.diverged[0])}
+        r2[k], pos[k + 1] = state.r2[0], np.hypot(*state.e[0, :2])
+    late = np.arange(n + 1) * sc.dt >= 30.0 - 1e-9 * sc.dt
+    rmse = float(np.sqrt(np.mean(pos[late] ** 2))) if late.any() and n * sc.dt >= 30.0 else None
+    return {"J2": float(np.sum(r2) * sc.dt), "diverged": bool(state.diverged[0]), "rmse_position_after_30s": rmse}
 
 
 def optima(scenario, seeds: Sequence[int], **kwargs) -> list[Optimum]:

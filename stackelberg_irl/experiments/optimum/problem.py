@@ -44,7 +44,7 @@ from usv_envs.symbolic import casadi, step, theta, wave_coefficients, wave_force
 
 from .episode import Episode
 
-__all__ = ["Program", "cache_dir", "interval_steps", "parameters", "program"]
+__all__ = ["Program", "cache_dir", "check_interval", "interval_steps", "parameters", "program"]
 
 _PARAMS = 15  # per simulation step: t, the reference's 9 components, the exogenous force (3), the current (2)
 TOLERANCE = 1e-9  # IPOPT's tol (its scaled NLP error)
@@ -63,16 +63,20 @@ def cache_dir() -> Path:
 
 
 def interval_steps(episode: Episode, interval: float) -> int:
-    """The simulation steps per control interval (``interval`` a multiple of the scenario's ``dt`` that
-    divides the episode; a named error otherwise)."""
-    dt = episode.dt
+    """The simulation steps per control interval of ``episode`` (:func:`check_interval`)."""
+    return check_interval(episode.dt, episode.steps, interval)
+
+
+def check_interval(dt: float, steps: int, interval: float) -> int:
+    """The simulation steps per control interval: ``interval`` a multiple of ``dt`` that divides the
+    episode's ``steps`` (a named error otherwise)."""
     m = round(float(interval) / dt)
     if m < 1 or not math.isclose(m * dt, float(interval), rel_tol=1e-9, abs_tol=1e-12):
         raise ValueError(
             f"optimum interval must be a positive multiple of the scenario's dt = {dt} s, got {interval!r}"
         )
-    if episode.steps % m:
-        raise ValueError(f"optimum interval {interval} s ({m} steps) must divide the episode's {episode.steps} steps")
+    if steps % m:
+        raise ValueError(f"optimum interval {interval} s ({m} steps) must divide the episode's {steps} steps")
     return m
 
 
@@ -172,10 +176,10 @@ def _structure(episode: Episode, m: int) -> str:
 def program(episode: Episode, interval: float = 0.1, *, compiled: bool | None = None) -> Program:
     """The program of ``episode`` with commands piecewise constant on ``interval`` (s) (module docstring),
     built once per structure in a process. ``compiled``: run its functions as compiled C (None: when a C
-    compiler is found)."""
+    compiler is found and ``$USV_STACKELBERG_COMPILE`` is not ``0``)."""
     m = interval_steps(episode, interval)
     if compiled is None:
-        compiled = _compiler() is not None
+        compiled = os.environ.get("USV_STACKELBERG_COMPILE", "1") != "0" and _compiler() is not None
     key = (_structure(episode, m), bool(compiled))
     if key not in _PROGRAMS:
         _PROGRAMS[key] = _build(episode, m, bool(compiled))
@@ -188,44 +192,80 @@ def _build(episode: Episode, m: int, compiled: bool) -> Program:
     K = episode.steps // m
     lagged = bool(sc.actuator_dynamics)
     nx = 9 if lagged else 6
-    F = _interval_function(episode, m, lagged)
-    nw = F.size1_in(3)
-    X, U = ca.MX.sym("X", nx, K + 1), ca.MX.sym("U", 3, K)
-    par = ca.MX.sym("p", _PARAMS * m * K + nw)
-    P = ca.reshape(par[: _PARAMS * m * K], _PARAMS * m, K)
-    xn, cost, slew = F.map(K, "serial")(X[:, :K], U, P, par[_PARAMS * m * K :])
-    g = [ca.vec(xn - X[:, 1:])]
-    lbg, ubg = [np.zeros(nx * K)], [np.zeros(nx * K)]
-    if lagged and sc.rate_limits is not None:
-        g.append(ca.vec(slew))
-        rate = np.tile(np.asarray(sc.rate_limits, float) * sc.dt, K)
-        lbg, ubg = [*lbg, -rate], [*ubg, rate]
-    nlp = {"x": ca.vertcat(ca.vec(X), ca.vec(U)), "p": par, "f": ca.sum2(cost), "g": ca.vertcat(*g)}
+    slewed = lagged and sc.rate_limits is not None
     ipopt = {
         "tol": TOLERANCE,
         "max_iter": MAX_ITER,
         "print_level": 0,
         "mu_strategy": "adaptive",
         "linear_solver": "mumps",
+        # The plant's damping has |u|, |v|, |r| terms: where an optimal velocity sits at zero the Hessian
+        # jumps and IPOPT can cycle at a dual infeasibility of ~1e-3 with the objective frozen (paper, seed
+        # 2, 0.6 s). Such a point is accepted, as "Solved_To_Acceptable_Level" in the optimum's status,
+        # only when it is feasible to 1e-9, its dual infeasibility is at most 1e-2 and its objective has
+        # not moved (relative 1e-12) for 10 iterations in a row.
+        "acceptable_tol": 1e-2,
+        "acceptable_dual_inf_tol": 1e-2,
+        "acceptable_constr_viol_tol": 1e-9,
+        "acceptable_obj_change_tol": 1e-12,
+        "acceptable_iter": 10,
     }
     opts = {"ipopt": ipopt, "print_time": False}
-    solver = ca.nlpsol("optimum", "ipopt", nlp, opts)
-    if compiled:
-        solver = ca.nlpsol("optimum", "ipopt", str(_library(solver)), opts)
+    lib = _library_path(episode, m) if compiled else None
+    if lib is not None and lib.exists():
+        solver = ca.nlpsol("optimum", "ipopt", str(lib), opts)
+    else:
+        solver = ca.nlpsol("optimum", "ipopt", _nlp(episode, m, lagged, slewed), opts)
+        if lib is not None:
+            _compile(solver, lib)
+            solver = ca.nlpsol("optimum", "ipopt", str(lib), opts)
     lim = np.asarray(sc.actuator_limits, float)
-    lbx, ubx = np.full((K + 1, nx), -np.inf), np.full((K + 1, nx), np.inf)
-    lbw = np.concatenate([lbx.ravel(), np.tile(-lim, K)])
-    ubw = np.concatenate([ubx.ravel(), np.tile(lim, K)])
-    return Program(solver, nx, K, m, lbw, ubw, np.concatenate(lbg), np.concatenate(ubg), lagged, compiled)
+    lbw = np.concatenate([np.full((K + 1) * nx, -np.inf), np.tile(-lim, K)])
+    ubw = np.concatenate([np.full((K + 1) * nx, np.inf), np.tile(lim, K)])
+    lbg, ubg = np.zeros(nx * K), np.zeros(nx * K)
+    if slewed:
+        rate = np.tile(np.asarray(sc.rate_limits, float) * sc.dt, K)
+        lbg, ubg = np.concatenate([lbg, -rate]), np.concatenate([ubg, rate])
+    return Program(solver, nx, K, m, lbw, ubw, lbg, ubg, lagged, compiled)
+
+
+def _nlp(episode: Episode, m: int, lagged: bool, slewed: bool) -> dict:
+    """The program's symbolic form: decision vector, parameters, objective and constraints."""
+    ca = casadi()
+    K = episode.steps // m
+    nx = 9 if lagged else 6
+    F = _interval_function(episode, m, lagged)
+    nw = F.size1_in(3)
+    X, U = ca.MX.sym("X", nx, K + 1), ca.MX.sym("U", 3, K)
+    par = ca.MX.sym("p", _PARAMS * m * K + nw)
+    P = ca.reshape(par[: _PARAMS * m * K], _PARAMS * m, K)
+    xn, cost, slew = F.map(K, "serial")(X[:, :K], U, P, par[_PARAMS * m * K :])
+    g = [ca.vec(xn - X[:, 1:])] + ([ca.vec(slew)] if slewed else [])
+    return {"x": ca.vertcat(ca.vec(X), ca.vec(U)), "p": par, "f": ca.sum2(cost), "g": ca.vertcat(*g)}
 
 
 def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
 
 
-def _library(solver) -> Path:
-    """The compiled library of ``solver``'s functions, from the cache (compiled and stored atomically when
-    missing; its name the digest of the generated C)."""
+_SOURCES = ("symbolic.py", "dynamics.py")  # usv_envs's files the program's code is generated from
+
+
+def _library_path(episode: Episode, m: int) -> Path:
+    """Where the compiled program of this structure lives: named by the digest of the structure, CasADi's
+    version and the source of the modules that generate it (a changed model is a new library)."""
+    import usv_envs
+
+    h = hashlib.sha256(_structure(episode, m).encode())
+    h.update(casadi().__version__.encode())
+    h.update(Path(__file__).read_bytes())
+    for name in _SOURCES:
+        h.update((Path(usv_envs.__file__).parent / name).read_bytes())
+    return cache_dir() / "programs" / f"optimum-{h.hexdigest()[:24]}.so"
+
+
+def _compile(solver, lib: Path) -> None:
+    """Generate ``solver``'s functions as C, compile them into ``lib`` (written atomically)."""
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "optimum.c"
         cwd = os.getcwd()
@@ -234,16 +274,12 @@ def _library(solver) -> Path:
             solver.generate_dependencies(src.name)
         finally:
             os.chdir(cwd)
-        digest = hashlib.sha256(src.read_bytes()).hexdigest()[:24]
-        lib = cache_dir() / "programs" / f"optimum-{digest}.so"
-        if not lib.exists():
-            lib.parent.mkdir(parents=True, exist_ok=True)
-            out = Path(tmp) / "optimum.so"
-            cmd = [_compiler(), "-fPIC", "-shared", "-O1", str(src), "-o", str(out)]
-            done = subprocess.run(cmd, capture_output=True, text=True)
-            if done.returncode != 0:
-                raise RuntimeError(f"optimum: compiling the program failed ({' '.join(cmd)}): {done.stderr[-300:]}")
-            part = lib.with_name(f".{lib.name}.{os.getpid()}.tmp")
-            shutil.copyfile(out, part)
-            os.replace(part, lib)
-    return lib
+        out = Path(tmp) / "optimum.so"
+        cmd = [_compiler(), "-fPIC", "-shared", "-O1", str(src), "-o", str(out)]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise RuntimeError(f"optimum: compiling the program failed ({' '.join(cmd)}): {done.stderr[-300:]}")
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        part = lib.with_name(f".{lib.name}.{os.getpid()}.tmp")
+        shutil.copyfile(out, part)
+        os.replace(part, lib)
