@@ -17,6 +17,11 @@ Optional: ``reset_runs(indices)`` restarts some runs of the current batch at the
 vector env's autoreset needs when runs end at different steps, e.g. one diverges). DOB-SMC has it; a
 controller without it can play in a vector env only while its runs' episodes end together (the
 env says so when they do not).
+
+Optional: ``updates``, an int counting the control updates the ``act`` calls have made (the steps at which a
+controller that does its heavy work every ``m`` steps did it: the IRL learner's interval closes, a
+model-predictive controller's solves); :mod:`usv_envs.compute_time` takes its median time per update over
+the steps at which it grew. Without it every ``act`` is an update.
 """
 
 from __future__ import annotations

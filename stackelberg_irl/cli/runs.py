@@ -10,7 +10,7 @@ from usv_envs.files import atomic_write_text
 from usv_envs.scenario import describe_builtins, load_scenario
 
 from ..experiments.controllers import REGISTRY, make_controller
-from ..experiments.evaluation import evaluate, parse_seeds
+from ..experiments.evaluation import COMPUTE_MODES, evaluate, parse_seeds
 from ..experiments.paper import reproduce_paper
 from ..experiments.simulate import simulate, simulate_controllers
 from .common import NONNEG, SCENARIO_HELP, bar, step_bars
@@ -52,7 +52,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise ValueError(f"--model {args.model}: no such file")
     controller = make_controller(args.controller, sc, args.model)
     with bar(sc.horizon_steps, f"evaluate {args.controller} on {sc.name} ({len(seeds)} seeds, batched)") as b:
-        result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1))
+        result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1), compute=args.compute_time)
     result["controller"] = args.controller
     result["model"] = args.model
     text = json.dumps(result, indent=2)
@@ -81,6 +81,14 @@ def add_evaluate(sub) -> None:
     s.add_argument("--scenario", default="paper", help=SCENARIO_HELP)
     s.add_argument("--seeds", default="0", help="'0,1,2' or a range '0-9' (default: 0)")
     s.add_argument("--json", help="write the result to this file")
+    s.add_argument(
+        "--compute-time",
+        choices=COMPUTE_MODES,
+        default="first",
+        help="which runs carry the controller's compute_ms_per_step and compute_ms_per_update (one vessel, "
+        "its act timed step by step in a separate pass after a warm-up episode; wall-clock): the first "
+        "seed's (default), every seed's, or none",
+    )
     s.set_defaults(func=cmd_evaluate)
 
 

@@ -64,7 +64,10 @@ Per environment step (:meth:`IRLController.act`):
 The controller implements the project's interface: ``reset()``, ``act(obs, info)``,
 ``save(path)``, ``load(path)``; ``learning=False`` freezes the actor and critic weights
 (a pre-trained controller, or with the initial weights the ``irl-no-learning`` ablation),
-``True`` keeps learning (warm start after :meth:`load`). The
+``True`` keeps learning (warm start after :meth:`load`). :attr:`IRLController.updates` counts the control
+updates since :meth:`reset` (:mod:`usv_envs.compute_time`): while learning, the act calls that closed a
+learning interval (the learner's update, with the action of that step; in least-squares mode every
+``ls_intervals``-th of them also solves the critics), when frozen every act call. The
 identifier adapts in both cases: it is an estimator of time-varying disturbances, not a
 policy (``identifier_gain=0`` freezes it too).
 """
@@ -216,6 +219,7 @@ class IRLController:
         self._prev = None
         self.theta_hat = None
         self.last_follower = np.zeros(3)
+        self.updates = 0
         keys = ("t", "W1c", "W1a", "W2c", "W2a", "Wf_norm", "pi_rc", "pi_rd", "tau_learner")
         self.history: dict[str, list] = {k: [] for k in keys}
 
@@ -260,10 +264,11 @@ class IRLController:
         backstepping = self.split == "backstepping"
         kgrad = kg if backstepping else None  # the learned-feedback split gives the learner the canceled system
         sampled = None
+        closed = False
         if cfg.learning and self._prev is not None:
             p = self._prev
             known = ((p["kv"], p["kg"]), (kv, kg)) if backstepping else (None, None)
-            self.learner.observe(
+            closed = self.learner.observe(
                 p["theta"], p["tau_learner"], theta, self.g, dt=self.dt, known0=known[0], known1=known[1]
             )
             sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
@@ -276,6 +281,7 @@ class IRLController:
             v, w_v, u_known, u_f, theta, self.theta_hat, probe, self._compose_P
         )
         self.last_follower = follower[0] if single else follower
+        self.updates += int(closed or not cfg.learning)  # a learning step with its action, or a frozen one's action
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
         self._prev["tau_learner"] = tau_learner
         if self.record:

@@ -43,7 +43,7 @@ def _mean(values: list) -> float | None:
 def model_row(controller: str, path: str, sc, seeds: list[int]) -> dict:
     """One model's evaluation: its training seed (from its ``config.json``), diverged and settled run
     counts, and the mean of each of :data:`KEYS` over the seeds."""
-    runs = evaluate(make_controller(controller, sc, path), sc, seeds)["runs"]
+    runs = evaluate(make_controller(controller, sc, path), sc, seeds, compute="off")["runs"]
     config = Path(path) / "config.json"
     seed = json.loads(config.read_text()).get("seed") if config.is_file() else None
     return {

@@ -67,7 +67,7 @@ def _untrained_trial(trial: Trial) -> tuple[dict, None, str | None]:
         Path(trial.out).mkdir(parents=True, exist_ok=True)
         model = str(Path(trial.out) / ("model" + Path(spec.best_file).suffix))
         ctrl.save(model)
-    return evaluate(ctrl, sc, trial.eval_seeds), None, model
+    return evaluate(ctrl, sc, trial.eval_seeds, compute="off"), None, model  # a trial is scored, not timed
 
 
 def _sb3_trial(trial: Trial, on_eval) -> tuple[dict, list | None, str | None]:
@@ -83,7 +83,7 @@ def _sb3_trial(trial: Trial, on_eval) -> tuple[dict, list | None, str | None]:
             eval_every=trial.eval_every,
             on_eval=on_eval,
         )
-        result = evaluate(leader, load_scenario(trial.scenario), trial.eval_seeds)
+        result = evaluate(leader, load_scenario(trial.scenario), trial.eval_seeds, compute="off")
     return result, leader.config.get("eval_curve"), str(out / "model") if trial.out else None
 
 

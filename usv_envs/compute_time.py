@@ -1,0 +1,126 @@
+"""A controller's own compute time: what one vessel's controller costs per simulation step and per update.
+
+:func:`compute_time` runs the controller for one episode of one seed, batch size 1 (``single=True``: the
+controller sees one vessel's ``(14,)`` observation and info, as in :class:`usv_envs.gym_env.USVStackelbergEnv`),
+through :func:`usv_envs.rollout.rollouts`' step-by-step Python loop, and reads a clock
+(:func:`time.perf_counter` unless told otherwise) immediately before and after each call of the controller's
+``act(obs, info)``. What is measured is that call alone, the controller's work as a Python caller pays it:
+its reading of the observation and the info (the rollout's info computes a value when it is read), its own
+Python and its compiled kernels. The simulator's step, the recording and the rest of the loop are outside the
+interval. A controller that offers a compiled act (:class:`usv_envs.rollout.CompiledAct`, e.g. DOB-SMC) runs an
+evaluation's episode inside one compiled loop, where it costs less (no Python call per step, and a batch
+shares the loop); the timing pass still calls its ``act`` step by step (a proxy hides ``compiled_act``), so
+its number is that of its ``act``, the same kernel behind a Python call, not amortized over a batch of seeds.
+
+Warm-up: before the timed episode the same episode runs once untimed (``warmup=True``), so first-call costs
+(numba compilation or loading its cache, lazy imports, first allocations) fall outside the measurement on
+every code path the timed episode takes. The timed episode starts with the controller's ``reset()``, as
+every rollout does, so it is the episode an evaluation of that seed runs.
+
+The two numbers (:func:`compute_stats` computes them from the recorded intervals):
+
+- ``compute_ms_per_step``: the total time of the timed episode's act calls divided by its steps (one call
+  per simulation step), in ms: the mean over the run;
+- ``compute_ms_per_update``: the median over the steps at which the controller performed a control update,
+  in ms. A controller says which steps those are with an optional integer attribute ``updates``, the number
+  of control updates its act calls have made (read before and after each call, outside the timed interval;
+  a step at which it grew is an update step): the IRL learner counts the steps that closed a learning
+  interval (:class:`stackelberg_irl.vessel.IRLController`), a model-predictive controller would count its
+  solves. A controller without the attribute computes its command at every step (DOB-SMC, the SB3 leaders,
+  a plain callable): every step is an update step and the median is over all steps. None when the episode
+  had no update step;
+- ``compute_updates``: how many update steps the median is over.
+
+These are wall-clock numbers of the machine they ran on: not deterministic, and not part of any comparison
+of results for equality.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from .policies import as_policy
+from .rollout import rollouts
+from .scenario import Scenario, load_scenario
+
+__all__ = ["COMPUTE_KEYS", "compute_stats", "compute_time"]
+
+COMPUTE_KEYS = ("compute_ms_per_step", "compute_ms_per_update", "compute_updates")
+
+
+def _updates(controller: Any) -> int | None:
+    """The controller's update counter (None when it has none: every act is an update)."""
+    n = getattr(controller, "updates", None)
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise ValueError(f"{type(controller).__name__}.updates must be an int (its control updates), got {n!r}")
+    return int(n)
+
+
+class _Timed:
+    """``controller`` behind a stopwatch: its ``act`` timed and its update steps marked; no ``compiled_act``,
+    so a rollout steps it from Python."""
+
+    def __init__(self, controller: Any, clock: Callable[[], float]) -> None:
+        policy, reset = as_policy(controller, "controller")
+        if policy is None:
+            raise ValueError("compute_time: controller must not be None")
+        self.controller, self.policy, self._reset, self.clock = controller, policy, reset, clock
+        self.seconds: list[float] = []
+        self.updated: list[bool] = []
+
+    def reset(self) -> None:
+        if self._reset is not None:
+            self._reset()
+        self.seconds, self.updated = [], []
+
+    def act(self, obs, info):
+        before = _updates(self.controller)
+        t0 = self.clock()
+        u = self.policy(obs, info)
+        t1 = self.clock()
+        after = _updates(self.controller)
+        self.seconds.append(float(t1) - float(t0))
+        self.updated.append(True if before is None else after != before)
+        return u
+
+
+def compute_stats(seconds: Sequence[float], updated: Sequence[bool]) -> dict[str, Any]:
+    """The compute numbers of one timed episode from each step's act duration ``seconds`` (s) and whether
+    that step was an update step (the module docstring): mean per step and median per update, in ms."""
+    s = np.asarray(seconds, dtype=float)
+    up = np.asarray(updated, dtype=bool)
+    if s.ndim != 1 or s.size == 0 or up.shape != s.shape:
+        raise ValueError(f"compute_stats: need one duration and one update flag per step, got {s.shape}, {up.shape}")
+    if not np.isfinite(s).all() or (s < 0).any():
+        raise ValueError("compute_stats: the durations must be finite and non-negative (a clock that went back?)")
+    return {
+        "compute_ms_per_step": float(s.mean() * 1e3),
+        "compute_ms_per_update": float(np.median(s[up]) * 1e3) if up.any() else None,
+        "compute_updates": int(up.sum()),
+    }
+
+
+def compute_time(
+    controller: Any,
+    scenario: str | Scenario | dict = "paper",
+    seed: int = 0,
+    *,
+    warmup: bool = True,
+    max_steps: int | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> dict[str, Any]:
+    """The controller's own compute time on one episode of ``seed`` (the module docstring says exactly what
+    is measured): :data:`COMPUTE_KEYS`. ``max_steps`` shortens the episode; ``clock()`` returns seconds
+    (a scripted clock makes the arithmetic testable)."""
+    sc = load_scenario(scenario)
+    timed = _Timed(controller, clock)
+    if warmup:
+        rollouts(timed, sc, [int(seed)], max_steps=max_steps, record=("t",), single=True)
+    rollouts(timed, sc, [int(seed)], max_steps=max_steps, record=("t",), single=True)
+    return compute_stats(timed.seconds, timed.updated)
