@@ -18,6 +18,7 @@ from stackelberg_irl.experiments.controllers import make_controller
 from stackelberg_irl.experiments.evaluation import evaluate
 from usv_envs import load_scenario
 from usv_envs.compute_time import COMPUTE_KEYS, compute_stats, compute_time
+from usv_envs.rollout import rollout
 
 
 def _short(horizon: float, name: str = "paper") -> dict:
@@ -29,10 +30,11 @@ def _short(horizon: float, name: str = "paper") -> dict:
 class ScriptedClock:
     """A clock for one act per two readings: act ``k`` lasts ``durations[k]`` s, the acts 1 s apart."""
 
-    def __init__(self, durations) -> None:
+    def __init__(self, durations, then=()) -> None:
         self.readings = []
         for k, d in enumerate(durations):
             self.readings += [float(k), k + float(d)]
+        self.readings += list(then)  # the readings after the episode (the compiled replay's two)
         self.readings.reverse()
 
     def __call__(self) -> float:
@@ -75,6 +77,7 @@ def test_compute_time_reads_the_clock_around_each_act_and_the_update_counter():
         "compute_ms_per_step": pytest.approx(4.0),
         "compute_ms_per_update": pytest.approx(5.0),
         "compute_updates": 3,
+        "compute_ms_per_step_compiled": None,
     }
     assert clock.readings == []  # two readings per act, nothing else timed
     # with the warm-up the timed episode is the second one: its readings are the last half of the script
@@ -83,14 +86,25 @@ def test_compute_time_reads_the_clock_around_each_act_and_the_update_counter():
     assert out["compute_ms_per_step"] == pytest.approx(4.0) and clock.readings == []
 
 
-def test_a_controller_without_a_counter_updates_every_step_and_a_compiled_one_is_timed_step_by_step():
+def test_a_controller_without_a_counter_updates_every_step_and_a_compiled_one_is_timed_both_ways():
     # DOB-SMC offers a compiled act (a whole episode in one compiled loop); the timing pass calls its act at
-    # every step all the same (two clock readings per step), and without an update counter every step counts
+    # every step all the same (two clock readings per step), and without an update counter every step counts;
+    # then its compiled kernel is replayed over the episode's inputs, the clock read before and after
     steps = 12
-    clock = ScriptedClock(np.arange(1, steps + 1) * 1e-3)
-    out = compute_time(DOBSMC(_short(1.0)), _short(1.0), seed=3, warmup=False, max_steps=steps, clock=clock)
+    clock = ScriptedClock(np.arange(1, steps + 1) * 1e-3, then=[100.0, 100.006])
+    ctrl = DOBSMC(_short(1.0))
+    out = compute_time(ctrl, _short(1.0), seed=3, warmup=False, max_steps=steps, clock=clock)
     assert clock.readings == [] and out["compute_updates"] == steps
     assert out["compute_ms_per_step"] == pytest.approx(6.5) and out["compute_ms_per_update"] == pytest.approx(6.5)
+    assert out["compute_ms_per_step_compiled"] == pytest.approx(0.5)  # 6 ms over 12 steps
+    # the replay made the episode's calls: the observer ends where a rollout of the same steps leaves it
+    same = DOBSMC(_short(1.0))
+    rollout(same, _short(1.0), seed=3, max_steps=steps)
+    assert np.array_equal(ctrl.xi, same.xi) and np.array_equal(ctrl._w, same._w)
+    # the scenario with sensors has no compiled episode: no compiled number
+    noisy = _short(0.2, "realistic")
+    assert compute_time(DOBSMC(noisy), noisy, warmup=False)["compute_ms_per_step_compiled"] is None
+    assert compute_time(make_controller("irl", _short(0.2)), _short(0.2))["compute_ms_per_step_compiled"] is None
 
 
 def test_the_irl_controller_counts_its_learning_interval_closes_and_a_frozen_one_every_act():
@@ -115,6 +129,8 @@ def test_evaluate_times_the_first_seed_by_default_and_leaves_the_metrics_untouch
             assert isinstance(timed[key], float) and math.isfinite(timed[key]) and timed[key] > 0
             assert untimed[key] is None
         assert timed["compute_updates"] == (50 if name == "dob-smc" else 4)
+        compiled = timed["compute_ms_per_step_compiled"]
+        assert (compiled > 0 and math.isfinite(compiled)) if name == "dob-smc" else compiled is None
         assert first["summary"]["compute_ms_per_step"]["mean"] == timed["compute_ms_per_step"]
         # the timing pass runs before the batch and does not change its numbers (the same bits)
         strip = [{k: v for k, v in r.items() if k not in COMPUTE_KEYS} for r in first["runs"]]

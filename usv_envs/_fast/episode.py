@@ -2,7 +2,8 @@
 
 What :func:`usv_envs.rollout.rollouts` runs for a controller that offers a compiled act (the protocol
 is documented there): the same calls in the same order as the rollout's Python loop, so the same
-numbers (tested), without the per-step Python.
+numbers (tested), without the per-step Python. :func:`replay_kernel`: the controller's compiled act alone
+over recorded inputs, in one compiled loop (what :mod:`usv_envs.compute_time` times).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from numba import njit
 from .batch import binding_name, specialize
 from .step import GRID, REC
 
-__all__ = ["episode_kernel"]
+__all__ = ["episode_kernel", "replay_kernel"]
 
 STEP = None  # the simulator's serial step kernel, bound by episode_kernel
 ACT = None  # the controller's act(eta, nu, ref, memory, start, P) -> (tau, memory), bound by episode_kernel
@@ -73,3 +74,29 @@ def episode_kernel(step, act):
         suffix = binding_name(step, act)
         _BUILT[key] = njit(cache=True)(specialize(_episode, suffix, STEP=step.serial, ACT=act))
     return _BUILT[key]
+
+
+def _replay(eta, nu, ref, P, memory):
+    """The controller's act alone over ``T`` recorded steps of ``n`` vessels: poses ``eta``, velocities ``nu``
+    (T, n, 3) and references ``ref`` (T, n, 9), from ``memory`` (n, m; the episode's first step at ``k = 0``),
+    in the order of an episode. Returns the final memory and the sum of the commands (so that no command
+    is dead code to the compiler)."""
+    n = eta.shape[1]
+    first, later = np.ones(n, np.bool_), np.zeros(n, np.bool_)
+    total = 0.0
+    for k in range(eta.shape[0]):
+        tau, memory = ACT(eta[k], nu[k], ref[k], memory, first if k == 0 else later, P)
+        for i in range(n):
+            total += tau[i, 0] + tau[i, 1] + tau[i, 2]
+    return memory, total
+
+
+_REPLAYS: dict = {}
+
+
+def replay_kernel(act):
+    """:func:`_replay` compiled with the controller's compiled ``act``, once per act (named as in
+    :func:`episode_kernel`)."""
+    if act not in _REPLAYS:
+        _REPLAYS[act] = njit(cache=True)(specialize(_replay, binding_name(act), ACT=act))
+    return _REPLAYS[act]
