@@ -151,3 +151,32 @@ def test_the_evaluate_command_writes_the_compute_keys(tmp_path):
     assert runs[0]["compute_ms_per_step"] > 0 and runs[1]["compute_ms_per_step"] is None
     assert main([*args, "--compute-time", "off"]) == 0
     assert "compute_ms_per_step" not in json.loads(out.read_text())["runs"][0]
+
+
+def test_a_benchmark_with_compute_time_times_the_first_seed_of_each_cell_and_reports_it(tmp_path):
+    from stackelberg_irl.experiments.benchmark import batch_key, batches, make_cells, report_markdown, run_benchmark
+    from stackelberg_irl.experiments.benchmark.stats import results_summary
+
+    sc = tmp_path / "short.yaml"
+    sc.write_text(yaml.safe_dump(_short(0.3)))
+    cells = make_cells(["dob-smc", "irl-no-learning"], [str(sc)], [1, 0, 2], compute_time=True)
+    assert [c.seed for c in cells if c.compute_time] == [0, 0]  # the lowest seed of each table cell
+    rows = run_benchmark(cells, workers=1)
+    for row in rows:
+        value = row["compute_ms_per_step"]
+        assert (value > 0 and math.isfinite(value)) if row["seed"] == 0 else value is None
+        assert "compute_time" not in row  # a cell's setting, not a result
+    untimed = run_benchmark(make_cells(["dob-smc", "irl-no-learning"], [str(sc)], [1, 0, 2]), workers=1)
+    assert not any("compute_ms_per_step" in r for r in untimed)
+    strip = [{k: v for k, v in r.items() if k not in COMPUTE_KEYS} for r in rows]
+    assert json.dumps(strip) == json.dumps(untimed)  # the timing pass leaves the metrics as they were
+    summary = results_summary(rows)
+    cell = summary["paper"]["nominal"]["dob-smc"]
+    assert cell["compute_ms_per_step"]["n"] == 1 and cell["compute_ms_per_step"]["seeds"] == [0]
+    assert "compute_ms_per_step_compiled" not in summary["paper"]["nominal"]["irl-no-learning"]
+    md = report_markdown(summary, "cmd")
+    assert "controller's compute per step, its act on one vessel (ms)" in md and "over the 1 of 3 runs" in md
+    assert "Compute rows (--compute-time)" in md
+    assert "Compute rows" not in report_markdown(results_summary(untimed), "cmd")
+    # a timed batch is another batch on disk (resume), an untimed one keeps its identity
+    assert batch_key(batches(cells)[0]) != batch_key(batches(make_cells(["dob-smc"], [str(sc)], [1, 0, 2]))[0])

@@ -27,8 +27,9 @@ __all__ = ["add_benchmark"]
 
 # the options that are BenchmarkSpec fields of the same name
 SAME_NAMES = (
-    "out mismatch adversary_steps adversary_objective executor workers address sample_efficiency target resume".split()
-)
+    "out mismatch adversary_steps adversary_objective executor workers address sample_efficiency target resume "
+    "compute_time"
+).split()
 
 
 def _models(items: list[str] | None) -> dict[str, str]:
@@ -117,6 +118,12 @@ def add_benchmark(sub) -> None:
         help="also report the env steps each controller needs to reach --target on paper",
     )
     s.add_argument("--target", type=float, default=0.1, help="position-RMSE target in m (default: 0.1)")
+    s.add_argument(
+        "--compute-time",
+        action="store_true",
+        help="also time each controller on the first seed of each cell (compute_ms_per_step, compute_ms_per_update: "
+        "one vessel, its act step by step after a warm-up episode; wall-clock, so use few --workers)",
+    )
     s.add_argument("--executor", choices=EXECUTORS, default="local", help="process pool or Ray tasks")
     add_pool_options(s, "runs")
     s.add_argument("--out", default="results/benchmark", help="output folder (default: results/benchmark)")

@@ -38,6 +38,7 @@ class Cell:
     keep_path: bool = False  # return the x-y path too (for the plots)
     adversary_steps: int = 0  # > 0: an adversarial-robustness cell (a PPO follower trained this long)
     adversary_objective: str = "leader-cost"  # what that follower maximizes (adversarial.ADVERSARY_OBJECTIVES)
+    compute_time: bool = False  # also time the controller on this cell's seed (usv_envs.compute_time)
 
 
 def variant_scenario(name: str, variant: str) -> Scenario:
@@ -86,9 +87,12 @@ def make_cells(
     mismatch: bool = False,
     adversary_steps: int = 0,
     adversary_objective: str = "leader-cost",
+    compute_time: bool = False,
 ) -> list[Cell]:
     """The grid in a fixed order (controller, scenario, variant, seed), then with ``adversary_steps``
-    one adversarial-robustness cell per controller and scenario (first seed)."""
+    one adversarial-robustness cell per controller and scenario (first seed). ``compute_time``: the first
+    seed's cell of each controller, scenario and variant also times the controller (one seed per table
+    cell: the timing pass is one more episode of one vessel, step by step)."""
     for c in controllers:
         if c not in REGISTRY:
             raise ValueError(f"--controllers: {c!r} is not one of {list(REGISTRY)}")
@@ -96,7 +100,15 @@ def make_cells(
     variants = list(VARIANTS) if mismatch else ["nominal"]
     first = min(seeds)
     cells = [
-        Cell(c, s, int(seed), variant=v, model=chosen[c, s], keep_path=(v == "nominal" and seed == first))
+        Cell(
+            c,
+            s,
+            int(seed),
+            variant=v,
+            model=chosen[c, s],
+            keep_path=(v == "nominal" and seed == first),
+            compute_time=bool(compute_time) and seed == first,
+        )
         for c in controllers
         for s in scenarios
         for v in variants
@@ -124,7 +136,8 @@ class BenchmarkSpec:
     """One benchmark: the grid (controllers x scenarios x seeds, with ``mismatch`` the variants, with
     ``adversary_steps`` the adversarial cells), where it runs (``executor``: ``"local"`` pool of
     ``workers`` or ``"ray"`` at ``address``), what else it measures (``sample_efficiency``: the steps to a
-    position-RMSE ``target`` in m) and where it writes (``out``; ``resume``: reuse the finished batches of
+    position-RMSE ``target`` in m; ``compute_time``: the controllers' compute time on the first seed of each
+    cell, :func:`make_cells`) and where it writes (``out``; ``resume``: reuse the finished batches of
     an interrupted run there). ``models``: controller name -> model file or folder. ``command``: the
     command line for the report."""
 
@@ -143,6 +156,7 @@ class BenchmarkSpec:
     target: float = 0.1
     command: str = ""
     resume: bool = False
+    compute_time: bool = False
 
     def __post_init__(self) -> None:
         if self.adversary_steps < 0:
@@ -163,4 +177,5 @@ class BenchmarkSpec:
             mismatch=self.mismatch,
             adversary_steps=self.adversary_steps,
             adversary_objective=self.adversary_objective,
+            compute_time=self.compute_time,
         )

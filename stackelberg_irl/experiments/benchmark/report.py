@@ -23,6 +23,9 @@ __all__ = [
 
 METRIC_LABELS = {
     "J2": "leader's cost J2 = int r2 dt",
+    "compute_ms_per_step": "controller's compute per step, its act on one vessel (ms)",
+    "compute_ms_per_update": "controller's compute per update, median (ms)",
+    "compute_ms_per_step_compiled": "controller's compute per step, its compiled kernel (ms)",
     "rmse_position": "position RMSE (m)",
     "rmse_position_after_10s": "position RMSE after 10 s (m)",
     "rmse_position_after_30s": "position RMSE after 30 s (m)",
@@ -53,6 +56,13 @@ INTRO = (
     "and with fewer than 5 no difference can be significant; "
     "many metrics are tested, so expect some chance marks). A mean over fewer runs than the table's "
     "(settling time: the runs that settled) says so."
+)
+COMPUTE_NOTE = (
+    "Compute rows (--compute-time): the wall-clock time of the controller's own work, timed on the first seed "
+    "of each cell in a separate pass (one vessel, its act called step by step after a warm-up episode, the "
+    "simulator excluded; per update: the median over the steps at which it updated; compiled kernel: a "
+    "controller with a compiled act, replayed in one compiled loop; usv_envs.compute_time). Measured in the "
+    "benchmark's worker while the other workers share the machine: compare them within one report."
 )
 DOES_NOT_SHOW = (
     "- Anything outside these scenarios, seeds and variants: each seed draws the initial state, the "
@@ -125,6 +135,11 @@ def report_markdown(summary: dict, command: str) -> str:
     the best mean bold, a dagger on means not significantly worse than it (paired bootstrap over the same
     seeds); then what the numbers show and what they do not."""
     lines = ["# Benchmark report", "", f"Command: `{command}`", "", INTRO, ""]
+    timed = any(
+        "compute_ms_per_step" in c for variants in summary.values() for v in variants.values() for c in v.values()
+    )
+    if timed:
+        lines += [COMPUTE_NOTE, ""]
     shows = []
     for sc, variants in summary.items():
         for var, ctrls in variants.items():

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from usv_envs.compute_time import COMPUTE_KEYS, compute_time
 from usv_envs.files import file_digest
 from usv_envs.rollout import METRIC_KEYS, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
@@ -47,9 +48,15 @@ def _adversarial_rows(cells: tuple[Cell, ...], outs: list[dict], sc) -> list[dic
     return outs
 
 
+_NOT_IN_ROWS = ("keep_path", "adversary_steps", "adversary_objective", "compute_time")  # cell fields a row omits
+
+
 def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
     """Run cells that share controller, scenario, variant and model as one batch (one run per seed);
-    returns each cell's fields and its run's metrics, the numbers of running each cell alone."""
+    returns each cell's fields and its run's metrics, the numbers of running each cell alone. A cell with
+    ``compute_time`` also carries the controller's compute time on its seed (:data:`COMPUTE_KEYS`, a
+    separate timing pass before the batch, :func:`usv_envs.compute_time.compute_time`; measured in this
+    worker, with the pool's other workers sharing the machine); the batch's other cells carry None."""
     torch.set_num_threads(1)  # one core per job: the pool provides the parallelism
     first = cells[0]
     if any(_group(c) != _group(first) for c in cells):
@@ -57,17 +64,19 @@ def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
     sc = variant_scenario(first.scenario, first.variant)
     outs = []
     for cell in cells:
-        out = {
-            k: v for k, v in asdict(cell).items() if k not in ("keep_path", "adversary_steps", "adversary_objective")
-        }
+        out = {k: v for k, v in asdict(cell).items() if k not in _NOT_IN_ROWS}
         out["scenario_name"] = load_scenario(cell.scenario).name
         outs.append(out)
     if first.adversary_steps:
         return _adversarial_rows(cells, outs, sc)
     keep = (*METRIC_KEYS, "eta", "eta_ref") if any(c.keep_path for c in cells) else METRIC_KEYS
-    trajs = rollouts(make_controller(first.controller, sc, first.model), sc, [c.seed for c in cells], record=keep)
-    for cell, out, traj in zip(cells, outs, trajs):
+    controller = make_controller(first.controller, sc, first.model)
+    timed = {i: compute_time(controller, sc, c.seed) for i, c in enumerate(cells) if c.compute_time}
+    trajs = rollouts(controller, sc, [c.seed for c in cells], record=keep)
+    for i, (cell, out, traj) in enumerate(zip(cells, outs, trajs)):
         out.update(run_metrics(traj))
+        if timed:
+            out.update(timed.get(i, dict.fromkeys(COMPUTE_KEYS)))
         if cell.keep_path:
             step = max(1, len(traj["t"]) // 500)
             out["path"] = {"xy": traj["eta"][::step, :2].tolist(), "ref": traj["eta_ref"][::step, :2].tolist()}
@@ -123,7 +132,8 @@ def batch_key(job: tuple[Cell, ...]) -> str:
     model = job[0].model
     return job_key(
         {
-            "cells": [asdict(c) for c in job],
+            # an untimed cell's identity is what it was before cells could be timed (its finished batches stay valid)
+            "cells": [{k: v for k, v in asdict(c).items() if k != "compute_time" or v} for c in job],
             "scenario": load_scenario(job[0].scenario).config,
             "model": None if model is None else _content_digest(Path(model)),
         }

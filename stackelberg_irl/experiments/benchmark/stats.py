@@ -20,6 +20,9 @@ __all__ = [
 
 LOWER_IS_BETTER = (
     "J2",
+    "compute_ms_per_step",  # present only in a benchmark with --compute-time (one seed per cell)
+    "compute_ms_per_update",
+    "compute_ms_per_step_compiled",
     "rmse_position",
     "rmse_position_after_10s",
     "rmse_position_after_30s",
