@@ -107,18 +107,22 @@ def test_a_controller_without_a_counter_updates_every_step_and_a_compiled_one_is
     assert compute_time(make_controller("irl", _short(0.2)), _short(0.2))["compute_ms_per_step_compiled"] is None
 
 
-def test_the_irl_controller_counts_its_learning_interval_closes_and_a_frozen_one_every_act():
-    sc = _short(0.5)  # 50 steps of 0.01 s; the learner closes an interval every 10 steps
-    learning = make_controller("irl", sc)
+def test_the_irl_controller_counts_its_weight_updates_and_a_frozen_one_every_act():
+    # 850 steps of 0.01 s; the learner closes an interval every 10 steps (act k observes the step k-1 -> k)
+    sc = _short(8.5)
+    clock = lambda: ScriptedClock([1e-3] * 850)  # noqa: E731
+    least_squares = make_controller("irl", sc)  # solves its critics every 40 intervals: at acts 400 and 800
+    out = compute_time(least_squares, sc, seed=0, warmup=False, clock=clock())
+    assert out["compute_updates"] == 2 and least_squares.updates == 2 and least_squares.learner.iterations == 2
+    assert least_squares.learner.intervals == 84
+    gradient = make_controller("irl-backstepping", sc)  # the gradient laws update at every close
+    assert compute_time(gradient, sc, seed=0, warmup=False, clock=clock())["compute_updates"] == 84
     frozen = make_controller("irl-no-learning", sc)
-    out = compute_time(learning, sc, seed=0, warmup=False, clock=ScriptedClock([1e-3] * 50))
-    # act k observes the step k-1 -> k: the closes are at acts 10, 20, 30, 40
-    assert out["compute_updates"] == 4 and learning.updates == 4 and learning.learner.intervals == 4
-    assert compute_time(frozen, sc, seed=0, warmup=False, clock=ScriptedClock([1e-3] * 50))["compute_updates"] == 50
+    assert compute_time(frozen, sc, seed=0, warmup=False, clock=clock())["compute_updates"] == 850
 
 
 def test_evaluate_times_the_first_seed_by_default_and_leaves_the_metrics_untouched():
-    sc = _short(0.5)
+    sc = _short(4.1)  # 410 steps: one least-squares solve of the IRL learner (act 400)
     for name in ("irl", "dob-smc"):  # a Python controller and one with a compiled episode
         off = evaluate(make_controller(name, sc), sc, [2, 0], compute="off")
         first = evaluate(make_controller(name, sc), sc, [2, 0])
@@ -128,7 +132,7 @@ def test_evaluate_times_the_first_seed_by_default_and_leaves_the_metrics_untouch
         for key in ("compute_ms_per_step", "compute_ms_per_update"):
             assert isinstance(timed[key], float) and math.isfinite(timed[key]) and timed[key] > 0
             assert untimed[key] is None
-        assert timed["compute_updates"] == (50 if name == "dob-smc" else 4)
+        assert timed["compute_updates"] == (410 if name == "dob-smc" else 1)
         compiled = timed["compute_ms_per_step_compiled"]
         assert (compiled > 0 and math.isfinite(compiled)) if name == "dob-smc" else compiled is None
         assert first["summary"]["compute_ms_per_step"]["mean"] == timed["compute_ms_per_step"]

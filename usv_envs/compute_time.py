@@ -28,18 +28,20 @@ every code path the timed episode takes (and the replay loop runs once untimed, 
 ``warmup=False`` times the first calls too. The timed episode starts with the controller's ``reset()``, as
 every rollout does, so it is the episode an evaluation of that seed runs.
 
-The two numbers (:func:`compute_stats` computes them from the recorded intervals):
+The numbers (:func:`compute_stats` computes the first three from the recorded intervals):
 
 - ``compute_ms_per_step``: the total time of the timed episode's act calls divided by its steps (one call
   per simulation step), in ms: the mean over the run;
 - ``compute_ms_per_update``: the median over the steps at which the controller performed a control update,
   in ms. A controller says which steps those are with an optional integer attribute ``updates``, the number
   of control updates its act calls have made (read before and after each call, outside the timed interval;
-  a step at which it grew is an update step): the IRL learner counts the steps that closed a learning
-  interval (:class:`stackelberg_irl.vessel.IRLController`), a model-predictive controller would count its
-  solves. A controller without the attribute computes its command at every step (DOB-SMC, the SB3 leaders,
-  a plain callable): every step is an update step and the median is over all steps. None when the episode
-  had no update step;
+  a step at which it grew is an update step): the IRL learner counts the steps at which its learning
+  updated the weights (:class:`stackelberg_irl.vessel.IRLController`: the least-squares solve of its critics,
+  every ``ls_intervals`` intervals, or with the gradient laws every interval's close; a frozen one every
+  step), a model-predictive controller would count its solves. A controller without the attribute
+  computes its command at every step (DOB-SMC, the SB3 leaders, a plain callable): every step is an update
+  step and the median is over all steps. None when the episode had no update step (e.g. an IRL episode
+  shorter than its first solve);
 - ``compute_updates``: how many update steps the median is over;
 - ``compute_ms_per_step_compiled``: above (None where there is no compiled act).
 

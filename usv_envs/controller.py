@@ -19,7 +19,7 @@ controller without it can play in a vector env only while its runs' episodes end
 env says so when they do not).
 
 Optional: ``updates``, an int counting the control updates the ``act`` calls have made (the steps at which a
-controller that does its heavy work every ``m`` steps did it: the IRL learner's interval closes, a
+controller that does its heavy work every ``m`` steps did it: the IRL learner's weight updates, a
 model-predictive controller's solves); :mod:`usv_envs.compute_time` takes its median time per update over
 the steps at which it grew. Without it every ``act`` is an update.
 """

@@ -65,9 +65,9 @@ The controller implements the project's interface: ``reset()``, ``act(obs, info)
 ``save(path)``, ``load(path)``; ``learning=False`` freezes the actor and critic weights
 (a pre-trained controller, or with the initial weights the ``irl-no-learning`` ablation),
 ``True`` keeps learning (warm start after :meth:`load`). :attr:`IRLController.updates` counts the control
-updates since :meth:`reset` (:mod:`usv_envs.compute_time`): while learning, the act calls that closed a
-learning interval (the learner's update, with the action of that step; in least-squares mode every
-``ls_intervals``-th of them also solves the critics), when frozen every act call. The
+updates since :meth:`reset` (:mod:`usv_envs.compute_time`): while learning, the act calls whose learning
+step updated the weights, with the action of that step (least squares: the critics' solve, once every
+``ls_intervals`` intervals; the gradient laws: every interval's close), when frozen every act call. The
 identifier adapts in both cases: it is an estimator of time-varying disturbances, not a
 policy (``identifier_gain=0`` freezes it too).
 """
@@ -264,13 +264,15 @@ class IRLController:
         backstepping = self.split == "backstepping"
         kgrad = kg if backstepping else None  # the learned-feedback split gives the learner the canceled system
         sampled = None
-        closed = False
+        learned = False  # whether this step updated the weights (the learning step)
         if cfg.learning and self._prev is not None:
             p = self._prev
             known = ((p["kv"], p["kg"]), (kv, kg)) if backstepping else (None, None)
+            solves = self.learner.iterations
             closed = self.learner.observe(
                 p["theta"], p["tau_learner"], theta, self.g, dt=self.dt, known0=known[0], known1=known[1]
             )
+            learned = closed if cfg.learner.critic == "gradient" else self.learner.iterations != solves
             sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
         v, w_v, _ = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kgrad)
         probe = v  # not read by the kernel without probing
@@ -281,7 +283,7 @@ class IRLController:
             v, w_v, u_known, u_f, theta, self.theta_hat, probe, self._compose_P
         )
         self.last_follower = follower[0] if single else follower
-        self.updates += int(closed or not cfg.learning)  # a learning step with its action, or a frozen one's action
+        self.updates += int(learned or not cfg.learning)  # a learning step with its action, or a frozen one's action
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
         self._prev["tau_learner"] = tau_learner
         if self.record:
