@@ -139,8 +139,11 @@ def test_evaluate_times_the_first_seed_by_default_and_leaves_the_metrics_untouch
         # the timing pass runs before the batch and does not change its numbers (the same bits)
         strip = [{k: v for k, v in r.items() if k not in COMPUTE_KEYS} for r in first["runs"]]
         assert json.dumps(strip) == json.dumps(off["runs"])
-    every = evaluate(make_controller("dob-smc", sc), sc, [0, 1], compute="all")
+    every = evaluate(make_controller("dob-smc", sc), sc, [0, 1, 0], compute="all")  # a seed again: timed once
     assert every["compute"]["seeds"] == [0, 1] and all(r["compute_ms_per_step"] > 0 for r in every["runs"])
+    assert every["runs"][0]["compute_ms_per_step"] == every["runs"][2]["compute_ms_per_step"]
+    again = evaluate(make_controller("dob-smc", sc), sc, [0, 0])["runs"]
+    assert again[0]["compute_ms_per_step"] > 0 and again[1]["compute_ms_per_step"] is None
     with pytest.raises(ValueError, match="compute must be one of"):
         evaluate(make_controller("dob-smc", sc), sc, [0], compute="yes")
 

@@ -87,8 +87,8 @@ def evaluate(controller, scenario, seeds, on_step=None, compute: str = "first") 
     trajs = rollouts(controller, sc, seeds, on_step=on_step, record=METRIC_KEYS)
     runs = [{"seed": seed, **run_metrics(traj)} for seed, traj in zip(seeds, trajs)]
     if compute != "off":
-        for run in runs:
-            run.update(times.get(run["seed"], dict.fromkeys(COMPUTE_KEYS)))
+        for i, run in enumerate(runs):  # "first": the first run alone, even if its seed comes again
+            run.update(times[run["seed"]] if compute == "all" or i == 0 else dict.fromkeys(COMPUTE_KEYS))
     summary: dict[str, Any] = {"runs": len(runs), "diverged": int(sum(r["diverged"] for r in runs))}
     summary.update(summarize(runs))
     out = {
