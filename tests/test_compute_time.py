@@ -182,8 +182,10 @@ def test_a_benchmark_with_compute_time_times_the_first_seed_of_each_cell_and_rep
     assert cell["compute_ms_per_step"]["n"] == 1 and cell["compute_ms_per_step"]["seeds"] == [0]
     assert "compute_ms_per_step_compiled" not in summary["paper"]["nominal"]["irl-no-learning"]
     md = report_markdown(summary, "cmd")
-    assert "controller's compute per step, its act on one vessel (ms)" in md and "over the 1 of 3 runs" in md
+    assert "controller's compute per step, its act on one vessel (ms)" in md
     assert "Compute rows (--compute-time)" in md
+    per_step = f"{cell['compute_ms_per_step']['mean']:.4g} (seed 0)"
+    assert per_step in md  # one timed seed per table cell: its value, no interval
     assert "Compute rows" not in report_markdown(results_summary(untimed), "cmd")
     # a timed batch is another batch on disk (resume), an untimed one keeps its identity
     assert batch_key(batches(cells)[0]) != batch_key(batches(make_cells(["dob-smc"], [str(sc)], [1, 0, 2]))[0])

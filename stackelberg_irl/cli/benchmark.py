@@ -56,6 +56,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     command = command_line() or (
         f"usv-stackelberg benchmark --controllers {args.controllers} --scenarios {args.scenarios} --seeds {args.seeds}"
         + (" --mismatch" if args.mismatch else "")
+        + (" --compute-time" if args.compute_time else "")
     )
     bars = []
 

@@ -77,6 +77,8 @@ DOES_NOT_SHOW = (
 def _cell_text(stats: dict, key: str, runs: int) -> str:
     if key == "diverged":
         return f"{int(round(stats['mean'] * runs))} of {runs}"
+    if key.startswith("compute_") and stats["n"] == 1:  # timed on one seed per cell: no interval
+        return f"{stats['mean']:.4g} (seed {stats['seeds'][0]})"
     lo, hi = stats["ci95"]
     counted = "" if stats["n"] == runs else f", over the {stats['n']} of {runs} runs with a value"
     return f"{stats['mean']:.4g} [{lo:.3g}, {hi:.3g}]{counted}"
