@@ -10,7 +10,7 @@ from usv_envs.files import atomic_write_text
 from usv_envs.scenario import describe_builtins, load_scenario
 
 from ..experiments.controllers import REGISTRY, make_controller
-from ..experiments.evaluation import evaluate, parse_seeds
+from ..experiments.evaluation import COMPUTE_MODES, evaluate, parse_seeds
 from ..experiments.optimum import add_regret
 from ..experiments.paper import reproduce_paper
 from ..experiments.simulate import simulate, simulate_controllers
@@ -54,7 +54,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise ValueError(f"--model {args.model}: no such file")
     controller = make_controller(args.controller, sc, args.model)
     with bar(sc.horizon_steps, f"evaluate {args.controller} on {sc.name} ({len(seeds)} seeds, batched)") as b:
-        result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1))
+        result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1), compute=args.compute_time)
     if args.regret:
         with bar(len(seeds), f"optimum of {sc.name} per seed (cached after the first solve)", unit="seed") as b:
             add_regret(result, sc, on_seed=lambda: b.update(1))
@@ -93,6 +93,14 @@ def add_evaluate(sub) -> None:
         "J2 / J2_optimal - 1",
     )
     s.add_argument("--json", help="write the result to this file")
+    s.add_argument(
+        "--compute-time",
+        choices=COMPUTE_MODES,
+        default="first",
+        help="which runs carry the controller's compute_ms_per_step and compute_ms_per_update (one vessel, "
+        "its act timed step by step in a separate pass after a warm-up episode; wall-clock): the first "
+        "seed's (default), every seed's, or none",
+    )
     s.set_defaults(func=cmd_evaluate)
 
 
