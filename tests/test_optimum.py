@@ -187,3 +187,22 @@ def test_cli_optimum_and_evaluate_regret(tmp_path):
         assert run["regret"] == pytest.approx(run["J2"] / opt["J2_optimal"] - 1.0) and run["regret"] > 0
     done = _cli("optimum", "--scenario", path, "--interval", "0.013")
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "optimum interval" in done.stderr
+
+
+def test_benchmark_regret_rows_report_and_panel(tmp_path):
+    from stackelberg_irl.cli import main
+    from tests.conftest import write_short_scenarios
+
+    (path,) = write_short_scenarios(tmp_path, ["gusts"], horizon=1.0)
+    out = tmp_path / "bench"
+    argv = ["benchmark", "--controllers", "dob-smc,irl-no-learning", "--scenarios", path, "--seeds", "0-2"]
+    assert main([*argv, "--workers", "1", "--regret", "--out", str(out)]) == 0
+    res = json.loads((out / "results.json").read_text())
+    sc = load_scenario(path)
+    for run in res["runs"]:
+        J2_optimal = optimum(sc, run["seed"]).J2_optimal  # the benchmark's solve, now from the cache
+        assert run["J2_optimal"] == J2_optimal
+        assert run["regret"] == pytest.approx(run["J2"] / J2_optimal - 1.0) and run["regret"] > 0
+    md = (out / "report.md").read_text()
+    assert "The perfect-knowledge optimum of these episodes" in md and "| regret to the optimum" in md
+    assert (out / "regret.png").stat().st_size > 10_000

@@ -1,19 +1,17 @@
 """The simulator every environment shares: a state value and ``step(state, tau_leader, tau_follower)``.
 
-In the spirit of Brax's ``step(state, action) -> state``: a :class:`SimState` is an
-immutable value (a ``NamedTuple``) and :meth:`Simulator.step` returns the next one
-without touching its argument or anything else. A :class:`Simulator` holds what does not change
-during an episode (vessel parameters, integrator, limits, cost weights, the time grid of
-the reference, the disturbances' parameters, drawn at reset); the state carries everything that
-moves, the disturbance processes (a Gauss-Markov gust or current) and the sensors' noise stream
-included (:mod:`usv_envs.noise`), so stepping a copy of a state twice gives the same numbers.
+In the spirit of Brax's ``step(state, action) -> state``: a :class:`SimState` is an immutable value (a
+``NamedTuple``) and :meth:`Simulator.step` returns the next one without touching its argument or anything
+else. A :class:`Simulator` holds what does not change during an episode (vessel parameters, integrator,
+limits, cost weights, the time grid of the reference, the disturbances' parameters, drawn at reset); the state
+carries everything that moves, the disturbance processes (a Gauss-Markov gust or current) and the sensors'
+noise stream included (:mod:`usv_envs.noise`), so stepping a copy of a state twice gives the same numbers.
 
 One step (:meth:`Simulator.step`): saturate the players' forces at the scenario's
 limits (the one place anything is clipped, and it is reported), add the scenario's
-disturbance force, evaluate the running costs at the start of the step, integrate
-with the scenario's integrator's compiled kernel (:data:`usv_envs.dynamics.INTEGRATORS`; forces held
-over the step), then compute
-the tracking errors at the new time and flag divergence.
+disturbance force, evaluate the running costs at the start of the step, integrate with the scenario's
+integrator's compiled kernel (:data:`usv_envs.dynamics.INTEGRATORS`; forces held over the step), then
+compute the tracking errors at the new time and flag divergence.
 
 The step is one compiled kernel (numba) over the runs: ``batch=None`` (one vessel) is
 the case ``n = 1`` of the same code, so one env and a batch give the same numbers bit
@@ -298,8 +296,7 @@ class Simulator:
         return float(self._offset[run]) * self.dt
 
     def disturbance_scale(self, run: int = 0) -> float:
-        """Run ``run``'s factor on every disturbance force (``randomize.disturbance_scale``, drawn at reset; 1
-        without it)."""
+        """Run ``run``'s factor on every disturbance force (``randomize.disturbance_scale``; 1 without it)."""
         return float(self._scale[run]) if self.scenario.disturbance_scale else 1.0
 
     def _grid(self, k):

@@ -28,7 +28,7 @@ __all__ = ["add_benchmark"]
 # the options that are BenchmarkSpec fields of the same name
 SAME_NAMES = (
     "out mismatch adversary_steps adversary_objective executor workers address sample_efficiency target resume "
-    "compute_time"
+    "compute_time regret"
 ).split()
 
 
@@ -57,6 +57,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         f"usv-stackelberg benchmark --controllers {args.controllers} --scenarios {args.scenarios} --seeds {args.seeds}"
         + (" --mismatch" if args.mismatch else "")
         + (" --compute-time" if args.compute_time else "")
+        + (" --regret" if args.regret else "")
     )
     bars = []
 
@@ -124,6 +125,12 @@ def add_benchmark(sub) -> None:
         action="store_true",
         help="also time each controller on the first seed of each cell (compute_ms_per_step, compute_ms_per_update: "
         "one vessel, its act step by step after a warm-up episode; wall-clock, so use few --workers)",
+    )
+    s.add_argument(
+        "--regret",
+        action="store_true",
+        help="also each run's regret to its episode's perfect-knowledge optimum (J2 / J2_optimal - 1; the optimum "
+        "solved once per scenario, variant and seed, then read from its cache: usv-stackelberg optimum)",
     )
     s.add_argument("--executor", choices=EXECUTORS, default="local", help="process pool or Ray tasks")
     add_pool_options(s, "runs")

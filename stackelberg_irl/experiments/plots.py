@@ -116,8 +116,9 @@ def _steady(run: dict) -> float:
 
 
 def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
-    """Distributions of the position RMSE after 30 s per scenario, the first seed's paths and its first 30 s
-    (the position error: the transient a steady-state number hides)."""
+    """Distributions of the position RMSE after 30 s per scenario (and of the regret to the optimum in a
+    benchmark with --regret), the first seed's paths and its first 30 s (the position error: the transient a
+    steady-state number hides)."""
     plt = _plt()
 
     paths = []
@@ -133,6 +134,19 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
         ax.set_ylabel("position RMSE after 30 s (m)")
         ax.grid(alpha=0.3)
     _save(plt, fig, paths, out / "error_distributions.png")
+    if any(r.get("regret") is not None for r in results):
+        fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
+        for ax, sc in zip(axes[0], scenarios):
+            sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
+            data = [
+                [r["regret"] for r in sel if r["controller"] == c and r.get("regret") is not None] for c in controllers
+            ]
+            ax.boxplot(data, tick_labels=controllers)
+            ax.set_yscale("log")
+            ax.set_title(sc)
+            ax.set_ylabel("regret to the optimum, J2 / J2* - 1")
+            ax.grid(alpha=0.3)
+        _save(plt, fig, paths, out / "regret.png")
     fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.6 * len(scenarios)), squeeze=False)
     for ax, sc in zip(axes[:, 0], scenarios):
         drawn_ref = False

@@ -39,6 +39,7 @@ class Cell:
     adversary_steps: int = 0  # > 0: an adversarial-robustness cell (a PPO follower trained this long)
     adversary_objective: str = "leader-cost"  # what that follower maximizes (adversarial.ADVERSARY_OBJECTIVES)
     compute_time: bool = False  # also time the controller on this cell's seed (usv_envs.compute_time)
+    regret: bool = False  # also the optimum of this cell's episode, J2_optimal and regret (experiments.optimum)
 
 
 def variant_scenario(name: str, variant: str) -> Scenario:
@@ -88,11 +89,13 @@ def make_cells(
     adversary_steps: int = 0,
     adversary_objective: str = "leader-cost",
     compute_time: bool = False,
+    regret: bool = False,
 ) -> list[Cell]:
     """The grid in a fixed order (controller, scenario, variant, seed), then with ``adversary_steps``
     one adversarial-robustness cell per controller and scenario (first seed). ``compute_time``: the first
     seed's cell of each controller, scenario and variant also times the controller (one seed per table
-    cell: the timing pass is one more episode of one vessel, step by step)."""
+    cell: the timing pass is one more episode of one vessel, step by step). ``regret``: every tracking cell
+    also carries its episode's optimum (``J2_optimal``, ``regret``)."""
     for c in controllers:
         if c not in REGISTRY:
             raise ValueError(f"--controllers: {c!r} is not one of {list(REGISTRY)}")
@@ -108,6 +111,7 @@ def make_cells(
             model=chosen[c, s],
             keep_path=(v == "nominal" and seed == first),
             compute_time=bool(compute_time) and seed == first,
+            regret=bool(regret),
         )
         for c in controllers
         for s in scenarios
@@ -137,9 +141,9 @@ class BenchmarkSpec:
     ``adversary_steps`` the adversarial cells), where it runs (``executor``: ``"local"`` pool of
     ``workers`` or ``"ray"`` at ``address``), what else it measures (``sample_efficiency``: the steps to a
     position-RMSE ``target`` in m; ``compute_time``: the controllers' compute time on the first seed of each
-    cell, :func:`make_cells`) and where it writes (``out``; ``resume``: reuse the finished batches of
-    an interrupted run there). ``models``: controller name -> model file or folder. ``command``: the
-    command line for the report."""
+    cell; ``regret``: each run's regret to its episode's optimum, :func:`make_cells`) and where it writes
+    (``out``; ``resume``: reuse the finished batches of an interrupted run there). ``models``: controller
+    name -> model file or folder. ``command``: the command line for the report."""
 
     controllers: tuple[str, ...]
     scenarios: tuple[str, ...]
@@ -157,6 +161,7 @@ class BenchmarkSpec:
     command: str = ""
     resume: bool = False
     compute_time: bool = False
+    regret: bool = False
 
     def __post_init__(self) -> None:
         if self.adversary_steps < 0:
@@ -178,4 +183,5 @@ class BenchmarkSpec:
             adversary_steps=self.adversary_steps,
             adversary_objective=self.adversary_objective,
             compute_time=self.compute_time,
+            regret=self.regret,
         )

@@ -23,6 +23,7 @@ __all__ = [
 
 METRIC_LABELS = {
     "J2": "leader's cost J2 = int r2 dt",
+    "regret": "regret to the optimum, J2 / J2_optimal - 1",
     "compute_ms_per_step": "controller's compute per step, its act on one vessel (ms)",
     "compute_ms_per_update": "controller's compute per update, median (ms)",
     "compute_ms_per_step_compiled": "controller's compute per step, its compiled kernel (ms)",
@@ -145,7 +146,17 @@ def report_markdown(summary: dict, command: str) -> str:
     shows = []
     for sc, variants in summary.items():
         for var, ctrls in variants.items():
-            lines += [f"## {sc} / {var}", "", markdown_table(["metric", *ctrls], _table_rows(ctrls)), ""]
+            lines += [f"## {sc} / {var}", ""]
+            optimal = next((c["J2_optimal"] for c in ctrls.values() if "J2_optimal" in c), None)
+            if optimal is not None:
+                lo, hi = optimal["ci95"]
+                lines += [
+                    f"The perfect-knowledge optimum of these episodes (usv-stackelberg optimum): J2 "
+                    f"{optimal['mean']:.4g} [{lo:.3g}, {hi:.3g}] over {optimal['n']} seeds; "
+                    "regret = J2 / J2_optimal - 1.",
+                    "",
+                ]
+            lines += [markdown_table(["metric", *ctrls], _table_rows(ctrls)), ""]
             shows += [f"- {sc} / {var}: {f}" for f in _findings(ctrls)]
     lines += ["## What this shows", "", *shows, "", "## What it does not show", "", *DOES_NOT_SHOW, ""]
     return "\n".join(lines)

@@ -21,6 +21,7 @@ from usv_envs.scenario import load_scenario
 from ..adversarial import adversarial_robustness
 from ..controllers import make_controller
 from ..executors import EXECUTORS, Interrupted, imap_local, imap_ray, job_key, run_resumable
+from ..optimum import optimum, regret
 from .efficiency import sample_efficiency
 from .grid import BenchmarkSpec, Cell, variant_scenario
 from .report import write_benchmark, write_results
@@ -48,7 +49,13 @@ def _adversarial_rows(cells: tuple[Cell, ...], outs: list[dict], sc) -> list[dic
     return outs
 
 
-_NOT_IN_ROWS = ("keep_path", "adversary_steps", "adversary_objective", "compute_time")  # cell fields a row omits
+_NOT_IN_ROWS = (
+    "keep_path",
+    "adversary_steps",
+    "adversary_objective",
+    "compute_time",
+    "regret",
+)  # cell fields a row omits
 
 
 def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
@@ -56,7 +63,9 @@ def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
     returns each cell's fields and its run's metrics, the numbers of running each cell alone. A cell with
     ``compute_time`` also carries the controller's compute time on its seed (:data:`COMPUTE_KEYS`, a
     separate timing pass before the batch, :func:`usv_envs.compute_time.compute_time`; measured in this
-    worker, with the pool's other workers sharing the machine); the batch's other cells carry None."""
+    worker, with the pool's other workers sharing the machine); the batch's other cells carry None. A cell
+    with ``regret`` carries its episode's ``J2_optimal`` (:func:`stackelberg_irl.experiments.optimum.optimum`,
+    solved in this worker or read from its cache) and ``regret = J2 / J2_optimal - 1`` (None if diverged)."""
     torch.set_num_threads(1)  # one core per job: the pool provides the parallelism
     first = cells[0]
     if any(_group(c) != _group(first) for c in cells):
@@ -77,6 +86,10 @@ def run_cells(cells: tuple[Cell, ...]) -> list[dict]:
         out.update(run_metrics(traj))
         if timed:
             out.update(timed.get(i, dict.fromkeys(COMPUTE_KEYS)))
+        if cell.regret:  # the optimum of the same episode (the variant's true plant), from the cache when solved
+            J2_optimal = optimum(sc, cell.seed).J2_optimal
+            out["J2_optimal"] = J2_optimal
+            out["regret"] = None if out["diverged"] else regret(out["J2"], J2_optimal)
         if cell.keep_path:
             step = max(1, len(traj["t"]) // 500)
             out["path"] = {"xy": traj["eta"][::step, :2].tolist(), "ref": traj["eta_ref"][::step, :2].tolist()}
@@ -133,7 +146,7 @@ def batch_key(job: tuple[Cell, ...]) -> str:
     return job_key(
         {
             # an untimed cell's identity is what it was before cells could be timed (its finished batches stay valid)
-            "cells": [{k: v for k, v in asdict(c).items() if k != "compute_time" or v} for c in job],
+            "cells": [{k: v for k, v in asdict(c).items() if k not in ("compute_time", "regret") or v} for c in job],
             "scenario": load_scenario(job[0].scenario).config,
             "model": None if model is None else _content_digest(Path(model)),
         }

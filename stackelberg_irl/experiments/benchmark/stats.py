@@ -20,6 +20,7 @@ __all__ = [
 
 LOWER_IS_BETTER = (
     "J2",
+    "regret",  # present only in a benchmark with --regret: J2 / J2_optimal - 1 (experiments.optimum)
     "compute_ms_per_step",  # present only in a benchmark with --compute-time (one seed per cell)
     "compute_ms_per_update",
     "compute_ms_per_step_compiled",
@@ -64,7 +65,7 @@ def results_summary(results: list[dict]) -> dict:
         groups.setdefault((r["scenario_name"], r["variant"], r["controller"]), []).append(flat_metrics(r))
     out = {}
     for (sc, var, ctrl), runs in groups.items():
-        per_key = summarize(runs, keys=(*LOWER_IS_BETTER, "diverged"), skip=())
+        per_key = summarize(runs, keys=(*LOWER_IS_BETTER, "diverged", "J2_optimal"), skip=())
         cell = {"runs": len(runs), "seeds": [r["seed"] for r in runs]}
         for k, v in per_key.items():
             kept = [r for r in runs if r.get(k) is not None]

@@ -10,7 +10,7 @@
 """
 
 from .episode import Episode, UnsupportedDisturbance, record_episode, started_on_reference
-from .oracle import Optimum, OptimumError, optima, optimum, replay
+from .oracle import Optimum, OptimumError, optima, optimum, replay, steady_state
 from .problem import cache_dir
 from .regret import REGRET_KEYS, add_regret, regret
 
@@ -28,4 +28,5 @@ __all__ = [
     "regret",
     "replay",
     "started_on_reference",
+    "steady_state",
 ]

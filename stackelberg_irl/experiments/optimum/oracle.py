@@ -33,7 +33,7 @@ from usv_envs.simulator import Simulator
 from .episode import Episode, record_episode
 from .problem import cache_dir, interval_steps, parameters, program
 
-__all__ = ["FORMAT", "Optimum", "OptimumError", "optima", "optimum", "replay"]
+__all__ = ["FORMAT", "Optimum", "OptimumError", "optima", "optimum", "replay", "steady_state"]
 
 FORMAT = "usv-stackelberg/optimum"
 VERSION = 1
@@ -176,8 +176,7 @@ def replay(opt: Optimum, scenario, *, gain: float = 0.0, steps: int | None = Non
     optimum's predicted state at the interval's start: ``- M (gain^2 J(psi)' d_eta + 2 gain d_nu)`` (a
     critically damped loop of bandwidth ``gain`` rad/s; 0: open loop). The commands are clipped to the
     limits first (IPOPT honours its bounds to within 1e-8). Returns the simulator's ``J2``, ``diverged`` and
-    the position RMSE after 30 s, ``rmse_position_after_30s`` (m; None for an episode that ends before
-    then), as :func:`usv_envs.rollout.run_metrics` measures it."""
+    the steady state (:func:`steady_state`; None for an episode that ends before 30 s)."""
     sc = load_scenario(scenario)
     sim = Simulator(sc, None)
     state = sim.reset(seeding.np_random(opt.seed)[0])
@@ -185,7 +184,7 @@ def replay(opt: Optimum, scenario, *, gain: float = 0.0, steps: int | None = Non
     n = len(opt.commands) * m if steps is None else int(steps)
     lim = np.asarray(sc.actuator_limits, dtype=float)
     M = sc.nominal.mass_matrix  # what a controller would know of the vessel
-    r2, pos = np.zeros(n), np.zeros(n + 1)
+    r2, pos, tau = np.zeros(n), np.zeros(n + 1), np.zeros((n, 3))
     pos[0] = np.hypot(*state.e[0, :2])
     for k in range(n):
         j = k // m
@@ -196,10 +195,26 @@ def replay(opt: Optimum, scenario, *, gain: float = 0.0, steps: int | None = Non
                 d[2] = (d[2] + np.pi) % (2.0 * np.pi) - np.pi
                 u = u - M @ (gain * gain * (J(state.eta[0, 2]).T @ d[:3]) + 2.0 * gain * d[3:])
         state = sim.step(state, u, None)
-        r2[k], pos[k + 1] = state.r2[0], np.hypot(*state.e[0, :2])
-    late = np.arange(n + 1) * sc.dt >= 30.0 - 1e-9 * sc.dt
-    rmse = float(np.sqrt(np.mean(pos[late] ** 2))) if late.any() and n * sc.dt >= 30.0 else None
-    return {"J2": float(np.sum(r2) * sc.dt), "diverged": bool(state.diverged[0]), "rmse_position_after_30s": rmse}
+        r2[k], pos[k + 1], tau[k] = state.r2[0], np.hypot(*state.e[0, :2]), state.tau[0]
+    out = {"J2": float(np.sum(r2) * sc.dt), "diverged": bool(state.diverged[0])}
+    return out | steady_state(sc.dt, r2, pos, tau)
+
+
+def steady_state(dt: float, r2: np.ndarray, pos: np.ndarray, tau: np.ndarray, after: float = 30.0) -> dict:
+    """What a run pays after ``after`` s, from each step's running cost ``r2`` (n,), the position error at
+    every sample ``pos`` (n + 1,) and the applied force over each step ``tau`` (n, 3):
+    ``rmse_position_after_30s`` (m, over the samples at ``t >= after``, as
+    :func:`usv_envs.rollout.run_metrics`), ``J2_rate_after_30s`` (J2 per second) and
+    ``rms_force_after_30s`` (per axis, N, N, N m); None each for a run that ends before ``after``."""
+    n = len(r2)
+    if n * dt < after:
+        return dict.fromkeys(("rmse_position_after_30s", "J2_rate_after_30s", "rms_force_after_30s"))
+    k0 = int(np.ceil(after / dt - 1e-9))
+    return {
+        "rmse_position_after_30s": float(np.sqrt(np.mean(pos[k0:] ** 2))),
+        "J2_rate_after_30s": float(np.mean(r2[k0:])),
+        "rms_force_after_30s": np.sqrt(np.mean(tau[k0:] ** 2, axis=0)).tolist(),
+    }
 
 
 def optima(scenario, seeds: Sequence[int], **kwargs) -> list[Optimum]:

@@ -47,6 +47,7 @@ from .episode import Episode
 __all__ = ["Program", "cache_dir", "check_interval", "interval_steps", "parameters", "program"]
 
 _PARAMS = 15  # per simulation step: t, the reference's 9 components, the exogenous force (3), the current (2)
+_REF, _EXO, _CUR = range(1, 10), range(10, 13), range(13, 15)  # where they sit in a step's parameters
 TOLERANCE = 1e-9  # IPOPT's tol (its scaled NLP error)
 MAX_ITER = 1000
 _PROGRAMS: dict = {}  # structure -> Program, for this process
@@ -116,7 +117,7 @@ def _step_function(episode: Episode, lagged: bool):
     x, u, q, wv = ca.SX.sym("x", nx), ca.SX.sym("u", 3), ca.SX.sym("q", _PARAMS), ca.SX.sym("w", nw)
     Q, R = np.asarray(sc.Q, float), np.asarray(sc.R, float)
     s = [x[i] for i in range(6)]
-    ref, exo, cur = [q[1 + i] for i in range(9)], [q[10 + i] for i in range(3)], [q[13], q[14]]
+    ref, exo, cur = [q[i] for i in _REF], [q[i] for i in _EXO], [q[i] for i in _CUR]
     if lagged:
         alpha = 1.0 - math.exp(-sc.dt / sc.thruster_time_constant)
         tau = [x[6 + i] + alpha * (u[i] - x[6 + i]) for i in range(3)]
