@@ -4,8 +4,10 @@ For each scenario and seed the oracle (:func:`stackelberg_irl.experiments.optimu
 the seed's realized disturbances, the leader's limits, forces piecewise constant on 0.1 s) gives
 ``J2_optimal``; each controller runs the same episodes (``evaluate``: its seeds as one batch) and gets
 ``regret = J2 / J2_optimal - 1``. Per scenario and controller the JSON holds the per-seed numbers and
-their mean with a percentile-bootstrap 95 % CI (the benchmark's :func:`bootstrap_ci`), beside the position
-RMSE after 30 s; the optimum's own RMSE comes from its replay through the simulator. The property the
+their mean with a percentile-bootstrap 95 % CI (the benchmark's :func:`bootstrap_ci`), beside the steady
+state after 30 s (position RMSE, J2 per second, RMS applied force per axis:
+:func:`~stackelberg_irl.experiments.optimum.steady_state`); the optimum's own come from its replay through
+the simulator. The property the
 tests check on 1 s episodes is checked here on the whole grid: no controller's J2 is below the optimum's
 (a run that diverged ended early and is left out). The exit status is 1 when it is violated.
 
@@ -26,12 +28,24 @@ from tqdm import tqdm
 
 from stackelberg_irl.experiments.benchmark.stats import bootstrap_ci
 from stackelberg_irl.experiments.controllers import REGISTRY, make_controller
-from stackelberg_irl.experiments.evaluation import evaluate, parse_seeds
-from stackelberg_irl.experiments.optimum import add_regret, optimum, replay, started_on_reference
+from stackelberg_irl.experiments.evaluation import parse_seeds
+from stackelberg_irl.experiments.optimum import optimum, regret, replay, started_on_reference, steady_state
 from usv_envs.files import machine, write_json
+from usv_envs.rollout import METRIC_KEYS, rollouts, run_metrics
 from usv_envs.scenario import BUILTIN_SCENARIOS, load_scenario
 
-KEYS = ("J2", "regret", "rmse_position_after_30s")
+KEYS = ("J2", "regret", "rmse_position_after_30s", "J2_rate_after_30s")
+STEADY = ("rmse_position_after_30s", "J2_rate_after_30s", "rms_force_after_30s")
+
+
+def _run(traj: dict, seed: int, J2_optimal: float) -> dict:
+    m = run_metrics(traj)
+    dt = float(traj["t"][1] - traj["t"][0])
+    pos = np.hypot(traj["e"][:, 0], traj["e"][:, 1])
+    steady = steady_state(dt, traj["r2"][1:], pos, traj["tau"][1:])
+    run = {"seed": seed, "diverged": m["diverged"], "J2": m["J2"], "J2_optimal": J2_optimal}
+    run["regret"] = None if m["diverged"] else regret(m["J2"], J2_optimal)
+    return run | steady
 
 
 def _stats(values) -> dict | None:
@@ -61,12 +75,13 @@ def scenario_grid(name: str, seeds: list[int], controllers: list[str], *, exact:
                     "replay_J2": r["J2"],
                     "iterations": o.iterations,
                     "solve_s": o.solve_s,
-                    "rmse_position_after_30s": r["rmse_position_after_30s"],
+                    **{k: r[k] for k in STEADY},
                 }
                 for o, r in zip(opts, reps)
             ],
             "J2": _stats(o.J2_optimal for o in opts),
             "rmse_position_after_30s": _stats(r["rmse_position_after_30s"] for r in reps),
+            "J2_rate_after_30s": _stats(r["J2_rate_after_30s"] for r in reps),
             "wall_s": time.perf_counter() - t0,
         },
         "controllers": {},
@@ -78,11 +93,8 @@ def scenario_grid(name: str, seeds: list[int], controllers: list[str], *, exact:
         except ValueError as err:  # e.g. nmpc-oracle on a scenario whose future it cannot know
             out["controllers"][name_c] = {"refused": str(err)}
             continue
-        res = add_regret(evaluate(controller, sc, seeds), sc)
-        runs = [
-            {"seed": r["seed"], "diverged": r["diverged"], **{k: r[k] for k in (*KEYS, "J2_optimal")}}
-            for r in res["runs"]
-        ]
+        trajs = rollouts(controller, sc, seeds, record=METRIC_KEYS)
+        runs = [_run(traj, s, o.J2_optimal) for traj, s, o in zip(trajs, seeds, opts)]
         out["controllers"][name_c] = {
             "runs": runs,
             "diverged": sum(r["diverged"] for r in runs),
@@ -110,18 +122,22 @@ def markdown(grid: dict) -> str:
         lines += [
             f"### {name}",
             "",
-            "| controller | J2 | regret | position RMSE after 30 s (m) | diverged |",
-            "|---|---|---|---|---|",
+            "| controller | J2 | regret | position RMSE after 30 s (m) | J2 per s after 30 s | diverged |",
+            "|---|---|---|---|---|---|",
         ]
         o = g["optimum"]
-        lines.append(f"| optimum | {_cell(o['J2'], '.1f')} | 0 | {_cell(o['rmse_position_after_30s'], '.3f')} | 0 |")
+        lines.append(
+            f"| optimum | {_cell(o['J2'], '.1f')} | 0 | {_cell(o['rmse_position_after_30s'], '.3f')} | "
+            f"{_cell(o['J2_rate_after_30s'], '.2f')} | 0 |"
+        )
         for c, s in g["controllers"].items():
             if "refused" in s:
-                lines.append(f"| {c} | refused: {s['refused']} | | | |")
+                lines.append(f"| {c} | refused: {s['refused']} | | | | |")
                 continue
             lines.append(
                 f"| {c} | {_cell(s['J2'], '.1f')} | {_cell(s['regret'], '.3f')} | "
-                f"{_cell(s['rmse_position_after_30s'], '.3f')} | {s['diverged']} of {len(s['runs'])} |"
+                f"{_cell(s['rmse_position_after_30s'], '.3f')} | {_cell(s['J2_rate_after_30s'], '.2f')} | "
+                f"{s['diverged']} of {len(s['runs'])} |"
             )
         lines.append("")
     return "\n".join(lines)
