@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 
-from benches import benchmark_grid, env, learner, model_flips
+from benches import benchmark_grid, env, learner, model_flips, optimum
 
 from stackelberg_irl.experiments.studies.tools import Tool, run_tool
 
@@ -20,6 +20,7 @@ BENCHES = {
     "env": Tool.of(env),
     "learner": Tool.of(learner),
     "model-flips": Tool.of(model_flips),
+    "optimum": Tool.of(optimum),
 }
 
 
