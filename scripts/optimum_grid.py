@@ -2,14 +2,15 @@
 
 For each scenario and seed the oracle (:func:`stackelberg_irl.experiments.optimum.optimum`: the true plant,
 the seed's realized disturbances, the leader's limits, forces piecewise constant on 0.1 s) gives
-``J2_optimal``; each controller runs the same episodes (``evaluate``: its seeds as one batch) and gets
+``J2_optimal``; each controller runs the same episodes (its seeds as one batch of ``rollouts``) and gets
 ``regret = J2 / J2_optimal - 1``. Per scenario and controller the JSON holds the per-seed numbers and
 their mean with a percentile-bootstrap 95 % CI (the benchmark's :func:`bootstrap_ci`), beside the steady
 state after 30 s (position RMSE, J2 per second, RMS applied force per axis:
 :func:`~stackelberg_irl.experiments.optimum.steady_state`); the optimum's own come from its replay through
-the simulator. The property the
-tests check on 1 s episodes is checked here on the whole grid: no controller's J2 is below the optimum's
-(a run that diverged ended early and is left out). The exit status is 1 when it is violated.
+the simulator. PPO and SAC are the leaders shipped for the built-in, also on its variants (``--exact``,
+``--on-reference``). The property the tests check on 1 s episodes is checked here on the whole grid: no
+controller's J2 is below the optimum's (a run that diverged ended early and is left out). The exit
+status is 1 when it is violated.
 
     python scripts/optimum_grid.py --json optimum_grid.json                 # built-ins x seeds 0-9
     python scripts/optimum_grid.py --scenarios paper --seeds 0 --exact --json paper_exact.json
@@ -58,7 +59,7 @@ def _stats(values) -> dict | None:
 
 def scenario_grid(name: str, seeds: list[int], controllers: list[str], *, exact: bool, on_reference: bool) -> dict:
     """One scenario's optimum and controllers over ``seeds`` (module docstring)."""
-    sc = load_scenario(name)
+    sc = base = load_scenario(name)
     if exact:
         sc = sc.without_randomization()
     if on_reference:
@@ -88,8 +89,10 @@ def scenario_grid(name: str, seeds: list[int], controllers: list[str], *, exact:
         "violations": [],
     }
     for name_c in tqdm(controllers, desc=f"controllers on {sc.name}", leave=False):
+        spec = REGISTRY[name_c]  # a model-free leader: the one shipped for the built-in (on its variants too)
+        model = spec.shipped_model(base) if spec.needs_model and base.name in BUILTIN_SCENARIOS else None
         try:
-            controller = make_controller(name_c, sc)
+            controller = make_controller(name_c, sc, model)
         except ValueError as err:  # e.g. nmpc-oracle on a scenario whose future it cannot know
             out["controllers"][name_c] = {"refused": str(err)}
             continue

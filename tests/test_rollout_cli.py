@@ -119,8 +119,13 @@ def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
     # the paper's claim holds against its own comparison (method.md's gains), not against the matched DOB-SMC
     assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc-paper"]["rmse_position_after_10s"]
     assert metrics["dob-smc"]["rmse_position_after_30s"] < metrics["irl"]["rmse_position_after_30s"]
+    # the perfect-knowledge optimum of this episode: the independent value 3761.7 (0.1 s forces) within 0.5 %
+    assert metrics["optimum"]["J2_optimal"] == pytest.approx(3761.7, rel=5e-3)
+    for ctrl in ("irl", "dob-smc-paper", "dob-smc"):
+        m = metrics[ctrl]
+        assert m["regret"] == pytest.approx(m["J2"] / metrics["optimum"]["J2_optimal"] - 1.0) and m["regret"] > 0.2
     md = (out / "metrics.md").read_text()
-    assert "| position RMSE after 10 s (m) |" in md and "dob-smc" in md
+    assert "| position RMSE after 10 s (m) |" in md and "dob-smc" in md and "| regret to the optimum" in md
 
 
 def _short_yaml(tmp_path, horizon=4.0):

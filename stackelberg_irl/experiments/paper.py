@@ -22,6 +22,7 @@ from usv_envs.scenario import load_scenario
 
 from ..vessel import IRLController
 from .controllers import make_controller
+from .optimum import optimum, regret
 from .plots import paper_figures
 from .report import markdown_table
 
@@ -31,6 +32,7 @@ ABLATIONS = ("irl-no-learning", "irl-nash", "irl-commitment", "irl-backstepping"
 
 METRIC_LABELS = (
     ("J2", "leader's game cost J2 = int r2 dt"),
+    ("regret", "regret to the optimum, J2 / J2* - 1"),
     ("rmse_position", "position RMSE (m)"),
     ("rmse_position_after_10s", "position RMSE after 10 s (m)"),
     ("rmse_position_after_30s", "position RMSE after 30 s (m)"),
@@ -78,6 +80,13 @@ def reproduce_paper(
         trajs[name] = rollout(ctrl, sc, seed=seed, on_step=on_step)
         wall[name] = time.perf_counter() - t0
         metrics[name] = run_metrics(trajs[name])
+    done = progress("paper / optimum (IPOPT; cached after the first solve)", 1) if progress else None
+    best = optimum(sc, seed)  # the perfect-knowledge optimum of this episode
+    if done is not None:
+        done()
+    for m in metrics.values():
+        m["J2_optimal"] = best.J2_optimal
+        m["regret"] = None if m["diverged"] else regret(m["J2"], best.J2_optimal)
     figures = paper_figures({"irl": trajs["irl"], "dob-smc": trajs["dob-smc-paper"]}, irl.history, out)
     settings = {
         name: ({"gains": asdict(c.gains)} if isinstance(c, DOBSMC) else {"config": c.config.to_dict()})
@@ -86,6 +95,7 @@ def reproduce_paper(
     result = {
         "scenario": "paper",
         "seed": seed,
+        "optimum": best.record(),
         **metrics,
         "settings": {name: {**settings[name], "wall_time_s": wall[name]} for name in runs},
     }
@@ -111,6 +121,10 @@ def reproduce_paper(
         "nominal game with critics online). irl-backstepping: the 0.2 value split, whose known part is a complete "
         "backstepping law with the paper's Gamma_theta = "
         f"{runs['irl-backstepping'].config.gamma_theta}.",
+        f"regret = J2 / J2* - 1 against the perfect-knowledge optimum of this episode, J2* = {best.J2_optimal:.1f} "
+        f"(the true plant, disturbance and initial state known in hindsight, the limits respected, forces "
+        f"piecewise constant on {best.interval:g} s; CasADi + IPOPT, {best.iterations} iterations; "
+        f"usv-stackelberg optimum --scenario paper --no-randomize --seeds {seed}).",
     ]
     md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
     atomic_write_text(out / "metrics.md", md)
