@@ -78,7 +78,7 @@ def test_lq_oracle_converges_to_the_riccati_differential_equation():
 def test_the_optimums_forces_replayed_through_the_simulator_reproduce_its_J2():
     sc = load_scenario("paper").without_randomization()
     opt = optimum(sc, 0, steps=300, cache=False)
-    assert opt.status == "Solve_Succeeded"
+    assert opt.status.startswith("Solve_Succeeded after")
     for gain in (0.0, 0.5):
         run = replay(opt, sc, gain=gain, steps=300)
         assert not run["diverged"]
@@ -138,8 +138,19 @@ def test_same_seed_same_numbers_and_a_cache_hit_is_the_miss():
     assert not d.cached and d.J2_optimal == a.J2_optimal and optimum(sc, 7, steps=100).cached
 
 
+def test_where_the_exact_hessian_stops_the_limited_memory_fallback_reaches_the_same_optimum(monkeypatch):
+    sc = load_scenario("paper")
+    exact = optimum(sc, 3, steps=100, cache=False)
+    monkeypatch.setattr(problem_mod, "MAX_ITER", 3)  # the exact iteration stopped early, as when it cycles
+    monkeypatch.setattr(problem_mod, "_PROGRAMS", {})
+    resumed = optimum(sc, 3, steps=100, cache=False)
+    assert "Maximum_Iterations_Exceeded after 3 iterations; limited-memory Hessian from there" in resumed.status
+    assert resumed.J2_optimal == pytest.approx(exact.J2_optimal, rel=1e-6)
+
+
 def test_a_solver_failure_is_a_named_error(monkeypatch):
     monkeypatch.setattr(problem_mod, "MAX_ITER", 1)
+    monkeypatch.setattr(problem_mod, "FALLBACK_MAX_ITER", 1)
     monkeypatch.setattr(problem_mod, "_PROGRAMS", {})
     with pytest.raises(OptimumError, match=r"IPOPT did not solve scenario 'paper' seed 0 \(Maximum_Iterations"):
         optimum(load_scenario("paper"), 0, steps=100, cache=False)

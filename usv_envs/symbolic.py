@@ -34,10 +34,13 @@ def casadi():
     return ca
 
 
-def derivative(x: Sequence, force: Sequence, current: Sequence, p: VesselParams) -> list:
+def derivative(x: Sequence, force: Sequence, current: Sequence, p: VesselParams, *, smooth: float = 0.0) -> list:
     """``[eta_dot, nu_dot]`` (6 expressions) of ``M nu_dot + C(nu) nu + D(nu_r) nu_r = force`` with
     ``eta_dot = J(psi) nu`` (:func:`usv_envs.model.vessel_derivative`): ``x`` the 6 state components,
-    ``force`` the 3 body-frame forces, ``current`` the earth-frame ``(V_x, V_y)``."""
+    ``force`` the 3 body-frame forces, ``current`` the earth-frame ``(V_x, V_y)``. ``smooth > 0`` replaces
+    the damping's ``|w|`` by ``sqrt(w^2 + smooth^2)`` (a Newton solver cycles on the kink of ``|w|`` at
+    ``w = 0``; every damping term multiplies it by a velocity, so the force changes by at most
+    ``smooth`` times a coefficient times that velocity)."""
     ca = casadi()
     k = p.coefficients
     _, _, psi, u, v, r = x
@@ -45,7 +48,8 @@ def derivative(x: Sequence, force: Sequence, current: Sequence, p: VesselParams)
     c, s = ca.cos(psi), ca.sin(psi)
     ur = u - (c * current[0] + s * current[1])  # nu_r = nu - J(psi)' [V_x, V_y, 0]
     vr = v - (-s * current[0] + c * current[1])
-    au, av, ar = ca.fabs(ur), ca.fabs(vr), ca.fabs(r)
+    absolute = ca.fabs if not smooth else (lambda w: ca.sqrt(w * w + smooth * smooth))
+    au, av, ar = absolute(ur), absolute(vr), absolute(r)
     c13, c23 = -k.m22 * v - k.m23 * r, k.m11 * u
     d11 = k.a0 + k.a1 * au + k.a2 * ur * ur
     d22 = k.b220 + k.b221 * av + k.b222 * ar
@@ -58,10 +62,16 @@ def derivative(x: Sequence, force: Sequence, current: Sequence, p: VesselParams)
     return [c * u - s * v, s * u + c * v, r, k.i11 * fx, k.i22 * fy + k.i23 * fn, k.i32 * fy + k.i33 * fn]
 
 
-def step(method: str, x: Sequence, force: Sequence, current: Sequence, p: VesselParams, *, dt, substeps=1) -> list:
+def step(
+    method: str, x: Sequence, force: Sequence, current: Sequence, p: VesselParams, *, dt, substeps=1, smooth=0.0
+) -> list:
     """The state one ``dt`` after ``x`` under ``force`` and ``current`` held over it, by the simulator's
-    integrator ``method`` with ``substeps`` (:func:`usv_envs.dynamics.integrate`)."""
-    return list(integrate(method, lambda t, s: derivative(s, force, current, p), 0.0, list(x), dt, substeps))
+    integrator ``method`` with ``substeps`` (:func:`usv_envs.dynamics.integrate`; ``smooth``: :func:`derivative`)."""
+
+    def f(t, s):
+        return derivative(s, force, current, p, smooth=smooth)
+
+    return list(integrate(method, f, 0.0, list(x), dt, substeps))
 
 
 def theta(x: Sequence, ref: Sequence, gamma1) -> tuple[list, list]:

@@ -36,7 +36,7 @@ from .problem import cache_dir, interval_steps, parameters, program
 __all__ = ["FORMAT", "Optimum", "OptimumError", "optima", "optimum", "replay", "steady_state"]
 
 FORMAT = "usv-stackelberg/optimum"
-VERSION = 1
+VERSION = 2  # 2: the smoothed damping kink and the limited-memory fallback (problem.py)
 ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -152,19 +152,24 @@ def optimum(
     lbw, ubw = prog.lbw.copy(), prog.ubw.copy()
     lbw[: prog.nx] = ubw[: prog.nx] = X[0]
     t0 = time.perf_counter()
-    sol = prog.solver(x0=prog.pack(X, U), p=parameters(episode, m), lbx=lbw, ubx=ubw, lbg=prog.lbg, ubg=prog.ubg)
-    elapsed = time.perf_counter() - t0
+    bounds = {"p": parameters(episode, m), "lbx": lbw, "ubx": ubw, "lbg": prog.lbg, "ubg": prog.ubg}
+    sol = prog.solver(x0=prog.pack(X, U), **bounds)
     stats = prog.solver.stats()
-    status = str(stats.get("return_status", "unknown"))
+    last = str(stats.get("return_status", "unknown"))
+    status, iterations = f"{last} after {stats.get('iter_count')} iterations", int(stats.get("iter_count", 0))
+    if last not in ACCEPTED:  # the exact-Hessian iteration cycles: L-BFGS from where it stopped (problem.py)
+        sol = prog.fallback(x0=sol["x"], **bounds)
+        stats = prog.fallback.stats()
+        last = str(stats.get("return_status", "unknown"))
+        status += f"; limited-memory Hessian from there: {last} after {stats.get('iter_count')}"
+        iterations += int(stats.get("iter_count", 0))
+    elapsed = time.perf_counter() - t0
     J2 = float(sol["f"])
-    if status not in ACCEPTED or not np.isfinite(J2):
-        raise OptimumError(
-            f"optimum: IPOPT did not solve scenario {sc.name!r} seed {seed} ({status} after "
-            f"{stats.get('iter_count')} iterations)"
-        )
+    if last not in ACCEPTED or not np.isfinite(J2):
+        raise OptimumError(f"optimum: IPOPT did not solve scenario {sc.name!r} seed {seed} ({status})")
     Xs, Us = prog.unpack(sol["x"])
     opt = Optimum(sc.name, int(seed), J2, float(interval), episode.steps * episode.dt, Us, Xs, status,
-                  int(stats.get("iter_count", 0)), elapsed, prog.compiled)  # fmt: skip
+                  iterations, elapsed, prog.compiled)  # fmt: skip
     if cache:
         _store(path, episode, opt)
     return opt

@@ -9,7 +9,14 @@ the realized disturbances. The state at each interval's start is a decision vari
 Bock and Plitt 1984); inside an interval the simulator's integrator runs its ``m`` steps exactly
 (:func:`usv_envs.symbolic.step`), the running cost is summed at each step's start as the simulator sums
 it, and continuity closes the intervals. There is no terminal cost: the episode ends at its horizon, as
-J2 does (the optimum relaxes in the last seconds).
+J2 does (the optimum relaxes in the last seconds). The damping's ``|w|`` terms are smoothed by
+``SMOOTH_ABS`` = 1e-3 m/s (IPOPT cycles on their kink where an optimal velocity rests at zero, as on
+``calm``); every such term multiplies a velocity, so the force changes by at most 1e-3 times a damping
+coefficient times a velocity, and the replay of the optimum through the exact simulator (with a small
+feedback: open loop, 100 s of any small mismatch grow) reproduces its J2 to 1e-5 (``tests/test_optimum.py``).
+Where the exact-Hessian Newton iteration still cycles (a nonconvex episode: paper seed 2 alternates
+between two points 4e-5 apart in J2), the solve continues from its last iterate with a limited-memory
+Hessian (L-BFGS), which converges there (:attr:`Program.fallback`; the optimum's status says so).
 
 Thrusters with a lag (``actuators.time_constant``) add the delivered force to the state: per step
 ``f <- f + alpha (c - f)``, ``alpha = 1 - exp(-dt / T)``, from ``f = 0`` at reset, exactly the simulator's
@@ -35,7 +42,7 @@ import os
 import shutil
 import subprocess
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +56,9 @@ __all__ = ["Program", "cache_dir", "check_interval", "interval_steps", "paramete
 _PARAMS = 15  # per simulation step: t, the reference's 9 components, the exogenous force (3), the current (2)
 _REF, _EXO, _CUR = range(1, 10), range(10, 13), range(13, 15)  # where they sit in a step's parameters
 TOLERANCE = 1e-9  # IPOPT's tol (its scaled NLP error)
-MAX_ITER = 1000
+SMOOTH_ABS = 1e-3  # m/s, rad/s: the damping's |w| as sqrt(w^2 + SMOOTH_ABS^2) (usv_envs.symbolic.derivative)
+MAX_ITER = 200  # exact-Hessian iterations (most episodes take 10-20; beyond 200 it is cycling)
+FALLBACK_MAX_ITER = 1000  # limited-memory (L-BFGS) iterations of the fallback, from where the exact solve stopped
 _PROGRAMS: dict = {}  # structure -> Program, for this process
 
 
@@ -97,6 +106,19 @@ class Program:
     ubg: np.ndarray
     lagged: bool
     compiled: bool
+    source: object = None  # the library path or the symbolic program the solvers are made from
+    options: dict | None = None
+    _fallback: list = field(default_factory=list)
+
+    @property
+    def fallback(self):
+        """The same program with IPOPT's limited-memory Hessian (made at first use)."""
+        if not self._fallback:
+            ipopt = {**self.options["ipopt"], "hessian_approximation": "limited-memory", "max_iter": FALLBACK_MAX_ITER}
+            self._fallback.append(
+                casadi().nlpsol("optimum_lbfgs", "ipopt", self.source, {**self.options, "ipopt": ipopt})
+            )
+        return self._fallback[0]
 
     def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(X, float).ravel(), np.asarray(U, float).ravel()])
@@ -133,7 +155,7 @@ def _step_function(episode: Episode, lagged: bool):
         wf = wave_force(q[0], s, [wv[at + i] for i in range(n)], direction=w.direction, length=w.L, beam=w.B)
         total = [total[i] + wv[at + n] * wf[i] for i in range(3)]
         at += n + 1
-    s = step(sc.integrator, s, total, cur, sc.vessel, dt=sc.dt, substeps=sc.substeps)
+    s = step(sc.integrator, s, total, cur, sc.vessel, dt=sc.dt, substeps=sc.substeps, smooth=SMOOTH_ABS)
     return ca.Function("step", [x, u, q, wv], [ca.vertcat(*s, *(tau if lagged else [])), cost])
 
 
@@ -169,7 +191,7 @@ def _structure(episode: Episode, m: int) -> str:
     actuators, the wave fields' geometry, the interval and the number of intervals."""
     sc = episode.scenario
     parts = [sc.vessel, sc.Q.tolist(), sc.R.tolist(), sc.gamma1.tolist(), sc.dt, sc.integrator, sc.substeps,
-             sc.thruster_time_constant, sc.rate_limits, m, episode.steps // m,
+             sc.thruster_time_constant, sc.rate_limits, m, episode.steps // m, SMOOTH_ABS,
              [(w.components, w.direction, w.L, w.B) for w, _ in episode.waves]]  # fmt: skip
     return repr(parts)
 
@@ -214,12 +236,13 @@ def _build(episode: Episode, m: int, compiled: bool) -> Program:
     opts = {"ipopt": ipopt, "print_time": False}
     lib = _library_path(episode, m) if compiled else None
     if lib is not None and lib.exists():
-        solver = ca.nlpsol("optimum", "ipopt", str(lib), opts)
+        source = str(lib)
     else:
-        solver = ca.nlpsol("optimum", "ipopt", _nlp(episode, m, lagged, slewed), opts)
+        source = _nlp(episode, m, lagged, slewed)
         if lib is not None:
-            _compile(solver, lib)
-            solver = ca.nlpsol("optimum", "ipopt", str(lib), opts)
+            _compile(ca.nlpsol("optimum", "ipopt", source, opts), lib)
+            source = str(lib)
+    solver = ca.nlpsol("optimum", "ipopt", source, opts)
     lim = np.asarray(sc.actuator_limits, float)
     lbw = np.concatenate([np.full((K + 1) * nx, -np.inf), np.tile(-lim, K)])
     ubw = np.concatenate([np.full((K + 1) * nx, np.inf), np.tile(lim, K)])
@@ -227,7 +250,7 @@ def _build(episode: Episode, m: int, compiled: bool) -> Program:
     if slewed:
         rate = np.tile(np.asarray(sc.rate_limits, float) * sc.dt, K)
         lbg, ubg = np.concatenate([lbg, -rate]), np.concatenate([ubg, rate])
-    return Program(solver, nx, K, m, lbw, ubw, lbg, ubg, lagged, compiled)
+    return Program(solver, nx, K, m, lbw, ubw, lbg, ubg, lagged, compiled, source, opts)
 
 
 def _nlp(episode: Episode, m: int, lagged: bool, slewed: bool) -> dict:
