@@ -72,7 +72,9 @@ def interval_function(scenario, model, steps: int, integration_steps: int | None
     sc = scenario
     n_int = steps if integration_steps is None else int(integration_steps)
     if n_int < 1 or steps % n_int:
-        raise ValueError(f"nmpc: integration_steps must divide the interval's {steps} steps, got {integration_steps!r}")
+        raise ValueError(
+            f"NMPCSettings.integration_steps must divide the interval's {steps} steps, got {integration_steps!r}"
+        )
     span = steps // n_int
     h = sc.dt * span
     Lq = _root(np.asarray(sc.Q, float))
@@ -102,11 +104,12 @@ def rollout_function(scenario, model, *, intervals: int, steps: int, integration
     (Hc (3N, 3N), gc (3N,), cost)`` with ``cost(U + dU) ~ cost + gc' dU + 1/2 dU' Hc dU`` (the interval
     function mapped with its state accumulated, single shooting; ``dx_j = S_j dU`` from the sensitivities,
     so ``Hc = 2 sum_j T_j' H_j T_j + 2 rho blkdiag(R)`` with ``T_j = [S_j; E_j]``, ``rho = dt steps`` the
-    input cost's weight per interval). Compiled C (cached; ``compiled`` None: when a C compiler is found)
-    or CasADi's virtual machine. The returned callable takes numpy arrays, ``U`` as (N, 3) and ``P`` as
-    (N, PARAMS steps), and returns numpy arrays (:class:`Native` or :class:`Virtual`)."""
-    if compiled is None:
-        compiled = compiler() is not None
+    input cost's weight per interval). Compiled C (cached; ``compiled`` None: when a C compiler is found and
+    ``$USV_STACKELBERG_COMPILE`` is not ``0``) or CasADi's virtual machine. The returned callable takes numpy
+    arrays, ``U`` as (N, 3) and ``P`` as (N, PARAMS steps), and returns numpy arrays (:class:`Native` or
+    :class:`Virtual`)."""
+    if compiled is None:  # USV_STACKELBERG_COMPILE=0 (the tests) keeps to the virtual machine
+        compiled = os.environ.get("USV_STACKELBERG_COMPILE", "1") != "0" and compiler() is not None
     sc = scenario
     key = (repr((model, sc.Q.tolist(), sc.R.tolist(), sc.gamma1.tolist(), sc.dt, sc.integrator, sc.substeps)),
            intervals, steps, integration_steps, bool(compiled))  # fmt: skip

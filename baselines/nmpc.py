@@ -61,7 +61,7 @@ class NMPCSettings:
     horizon: float = 3.0  # s, the prediction horizon (a multiple of interval)
     interval: float = 0.1  # s, the control period (a multiple of the scenario's dt)
     disturbance_model: str = "harmonic"  # constant | ramp | harmonic (baselines._nmpc_solve)
-    observer_bandwidth: float = 3.0  # 1/s, radius of the observer's poles
+    observer_bandwidth: float = 1.0  # 1/s, radius of the observer's poles
     omega: float = 1.0  # rad/s, the harmonic model's frequency
     iterations: int = 1  # Gauss-Newton steps per update (1: the real-time iteration)
     first_iterations: int = 10  # Gauss-Newton steps of an episode's first update
@@ -114,12 +114,12 @@ class NMPC:
         self.R = np.asarray(sc.R, float)
         self.rho = sc.dt * self.m
         self.limits = np.asarray(sc.actuator_limits, float)
+        self._grid = self._oracle_grid() if self.oracle else None  # refused before anything is compiled
         self.G = rollout_function(
             sc, self.model, intervals=self.N, steps=self.m, integration_steps=s.integration_steps, compiled=compiled
         )
         self.qp = dense_qp(3 * self.N)
         self.offsets = np.arange(self.N * self.m) * sc.dt  # the horizon's steps, from the update
-        self._grid = self._oracle_grid() if self.oracle else None
         self.observer = Observer(s.disturbance_model, bandwidth=s.observer_bandwidth, omega=s.omega, dt=sc.dt)
         self._phi = self.observer.transitions(self.offsets)
         self.solve_ms: list[float] = []  # the time of every solve (one run's control update)
@@ -228,8 +228,9 @@ class NMPC:
         atomic_write_text(path, json.dumps(payload, indent=2))
 
     @classmethod
-    def load(cls, path: str | Path, scenario=None) -> NMPC:
-        """Read a file written by :meth:`save`; ``scenario`` runs the settings on another scenario."""
+    def load(cls, path: str | Path, scenario=None, *, compiled=None) -> NMPC:
+        """Read a file written by :meth:`save`; ``scenario`` runs the settings on another scenario
+        (``compiled`` as for the constructor)."""
         what = "NMPC controller"
         payload = check_format(load_json(path, what), path, FORMAT, FORMAT_VERSION, what)
         try:
@@ -238,4 +239,5 @@ class NMPC:
         except (TypeError, ValueError) as err:
             raise ValueError(f"{path}: invalid NMPC settings ({err})") from None
         sc = payload["scenario"] if scenario is None else scenario
-        return cls(sc if isinstance(sc, Scenario) else load_scenario(sc), settings, oracle=bool(payload.get("oracle")))
+        sc = sc if isinstance(sc, Scenario) else load_scenario(sc)
+        return cls(sc, settings, oracle=bool(payload.get("oracle")), compiled=compiled)

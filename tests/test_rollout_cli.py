@@ -123,13 +123,15 @@ def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
     assert "| position RMSE after 10 s (m) |" in md and "dob-smc" in md
 
 
-def _short_yaml(tmp_path, horizon=4.0):
+def _short_yaml(tmp_path, horizon=4.0, exact=False):
     import yaml
 
     from usv_envs import load_scenario
 
     cfg = yaml.safe_load(load_scenario("paper").to_yaml())
     cfg["horizon"] = horizon
+    if exact:  # the paper's exact experiment (what nmpc-oracle can know)
+        cfg["randomize"] = {}
     path = tmp_path / "short.yaml"
     path.write_text(yaml.safe_dump(cfg))
     return str(path)
@@ -220,7 +222,7 @@ def test_every_controller_name_evaluates_with_j2_and_simulates(name, tmp_path):
     # J2 of each run is the leader's game cost int r2 dt of that run (checked against the trajectory)
     from usv_envs.rollout import leader_cost, rollout
 
-    sc = _short_yaml(tmp_path)
+    sc = _short_yaml(tmp_path, exact=name == "nmpc-oracle")
     out = tmp_path / "eval.json"
     assert main(["evaluate", "--controller", name, "--scenario", sc, "--seeds", "0", "--json", str(out)]) == 0
     run = json.loads(out.read_text())["runs"][0]

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from baselines import DOBSMC, DOBSMCGains
+from baselines.nmpc import NMPC, NMPCSettings
 from baselines.sb3 import SB3Leader, pretrained_path
 from usv_envs.controller import Controller
 from usv_envs.scenario import Scenario, load_scenario
@@ -125,6 +126,30 @@ IRL_KEYS = (
 IRL_LEARNER_KEYS = ("interval_steps", "ls_intervals", "ls_ridge", "ls_min_excitation", "ls_actor_step")
 
 
+# what an NMPC configuration sets: fields of NMPCSettings (the control period, integration and iterations are fixed)
+NMPC_KEYS = ("horizon", "disturbance_model", "observer_bandwidth", "omega")
+
+
+def configure_nmpc(sc: Scenario, overrides: dict) -> NMPC:
+    """The causal NMPC with the default :class:`NMPCSettings` updated by ``overrides``."""
+    return NMPC(sc, replace(NMPCSettings(), **overrides))
+
+
+def _nmpc(name: str, description: str, oracle: bool, **needs) -> ControllerSpec:
+    """An NMPC variant (``oracle``: the true model and the known future); ``needs``: more fields of its
+    :class:`ControllerSpec`. A saved controller must be of the same variant."""
+
+    def load(path: str, sc: Scenario) -> NMPC:
+        ctrl = NMPC.load(path, scenario=sc)
+        if ctrl.oracle != oracle:
+            raise ValueError(f"{path} holds an {ctrl.name} controller, not {name}")
+        return ctrl
+
+    return ControllerSpec(
+        name=name, description=description, build=lambda sc: NMPC(sc, oracle=oracle), load=load, **needs
+    )
+
+
 def configure_dob_smc(sc: Scenario, overrides: dict) -> DOBSMC:
     """DOB-SMC with the gains :meth:`DOBSMCGains.matched` gives for ``overrides``."""
     return DOBSMC(sc, DOBSMCGains.matched(sc, **overrides))
@@ -213,6 +238,21 @@ BUILTINS: tuple[ControllerSpec, ...] = (
         "dob-smc-paper",
         "DOB-SMC with method.md section 6's gains (DOBSMCGains.paper)",
         gains=lambda sc: DOBSMCGains.paper(),
+    ),
+    _nmpc(
+        "nmpc",
+        "nonlinear MPC (baselines.nmpc): real-time Gauss-Newton iterations on the nominal model with a predicting "
+        "disturbance observer",
+        oracle=False,
+        configure=configure_nmpc,
+        sweep_keys=NMPC_KEYS,
+        best_file="best.json",
+    ),
+    _nmpc(
+        "nmpc-oracle",
+        "NMPC on the true plant with the known future disturbance (time-only disturbances, no randomization: "
+        "an upper bound, not a causal controller)",
+        oracle=True,
     ),
     _sb3("ppo"),
     _sb3("sac"),
