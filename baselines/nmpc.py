@@ -48,6 +48,7 @@ __all__ = ["NMPC", "NMPCSettings", "OracleUnavailable"]
 
 FORMAT = "usv-stackelberg/nmpc"
 FORMAT_VERSION = 1
+PREDICTION_BOUND = 5.0  # the predicted disturbance is clipped at this many actuator limits, per axis
 
 
 class OracleUnavailable(ValueError):
@@ -122,7 +123,7 @@ class NMPC:
         self.offsets = np.arange(self.N * self.m) * sc.dt  # the horizon's steps, from the update
         self.observer = Observer(s.disturbance_model, bandwidth=s.observer_bandwidth, omega=s.omega, dt=sc.dt)
         self._phi = self.observer.transitions(self.offsets)
-        self.solve_ms: list[float] = []  # the time of every solve (one run's control update)
+        self.solve_ms: list[float] = []  # the time of every solve since reset (one run's control update)
         self.reset()
 
     def _oracle_grid(self) -> np.ndarray:
@@ -145,6 +146,9 @@ class NMPC:
         self._u: np.ndarray | None = None  # (n, 3) the observer's input over the last step
         self._restart: np.ndarray | None = None
         self.command: np.ndarray | None = None
+        self.updates = 0  # solves since reset (usv_envs.compute_time: compute_ms_per_update is one solve)
+        self.failed = 0  # solves whose prediction was not finite (the last plan kept)
+        self.solve_ms = []
 
     def reset_runs(self, indices) -> None:
         """Restart runs ``indices`` of the current batch at the next ``act`` (a vector env's autoreset)."""
@@ -182,6 +186,7 @@ class NMPC:
             x0 = np.concatenate([eta[i], nu[i]])
             self.command[i] = self._solve(i, x0, ref[i], t[i], first=bool(self.k[i] == 0))
             self.solve_ms.append(1e3 * (time.perf_counter() - start))
+            self.updates += 1
         self.k += 1
         applied = np.clip(self.command, -self.limits, self.limits)
         self._u = applied - nominal_forces(self.model.coefficients, nu)
@@ -201,7 +206,8 @@ class NMPC:
             p[:, 0:3] = pos + s * vel + 0.5 * s * s * acc
             p[:, 3:6] = vel + s * acc
             p[:, 6:9] = acc
-            p[:, PARAM.force : PARAM.force_end] = self._phi @ self.observer.z[i, :, 1:].T
+            bound = PREDICTION_BOUND * self.limits
+            p[:, PARAM.force : PARAM.force_end] = np.clip(self._phi @ self.observer.z[i, :, 1:].T, -bound, bound)
         return p.reshape(self.N, self.m * PARAMS)
 
     def _solve(self, i: int, x0: np.ndarray, ref: np.ndarray, t: float, first: bool) -> np.ndarray:
@@ -211,6 +217,9 @@ class NMPC:
             U = np.concatenate([U[1:], U[-1:]])
         for _ in range(self.settings.first_iterations if first else self.settings.iterations):
             H, g, _ = self.G(x0, U, P)
+            if not (np.isfinite(H).all() and np.isfinite(g).all()):
+                self.failed += 1  # the prediction overflowed: keep the last plan
+                break
             U = gauss_newton_step(U, H, g, self.limits, self.qp)
         self.U[i] = U
         return U[0]
