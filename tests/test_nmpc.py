@@ -144,21 +144,21 @@ def test_oracle_is_within_a_few_percent_of_the_optimum_on_a_short_exact_episode(
     sc = exact(3.0)
     opt = optimum(sc, 0, steps=300, cache=False, compiled=False)
     ctrl = NMPC(sc, NMPCSettings(horizon=2.0), oracle=True, compiled=False)
-    J2 = evaluate(ctrl, sc, [0])["runs"][0]["J2"]
+    J2 = evaluate(ctrl, sc, [0], compute="off")["runs"][0]["J2"]
     assert opt.J2_optimal <= J2 <= 1.03 * opt.J2_optimal  # the optimum is a lower bound
 
 
 def test_same_seed_same_numbers_and_save_load_round_trip(tmp_path):
     sc = exact(1.0)
-    a = evaluate(NMPC(sc, SHORT, compiled=False), sc, [0])["runs"][0]
+    a = evaluate(NMPC(sc, SHORT, compiled=False), sc, [0], compute="off")["runs"][0]
     ctrl = NMPC(sc, SHORT, compiled=False)
-    assert evaluate(ctrl, sc, [0])["runs"][0] == a
+    assert evaluate(ctrl, sc, [0], compute="off")["runs"][0] == a
     path = tmp_path / "nmpc.json"
     ctrl.save(path)
     assert not list(tmp_path.glob("*.tmp*"))  # written atomically: no partial file left
     back = NMPC.load(path, compiled=False)
     assert back.settings == SHORT and not back.oracle and back.scenario.config == sc.config
-    assert evaluate(back, sc, [0])["runs"][0] == a
+    assert evaluate(back, sc, [0], compute="off")["runs"][0] == a
     assert REGISTRY["nmpc"].load(str(path), sc).settings == SHORT
     with pytest.raises(ValueError, match="not nmpc-oracle"):
         REGISTRY["nmpc-oracle"].load(str(path), sc)
@@ -200,9 +200,17 @@ def test_the_oracle_refuses_what_it_cannot_know():
         assert isinstance(err.value, ValueError)
 
 
+def test_compute_time_counts_one_update_per_solve():
+    # a 1 s episode at a 0.1 s control period: 10 solves, each an update of usv_envs.compute_time
+    sc = exact(1.0)
+    run = evaluate(NMPC(sc, SHORT, compiled=False), sc, [0])["runs"][0]
+    assert run["compute_updates"] == 10
+    assert run["compute_ms_per_update"] > run["compute_ms_per_step"] > 0
+
+
 def test_a_batch_is_its_runs_one_by_one():
     sc = load_scenario({**load_scenario("paper").config, "horizon": 1.0})  # randomized: the runs differ
-    batch = evaluate(NMPC(sc, SHORT, compiled=False), sc, [0, 1, 2])["runs"]
+    batch = evaluate(NMPC(sc, SHORT, compiled=False), sc, [0, 1, 2], compute="off")["runs"]
     assert batch[0]["J2"] != batch[1]["J2"]
     for seed, run in zip((0, 1, 2), batch):
-        assert evaluate(NMPC(sc, SHORT, compiled=False), sc, [seed])["runs"][0] == run
+        assert evaluate(NMPC(sc, SHORT, compiled=False), sc, [seed], compute="off")["runs"][0] == run
