@@ -19,8 +19,21 @@ limits. The prediction (:mod:`baselines._nmpc_model`) runs the simulator's own i
 
 The optimization is a real-time iteration (Diehl 2005, the acados scheme): from the last solution shifted
 by one interval, ``iterations`` Gauss-Newton steps, each a rollout with its sensitivities (compiled C) and
-a condensed box-constrained QP solved by projected Newton (:func:`baselines._nmpc_solve.gauss_newton_step`);
-the first solve of an episode takes ``first_iterations``. Each run of a batch is its own problem.
+a condensed box-constrained QP (DAQP, or projected Newton where CasADi lacks it:
+:func:`baselines._nmpc_solve.gauss_newton_step`); the first solve of an episode takes ``first_iterations``.
+Each run of a batch is its own problem, solved in turn. :attr:`NMPC.updates` counts the solves since
+:meth:`NMPC.reset` (:mod:`usv_envs.compute_time`: ``compute_ms_per_update`` is one solve).
+
+Safeguards: the predicted disturbance is clipped at ``PREDICTION_BOUND`` actuator limits per axis (a
+harmonic model at a low ``omega`` can let its bias and its sinusoid drift apart while their sum follows the
+measurement, and their extrapolation overflow the rollout), and a solve whose prediction is not finite
+keeps the last plan (counted in :attr:`NMPC.failed`).
+
+What the causal ``nmpc`` is told: the nominal model, the costs, the limits, and its settings. The harmonic
+model's ``omega`` is a setting like the other controllers' gains, chosen by the same configuration sweep
+(``usv-stackelberg sweep nmpc``, the budget of ``sweep dob-smc`` and ``sweep irl``: 32 configurations on
+``paper`` seeds 1000-1002, objective J2; ``baselines/hyperparams/nmpc_space.yml`` searches it over
+0.3-3 rad/s), not the scenario's disturbance frequency read from its configuration.
 
 The thrusters' lag (``realistic``) is not modeled: its effect is part of what the observer estimates.
 """
@@ -44,7 +57,7 @@ from usv_envs.validation import check_keys, choice, number
 from ._nmpc_model import PARAM, PARAMS, rollout_function
 from ._nmpc_solve import MODELS, Observer, dense_qp, gauss_newton_step, nominal_forces
 
-__all__ = ["NMPC", "NMPCSettings", "OracleUnavailable"]
+__all__ = ["NMPC", "ORACLE_SETTINGS", "NMPCSettings", "OracleUnavailable"]
 
 FORMAT = "usv-stackelberg/nmpc"
 FORMAT_VERSION = 1
@@ -57,12 +70,15 @@ class OracleUnavailable(ValueError):
 
 @dataclass(frozen=True)
 class NMPCSettings:
-    """The controller's knobs (module docstring)."""
+    """The controller's knobs (module docstring). The defaults of ``horizon``, ``disturbance_model`` and
+    ``observer_bandwidth`` are the best of ``usv-stackelberg sweep nmpc --samples 32 --objective J2
+    --workers 1`` (``studies/nmpc_paper_J2``: mean J2 9418 on paper seeds 1000-1002; ``omega`` is not read
+    by the ramp model)."""
 
-    horizon: float = 3.0  # s, the prediction horizon (a multiple of interval)
+    horizon: float = 2.0  # s, the prediction horizon (a multiple of interval)
     interval: float = 0.1  # s, the control period (a multiple of the scenario's dt)
-    disturbance_model: str = "harmonic"  # constant | ramp | harmonic (baselines._nmpc_solve)
-    observer_bandwidth: float = 1.0  # 1/s, radius of the observer's poles
+    disturbance_model: str = "ramp"  # constant | ramp | harmonic (baselines._nmpc_solve)
+    observer_bandwidth: float = 8.527992858727515  # 1/s, radius of the observer's poles
     omega: float = 1.0  # rad/s, the harmonic model's frequency
     iterations: int = 1  # Gauss-Newton steps per update (1: the real-time iteration)
     first_iterations: int = 10  # Gauss-Newton steps of an episode's first update
@@ -84,6 +100,11 @@ class NMPCSettings:
             raise ValueError(f"NMPCSettings.integration_steps must be a positive integer or None, got {v!r}")
 
 
+# nmpc-oracle's default: a 3 s horizon (with the true model and future, a longer horizon only helps; on the
+# paper's exact experiment, seed 0: J2 3785.8 at 3 s, 3968.5 at 2 s, against the optimum's 3761.7)
+ORACLE_SETTINGS = NMPCSettings(horizon=3.0)
+
+
 def _multiple(field: str, value: float, unit: float, what: str) -> int:
     k = round(value / unit)
     if k < 1 or not math.isclose(k * unit, value, rel_tol=1e-9, abs_tol=1e-12):
@@ -97,7 +118,7 @@ class NMPC:
     Args:
         scenario: a scenario (name, path, dict or object): its nominal model (the true plant with
             ``oracle``), costs, ``dt``, integrator and actuator limits.
-        settings: :class:`NMPCSettings` (default: the tuned defaults).
+        settings: :class:`NMPCSettings` (default: the tuned defaults; with ``oracle``, :data:`ORACLE_SETTINGS`).
         oracle: the ``nmpc-oracle`` variant (true model, known future); :class:`OracleUnavailable` for a
             scenario whose future disturbance is not a function of time.
         compiled: the prediction as compiled C (None: when a C compiler is found).
@@ -105,8 +126,8 @@ class NMPC:
 
     def __init__(self, scenario="paper", settings: NMPCSettings | None = None, *, oracle=False, compiled=None):
         self.scenario = sc = load_scenario(scenario)
-        self.settings = s = settings or NMPCSettings()
         self.oracle = bool(oracle)
+        self.settings = s = settings or (ORACLE_SETTINGS if self.oracle else NMPCSettings())
         self.name = "nmpc-oracle" if self.oracle else "nmpc"
         self.m = _multiple("interval", s.interval, sc.dt, "the scenario's dt")
         self.N = _multiple("horizon", s.horizon, s.interval, "the interval")
