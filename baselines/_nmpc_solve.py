@@ -25,7 +25,7 @@ or where CasADi lacks it by projected Newton (:func:`box_qp`, Bertsekas 1982).
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import cho_factor, cho_solve, expm
 
 __all__ = ["MODELS", "Observer", "box_qp", "dense_qp", "gauss_newton_step", "nominal_forces"]
 
@@ -169,8 +169,19 @@ def dense_qp(n: int):
 def gauss_newton_step(U: np.ndarray, H: np.ndarray, g: np.ndarray, limits: np.ndarray, qp=None):
     """The new commands ``U + dU`` (N, 3) of one Gauss-Newton step: ``dU`` minimizes the condensed model
     ``1/2 dU' H dU + g' dU`` (:func:`baselines._nmpc_model.rollout_function`) within the limits; ``qp`` a
-    :func:`dense_qp` solver (None: :func:`box_qp`)."""
+    :func:`dense_qp` solver (None: :func:`box_qp`). The unconstrained minimizer (a Cholesky solve) is the
+    QP's solution when it is within the limits (the QP is convex), so the solver is called only when a
+    limit binds (most updates of a settled episode need no QP: a DAQP call costs about 2 ms at 90 commands,
+    mostly CasADi's argument conversion)."""
     u = U.ravel()
     lim = np.tile(limits, U.shape[0])
-    d = box_qp(0.5 * (H + H.T), g, -lim - u, lim - u)[0] if qp is None else qp(H, g, -lim - u, lim - u)
+    lo, hi = -lim - u, lim - u
+    Hs = 0.5 * (H + H.T)
+    try:
+        d = cho_solve(cho_factor(Hs), -g)
+        if np.all(d >= lo) and np.all(d <= hi):
+            return (u + d).reshape(U.shape)
+    except np.linalg.LinAlgError:
+        pass  # not positive definite to working precision: the QP solver decides
+    d = box_qp(Hs, g, lo, hi)[0] if qp is None else qp(H, g, lo, hi)
     return (u + d).reshape(U.shape)

@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import lsq_linear
 
 from baselines._nmpc_model import PARAMS, interval_function, rollout_function
-from baselines._nmpc_solve import Observer, box_qp, dense_qp
+from baselines._nmpc_solve import Observer, box_qp, dense_qp, gauss_newton_step
 from baselines.nmpc import NMPC, NMPCSettings, OracleUnavailable
 from stackelberg_irl.experiments.controllers import REGISTRY, make_controller
 from stackelberg_irl.experiments.evaluation import evaluate
@@ -110,6 +110,15 @@ def test_box_qp_is_scipys_bounded_least_squares_and_satisfies_kkt():
     qp = dense_qp(n)
     if qp is not None:
         np.testing.assert_allclose(qp(H, g, lo, hi), ref, atol=1e-7)
+    # the Gauss-Newton step: the unconstrained step where it is inside the limits, else the QP's
+    limits = np.array([1.0, 0.5, 0.7])
+    lim = np.tile(limits, n // 3)
+    for scale in (1e-3, 5.0):  # no limit binds; some bind
+        gs = scale * g
+        ref = lsq_linear(L.T, -np.linalg.solve(L, gs), bounds=(-lim, lim), tol=1e-14, method="bvls").x
+        for solver in (None, qp):
+            step = gauss_newton_step(np.zeros((n // 3, 3)), H, gs, limits, solver).ravel()
+            np.testing.assert_allclose(step, ref, atol=1e-7)
 
 
 def test_observer_locks_onto_a_sinusoid_and_a_constant():
