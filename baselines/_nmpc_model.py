@@ -165,6 +165,7 @@ class Native:
 
 
 def _condensed(sc, F, N: int, rho: float):
+    """The condensed Gauss-Newton model of ``N`` intervals of ``F`` (:func:`rollout_function`), as one MX function."""
     ca = casadi()
     x0, U, P = ca.MX.sym("x0", 6), ca.MX.sym("U", 3, N), ca.MX.sym("P", F.size1_in(2), N)
     _, A, B, H, g, cost = F.mapaccum("rollout", N)(x0, U, P)

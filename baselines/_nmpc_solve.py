@@ -107,6 +107,7 @@ class Observer:
         self.z[runs, :, 0] = q[runs]
 
     def update(self, q: np.ndarray, u: np.ndarray) -> None:
+        """One simulation step: predict with the input ``u`` (n, 3) held, correct with the measured ``q``."""
         z = self.z @ self.Ad.T + u[:, :, None] * self.Bd
         self.z = z + (q - z[:, :, 0])[:, :, None] * self.L
 

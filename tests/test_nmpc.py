@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import lsq_linear
 
 from baselines._nmpc_model import PARAMS, interval_function, rollout_function
-from baselines._nmpc_solve import Observer, box_qp, dense_qp, gauss_newton_step
+from baselines._nmpc_solve import Observer, box_qp, dense_qp, gauss_newton_step, nominal_forces
 from baselines.nmpc import NMPC, NMPCSettings, OracleUnavailable
 from stackelberg_irl.experiments.controllers import REGISTRY, make_controller
 from stackelberg_irl.experiments.evaluation import evaluate
@@ -119,6 +119,17 @@ def test_box_qp_is_scipys_bounded_least_squares_and_satisfies_kkt():
         for solver in (None, qp):
             step = gauss_newton_step(np.zeros((n // 3, 3)), H, gs, limits, solver).ravel()
             np.testing.assert_allclose(step, ref, atol=1e-7)
+
+
+def test_the_observers_model_forces_are_the_simulators():
+    # n(nu) = C(nu) nu + D(nu) nu of usv_envs.model, for the nominal model and the plant's damping
+    from usv_envs.model import coriolis_matrix, damping_matrix
+
+    sc = exact(1.0)
+    nu = np.random.default_rng(6).normal(size=(7, 3))
+    for model in (sc.nominal, sc.vessel):
+        want = np.einsum("nij,nj->ni", coriolis_matrix(model, nu) + damping_matrix(model, nu), nu)
+        np.testing.assert_allclose(nominal_forces(model.coefficients, nu), want, rtol=1e-12, atol=1e-12)
 
 
 def test_observer_locks_onto_a_sinusoid_and_a_constant():
