@@ -234,3 +234,17 @@ def test_a_batch_is_its_runs_one_by_one():
     assert batch[0]["J2"] != batch[1]["J2"]
     for seed, run in zip((0, 1, 2), batch):
         assert evaluate(NMPC(sc, SHORT, compiled=False), sc, [seed], compute="off")["runs"][0] == run
+
+
+def test_the_sweep_space_names_the_settings_and_every_draw_builds():
+    from dataclasses import fields
+
+    from stackelberg_irl.experiments.sweep import load_space, sample_configs
+
+    space = load_space("nmpc")
+    assert set(space) == set(REGISTRY["nmpc"].sweep_keys) <= {f.name for f in fields(NMPCSettings)}
+    sc = exact(1.0)
+    for cfg in sample_configs(space, 4, seed=1):
+        assert REGISTRY["nmpc"].configure(sc, cfg).settings == NMPCSettings(**cfg)
+    with pytest.raises(ValueError, match="'gamma1' is not a hyperparameter of nmpc"):
+        load_space("nmpc", {"gamma1": {"uniform": [0.1, 0.2]}})
