@@ -150,14 +150,21 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenarios", default=",".join(sorted(BUILTIN_SCENARIOS)), help="comma-separated")
     p.add_argument("--seeds", default="0-9")
-    p.add_argument("--controllers", default=None, help="comma-separated (default: every registered controller)")
+    p.add_argument(
+        "--controllers",
+        default=None,
+        help="comma-separated (default: every registered controller; 'none': the optimum alone)",
+    )
     p.add_argument("--exact", action="store_true", help="randomization off (the paper's exact experiment)")
     p.add_argument("--on-reference", action="store_true", help="start the vessel on its reference")
     p.add_argument("--json", required=True)
     p.add_argument("--markdown", help="also write the tables here")
     args = p.parse_args(argv)
     seeds = parse_seeds(args.seeds)
-    controllers = args.controllers.split(",") if args.controllers else sorted(REGISTRY)
+    if args.controllers == "none":  # the optimum alone
+        controllers = []
+    else:
+        controllers = args.controllers.split(",") if args.controllers else sorted(REGISTRY)
     grid = {
         "command": " ".join(["python", "scripts/optimum_grid.py", *(sys.argv[1:] if argv is None else argv)]),
         "machine": machine(),

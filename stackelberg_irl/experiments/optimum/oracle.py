@@ -175,11 +175,12 @@ def optimum(
     return opt
 
 
-def replay(opt: Optimum, scenario, *, gain: float = 0.0, steps: int | None = None) -> dict:
+def replay(opt: Optimum, scenario, *, gain: float = 0.5, steps: int | None = None) -> dict:
     """Run ``opt``'s commands through the simulator on its seed's episode (``steps``: the optimum's own
     if None), each interval's command corrected by a feedback on the deviation of the true state from the
     optimum's predicted state at the interval's start: ``- M (gain^2 J(psi)' d_eta + 2 gain d_nu)`` (a
-    critically damped loop of bandwidth ``gain`` rad/s; 0: open loop). The commands are clipped to the
+    critically damped loop of bandwidth ``gain`` rad/s; 0: open loop, where over 100 s the 1e-3 m/s smoothing
+    of the program's damping, or any rounding, grows into a different episode). The commands are clipped to the
     limits first (IPOPT honours its bounds to within 1e-8). Returns the simulator's ``J2``, ``diverged`` and
     the steady state (:func:`steady_state`; None for an episode that ends before 30 s)."""
     sc = load_scenario(scenario)
