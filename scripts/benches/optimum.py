@@ -66,7 +66,9 @@ def run(args) -> None:
     oracle = _oracle(sc, args.seed)
     compute = {}
     for name in [c for c in args.controllers.split(",") if c]:
-        compute[name] = compute_time(make_controller(name, sc), sc, args.seed)
+        spec = REGISTRY[name]  # PPO and SAC: the leaders shipped for the built-in paper
+        model = spec.shipped_model(load_scenario("paper")) if spec.needs_model else None
+        compute[name] = compute_time(make_controller(name, sc, model), sc, args.seed)
         print(f"{name:18s} {compute[name]['compute_ms_per_step']:.4f} ms/step")
     after = pendulum_rate()
     scale = 0.5 * (before + after) / 60_000
