@@ -124,29 +124,22 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
     paths = []
     scenarios = list(dict.fromkeys(r["scenario_name"] for r in results))
     controllers = list(dict.fromkeys(r["controller"] for r in results))
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
-    for ax, sc in zip(axes[0], scenarios):
-        sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
-        data = [[_steady(r) for r in sel if r["controller"] == c] for c in controllers]
-        ax.boxplot(data, tick_labels=controllers)
-        ax.set_yscale("log")
-        ax.set_title(sc)
-        ax.set_ylabel("position RMSE after 30 s (m)")
-        ax.grid(alpha=0.3)
-    _save(plt, fig, paths, out / "error_distributions.png")
-    if any(r.get("regret") is not None for r in results):
+
+    def boxplots(value, ylabel: str, name: str) -> None:  # one panel per scenario, one box per controller
         fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
         for ax, sc in zip(axes[0], scenarios):
             sel = [r for r in results if r["scenario_name"] == sc and r["variant"] == "nominal"]
-            data = [
-                [r["regret"] for r in sel if r["controller"] == c and r.get("regret") is not None] for c in controllers
-            ]
+            data = [[v for r in sel if r["controller"] == c and (v := value(r)) is not None] for c in controllers]
             ax.boxplot(data, tick_labels=controllers)
             ax.set_yscale("log")
             ax.set_title(sc)
-            ax.set_ylabel("regret to the optimum, J2 / J2* - 1")
+            ax.set_ylabel(ylabel)
             ax.grid(alpha=0.3)
-        _save(plt, fig, paths, out / "regret.png")
+        _save(plt, fig, paths, out / name)
+
+    boxplots(_steady, "position RMSE after 30 s (m)", "error_distributions.png")
+    if any(r.get("regret") is not None for r in results):
+        boxplots(lambda r: r.get("regret"), "regret to the optimum, J2 / J2* - 1", "regret.png")
     fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.6 * len(scenarios)), squeeze=False)
     for ax, sc in zip(axes[:, 0], scenarios):
         drawn_ref = False
