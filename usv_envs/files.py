@@ -157,8 +157,16 @@ def torch_bytes(payload) -> bytes:
 
 
 def save_sealed_torch(payload: dict, path: str | Path) -> None:
-    """Seal ``payload`` (:func:`seal`) and write its canonical bytes (:func:`torch_bytes`) atomically."""
+    """Seal ``payload`` (:func:`seal`) and write its canonical bytes (:func:`torch_bytes`) atomically: the bytes
+    of the payload as loading gives it back, so that the check on load re-creates them exactly (pickle shares
+    an object written twice; equal values written as separate objects, such as two one-character strings,
+    come back as one cached object)."""
+    import io
+
+    import torch
+
     data = torch_bytes(seal(payload))
+    data = torch_bytes(torch.load(io.BytesIO(data), weights_only=True))
     atomic_write(path, lambda tmp: tmp.write_bytes(data))
 
 
