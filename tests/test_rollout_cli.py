@@ -316,6 +316,7 @@ def test_cli_version_and_per_algorithm_train_help(capsys):
     assert "--hyperparams" in text and "--episodes" not in text
 
 
+@pytest.mark.filterwarnings("ignore::stackelberg_irl.experiments.training.LearningMadeWorse")  # no guard here
 def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes_bit_identically(tmp_path):
     # the running mean (a decreasing step): after episode k the next start is start + (end - start) / (k + 1);
     # checked exactly: the update rule, the checkpoint and the resume
@@ -332,7 +333,7 @@ def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes
         starts.append({k: v.copy() for k, v in ctrl._initial[0].items() if k.startswith("W")})
 
     cfg = IRLController(sc).config.__class__(probing=1.0)
-    train_irl(sc, 3, 5, tmp_path / "avg", on_episode=record, config=cfg, average=True)
+    train_irl(sc, 3, 5, tmp_path / "avg", on_episode=record, config=cfg, average=True, guard=False)  # every result kept
     prior = IRLController(sc, cfg)._initial[0]
     previous = {k: prior[k] for k in ends[0]}
     for k_ep, (start, end) in enumerate(zip(starts, ends)):
@@ -347,7 +348,7 @@ def test_averaged_training_starts_each_episode_from_the_running_mean_and_resumes
     np.testing.assert_array_equal(saved["weights"]["W2c"].numpy(), starts[-1]["W2c"])
     # a resumed averaged run continues bit for bit; resuming without --average is refused
     part = tmp_path / "part"
-    base = ["train", "irl", "--scenario", sc, "--seed", "5", "--probing", "1", "--out", str(part)]
+    base = ["train", "irl", "--scenario", sc, "--seed", "5", "--probing", "1", "--no-guard", "--out", str(part)]
     assert main([*base, "--episodes", "2", "--average"]) == 0
     assert main([*base, "--episodes", "3", "--resume", str(part / "last.pt")]) == 2
     assert main([*base, "--episodes", "3", "--average", "--resume", str(part / "last.pt")]) == 0

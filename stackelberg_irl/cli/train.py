@@ -4,6 +4,8 @@ arguments of its trainer (online IRL over episodes, or a Stable-Baselines3 leade
 from __future__ import annotations
 
 import argparse
+import sys
+import warnings
 from pathlib import Path
 
 from baselines.sb3 import load_hyperparams
@@ -12,7 +14,7 @@ from usv_envs.seeds import training_seed
 
 from ..experiments.controllers import REGISTRY, trainable
 from ..experiments.model_free import FOLLOWERS, train_model_free
-from ..experiments.training import train_irl
+from ..experiments.training import HELDOUT_EPISODES, LearningMadeWorse, train_irl
 from ..learner import LEADER_MODES
 from ..vessel import VALUE_SPLITS
 from .common import NONNEG, POSITIVE, SCENARIO_HELP, bar, one_of
@@ -23,21 +25,32 @@ __all__ = ["add_train"]
 def cmd_train_episodes(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     training_seed(args.seed, args.episodes - 1)  # the episodes' env seeds exist: checked before any work
-    with bar(args.episodes * sc.horizon_steps, f"train {args.algo} on {sc.name}") as b:
-        train_irl(
-            sc,
-            episodes=args.episodes,
-            seed=args.seed,
-            out=args.out,
-            leader=args.leader,
-            resume=args.resume,
-            on_step=lambda: b.update(1),
-            probing=args.probing,
-            value_split=args.value_split,
-            average=args.average,
-        )
+    checks = args.episodes + 1 if args.heldout else 0  # the held-out checks: one batch each (the start's and each episode's)
+    with bar((args.episodes + checks) * sc.horizon_steps, f"train {args.algo} on {sc.name}") as b:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LearningMadeWorse)
+            train_irl(
+                sc,
+                episodes=args.episodes,
+                seed=args.seed,
+                out=args.out,
+                leader=args.leader,
+                resume=args.resume,
+                on_step=lambda: b.update(1),
+                probing=args.probing,
+                value_split=args.value_split,
+                average=args.average,
+                guard=args.guard,
+                heldout=args.heldout,
+                prior_gain=args.prior_gain,
+            )
     out = Path(args.out)
     print(f"wrote {out / 'model.pt'}, {out / 'progress.csv'}, checkpoints in {out / 'checkpoints'}")
+    for w in caught:
+        if issubclass(w.category, LearningMadeWorse):
+            print(f"usv-stackelberg: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     return 0
 
 
@@ -89,6 +102,25 @@ def _add_episodes(algos, name: str) -> None:
         action="store_true",
         help="start each episode from the running average of the episodes' final weights "
         "(a decreasing step 1/(k+1): the weights settle as episodes accumulate)",
+    )
+    t.add_argument(
+        "--prior-gain",
+        type=float,
+        help="the learned-feedback split's initial policy v = -PRIOR_GAIN M theta, in 1/s (default: 0.5)",
+    )
+    t.add_argument(
+        "--heldout",
+        type=NONNEG,
+        default=HELDOUT_EPISODES,
+        help="held-out episodes that check the weights before the first episode and after each one: their J2, "
+        f"RMSE and the value error go to progress.csv (0: no check; default: {HELDOUT_EPISODES})",
+    )
+    t.add_argument(
+        "--no-guard",
+        dest="guard",
+        action="store_false",
+        help="keep an episode's result even when it does worse on the held-out episodes than the weights it "
+        "replaces (by default such a result is rejected)",
     )
     t.add_argument("--resume", help="continue from a checkpoint written by an earlier run")
     t.add_argument("--out", default="runs/train", help="output folder (default: runs/train)")

@@ -348,15 +348,24 @@ class IRLController:
         ``scenario`` runs the weights on another scenario (its nominal model and limits)."""
         payload = read_checkpoint(path)
         try:
-            cfg = USVIRLConfig.from_dict(payload["config"])
-            if learning is not None:
-                cfg = replace(cfg, learning=learning)
-            sc = payload["scenario"] if scenario is None else scenario
-            ctrl = cls(sc, cfg, record=record)
-            weights, ctrl.Wf = read_weights(payload)
-            ctrl.learner.load_state_dict(weights)
+            return cls._from_state(payload, learning, record, scenario)
         except Exception as err:  # any malformed content (a legacy file is not checksummed) is one named error
             raise ValueError(f"{path}: invalid IRL controller file ({type(err).__name__}: {one_line(err)})") from None
+
+    @classmethod
+    def _from_state(cls, payload: dict, learning: bool | None, record: bool, scenario) -> IRLController:
+        cfg = USVIRLConfig.from_dict(payload["config"])
+        if learning is not None:
+            cfg = replace(cfg, learning=learning)
+        sc = payload["scenario"] if scenario is None else scenario
+        ctrl = cls(sc, cfg, record=record)
+        weights, ctrl.Wf = read_weights(payload)
+        ctrl.learner.load_state_dict(weights)
         ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())
         ctrl.reset()
         return ctrl
+
+    def copy(self, learning: bool | None = None) -> IRLController:
+        """A new controller that starts episodes from this one's starting weights (what :meth:`save` would
+        write), with its settings (``learning`` overrides the setting); the two share nothing."""
+        return type(self)._from_state(self.state(), learning, False, self.scenario)

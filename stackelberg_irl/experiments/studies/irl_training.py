@@ -69,8 +69,16 @@ def training(
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = replace(USVIRLConfig(), probing=probing, residual_input=residual_input)
-        train_irl(
-            scenario, episodes=episodes, seed=seed, out=tmp, on_episode=after_episode, config=cfg, average=average
+        train_irl(  # the raw learning (every episode's result kept, no held-out check): what the guard acts on
+            scenario,
+            episodes=episodes,
+            seed=seed,
+            out=tmp,
+            on_episode=after_episode,
+            config=cfg,
+            average=average,
+            guard=False,
+            heldout=0,
         )
         rows = list(np.genfromtxt(Path(tmp) / "progress.csv", delimiter=",", names=True))
     prior = metrics(rollout(make_controller("irl-no-learning", scenario), scenario, seed=EVAL_SEED))["J2"]
