@@ -1,0 +1,139 @@
+"""What the linear-quadratic optimum of a vessel game with a disturbance state costs on the real vessel.
+
+A probe for the leader game of issue 22, not a controller of the project. The game's state is
+``x = [theta, J'e, c, h, h_dot]``: the velocity error, the position error in the body frame, and the load on
+``M theta_dot`` that the kinematics do not explain, split into a constant ``c`` and a harmonic ``h`` at
+``--omega`` (rad/s). Its linear model (the kinematic coupling of method.md section 2 kept, rotation ignored):
+
+    theta_dot = Gamma1 theta - Gamma1^2 J'e + M^-1 (tau + c + h),   d/dt J'e = theta - Gamma1 J'e,
+    c_dot = 0,   h_ddot = -omega^2 h,
+
+cost ``r2 = theta' Q theta + Qe |J'e|^2 + tau' R tau`` on the whole force, discounted by ``--discount``
+(1/s; the undiscounted value of a persistent load is infinite). The law is its LQR optimum ``tau = -K x``
+(``scipy.linalg.solve_continuous_are`` on ``A - discount/2 I``), with ``Q`` scaled by ``--q-scale`` for
+design only (J2 is always the scenario's). ``c`` and ``h`` come from an observer on ``M theta_dot`` that
+knows the nominal model (the identifier's known drift) and nothing else: per axis, states
+``(M theta, c_unknown, h, h_dot)``, poles at ``-bw (1, 1.1, 1.2, 1.3)``, Euler steps of ``dt``. The same
+observer with the learned-feedback law's gains (``--law canceled``) is the check that the observer is not
+what costs. Prints and writes J2 by time window (0-10 s: the saturated transient; 10-30 s; 30-100 s) on the
+paper's exact experiment, seed 0.
+
+    python scripts/vessel_game_probe.py --q-scale 1 10 100 --json results/vessel_game_probe.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import block_diag, solve_continuous_are
+from scipy.signal import place_poles
+
+from stackelberg_irl.vessel.identifier import known_drift
+from usv_envs.files import atomic_write_text
+from usv_envs.info import measured
+from usv_envs.rollout import rollout
+from usv_envs.scenario import load_scenario
+
+
+class Probe:
+    """``tau = -K [theta, J'e, c, h, h_dot]`` with the load observer of the module docstring."""
+
+    name = "vessel-game-probe"
+
+    def __init__(self, sc, K, omega: float, bandwidth: float) -> None:
+        self.sc, self.K, self.omega = sc, K, omega
+        self.M = sc.nominal.mass_matrix
+        self.G1 = np.asarray(sc.gamma1, float)
+        self.Ao = np.array([[0, 1, 1, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, -(omega**2), 0.0]])
+        poles = -bandwidth * np.array([1.0, 1.1, 1.2, 1.3])
+        self.L = place_poles(self.Ao.T, np.array([[1.0], [0], [0], [0]]), poles).gain_matrix.T[:, 0]
+        self.limits = np.asarray(sc.actuator_limits, float)
+
+    def reset(self) -> None:
+        self.z = None
+
+    def act(self, obs, info):
+        meas, ref, single = measured(info)
+        theta, psi, e = meas[:, 9:12], meas[:, 2], meas[:, 6:9]
+        c, s = np.cos(psi), np.sin(psi)
+        jte = np.stack([c * e[:, 0] + s * e[:, 1], -s * e[:, 0] + c * e[:, 1], e[:, 2]], axis=1)
+        q = theta @ self.M.T
+        if self.z is None:
+            self.z = np.zeros((q.shape[0], 3, 4))
+            self.z[:, :, 0] = q
+        else:  # one Euler step on the last step's force and known drift
+            dz = self.z @ self.Ao.T + (q - self.z[:, :, 0])[:, :, None] * self.L
+            dz[:, :, 0] += self.tau + self.drift
+            self.z = self.z + self.sc.dt * dz
+        self.drift = known_drift(meas, ref, self.sc.nominal, self.sc.gamma1) @ self.M.T  # M f_known
+        c_known = self.drift - (theta @ self.G1.T - jte @ (self.G1 @ self.G1).T) @ self.M.T  # what the linear model leaves
+        x = np.concatenate([theta, jte, self.z[:, :, 1] + c_known, self.z[:, :, 2], self.z[:, :, 3]], axis=1)
+        tau = -x @ self.K.T
+        self.tau = np.clip(tau, -self.limits, self.limits)
+        return tau[0] if single else tau
+
+
+def lq_gain(sc, omega: float, discount: float, q_scale: float, Qe: float) -> np.ndarray:
+    M = sc.nominal.mass_matrix
+    Minv, G1 = np.linalg.inv(M), np.asarray(sc.gamma1, float)
+    I, Z = np.eye(3), np.zeros((3, 3))
+    A = np.block(
+        [
+            [G1, -G1 @ G1, Minv, Minv, Z],
+            [I, -G1, Z, Z, Z],
+            [Z, Z, Z, Z, Z],
+            [Z, Z, Z, Z, I],
+            [Z, Z, Z, -(omega**2) * I, Z],
+        ]
+    )
+    B = np.vstack([Minv, Z, Z, Z, Z])
+    eps = 1e-9 * I  # the uncontrollable load states carry no weight of their own
+    Q = block_diag(q_scale * np.asarray(sc.Q, float), Qe * I + eps, eps, eps, eps)
+    R = np.asarray(sc.R, float)
+    P = solve_continuous_are(A - 0.5 * discount * np.eye(15), B, Q, R)
+    return np.linalg.solve(R, B.T @ P)
+
+
+def windows(ctrl, sc) -> dict:
+    tr = rollout(ctrl, sc, seed=0)
+    t, r2 = tr["t"], tr["r2"]
+    dt = float(t[1] - t[0])
+    out = {f"J2_{a}_{b}s": float(r2[(t >= a) & (t < b)].sum() * dt) for a, b in ((0, 10), (10, 30), (30, 100))}
+    out["J2"] = float(r2.sum() * dt)
+    late = t >= 30
+    out["rmse_position_after_30s"] = float(np.sqrt((tr["e"][late, :2] ** 2).sum(1).mean()))
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--omega", type=float, default=1.0)
+    p.add_argument("--discount", type=float, default=1e-3)
+    p.add_argument("--bandwidth", type=float, nargs="+", default=[4.0, 8.0])
+    p.add_argument("--q-scale", type=float, nargs="+", default=[1.0, 10.0, 100.0])
+    p.add_argument("--Qe", type=float, default=0.0)
+    p.add_argument("--json", required=True)
+    args = p.parse_args(argv)
+    sc = load_scenario("paper").without_randomization()
+    M, G1, I = sc.nominal.mass_matrix, np.asarray(sc.gamma1, float), np.eye(3)
+    # the learned-feedback law at its canceled game's feedback-Stackelberg gain (10.2 1/s), in this state
+    canceled = np.hstack([M @ (G1 + 10.2 * I), -M @ (G1 @ G1 - I), I, I, np.zeros((3, 3))])
+    rows = []
+    for bw in args.bandwidth:
+        rows.append({"law": "canceled", "bandwidth": bw, **windows(Probe(sc, canceled, args.omega, bw), sc)})
+        for qs in args.q_scale:
+            K = lq_gain(sc, args.omega, args.discount, qs, args.Qe)
+            rows.append({"law": "lq", "q_scale": qs, "bandwidth": bw, **windows(Probe(sc, K, args.omega, bw), sc)})
+            print(json.dumps(rows[-1]), flush=True)
+    report = {"command": "python scripts/vessel_game_probe.py " + " ".join(sys.argv[1:] if argv is None else argv)}
+    report.update(vars(args), rows=rows)
+    atomic_write_text(Path(args.json), json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
