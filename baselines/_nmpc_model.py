@@ -78,14 +78,17 @@ def interval_function(scenario, model, steps: int, integration_steps: int | None
     span = steps // n_int
     h = sc.dt * span
     Lq = _root(np.asarray(sc.Q, float))
+    Lqe = _root(np.asarray(sc.Qe, float))
     R = np.asarray(sc.R, float)
     x, u, p = ca.SX.sym("x", 6), ca.SX.sym("u", 3), ca.SX.sym("p", PARAMS * steps)
     s, res, cost = [x[i] for i in range(6)], [], 0
     for j in range(n_int):
         q = [p[PARAMS * j * span + i] for i in range(PARAMS)]
-        _, th = theta(s, q[PARAM.ref : PARAM.ref_end], sc.gamma1)
+        e, th = theta(s, q[PARAM.ref : PARAM.ref_end], sc.gamma1)
         thv = ca.vertcat(*th)
         r = np.sqrt(h) * ca.mtimes(ca.DM(Lq), thv)
+        if sc.tracking_weight:  # costs.Qe: the tracking error is a residual of the stage cost too
+            r = ca.vertcat(r, np.sqrt(h) * ca.mtimes(ca.DM(Lqe), ca.vertcat(*e)))
         res.append(r)
         cost = cost + ca.sumsqr(r) + h * ca.bilin(ca.DM(R), u, u)
         force = [u[i] + q[PARAM.force + i] for i in range(3)]
@@ -111,8 +114,8 @@ def rollout_function(scenario, model, *, intervals: int, steps: int, integration
     if compiled is None:  # USV_STACKELBERG_COMPILE=0 (the tests) keeps to the virtual machine
         compiled = os.environ.get("USV_STACKELBERG_COMPILE", "1") != "0" and compiler() is not None
     sc = scenario
-    key = (repr((model, sc.Q.tolist(), sc.R.tolist(), sc.gamma1.tolist(), sc.dt, sc.integrator, sc.substeps)),
-           intervals, steps, integration_steps, bool(compiled))  # fmt: skip
+    key = (repr((model, sc.Q.tolist(), sc.R.tolist(), sc.gamma1.tolist(), sc.dt, sc.integrator, sc.substeps,
+                 sc.Qe.tolist())), intervals, steps, integration_steps, bool(compiled))  # fmt: skip
     if key not in _LOADED:
         G = _condensed(sc, interval_function(sc, model, steps, integration_steps), int(intervals), sc.dt * steps)
         _LOADED[key] = Native(G, _compile(G)) if compiled else Virtual(G)

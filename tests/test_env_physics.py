@@ -186,8 +186,12 @@ def test_the_tracking_kernels_equal_their_numpy_specification(full_gamma):
     assert all(isinstance(x, float) for part in one for x in part)
     np.testing.assert_allclose(np.concatenate(one), spec[:, 0], rtol=1e-14, atol=1e-14)  # numpy sums (1, 3) vs (n, 3)
     skew = 0.1 if full_gamma else 0.0
-    Q, R, Gw = (np.diag(rng.uniform(0.2, 20, 3)) + skew * rng.normal(size=(3, 3)) for _ in range(3))
+    Q, R, Gw, Qe = (np.diag(rng.uniform(0.2, 20, 3)) + skew * rng.normal(size=(3, 3)) for _ in range(4))
     diag = not full_gamma
-    for th, u, w in rng.normal(scale=3.0, size=(20, 3, 3)):
-        kernel = costs(*th, *u, *w, Q, R, Gw, diag)
-        np.testing.assert_allclose(kernel, running_costs(th, u, w, Q, R, Gw), rtol=1e-12, atol=1e-12)
+    for th, e, u, w in rng.normal(scale=3.0, size=(20, 4, 3)):
+        kernel = costs(*th, *e, *u, *w, Q, R, Gw, Qe, diag)
+        np.testing.assert_allclose(kernel, running_costs(th, u, w, Q, R, Gw, e, Qe), rtol=1e-12, atol=1e-12)
+        # the tracking weight adds e' Qe e to r2 alone (zero: the paper's r2)
+        plain = costs(*th, *e, *u, *w, Q, R, Gw, 0.0 * Qe, diag)
+        np.testing.assert_allclose(plain, running_costs(th, u, w, Q, R, Gw), rtol=1e-12, atol=1e-12)
+        assert kernel[1] - plain[1] == pytest.approx(float(e @ Qe @ e), rel=1e-12, abs=1e-9)

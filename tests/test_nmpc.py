@@ -50,10 +50,13 @@ def grid_parameters(sc, steps):
     return grid.compute(np.arange(steps)).T[:, 1:]
 
 
-def test_prediction_on_the_true_model_is_the_simulator_to_rounding():
+@pytest.mark.parametrize("Qe", [0.0, [170.723, 50.0, 3.0]])
+def test_prediction_on_the_true_model_is_the_simulator_to_rounding(Qe):
     # the interval function on the plant, fed the episode's own reference and force, reproduces the
-    # simulator's states at every interval's end and its J2 over the intervals
+    # simulator's states at every interval's end and its J2 over the intervals (with costs.Qe too: the
+    # tracking error is then a residual of NMPC's stage cost, as it is a term of the simulator's r2)
     sc = exact(1.0)
+    sc = load_scenario({**sc.config, "costs": {**sc.config["costs"], "Qe": Qe}})
     m, K = 10, 8
     U = np.random.default_rng(3).uniform(-0.8, 0.8, (K, 3)) * sc.actuator_limits
     traj = rollout(Replay(U, m), sc, seed=0, max_steps=K * m)

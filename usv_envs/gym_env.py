@@ -192,7 +192,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
     the applied (saturated) forces and multiplied by ``dt`` (so an episode's return is
     minus the integral cost):
 
-    - leader: ``-r2 dt``, ``r2 = theta' Q theta + pi_rc' R pi_rc (+ Pi)``;
+    - leader: ``-r2 dt``, ``r2 = theta' Q theta + pi_rc' R pi_rc (+ e' Qe e with the scenario's costs.Qe) (+ Pi)``;
     - follower: ``-r1 dt``, ``r1 = pi_rd' G pi_rd + pi_rc' R pi_rd - theta' Q theta``.
 
     With ``control_period`` (a multiple of the scenario's ``dt`` that divides its horizon) the

@@ -20,6 +20,7 @@ field.
     actuator_limits: [20.0, 20.0, 10.0]   # N, N, N m (leader)
     follower_limits: [10.0, 10.0, 5.0]    # N, N, N m (follower)
     costs: {Q: 20.3, R: 0.38, G: 0.89}    # scalar = multiple of I, list of 3 = diagonal, 3x3 = full
+                                          # optional Qe: a weight on e in r2 (default 0, the paper's r2)
     gamma1: 2.9                           # virtual-control gain Gamma1 (same forms)
     max_position_error: 50.0              # m; optional, past it an episode ends as diverged
     sensors: {eta_noise: [0.01, 0.01, 0.005], nu_noise: [0.01, 0.01, 0.005], eta_bias: [0, 0, 0], nu_bias: [0, 0, 0]}
@@ -36,7 +37,10 @@ phases and noise from the same generator. (``initial.spread`` of 0.2 is ``random
 ``sensors`` (optional) is what the players measure: their observation and the info's ``eta``, ``nu``,
 ``e`` and ``theta`` are computed from the pose and velocity plus a constant bias plus white Gaussian
 noise (std per channel, a fresh draw every step from a per-run stream seeded at reset after the
-disturbances). The running costs, divergence, the recorded trajectories and every metric use the
+disturbances). ``costs.Qe`` (optional, positive semidefinite, default 0) adds ``e' Qe e`` to the leader's
+running cost, ``r2 = theta' Q theta + tau' R tau + e' Qe e`` (``e`` with the heading error wrapped; the
+follower's r1 is unchanged): every J2, reward, metric and the optimum then carry it. The running costs,
+divergence, the recorded trajectories and every metric use the
 true state. ``actuators`` (optional) sits between the leader's command and the force on the hull: the
 command is saturated at ``actuator_limits`` (as without it), then passes a first-order lag
 ``f <- f + (1 - exp(-dt / time_constant)) (sat(command) - f)`` and a slew-rate limit ``|f - f_prev| <=
@@ -140,6 +144,7 @@ class Scenario:
     Q: np.ndarray
     R: np.ndarray
     G: np.ndarray
+    Qe: np.ndarray  # costs.Qe, the weight on e in r2 (zero: the paper's r2)
     gamma1: np.ndarray
     max_position_error: float | None
     sensor_noise: tuple[float, ...]  # sensors: eta_noise + nu_noise (6,)
@@ -222,8 +227,9 @@ class Scenario:
 
         act = vector("scenario.actuator_limits", cfg["actuator_limits"], positive=True)
         fol = vector("scenario.follower_limits", cfg["follower_limits"], positive=True)
-        costs = check_keys("scenario.costs", cfg["costs"], {"Q", "R", "G"})
+        costs = check_keys("scenario.costs", cfg["costs"], {"Q", "R", "G", "Qe"})
         Q, R, G = (symmetric_positive_definite(f"scenario.costs.{k}", costs[k]) for k in ("Q", "R", "G"))
+        Qe = symmetric_positive_definite("scenario.costs.Qe", costs.get("Qe", 0.0), semidefinite=True)
         gamma1 = symmetric_positive_definite("scenario.gamma1", cfg["gamma1"])
         mpe = cfg["max_position_error"]
         mpe = None if mpe is None else number("scenario.max_position_error", mpe, positive=True)
@@ -258,6 +264,7 @@ class Scenario:
             Q=Q,
             R=R,
             G=G,
+            Qe=Qe,
             gamma1=gamma1,
             max_position_error=mpe,
             sensor_noise=noise,
@@ -266,6 +273,11 @@ class Scenario:
             rate_limits=rates,
             config=cfg,
         )
+
+    @property
+    def tracking_weight(self) -> bool:
+        """Whether r2 weights the position error (``costs.Qe`` nonzero)."""
+        return bool(np.any(self.Qe))
 
     @property
     def sensing(self) -> bool:

@@ -172,7 +172,7 @@ class Simulator:
         self.dt = sc.dt
         self.integrator = integrator(sc.integrator)
         self.substeps = sc.substeps
-        weights = [Weight(w) for w in (sc.Q, sc.R, sc.G)]
+        weights = [Weight(w) for w in (sc.Q, sc.R, sc.G, sc.Qe)]
         self.act_limits = tuple(float(x) for x in sc.actuator_limits)
         self.fol_limits = tuple(float(x) for x in sc.follower_limits)
         max_err2 = math.inf if sc.max_position_error is None else sc.max_position_error**2

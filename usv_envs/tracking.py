@@ -147,11 +147,18 @@ def virtual_control_derivative(eta: Sequence, nu: Sequence, ref: Sequence, gamma
     return _faces(np.ndim(eta[0]) == 0, out)
 
 
-def running_costs(theta: Sequence, pi_rc: Sequence, pi_rd: Sequence, Q, R, G):
+def running_costs(theta: Sequence, pi_rc: Sequence, pi_rd: Sequence, Q, R, G, e: Sequence | None = None, Qe=None):
     """``(r1, r2)`` for one vessel (floats): ``r1 = pi_rd' G pi_rd + pi_rc' R pi_rd - theta' Q theta``
-    (the follower's, eq. 6) and ``r2 = theta' Q theta + pi_rc' R pi_rc`` (the leader's, eq. 7, without the
-    optional Pi term). Plain numpy: the specification of the compiled :func:`usv_envs._fast.tracking.costs`."""
+    (the follower's, eq. 6) and ``r2 = theta' Q theta + pi_rc' R pi_rc + e' Qe e`` (the leader's, eq. 7,
+    without the optional Pi term, plus the tracking weight ``Qe`` on the tracking error ``e`` when given).
+    Plain numpy: the specification of the compiled :func:`usv_envs._fast.tracking.costs`."""
     th, u, w = (np.asarray(a, dtype=np.float64) for a in (theta, pi_rc, pi_rd))
     Qm, Rm, Gm = (_gamma(m) for m in (Q, R, G))
     tq = float(th @ Qm @ th)
-    return float(w @ Gm @ w + u @ Rm @ w) - tq, tq + float(u @ Rm @ u)
+    eq = 0.0
+    if Qe is not None:
+        if e is None:
+            raise ValueError("running_costs: Qe weights the tracking error e, which was not given")
+        ev = np.asarray(e, dtype=np.float64)
+        eq = float(ev @ _gamma(Qe) @ ev)
+    return float(w @ Gm @ w + u @ Rm @ w) - tq, tq + float(u @ Rm @ u) + eq

@@ -78,9 +78,9 @@ def check_keys(field: str, cfg: Any, allowed, required=frozenset()) -> dict:
     return dict(cfg)
 
 
-def symmetric_positive_definite(field: str, value: Any, n: int = 3) -> np.ndarray:
+def symmetric_positive_definite(field: str, value: Any, n: int = 3, semidefinite: bool = False) -> np.ndarray:
     """A read-only ``n x n`` weight from a number (multiple of I), a list of ``n`` (diagonal) or a
-    matrix; it must be finite, symmetric and positive definite."""
+    matrix; it must be finite, symmetric and positive definite (``semidefinite``: positive semidefinite)."""
     if isinstance(value, bool):
         raise ValueError(f"{field} must be a number, a list of {n} or a {n}x{n} matrix, got {value!r}")
     try:
@@ -100,7 +100,9 @@ def symmetric_positive_definite(field: str, value: Any, n: int = 3) -> np.ndarra
     if not np.allclose(arr, arr.T):
         raise ValueError(f"{field} must be symmetric, got {arr.tolist()}")
     eig = np.linalg.eigvalsh(arr)
-    if np.min(eig) <= 0:
+    if semidefinite and np.min(eig) < -1e-12 * max(1.0, float(np.max(np.abs(eig)))):
+        raise ValueError(f"{field} must be positive semidefinite, got eigenvalues {eig}")
+    if not semidefinite and np.min(eig) <= 0:
         raise ValueError(f"{field} must be positive definite, got eigenvalues {eig}")
     arr.setflags(write=False)
     return arr

@@ -122,6 +122,12 @@ class IRLController:
         leader_gain=None,
     ):
         self.scenario = sc = load_scenario(scenario)
+        if sc.tracking_weight:
+            raise ValueError(
+                f"IRLController: scenario {sc.name!r} sets costs.Qe (a weight on the position error in r2), which "
+                "its leader games do not contain (their state is theta alone): it would learn one cost and be "
+                "scored on another; set costs.Qe to 0"
+            )
         self.config = cfg = config or USVIRLConfig()
         self.record = record
         self.model = sc.nominal

@@ -54,14 +54,14 @@ REC = layout(
     diverged_reason=1,
 )
 # the simulator's constants: the vessel's coefficients, the players' limits (leader, follower), the
-# weights Q, R, G and Gamma1 with their all-diagonal flags, dt and substeps, the squared position error
+# weights Q, R, G, Qe and Gamma1 with their all-diagonal flags, dt and substeps, the squared position error
 # that ends a run, sensors on (1/0), actuator dynamics on (1/0), the thruster lag's step factor
 # 1 - exp(-dt / T) (1: none) and the slew-rate limits per axis (inf: none)
 SIM = layout(
     "SimConstants",
     coefficients=COEF.size,
     limits=(2, 3),
-    weights=(3, 3, 3),
+    weights=(4, 3, 3),
     gamma1=(3, 3),
     weights_diag=1,
     gamma1_diag=1,
@@ -137,7 +137,7 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
     n = D0.shape[0]
     k = P[SIM.coefficients : SIM.coefficients_end]
     lims = P[SIM.limits : SIM.limits_end].reshape(2, 3)
-    W = P[SIM.weights : SIM.weights_end].reshape(3, 3, 3)
+    W = P[SIM.weights : SIM.weights_end].reshape(4, 3, 3)
     wdiag, lag, alpha = P[SIM.weights_diag] != 0.0, P[SIM.lag] != 0.0, P[SIM.alpha]
     dt, substeps = P[SIM.dt], int(P[SIM.substeps])
     D = np.empty((n, REC.size))
@@ -156,12 +156,15 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
         _saturate_row(fol, lims[1], D, REC.tau_follower, REC.follower_saturated, i)
         for j in range(3):
             D[i, REC.tau_command + j] = lead[i, j]  # the leader's command before the actuators saturate it
-        th = REC.theta
+        th, e = REC.theta, REC.e
         a, b = REC.tau, REC.tau_follower
         D[i, REC.r1], D[i, REC.r2] = costs(
             D0[i, th],
             D0[i, th + 1],
             D0[i, th + 2],
+            D0[i, e],
+            D0[i, e + 1],
+            D0[i, e + 2],
             D[i, a],
             D[i, a + 1],
             D[i, a + 2],
@@ -171,6 +174,7 @@ def _step_runs(D0, lead, fol, tau_env, cur, ref1, meas, P):
             W[0],
             W[1],
             W[2],
+            W[3],
             wdiag,
         )
         for j in range(3):

@@ -74,20 +74,21 @@ def nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag):
 
 
 @njit(cache=True, inline="always")
-def costs(t0, t1, t2, u0, u1, u2, w0, w1, w2, Q, R, G, diag):
+def costs(t0, t1, t2, e0, e1, e2, u0, u1, u2, w0, w1, w2, Q, R, G, Qe, diag):
     """``r1 = pi_rd' G pi_rd + pi_rc' R pi_rd - theta' Q theta`` (follower, eq. 6) and
-    ``r2 = theta' Q theta + pi_rc' R pi_rc`` (leader, eq. 7, without the optional Pi term);
-    ``diag``: all three weights diagonal."""
+    ``r2 = theta' Q theta + pi_rc' R pi_rc + e' Qe e`` (leader, eq. 7 without the optional Pi term, plus
+    the scenario's tracking weight ``costs.Qe``, zero by default); ``diag``: all four weights diagonal."""
     if diag:
         q0, q1, q2 = Q[0, 0], Q[1, 1], Q[2, 2]
         p0, p1, p2 = R[0, 0], R[1, 1], R[2, 2]
         g0, g1, g2 = G[0, 0], G[1, 1], G[2, 2]
         tq = q0 * t0 * t0 + q1 * t1 * t1 + q2 * t2 * t2
         r1 = g0 * w0 * w0 + g1 * w1 * w1 + g2 * w2 * w2 + p0 * u0 * w0 + p1 * u1 * w1 + p2 * u2 * w2 - tq
-        return r1, tq + p0 * u0 * u0 + p1 * u1 * u1 + p2 * u2 * u2
+        eq = Qe[0, 0] * e0 * e0 + Qe[1, 1] * e1 * e1 + Qe[2, 2] * e2 * e2
+        return r1, tq + p0 * u0 * u0 + p1 * u1 * u1 + p2 * u2 * u2 + eq
     tq = _form(Q, t0, t1, t2, t0, t1, t2)
     r1 = _form(G, w0, w1, w2, w0, w1, w2) + _form(R, u0, u1, u2, w0, w1, w2) - tq
-    return r1, tq + _form(R, u0, u1, u2, u0, u1, u2)
+    return r1, tq + _form(R, u0, u1, u2, u0, u1, u2) + _form(Qe, e0, e1, e2, e0, e1, e2)
 
 
 @njit(cache=True, inline="always")

@@ -1,8 +1,9 @@
 """The optimum of an episode as a nonlinear program: direct multiple shooting on the simulator's own steps.
 
 The leader's J2 of an episode is, as the simulator sums it (:func:`usv_envs.rollout.leader_cost`),
-``J2 = dt sum_k (theta_k' Q theta_k + tau_k' R tau_k)`` over its steps, ``theta_k`` the velocity error at
-step ``k``'s start and ``tau_k`` the force the thrusters deliver over step ``k``. The oracle minimizes it
+``J2 = dt sum_k (theta_k' Q theta_k + tau_k' R tau_k)`` over its steps (``+ e_k' Qe e_k`` with the scenario's
+tracking weight ``costs.Qe``), ``theta_k`` the velocity error at step ``k``'s start, ``e_k`` the tracking error
+and ``tau_k`` the force the thrusters deliver over step ``k``. The oracle minimizes it
 over the leader's commands, piecewise constant on intervals of ``m`` steps (``interval = m dt``), within
 the actuator limits, given perfect knowledge (:mod:`.episode`): the true plant, the true initial state and
 the realized disturbances. The state at each interval's start is a decision variable (multiple shooting,
@@ -145,9 +146,12 @@ def _step_function(episode: Episode, lagged: bool):
         tau = [x[6 + i] + alpha * (u[i] - x[6 + i]) for i in range(3)]
     else:
         tau = [u[i] for i in range(3)]
-    _, th = theta(s, ref, sc.gamma1)
+    e, th = theta(s, ref, sc.gamma1)
     thv, tv = ca.vertcat(*th), ca.vertcat(*tau)
     cost = sc.dt * (ca.bilin(Q, thv, thv) + ca.bilin(R, tv, tv))
+    if sc.tracking_weight:  # costs.Qe: r2 weights the tracking error too, as the simulator sums it
+        ev = ca.vertcat(*e)
+        cost = cost + sc.dt * ca.bilin(np.asarray(sc.Qe, float), ev, ev)
     total = [tau[i] + exo[i] for i in range(3)]
     at = 0
     for w, _ in episode.waves:
@@ -193,6 +197,8 @@ def _structure(episode: Episode, m: int) -> str:
     parts = [sc.vessel, sc.Q.tolist(), sc.R.tolist(), sc.gamma1.tolist(), sc.dt, sc.integrator, sc.substeps,
              sc.thruster_time_constant, sc.rate_limits, m, episode.steps // m, SMOOTH_ABS,
              [(w.components, w.direction, w.L, w.B) for w, _ in episode.waves]]  # fmt: skip
+    if sc.tracking_weight:  # costs.Qe (absent from the programs of the paper's r2, whose digests stay as they were)
+        parts.append(("Qe", sc.Qe.tolist()))
     return repr(parts)
 
 
