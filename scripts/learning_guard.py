@@ -6,7 +6,9 @@ defaults unless a flag says otherwise) with the guard and without it; each train
 from the prior) and ``irl-no-learning`` (the prior, frozen), on the evaluation seeds (``paper``: the paper's
 exact experiment, seed 0; otherwise seeds 0-9). Reports J2, the position RMSE after 30 s and the learned
 value's ``value_error`` (against the canceled game's analytic value), and the training runs' held-out
-checks. Writes JSON.
+checks. Within an episode the guard does not act: ``irl-monotone`` is the untrained ``irl`` with
+``IRLConfig.ls_monotone`` (a leader update its own next evaluation finds worse is reverted), the check of
+whether the learner's own evidence catches the harm there. Writes JSON.
 
     python scripts/learning_guard.py --scenarios paper realistic --episodes 30 20 --json results/learning_guard.json
 """
@@ -18,6 +20,7 @@ import csv
 import json
 import sys
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +28,7 @@ import numpy as np
 from stackelberg_irl.experiments.controllers import make_controller
 from stackelberg_irl.experiments.evaluation import evaluate
 from stackelberg_irl.experiments.training import train_irl
-from stackelberg_irl.vessel import value_error
+from stackelberg_irl.vessel import IRLController, USVIRLConfig, value_error
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import load_scenario
 
@@ -59,6 +62,10 @@ def main(argv=None) -> int:
         row = {"episodes": episodes, "evaluated_on": "paper exact, seed 0" if name == "paper" else "seeds 0-9"}
         for ctrl_name in ("irl", "irl-no-learning"):
             row[ctrl_name] = _summary(evaluate(make_controller(ctrl_name, test), test, seeds, compute="off"))
+        base = USVIRLConfig()
+        mono = IRLController(test, replace(base, learner=replace(base.learner, ls_monotone=True)))
+        row["irl-monotone"] = _summary(evaluate(mono, test, seeds, compute="off"))
+        row["irl-monotone"]["reverted"] = mono.learner.reverted
         for guard in (True, False):
             out = Path(args.out) / f"{name}_{'guard' if guard else 'no-guard'}"
             with warnings.catch_warnings(record=True) as caught:

@@ -75,6 +75,7 @@ class IRLConfig:
     definite_values: bool = False  # reject a leader critic that is not positive definite, a follower's not negative
     ls_min_excitation: float = 0.0  # skip a window whose regressor's s_min / s_max is below this (not exciting)
     ls_actor_step: float = 1.0  # least squares: actors move this fraction toward the critics (1: policy iteration)
+    ls_monotone: bool = False  # least squares: revert a leader policy its own evaluation finds worse (see below)
     pi_coupling: float = 0.0  # lambda of the paper's Pi term in r2, lambda * x' dV1 (0: off, see below)
 
     def __post_init__(self) -> None:
@@ -91,8 +92,9 @@ class IRLConfig:
         step = number("IRLConfig.ls_actor_step", self.ls_actor_step, positive=True)
         if step > 1.0:
             raise ValueError(f"IRLConfig.ls_actor_step must be in (0, 1], got {self.ls_actor_step!r}")
-        if not isinstance(self.definite_values, bool):
-            raise ValueError(f"IRLConfig.definite_values must be true or false, got {self.definite_values!r}")
+        for name in ("definite_values", "ls_monotone"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"IRLConfig.{name} must be true or false, got {getattr(self, name)!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -172,7 +174,9 @@ class StackelbergIRL:
         self.rejected = 0  # critic updates rejected by definite_values (summed over runs and players)
         self.unexcited = 0  # least-squares windows skipped by ls_min_excitation (summed over runs)
         self._reset_interval()
-        self._ls_rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._ls_rows: list[tuple[np.ndarray, ...]] = []
+        self.reverted = 0  # leader policies reverted by ls_monotone (summed over runs)
+        self._evaluated = None  # ls_monotone: (critic, actor) of the last leader policy that was not found worse
 
     def _gain(self, K) -> np.ndarray:
         shape = (self.batch, self.m, self.n)
@@ -314,7 +318,7 @@ class StackelbergIRL:
             if not self.commitment:  # a commitment leader's critic only evaluates its gain
                 self.W2a = self.W2a + delta * actor_law(self.W2a, self.W2c, c.k2a, c.actor_leak)
         else:
-            self._ls_rows.append((reg, r1, r2 if known is None else r2 + known))
+            self._ls_rows.append((reg, r1, r2 if known is None else r2 + known, s["phi"]))
             if len(self._ls_rows) >= self.config.ls_intervals:
                 self._least_squares_update()
         self.intervals += 1
@@ -349,12 +353,39 @@ class StackelbergIRL:
             bad[check] = np.linalg.eigvalsh(weights_to_matrix(W2c[check], self.n)).min(axis=1) <= 0
             self.rejected += int(bad.sum())
             W2c[bad] = self.W2c[bad]
+        worse = None
+        if self.config.ls_monotone and not self.commitment:
+            W2c, worse = self._monotone(W2c, np.stack([r[3] for r in self._ls_rows], axis=1), check)
         self.W2c = W2c
         if not self.commitment:  # a commitment leader's critic only evaluates its gain
             # ... then the leader, against the improved follower
             self.W2a = self.W2c.copy() if beta == 1.0 else self.W2a + beta * (self.W2c - self.W2a)
+            if worse is not None:  # a reverted run acts on the kept policy again (not on its improvement)
+                self.W2a[worse] = self._evaluated[1][worse]
         self._ls_rows.clear()
         self.iterations += 1
+
+    def _monotone(self, W2c, phi, check):
+        """``ls_monotone``: policy iteration's own evidence. ``W2c`` evaluates the leader's current actor,
+        which improved on the last policy kept, whose value is ``V_kept``; exact policy iteration never raises
+        the value (Vrabie and Lewis 2009), so where the new value is higher than ``V_kept`` on average over
+        this window's interval starts ``phi`` (B, N, k), the data say the update made the policy worse: that
+        run reverts its actor to the kept policy (and its critic to ``V_kept``). Returns the leader critics and
+        the runs reverted."""
+        if self._evaluated is None:  # the first evaluation: nothing to compare with yet
+            self._evaluated = (W2c.copy(), self.W2a.copy())
+            return W2c, np.zeros(self.batch, dtype=bool)
+        kept_c, kept_a = self._evaluated
+        worse = np.zeros(self.batch, dtype=bool)
+        worse[check] = (phi[check] @ W2c[check][:, :, None]).mean(axis=(1, 2)) > (
+            phi[check] @ kept_c[check][:, :, None]
+        ).mean(axis=(1, 2))
+        self.reverted += int(worse.sum())
+        W2c = W2c.copy()
+        W2c[worse] = kept_c[worse]
+        keep = ~worse
+        kept_c[keep], kept_a[keep] = W2c[keep], self.W2a[keep]  # the policy just evaluated is kept
+        return W2c, worse
 
     def _solve(self, reg, b1, b2):
         """Both critics of every run from its stacked interval equations ``reg W = b`` ((B, N, k), (B, N)):
@@ -428,5 +459,6 @@ class StackelbergIRL:
             self.K2 = K.copy()
         self.intervals = int(state["intervals"])
         self.iterations = int(state["iterations"])
+        self._evaluated = None
         self._reset_interval()
         self._ls_rows.clear()
