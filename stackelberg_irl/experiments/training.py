@@ -18,7 +18,8 @@ learning within the episode when ``learning`` is on). ``progress.csv`` logs thei
 (``heldout_J2``) and position RMSE after 30 s, and the learned leader value's ``value_error`` against its
 game's analytic value (:func:`stackelberg_irl.vessel.value_error`; empty for the backstepping split).
 With ``guard`` (the default) an episode's result whose held-out J2 is higher than that of the weights it
-would replace is rejected: the next episode starts from the weights kept so far (``accepted`` 0). A run
+would replace is rejected: the next episode starts from the weights kept so far (``accepted`` 0; with
+``average`` the running mean's step 1/(k+1) counts every episode, kept or not). A run
 whose final held-out J2 is above the start's (possible only without the guard) ends with one warning line
 (:class:`LearningMadeWorse`).
 """
@@ -282,7 +283,7 @@ def train_irl(
                     writer.add_scalar(f"train/{k}", float(v), ep)
     writer.close()
     final = {"episode": episodes - 1, "seed": seed, "env_seeds": ENV_SEEDS, "average": average}
-    final.update(heldout=heldout, guard=guard, kept_J2=kept_J2, start_J2=start_J2)
+    final.update(heldout=heldout, guard=guard, kept_J2=kept_J2, start_J2=start_J2, last_rmse=last_rmse)
     ctrl.save(out / "model.pt", extra=final)
     if held and not kept_J2 <= start_J2:
         warnings.warn(
