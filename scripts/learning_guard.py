@@ -70,9 +70,7 @@ def main(argv=None) -> int:
             out = Path(args.out) / f"{name}_{'guard' if guard else 'no-guard'}"
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                ctrl = train_irl(
-                    sc, episodes, out=out, guard=guard, average=args.average, prior_gain=args.prior_gain
-                )
+                ctrl = train_irl(sc, episodes, out=out, guard=guard, average=args.average, prior_gain=args.prior_gain)
             progress = list(csv.DictReader(open(out / "progress.csv")))
             trained = make_controller("irl", test, model=out / "model.pt")
             key = "trained_guard" if guard else "trained_no_guard"

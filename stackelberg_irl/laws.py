@@ -169,3 +169,25 @@ def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:
     """
     norm = 1.0 + (sigma * sigma).sum(-1)
     return gain * (sigma[:, :, None] * residual[:, None, :] / norm[:, None, None] - leak * Wf)
+
+
+def monotone(W_new, actor, kept, phi, runs):
+    """``IRLConfig.ls_monotone``, policy iteration's own evidence: ``W_new`` (B, k) evaluates the leader's
+    ``actor``, which improved on the kept policy ``kept = (value, actor)`` (None before the first evaluation).
+    Exact policy iteration never raises the value (Vrabie and Lewis 2009), so a run (of the mask ``runs``)
+    whose new value is higher than the kept one on average over the window's interval starts (features
+    ``phi`` (B, N, k)) reverts: its critic to the kept value, and (the caller) its actor to the kept actor.
+    Returns ``(critics, reverted (B,), kept)``; ``kept`` takes the other runs' new value and actor."""
+    if kept is None:
+        return W_new, np.zeros(len(W_new), dtype=bool), (W_new.copy(), actor.copy())
+    kept_c, kept_a = kept
+    worse = np.zeros(len(W_new), dtype=bool)
+    rose = (phi[runs] @ W_new[runs][:, :, None]).mean(axis=(1, 2)) > (phi[runs] @ kept_c[runs][:, :, None]).mean(
+        axis=(1, 2)
+    )
+    worse[runs] = rose
+    W = W_new.copy()
+    W[worse] = kept_c[worse]
+    keep = ~worse
+    kept_c[keep], kept_a[keep] = W[keep], actor[keep]
+    return W, worse, kept

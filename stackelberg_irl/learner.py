@@ -49,7 +49,7 @@ from usv_envs._fast import PARALLEL_RUNS
 from usv_envs.validation import choice, matrix, number, positive_int
 
 from ._fast.laws import NONE2, NONE3, features_gradient, gradient_times, learner_kernels
-from .laws import actor_law, bellman_error, critic_law, weights_to_matrix
+from .laws import actor_law, bellman_error, critic_law, monotone, weights_to_matrix
 
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
@@ -354,8 +354,10 @@ class StackelbergIRL:
             self.rejected += int(bad.sum())
             W2c[bad] = self.W2c[bad]
         worse = None
-        if self.config.ls_monotone and not self.commitment:
-            W2c, worse = self._monotone(W2c, np.stack([r[3] for r in self._ls_rows], axis=1), check)
+        if self.config.ls_monotone and not self.commitment:  # policy iteration's own evidence (laws.monotone)
+            phi = np.stack([r[3] for r in self._ls_rows], axis=1)
+            W2c, worse, self._evaluated = monotone(W2c, self.W2a, self._evaluated, phi, check)
+            self.reverted += int(worse.sum())
         self.W2c = W2c
         if not self.commitment:  # a commitment leader's critic only evaluates its gain
             # ... then the leader, against the improved follower
@@ -364,28 +366,6 @@ class StackelbergIRL:
                 self.W2a[worse] = self._evaluated[1][worse]
         self._ls_rows.clear()
         self.iterations += 1
-
-    def _monotone(self, W2c, phi, check):
-        """``ls_monotone``: policy iteration's own evidence. ``W2c`` evaluates the leader's current actor,
-        which improved on the last policy kept, whose value is ``V_kept``; exact policy iteration never raises
-        the value (Vrabie and Lewis 2009), so where the new value is higher than ``V_kept`` on average over
-        this window's interval starts ``phi`` (B, N, k), the data say the update made the policy worse: that
-        run reverts its actor to the kept policy (and its critic to ``V_kept``). Returns the leader critics and
-        the runs reverted."""
-        if self._evaluated is None:  # the first evaluation: nothing to compare with yet
-            self._evaluated = (W2c.copy(), self.W2a.copy())
-            return W2c, np.zeros(self.batch, dtype=bool)
-        kept_c, kept_a = self._evaluated
-        worse = np.zeros(self.batch, dtype=bool)
-        worse[check] = (phi[check] @ W2c[check][:, :, None]).mean(axis=(1, 2)) > (
-            phi[check] @ kept_c[check][:, :, None]
-        ).mean(axis=(1, 2))
-        self.reverted += int(worse.sum())
-        W2c = W2c.copy()
-        W2c[worse] = kept_c[worse]
-        keep = ~worse
-        kept_c[keep], kept_a[keep] = W2c[keep], self.W2a[keep]  # the policy just evaluated is kept
-        return W2c, worse
 
     def _solve(self, reg, b1, b2):
         """Both critics of every run from its stacked interval equations ``reg W = b`` ((B, N, k), (B, N)):

@@ -102,22 +102,21 @@ def test_no_heldout_episodes_means_no_check_and_no_guard(tmp_path):
 def test_ls_monotone_reverts_exactly_the_runs_whose_new_value_is_higher_on_the_window():
     # policy iteration never raises the value: a run whose evaluation of its improved actor is higher, on
     # average over the window's interval starts, than the kept policy's value goes back to the kept policy
-    from stackelberg_irl.learner import IRLConfig, StackelbergIRL
-    from stackelberg_irl.laws import matrix_to_weights
+    from stackelberg_irl.laws import matrix_to_weights, monotone
+    from stackelberg_irl.learner import IRLConfig
 
-    cfg = IRLConfig(critic="least_squares", ls_monotone=True)
-    kept = matrix_to_weights(np.diag([2.0, 1.0]))
-    learner = StackelbergIRL(2, 1, Q=1.0, R=1.0, G=4.0, config=cfg, batch=3, leader_weights=kept)
+    kept = np.repeat(matrix_to_weights(np.diag([2.0, 1.0]))[None], 3, axis=0)
     phi = np.random.default_rng(0).normal(size=(3, 8, 3)) ** 2  # nonnegative squares: x1^2, x1 x2, x2^2 alike
-    first, reverted = learner._monotone(np.repeat(kept[None], 3, axis=0), phi, np.ones(3, bool))
-    assert not reverted.any() and np.array_equal(first, np.repeat(kept[None], 3, axis=0))  # nothing to compare yet
-    learner.W2a = np.repeat(matrix_to_weights(np.diag([1.5, 0.8]))[None], 3, axis=0)  # the improved actors
-    new = np.stack([kept * 1.1, kept * 0.9, kept * 1.1])  # runs 0 and 2 evaluate higher, run 1 lower
-    W2c, reverted = learner._monotone(new, phi, np.array([True, True, False]))  # run 2 was not solved this window
-    assert reverted.tolist() == [True, False, False] and learner.reverted == 1
-    np.testing.assert_array_equal(W2c[0], kept)  # run 0: the kept value again
+    actor = np.repeat(matrix_to_weights(np.diag([1.5, 0.8]))[None], 3, axis=0)  # the improved actors
+    first, reverted, state = monotone(kept, kept, None, phi, np.ones(3, bool))
+    assert not reverted.any() and np.array_equal(first, kept)  # nothing to compare with yet
+    new = np.stack([kept[0] * 1.1, kept[1] * 0.9, kept[2] * 1.1])  # runs 0 and 2 evaluate higher, run 1 lower
+    W2c, reverted, state = monotone(new, actor, state, phi, np.array([True, True, False]))  # run 2 not solved
+    assert reverted.tolist() == [True, False, False]
+    np.testing.assert_array_equal(W2c[0], kept[0])  # run 0: the kept value again
     np.testing.assert_array_equal(W2c[1:], new[1:])
-    np.testing.assert_array_equal(learner._evaluated[0][1], new[1])  # run 1's new policy is now the kept one
-    np.testing.assert_array_equal(learner._evaluated[1][0], kept)  # run 0 keeps the policy it reverts to
+    np.testing.assert_array_equal(state[0][1], new[1])  # run 1's new value and actor are now the kept ones
+    np.testing.assert_array_equal(state[1][1], actor[1])
+    np.testing.assert_array_equal(state[1][0], kept[0])  # run 0 keeps the actor it reverts to
     with pytest.raises(ValueError, match="IRLConfig.ls_monotone must be true or false"):
         IRLConfig(ls_monotone=1)

@@ -33,6 +33,7 @@ def training_seed(seed: int, offset: int = 0) -> int:
 def heldout_seeds(seed: int, n: int) -> list[int]:
     """The env seeds of training run ``seed``'s ``n`` held-out episodes: training seeds (never an evaluation
     episode) that no training episode uses (offsets :data:`HELDOUT_OFFSET` up)."""
-    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= TRAINING_SEEDS_PER_RUN - HELDOUT_OFFSET:
-        raise ValueError(f"held-out episodes must be an integer in [0, {TRAINING_SEEDS_PER_RUN - HELDOUT_OFFSET}], got {n!r}")
+    most = TRAINING_SEEDS_PER_RUN - HELDOUT_OFFSET
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= most:
+        raise ValueError(f"held-out episodes must be an integer in [0, {most}], got {n!r}")
     return [training_seed(seed, HELDOUT_OFFSET + i) for i in range(n)]

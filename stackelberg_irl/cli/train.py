@@ -25,7 +25,7 @@ __all__ = ["add_train"]
 def cmd_train_episodes(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     training_seed(args.seed, args.episodes - 1)  # the episodes' env seeds exist: checked before any work
-    checks = args.episodes + 1 if args.heldout else 0  # the held-out checks: one batch each (the start's and each episode's)
+    checks = args.episodes + 1 if args.heldout else 0  # held-out checks: a batch each (the start's, each episode's)
     with bar((args.episodes + checks) * sc.horizon_steps, f"train {args.algo} on {sc.name}") as b:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", LearningMadeWorse)

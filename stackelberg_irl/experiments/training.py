@@ -139,7 +139,9 @@ def train_irl(
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     training_seed(seed, episodes - 1)  # a bad seed or too many episodes is an error before anything is written
     if episodes > HELDOUT_OFFSET:
-        raise ValueError(f"--episodes must be <= {HELDOUT_OFFSET} (the held-out episodes' env seeds follow), got {episodes}")
+        raise ValueError(
+            f"--episodes must be <= {HELDOUT_OFFSET} (the held-out episodes' env seeds follow), got {episodes}"
+        )
     held = heldout_seeds(seed, heldout)
     if not isinstance(guard, bool):
         raise ValueError(f"train_irl: guard must be true or false, got {guard!r}")
@@ -159,7 +161,9 @@ def train_irl(
                 f"the evaluation seeds; start a fresh run"
             )
         if "kept_J2" not in meta:
-            raise ValueError(f"--resume {resume}: a checkpoint of a version before the held-out check; start a fresh run")
+            raise ValueError(
+                f"--resume {resume}: a checkpoint of a version before the held-out check; start a fresh run"
+            )
         saved = ctrl.config
         for flag, given, kept in (
             ("--leader", leader, saved.learner.leader),
