@@ -15,7 +15,7 @@ from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
 from .simulator import OBS_DIM, Simulator
 from .tracking import OBS_FRAMES, body_frame_observation
-from .validation import choice, number
+from .validation import choice, number, seed_value
 
 __all__ = [
     "AGENTS",
@@ -39,6 +39,11 @@ def frame_steps(scenario: Scenario, control_period: float | None) -> int:
     if control_period is None:
         return 1
     period = number("control_period", control_period, positive=True)
+    if period > scenario.horizon:  # checked before the ratio: 1e308 / dt is not a step count
+        raise ValueError(
+            f"control_period must be at most the horizon of scenario {scenario.name!r} ({scenario.horizon} s), "
+            f"got {period}"
+        )
     ratio = period / scenario.dt
     k = int(round(ratio))
     if k < 1 or abs(ratio - k) > 1e-9 * ratio:
@@ -47,7 +52,7 @@ def frame_steps(scenario: Scenario, control_period: float | None) -> int:
         )
     if scenario.horizon_steps % k:
         raise ValueError(
-            f"control_period {period} s must divide scenario {scenario.name!r}'s horizon "
+            f"control_period {period} s must divide the horizon of scenario {scenario.name!r} "
             f"({scenario.horizon} s = {scenario.horizon_steps} steps of {scenario.dt} s)"
         )
     return k
@@ -304,7 +309,7 @@ class USVStackelbergEnv(RenderedEnv, gym.Env):
         return obs if self._dtype == np.float64 else obs.astype(self._dtype)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=seed_value("reset: seed", seed))
         self._sim_steps = 0
         self.sim_state = apply_reset_options(self.sim, self.sim.reset(self.np_random), options)
         if self._other_reset is not None:

@@ -12,6 +12,7 @@ from .gym_env import apply_reset_options, player_spaces, render_fps
 from .render import RenderedEnv
 from .scenario import Scenario, load_scenario
 from .simulator import Simulator
+from .validation import seed_value
 
 __all__ = ["USVStackelbergParallelEnv", "aec_env", "parallel_env"]
 
@@ -69,6 +70,7 @@ class USVStackelbergParallelEnv(RenderedEnv, ParallelEnv):
             raise ValueError(f"agent must be one of {self.possible_agents}, got {agent!r}")
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        seed = seed_value("reset: seed", seed)
         if seed is not None or not hasattr(self, "_seeded"):
             self.np_random, _ = seeding.np_random(seed)
             self._seeded = True

@@ -35,10 +35,11 @@ from .info import StateInfo
 from .policies import as_policy
 from .scenario import Scenario, load_scenario
 from .simulator import COLUMNS, DIVERGED, Simulator
-from .validation import number
+from .validation import number, positive_int
 
 __all__ = [
     "METRIC_KEYS",
+    "RECORD_BUDGET_BYTES",
     "SETTLING_THRESHOLD",
     "TRAJECTORY_KEYS",
     "CompiledAct",
@@ -57,6 +58,10 @@ _RECORDED = ("eta", "nu", "e", "theta", "tau", "tau_command", "tau_follower", "t
 TRAJECTORY_KEYS = ("t", "eta_ref", *_RECORDED)
 METRIC_KEYS = ("t", "e", "tau", "tau_command", "leader_saturated", "r2")  # what run_metrics (J2 included) reads
 SETTLING_THRESHOLD = 0.1  # m: the position error a run must stay below to count as settled
+# bytes a rollouts() call may allocate for its record (the trajectories, their times and the time grid): a
+# scenario the project accepts can ask for 1e7 steps, whose full record is gigabytes; past this the call is
+# refused before the run starts, naming what to record less of. Change it here (a module attribute).
+RECORD_BUDGET_BYTES = 1 << 30
 
 
 def _as_actions(agent: str, action, n: int) -> np.ndarray:
@@ -82,8 +87,10 @@ def rollouts(
     state; a run that diverges ends at the step that diverged. ``follower`` is a batched policy (or
     None); ``on_step()`` is called after every step (a progress bar). ``record``: the trajectory keys
     to keep (:data:`TRAJECTORY_KEYS`; ``t`` always): a large batch over a long horizon needs
-    ``n * steps * 8`` bytes per recorded component. The players see the batch (``obs`` (n, 14) and
-    the info with a leading batch axis), or with ``single`` (one seed) one vessel's (14,) and info.
+    ``n * steps * 8`` bytes per recorded component, and a call whose record would pass
+    :data:`RECORD_BUDGET_BYTES` is refused before it runs (a ``ValueError`` naming the size). The players
+    see the batch (``obs`` (n, 14) and the info with a leading batch axis), or with ``single`` (one seed)
+    one vessel's (14,) and info.
 
     A controller that offers a compiled act (:class:`CompiledAct`, the module docstring) runs the whole
     episode in one compiled loop when the episode allows it: the same calls in the same order, so the
@@ -96,6 +103,14 @@ def rollouts(
         raise ValueError("rollouts: seeds must not be empty")
     if single and n != 1:
         raise ValueError(f"rollouts: single=True needs one seed, got {n}")
+    steps = sc.horizon_steps if max_steps is None else positive_int("rollouts: max_steps", max_steps)
+    unknown = set(record) - set(TRAJECTORY_KEYS)
+    if unknown:
+        raise ValueError(f"rollouts: record must name keys among {list(TRAJECTORY_KEYS)}, got {sorted(unknown)}")
+    keys = [k for k in _RECORDED if k in record]
+    cols = np.array([c for k in keys for c in range(*COLUMNS[k])], dtype=np.intp)
+    with_ref = "eta_ref" in record
+    _check_record_budget(steps, n, len(cols) + 1 + 3 * with_ref, sc.name)
     policy, reset = as_policy(controller, "controller")
     if policy is None:
         raise ValueError("controller must not be None")
@@ -105,13 +120,6 @@ def rollouts(
     for hook in (reset, other_reset):
         if hook is not None:
             hook()
-    steps = sc.horizon_steps if max_steps is None else int(max_steps)
-    unknown = set(record) - set(TRAJECTORY_KEYS)
-    if unknown:
-        raise ValueError(f"rollouts: record must name keys among {list(TRAJECTORY_KEYS)}, got {sorted(unknown)}")
-    keys = [k for k in _RECORDED if k in record]
-    cols = np.array([c for k in keys for c in range(*COLUMNS[k])], dtype=np.intp)
-    with_ref = "eta_ref" in record
     compiled = None if other is not None else _compiled_episode(controller, sim, state, steps, cols, single)
     if compiled is not None:  # the whole episode ran in compiled code: the same numbers
         data, length, alive, rows = compiled
@@ -168,6 +176,18 @@ def rollouts(
         run["diverged"] = np.asarray(not alive[i])
         out.append(run)
     return out
+
+
+def _check_record_budget(steps: int, n: int, columns: int, scenario: str) -> None:
+    """Refuse a record (``steps + 1`` rows of ``n`` runs x ``columns`` floats, and the time grid's rows that a
+    compiled episode precomputes) above :data:`RECORD_BUDGET_BYTES`, before anything is allocated."""
+    need = 8 * (steps + 1) * (n * columns + GRID.size)
+    if need > RECORD_BUDGET_BYTES:
+        raise ValueError(
+            f"rollouts: recording {steps:,} steps of {n} run(s) of scenario {scenario!r} needs {need / 2**30:.1f} GiB, "
+            f"above usv_envs.rollout.RECORD_BUDGET_BYTES = {RECORD_BUDGET_BYTES / 2**30:.1f} GiB; record fewer keys "
+            f"(record=...), fewer seeds per call, or fewer steps (max_steps, a shorter horizon or a larger dt)"
+        )
 
 
 @dataclass(frozen=True)

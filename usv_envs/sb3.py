@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
+from .validation import seed_value
 from .vector import BatchViews, _Batch
 
 __all__ = ["USVStackelbergSB3VecEnv"]
@@ -33,6 +34,10 @@ class USVStackelbergSB3VecEnv(BatchViews, VecEnv):
         self._actions = None
         self._obs = None
         self.last_info: dict = {}
+
+    def seed(self, seed: int | None = None):
+        """SB3's ``VecEnv.seed`` (run ``i`` gets ``seed + i`` at the next reset), the seed checked first."""
+        return super().seed(seed_value("seed", seed))
 
     def reset(self):
         idx = list(range(self.num_envs))

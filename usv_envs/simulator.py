@@ -13,11 +13,10 @@ disturbance force, evaluate the running costs at the start of the step, integrat
 integrator's compiled kernel (:data:`usv_envs.dynamics.INTEGRATORS`; forces held over the step), then
 compute the tracking errors at the new time and flag divergence.
 
-The step is one compiled kernel (numba) over the runs: ``batch=None`` (one vessel) is
-the case ``n = 1`` of the same code, so one env and a batch give the same numbers bit
-for bit (from :data:`usv_envs._fast.PARALLEL_RUNS` runs up its parallel build splits the runs over
-threads, each run's arithmetic unchanged). The Gymnasium env, the PettingZoo env and the vector
-envs are thin shells around it.
+The step is one compiled kernel (numba) over the runs: ``batch=None`` (one vessel) is the case ``n = 1`` of
+the same code, so one env and a batch give the same numbers bit for bit (from
+:data:`usv_envs._fast.PARALLEL_RUNS` runs up its parallel build splits the runs over threads, each run's
+arithmetic unchanged). The Gymnasium env, the PettingZoo env and the vector envs are thin shells around it.
 """
 
 from __future__ import annotations
@@ -36,6 +35,7 @@ from .noise import NormalStream, StreamState, run_generator
 from .scenario import Scenario
 from .timegrid import TimeGrid
 from .tracking import OBS_DIM, Weight
+from .validation import optional_callable
 
 __all__ = [
     "COLUMNS",
@@ -167,7 +167,7 @@ class Simulator:
         self.scenario = sc = scenario
         self.batch = batch
         self.n = n = 1 if batch is None else batch
-        self.pi_term = pi_term
+        self.pi_term = optional_callable("pi_term", pi_term, "pi_term(theta, pi_rc, pi_rd)")
         self.params = sc.vessel
         self.dt = sc.dt
         self.integrator = integrator(sc.integrator)

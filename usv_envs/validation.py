@@ -56,6 +56,23 @@ def positive_int(field: str, value: Any) -> int:
     return int(value)
 
 
+def seed_value(field: str, seed: Any) -> int | None:
+    """A reset seed: None, or an integer >= 0 (a Python or NumPy integer, returned as ``int``); a bool, a
+    float, a string or anything else is refused with a one-line error (Gymnasium's own would name no field)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"{field} must be None or an integer >= 0, got {seed!r} ({type(seed).__name__})")
+    return int(seed)
+
+
+def optional_callable(field: str, value: Any, signature: str) -> Any:
+    """``value`` if it is None or callable; anything else is refused, naming the expected ``signature``."""
+    if value is not None and not callable(value):
+        raise ValueError(f"{field} must be None or a callable {signature}, got {value!r}")
+    return value
+
+
 def choice(field: str, value: Any, options) -> Any:
     """``value`` if it is one of ``options`` (compared by equality; unhashable values are refused too)."""
     if not isinstance(value, (str, int, float, type(None))) or value not in tuple(options):

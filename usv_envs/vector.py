@@ -29,7 +29,7 @@ from .render import Renderer
 from .scenario import Scenario, load_scenario
 from .simulator import RUN_FIELDS, SimState, Simulator
 from .tracking import OBS_FRAMES, body_frame_observation
-from .validation import choice, positive_int
+from .validation import choice, positive_int, seed_value
 
 __all__ = ["USVStackelbergVectorEnv"]
 
@@ -53,6 +53,11 @@ def _batched_policy(obj: Any, role: str):
     )
 
 
+# runs one batched env may hold: a run's state, record and generator take a few kB, so this bounds one env at a
+# few GB; a larger request is refused by name before anything is allocated (a module attribute: change it here)
+MAX_NUM_ENVS = 1_000_000
+
+
 class _Batch:
     """What both vector envs share: the simulator, per-run generators, the other player, rewards."""
 
@@ -71,7 +76,10 @@ class _Batch:
         obs_dtype: str = "float64",
         obs_frame: str = "world",
     ) -> None:
-        positive_int("num_envs", num_envs)
+        if positive_int("num_envs", num_envs) > MAX_NUM_ENVS:
+            raise ValueError(
+                f"num_envs must be at most {MAX_NUM_ENVS:,} (usv_envs.vector.MAX_NUM_ENVS), got {num_envs:,}"
+            )
         self.scenario = load_scenario(scenario)
         self.agent = agent
         self.other, other = other_player(agent, follower, leader)
@@ -230,8 +238,14 @@ class USVStackelbergVectorEnv(BatchViews, VectorEnv):
         return info
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
-        many = seed is not None and not isinstance(seed, (int, np.integer))
-        super().reset(seed=int(seed[0]) if many and len(seed) else None if many else seed)  # the env's own generator
+        many = isinstance(seed, (list, tuple))
+        if many:
+            seed = [seed_value(f"reset: seed[{i}]", s) for i, s in enumerate(seed)]
+            if None in seed:
+                raise ValueError(f"reset: a list of seeds must hold {self.num_envs} integers >= 0, got None in it")
+        else:
+            seed = seed_value("reset: seed (or a list of one seed per run)", seed)
+        super().reset(seed=seed[0] if many and len(seed) else None if many else seed)  # the env's own generator
         idx = list(range(self.num_envs))
         self._b.seed_runs(seed, idx)  # an int seeds run i with seed + i, a list one seed per run
         self._b.reset_runs(idx, options)
