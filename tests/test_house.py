@@ -8,6 +8,9 @@
   ``k[12]``; a prefix ``s[:24]`` is not a block); kernels read packed arrays through a named
   layout (``usv_envs._fast.layout``).
 - Fewer than :data:`MAX_FMT_SKIP` ``# fmt: skip`` markers in the whole tree (ruff lays code out).
+- No test races the machine: no ``assert`` reads a clock (``time.perf_counter()``, ``monotonic()``,
+  ``time()``, ``process_time()``), and a test function that signals or kills a process does so only after
+  :func:`tests.test_long_jobs._wait_until_held` (the run holds until the signal: it cannot finish first).
 """
 
 from __future__ import annotations
@@ -89,6 +92,43 @@ def test_no_magic_offset_outside_the_kernels(path):
     assert not bad, f"{path.relative_to(ROOT)}: literal offsets >= {MAGIC_OFFSET} at lines {bad}"
 
 
+CLOCKS = {"perf_counter", "monotonic", "time", "process_time", "perf_counter_ns", "monotonic_ns", "time_ns"}
+SIGNALS = {"send_signal", "kill", "terminate"}
+
+
+def _called(node, names) -> list[ast.Call]:
+    return [
+        c
+        for c in ast.walk(node)
+        if isinstance(c, ast.Call)
+        and isinstance(c.func, (ast.Attribute, ast.Name))
+        and (c.func.attr if isinstance(c.func, ast.Attribute) else c.func.id) in names
+    ]
+
+
+def clock_asserts(tree: ast.AST) -> list[int]:
+    """Lines of ``assert`` statements that call a clock."""
+    return [a.lineno for a in ast.walk(tree) if isinstance(a, ast.Assert) and _called(a, CLOCKS)]
+
+
+def unheld_signals(tree: ast.AST) -> list[str]:
+    """Functions that signal or kill a process without first waiting until it holds (``_wait_until_held``)."""
+    bad = []
+    for fn in ast.walk(tree):
+        if isinstance(fn, ast.FunctionDef) and fn.name != "_wait_until_held":
+            held = [c.lineno for c in _called(fn, {"_wait_until_held"})]
+            if any(not held or c.lineno < min(held) for c in _called(fn, SIGNALS)):
+                bad.append(fn.name)
+    return bad
+
+
+@pytest.mark.parametrize("path", python_files(roots=("tests",)), ids=lambda p: p.name)
+def test_no_test_races_the_machine(path):
+    tree = ast.parse(path.read_text())
+    assert not clock_asserts(tree), f"{path.name}: asserts that read a clock, lines {clock_asserts(tree)}"
+    assert not unheld_signals(tree), f"{path.name}: signals a process it did not hold: {unheld_signals(tree)}"
+
+
 def test_few_fmt_skips():
     count = sum(p.read_text().count("# fmt: skip") for p in python_files(with_tests=True))
     assert count < MAX_FMT_SKIP, f"{count} '# fmt: skip' markers (fewer than {MAX_FMT_SKIP})"
@@ -99,5 +139,10 @@ def test_the_checks_can_fail():
     assert long_signatures(tree) == [("f", 9)]
     assert magic_offsets(tree) == [1, 1]
     assert not long_signatures(ast.parse("def f(self, a, b, c, d, e, f, g, h, *, i, j): pass"))
+    races = ast.parse(
+        "def t():\n    t0 = time.monotonic()\n    assert time.monotonic() - t0 < 5\n    p.send_signal(2)\n"
+        "def u(p, h):\n    _wait_until_held(h, p)\n    p.kill()\n"
+    )
+    assert clock_asserts(races) == [3] and unheld_signals(races) == ["t"]
     assert in_kernel_package(ROOT / "usv_envs" / "_fast" / "step.py")
     assert not in_kernel_package(ROOT / "usv_envs" / "simulator.py")

@@ -15,6 +15,7 @@ from conftest import write_short_scenarios
 from stackelberg_irl.experiments import benchmark as bm
 from stackelberg_irl.experiments.benchmark import BenchmarkInterrupted, BenchmarkSpec, make_cells, run_benchmark
 from stackelberg_irl.experiments.benchmark import run as bm_run
+from stackelberg_irl.experiments.executors import HOLD_ENV
 
 
 @pytest.fixture(scope="module")
@@ -75,22 +76,29 @@ def test_benchmark_writes_partial_results_on_interrupt(tmp_path, short_scenarios
     assert len(payload["runs"]) == 2 and stop.value.path == tmp_path / "results.json"
 
 
-def _cli(args, out):
+def _cli(args, out, hold: Path | None = None):
+    """The CLI benchmark in a subprocess; with ``hold``, it stops after its first finished batch, creates the
+    file ``hold`` and waits for a signal (:data:`executors.HOLD_ENV`), so a signal finds it unfinished."""
     cmd = [sys.executable, "-m", "stackelberg_irl.cli", "benchmark", *args, "--workers", "2", "--out", str(out)]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    env.pop(HOLD_ENV, None)
+    if hold is not None:
+        env[HOLD_ENV] = f"1:{hold}"
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
-def _wait_for_cells(out: Path, proc, n=1, timeout=120.0):
+def _wait_until_held(hold: Path, proc, timeout=600.0):
+    """Wait for the held benchmark's marker. It holds until signalled, so the wait is for it to get there (the
+    timeout only ends a test whose benchmark broke, on however slow a machine)."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
-        if len(list((out / "cells").glob("*.json"))) >= n:
+        if hold.is_file():
             return
         if proc.poll() is not None:
-            pytest.fail(f"the benchmark ended before any cell was written: {proc.communicate()}")
+            pytest.fail(f"the benchmark ended before it held: {proc.communicate()}")
         time.sleep(0.05)
     proc.kill()
-    pytest.fail("no cell written in time")
+    pytest.fail(f"the benchmark did not reach its first finished batch in {timeout} s")
 
 
 def _children(pid: int) -> list[int]:
@@ -125,8 +133,10 @@ GRID = [
 
 def _interrupt_after_the_first_cell(out: Path, sig: int) -> tuple[int, str]:
     """Start the CLI benchmark of GRID, send ``sig`` once a cell is written; ``(exit status, stderr)``."""
-    proc = _cli(GRID, out)
-    _wait_for_cells(out, proc)
+    hold = out.parent / "held"
+    proc = _cli(GRID, out, hold)
+    _wait_until_held(hold, proc)
+    assert len(list((out / "cells").glob("*.json"))) == 1  # held after its first batch: certainly unfinished
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     return proc.returncode, err
@@ -159,14 +169,15 @@ def test_sigint_to_the_cli_keeps_finished_cells_and_resume_completes_them(tmp_pa
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc")
 def test_sigkill_of_the_main_process_leaves_no_worker_behind(tmp_path):
     out = tmp_path / "bench"
-    proc = _cli(GRID, out)
-    _wait_for_cells(out, proc)
+    hold = tmp_path / "held"
+    proc = _cli(GRID, out, hold)
+    _wait_until_held(hold, proc)
     kids = _children(proc.pid)
     assert len(kids) >= 2  # the pool's workers (and the resource tracker)
     proc.kill()
     proc.communicate(timeout=30)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 15 and any(Path(f"/proc/{k}").exists() for k in kids):
+    t0 = time.monotonic()  # the workers die with it (PR_SET_PDEATHSIG): the bound is for a broken run only
+    while time.monotonic() - t0 < 300 and any(_state(k) not in (None, "Z") for k in kids):
         time.sleep(0.1)
     alive = [k for k in kids if _state(k) not in (None, "Z")]  # a zombie has exited (its parent reaps it)
     assert not alive, f"processes of the killed benchmark still running: {alive}"

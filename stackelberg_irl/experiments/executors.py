@@ -29,6 +29,23 @@ __all__ = ["EXECUTORS", "Interrupted", "imap_local", "imap_ray", "map_local", "r
 _PR_SET_PDEATHSIG = 1
 
 EXECUTORS = ("local", "ray")
+# Tests only: "N:PATH" makes run_resumable, once N results are written, create the file PATH and then wait
+# for a signal, so that an interrupt test signals a run that is certain to be unfinished (never a race).
+HOLD_ENV = "USV_STACKELBERG_TEST_HOLD"
+
+
+def _hold_if_asked(finished: int) -> None:
+    """:data:`HOLD_ENV`'s hold: after ``finished`` results, when it names that many, mark and wait."""
+    spec = os.environ.get(HOLD_ENV)
+    if not spec:
+        return
+    count, _, marker = spec.partition(":")
+    if not count.isdigit() or not marker:
+        raise ValueError(f"{HOLD_ENV} must be 'N:PATH', got {spec!r}")
+    if finished == int(count):
+        Path(marker).write_text(f"{os.getpid()}\n")
+        while True:  # until a signal (SIGINT or SIGTERM raise KeyboardInterrupt here; SIGKILL ends the process)
+            signal.pause()
 
 
 def _worker_init(parent: int | None = None) -> None:
@@ -191,6 +208,7 @@ def run_resumable(
                 atomic_write_text(out / f"{keys[i]}.json", json.dumps({"key": keys[i], "result": result}) + "\n")
             if on_result:
                 on_result(result)
+            _hold_if_asked(sum(have))
     except KeyboardInterrupt:
         raise Interrupted([r if h else None for r, h in zip(results, have)]) from None
     return results
