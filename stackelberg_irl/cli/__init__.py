@@ -23,6 +23,7 @@ arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stack
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from usv_envs import __version__
@@ -70,3 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # outside the benchmark's own handling (which keeps its finished cells)
         print("usv-stackelberg: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # stdout closed early (``| head``): end quietly, as a command killed by SIGPIPE does
+        try:  # the interpreter's final flush of stdout then goes nowhere instead of printing a second error
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):  # stdout is not a file (captured, replaced)
+            pass
+        return 141

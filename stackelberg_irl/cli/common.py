@@ -5,9 +5,9 @@ interrupt."""
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
+import tempfile
 from collections.abc import Iterable
 from contextlib import contextmanager
 from pathlib import Path
@@ -28,6 +28,8 @@ __all__ = [
     "command_line",
     "one_of",
     "print_report",
+    "print_result",
+    "runs_table",
     "same_names",
     "sigterm_interrupts",
     "step_bars",
@@ -91,6 +93,37 @@ def print_report(report: Path, paths: list[Path]) -> None:
     print("wrote " + ", ".join(str(p) for p in paths))
 
 
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return f"{value:.5g}" if isinstance(value, float) else str(value)
+
+
+def runs_table(runs: list[dict], columns: dict[str, str]) -> str:
+    """A plain-text table of ``runs`` (one row each, then their mean when there are several): ``columns``
+    maps a run's key to its heading; a key no run has is left out, a missing value is ``-``."""
+    keys = [k for k in columns if any(k in r for r in runs)]
+    rows = [[_cell(r.get(k)) for k in keys] for r in runs]
+    if len(runs) > 1:
+        means = []
+        for k in keys:
+            v = [r[k] for r in runs if isinstance(r.get(k), (int, float)) and not isinstance(r.get(k), bool)]
+            means.append("mean" if k == "seed" else _cell(sum(v) / len(v)) if v and k != "diverged" else "")
+        rows.append(means)
+    table = [[columns[k] for k in keys], *rows]
+    widths = [max(len(row[i]) for row in table) for i in range(len(keys))]
+    return "\n".join("  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in table)
+
+
+def print_result(table: str, json_path: str | None) -> None:
+    """What a command that computes a JSON result prints on stdout: ``table``, then where the JSON went
+    (``--json``), or how to get it."""
+    print(table)
+    print(f"wrote {json_path}" if json_path else "(the full result as JSON: --json FILE)")
+
+
 @contextmanager
 def sigterm_interrupts():
     """Within: SIGTERM stops a long job as SIGINT does (its finished parts are kept). Yields a dict whose
@@ -127,14 +160,18 @@ NONNEG, POSITIVE = _count(0), _count(1)
 
 
 def _writable(path: Path, flag: str) -> None:
-    """``path`` can be created or written: its first existing ancestor is a writable folder."""
+    """The folder ``path`` can be created or written into: its first existing ancestor is a folder in which a
+    file can be created (tried: permissions alone say yes to root, and nothing on ``/proc``)."""
     parent = path
     while not parent.exists():
         parent = parent.parent
-    if parent != path and not parent.is_dir():
+    if not parent.is_dir():
         raise ValueError(f"{flag} {path}: {parent} is a file, not a folder")
-    if not os.access(parent if parent != path else path, os.W_OK):
-        raise ValueError(f"{flag} {path}: not writable")
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as err:
+        raise ValueError(f"{flag} {path}: cannot write in {parent} ({err.strerror or err})") from None
 
 
 def check_outputs(args: argparse.Namespace) -> None:

@@ -12,7 +12,7 @@ from ..experiments.controllers import REGISTRY
 from ..experiments.evaluation import parse_seeds, summarize
 from ..experiments.optimum import optimum, started_on_reference
 from ..experiments.optimum.problem import check_interval
-from .common import SCENARIO_HELP, bar
+from .common import SCENARIO_HELP, bar, print_result, runs_table
 
 __all__ = ["add_optimum", "add_scenario_variants", "scenario_variant"]
 
@@ -51,10 +51,11 @@ def cmd_optimum(args: argparse.Namespace) -> int:
             b.update(1)
     keys = ("J2_optimal", "iterations", "solve_s")
     result = {"scenario": sc.name, "interval": args.interval, "runs": runs, "summary": summarize(runs, keys=keys)}
-    text = json.dumps(result, indent=2)
     if args.json:
-        atomic_write_text(args.json, text + "\n")
-    print(text)
+        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
+    columns = {"seed": "seed", "J2_optimal": "J2_optimal", "status": "status", "iterations": "iterations"}
+    columns.update(solve_s="solve [s]", cached="cached")
+    print_result(runs_table(runs, columns), args.json)
     return 0
 
 

@@ -14,10 +14,23 @@ from ..experiments.evaluation import COMPUTE_MODES, evaluate, parse_seeds
 from ..experiments.optimum import add_regret
 from ..experiments.paper import reproduce_paper
 from ..experiments.simulate import simulate, simulate_controllers
-from .common import NONNEG, SCENARIO_HELP, bar, step_bars
+from .common import NONNEG, SCENARIO_HELP, bar, print_result, runs_table, step_bars
 from .optimum import add_scenario_variants, scenario_variant
 
 __all__ = ["add_evaluate", "add_reproduce_paper", "add_scenarios", "add_simulate"]
+
+
+# what evaluate prints per run (the JSON of --json has every metric)
+EVALUATE_COLUMNS = {
+    "seed": "seed",
+    "J2": "J2",
+    "J2_optimal": "J2_optimal",
+    "regret": "regret",
+    "rmse_position_after_30s": "RMSE after 30 s [m]",
+    "settling_time": "settling [s]",
+    "saturation_fraction": "saturated",
+    "diverged": "diverged",
+}
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -31,7 +44,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         summary = simulate(
             args.controller, sc, seed=args.seed, model=args.model, out=args.out, on_step=lambda: b.update(1)
         )
-    print(json.dumps(summary, indent=2))
+    print(runs_table([summary], EVALUATE_COLUMNS))
+    out = Path(args.out)
+    print("wrote " + ", ".join(str(out / f) for f in ("trajectory.csv", "metrics.json", "trajectory.png")))
     return 0
 
 
@@ -60,10 +75,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             add_regret(result, sc, on_seed=lambda: b.update(1))
     result["controller"] = args.controller
     result["model"] = args.model
-    text = json.dumps(result, indent=2)
     if args.json:
-        atomic_write_text(args.json, text + "\n")
-    print(text)
+        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
+    print_result(runs_table(result["runs"], EVALUATE_COLUMNS), args.json)
     return 0
 
 
