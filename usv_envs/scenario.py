@@ -67,6 +67,7 @@ from .dynamics import INTEGRATORS
 from .references import Reference, make_reference
 from .validation import check_keys, choice, number, positive_int, symmetric_positive_definite, vector
 from .vessel import VESSEL_MODELS, VesselParams
+from .yamlfile import read_text, safe_yaml
 
 __all__ = ["BUILTIN_SCENARIOS", "Scenario", "describe_builtins", "load_scenario", "resolve"]
 
@@ -311,8 +312,33 @@ def _builtin_path(name: str):
     return resources.files("usv_envs").joinpath("scenarios", f"{name}.yaml")
 
 
+MAX_SHOWN_CHARS = 60  # of a string that is neither a name nor a path, the error shows this much
+_YAML_TEXT_HINT = " (YAML text is not read as a scenario: pass yaml.safe_load(text), a mapping, or a file's path)"
+
+
+def _is_file(name: str) -> bool:
+    """Whether ``name`` is the path of a file; a name the OS refuses (too long, a NUL in it) is not."""
+    try:
+        return Path(name).is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def _yaml_like(text: str) -> bool:
+    return "\n" in text or ": " in text or text.lstrip().startswith("{")
+
+
+def _shown(text: str) -> str:
+    """``text`` quoted on one line, cut to :data:`MAX_SHOWN_CHARS` characters (with its length) if longer."""
+    if len(text) <= MAX_SHOWN_CHARS:
+        return repr(text)
+    return f"{text[:MAX_SHOWN_CHARS]!r}... ({len(text):,} characters)"
+
+
 def load_scenario(scenario: str | Path | Mapping | Scenario | None = "paper") -> Scenario:
-    """A scenario from a built-in name, a YAML path, a dict, or a :class:`Scenario` (returned as is)."""
+    """A scenario from a built-in name, a YAML path, a dict, or a :class:`Scenario` (returned as is). A file is
+    read by :mod:`usv_envs.yamlfile` (a byte cap, one document, aliases bounded); a string that is neither a
+    name nor an existing file (YAML text, a name the OS refuses) is a one-line error."""
     if scenario is None:
         scenario = "paper"
     if isinstance(scenario, Scenario):
@@ -325,44 +351,18 @@ def load_scenario(scenario: str | Path | Mapping | Scenario | None = "paper") ->
             text = _builtin_path(text_name).read_text()
             source = f"built-in scenario {text_name!r}"
         else:
-            path = Path(scenario)
-            if not path.is_file():
+            if not _is_file(text_name):
                 raise ValueError(
                     f"scenario must be a built-in name {list(BUILTIN_SCENARIOS)} or a path to a YAML file; "
-                    f"{text_name!r} is neither"
+                    f"{_shown(text_name)} is neither{_YAML_TEXT_HINT if _yaml_like(text_name) else ''}"
                 )
-            source = str(path)
-            text = _read_text(path, source)
+            source = text_name
+            text = read_text(text_name, f"scenario file {source}")
         data = safe_yaml(text, f"scenario file {source}")
         if not isinstance(data, Mapping):
             raise ValueError(f"scenario file {source} must hold a mapping at the top level")
         return Scenario.from_dict(data)
     raise ValueError(f"scenario must be a name, a path, a dict or a Scenario, got {type(scenario).__name__}")
-
-
-MAX_FILE_BYTES = 1_000_000  # a scenario file is a few hundred bytes; this bounds what a file can make us parse
-MAX_YAML_ALIASES = 50  # YAML aliases (*name) a file may use: an "alias bomb" expands a few bytes exponentially
-
-
-def _read_text(path: Path, source: str) -> str:
-    size = path.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise ValueError(f"scenario file {source} is {size:,} bytes; at most {MAX_FILE_BYTES:,} are read")
-    try:
-        return path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise ValueError(f"scenario file {source} is not UTF-8 text (byte {err.start}: {err.reason})") from None
-
-
-def safe_yaml(text: str, source: str) -> Any:
-    """``yaml.safe_load(text)`` after refusing more than :data:`MAX_YAML_ALIASES` aliases; errors name ``source``."""
-    try:
-        aliases = sum(isinstance(e, yaml.AliasEvent) for e in yaml.parse(text, Loader=yaml.SafeLoader))
-        if aliases > MAX_YAML_ALIASES:
-            raise ValueError(f"{source} uses {aliases} YAML aliases; at most {MAX_YAML_ALIASES} are allowed")
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ValueError(f"{source} is not valid YAML: {err}") from None
 
 
 def describe_builtins() -> str:

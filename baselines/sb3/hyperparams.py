@@ -15,12 +15,12 @@ from importlib import resources
 from pathlib import Path
 
 import torch
-import yaml
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.utils import LinearSchedule
 
 from usv_envs.tracking import OBS_FRAMES
 from usv_envs.validation import choice, number
+from usv_envs.yamlfile import read_text, safe_yaml
 
 __all__ = [
     "ALGORITHMS",
@@ -171,10 +171,7 @@ def _zoo_conventions(hp: dict, source: str) -> dict:
 
 def _read_hyperparams(text: str, source: str) -> dict:
     """The checked ``USVStackelberg-v0`` entry of the YAML ``text`` (``source`` names it in errors)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ValueError(f"{source}: not valid YAML ({err})") from None
+    data = safe_yaml(text, source)
     if not isinstance(data, dict) or ENV_ID not in data or not isinstance(data[ENV_ID], dict):
         raise ValueError(f"{source}: expected a mapping with a {ENV_ID!r} entry (rl-zoo3 format)")
     return _zoo_conventions(dict(data[ENV_ID]), source)
@@ -204,10 +201,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
     algorithm(algo)
     if path is None:
         return _shipped_hyperparams(algo)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise ValueError(f"--hyperparams {path}: cannot read it ({getattr(err, 'strerror', None) or err})") from None
+    text = read_text(path, f"--hyperparams {path}")
     return _read_hyperparams(text, str(path))
 
 
