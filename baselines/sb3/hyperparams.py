@@ -5,6 +5,8 @@ A file holds one ``USVStackelberg-v0`` entry. rl-zoo3's forms are accepted: ``po
 schedules (:data:`SCHEDULED`), the env's options in ``env_kwargs`` (:func:`env_options`). The keys
 :data:`OWN_KEYS` are this project's own (removed before the SB3 constructor sees the rest,
 :func:`sb3_kwargs`); the rl-zoo3 keys training here cannot honour (:data:`UNSUPPORTED`) are named errors.
+A file is read by :mod:`usv_envs.yamlfile` (size, aliases, one document) and its entry checked against
+:mod:`baselines.sb3.hyperparams_schema` (every key, its type and bounds) before anything is built.
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.utils import LinearSchedule
 
 from usv_envs.tracking import OBS_FRAMES
-from usv_envs.validation import choice, number
 from usv_envs.yamlfile import read_text, safe_yaml
+
+from .hyperparams_schema import check_entry, show
 
 __all__ = [
     "ALGORITHMS",
@@ -50,6 +53,7 @@ OWN_KEYS = {
 ENV_KWARGS = ("control_period", "normalize_actions", "obs_dtype", "obs_frame")
 SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")  # rl-zoo3's "lin_X" schedules
 ACTIVATIONS = {"ReLU", "Tanh"}  # the torch.nn activations policy_kwargs may name (those Float64Actor evaluates)
+MAX_LITERAL_CHARS = 10_000  # a policy_kwargs or normalize string: rl-zoo3's are under 200 characters
 UNSUPPORTED = {  # rl-zoo3 keys train_sb3 cannot honour: one-line errors instead of silently ignoring them
     "env_wrapper": "its envs are the batched VecEnv with fixed wrappers",
     "vec_env_wrapper": "its VecEnv wrappers are fixed (action rescaling, monitor, VecNormalize)",
@@ -59,6 +63,9 @@ UNSUPPORTED = {  # rl-zoo3 keys train_sb3 cannot honour: one-line errors instead
     "replay_buffer_kwargs": "it uses SB3's default buffer",
     "noise_type": "action noise is not wired in; use rl_zoo3.train",
     "noise_std": "action noise is not wired in; use rl_zoo3.train",
+    "action_noise": "action noise is not wired in; use rl_zoo3.train",
+    "rollout_buffer_class": "it uses SB3's default buffer",
+    "rollout_buffer_kwargs": "it uses SB3's default buffer",
 }
 
 
@@ -76,13 +83,15 @@ def env_options(hp: dict) -> dict:
         )
     kw = hp.get("env_kwargs") or {}
     if not isinstance(kw, dict) or not set(kw) <= set(ENV_KWARGS):
-        raise ValueError(f"hyperparameter env_kwargs must be a mapping with keys among {list(ENV_KWARGS)}, got {kw!r}")
-    if "obs_frame" in kw:
-        choice("hyperparameter env_kwargs.obs_frame", kw["obs_frame"], OBS_FRAMES)
+        keys = list(ENV_KWARGS)
+        raise ValueError(f"hyperparameter env_kwargs must be a mapping with keys among {keys}, got {show(kw)}")
+    if "obs_frame" in kw and (not isinstance(kw["obs_frame"], str) or kw["obs_frame"] not in OBS_FRAMES):
+        frames = sorted(OBS_FRAMES)
+        raise ValueError(f"hyperparameter env_kwargs.obs_frame must be one of {frames}, got {show(kw['obs_frame'])}")
     if kw.get("normalize_actions", True) is not True:
         raise ValueError(
             f"hyperparameter env_kwargs.normalize_actions must be true (training here always acts in "
-            f"[-1, 1]), got {kw['normalize_actions']!r}"
+            f"[-1, 1]), got {show(kw['normalize_actions'])}"
         )
     return {k: v for k, v in kw.items() if k != "normalize_actions"}
 
@@ -107,13 +116,15 @@ def normalize_options(value) -> dict:
     ):
         return {"norm_obs": value.get("norm_obs", True), "norm_reward": value.get("norm_reward", True)}
     raise ValueError(
-        f"hyperparameter normalize must be true, false or {{norm_obs: bool, norm_reward: bool}}, got {value!r}"
+        f"hyperparameter normalize must be true, false or {{norm_obs: bool, norm_reward: bool}}, got {show(value)}"
     )
 
 
 def _literal(node, where: str):
     """A policy_kwargs value: a literal, a list/tuple/dict of them, ``dict(k=v, ...)``, or an activation
     ``nn.NAME`` (kept as the string ``"nn.NAME"``); anything else (a call, a name, an operator) is refused."""
+    if node is None:  # a ``**`` in a dict display
+        raise ValueError(f"{where}: '**' is not a literal (policy_kwargs strings are parsed, never eval'ed)")
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
         return {kw.arg: _literal(kw.value, where) for kw in node.keywords if kw.arg is not None}
     if isinstance(node, ast.Dict):
@@ -126,55 +137,57 @@ def _literal(node, where: str):
             return f"nn.{node.attr}"
     try:
         return ast.literal_eval(node)
-    except ValueError:
+    except (ValueError, TypeError):  # TypeError: an unhashable element of a set
         raise ValueError(
-            f"{where}: {ast.unparse(node)!r} is not a literal or nn.{{{','.join(sorted(ACTIVATIONS))}}} "
+            f"{where}: {show(ast.unparse(node))} is not a literal or nn.{{{','.join(sorted(ACTIVATIONS))}}} "
             f"(policy_kwargs strings are parsed, never eval'ed)"
         ) from None
 
 
-def _zoo_conventions(hp: dict, source: str) -> dict:
+def _parse_literal(key: str, value: str, source: str):
+    """A ``policy_kwargs`` or ``normalize`` string: a Python literal, parsed (never ``eval``'ed)."""
+    if len(value) > MAX_LITERAL_CHARS:
+        raise ValueError(f"{source}: {key} is a string of {len(value):,} characters; at most {MAX_LITERAL_CHARS:,}")
+    try:
+        tree = ast.parse(value, mode="eval").body
+        return _literal(tree, f"{source}: {key}")
+    except (SyntaxError, MemoryError, RecursionError):  # MemoryError, RecursionError: nesting the parser refuses
+        raise ValueError(f"{source}: {key} {show(value)} is not a Python literal") from None
+    except TypeError:  # an unhashable key of a dict
+        raise ValueError(f"{source}: {key} {show(value)} has a key that is not a number or a string") from None
+
+
+def _zoo_conventions(hp: dict, source: str, algo: str) -> dict:
     """rl-zoo3's forms, read safely: ``policy_kwargs`` and ``normalize`` as Python-literal strings
     (parsed with :mod:`ast`, never ``eval``'ed), ``lin_X`` schedules (checked here, built by
-    :func:`sb3_kwargs`); keys train_sb3 cannot honour are named errors."""
+    :func:`sb3_kwargs`); keys train_sb3 cannot honour are named errors; then every key against the
+    schema (:func:`baselines.sb3.hyperparams_schema.check_entry`)."""
     for key, why in UNSUPPORTED.items():
         if key in hp:
             raise ValueError(f"{source}: hyperparameter {key} is not supported by train ppo|sac ({why})")
     for key in ("policy_kwargs", "normalize"):
         value = hp.get(key)
         if isinstance(value, str):
-            try:
-                tree = ast.parse(value, mode="eval").body
-            except SyntaxError:
-                raise ValueError(f"{source}: {key} {value!r} is not a Python literal") from None
-            hp[key] = _literal(tree, f"{source}: {key}")
-    if "normalize" in hp:
-        normalize_options(hp["normalize"])  # checked now, before any training starts
-    if "reward_scale" in hp:
-        hp["reward_scale"] = number(f"{source}: hyperparameter reward_scale", hp["reward_scale"], positive=True)
+            hp[key] = _parse_literal(key, value, source)
     if "policy_kwargs" in hp and not isinstance(hp["policy_kwargs"], dict):
         raise ValueError(
-            f"{source}: policy_kwargs must be a mapping (YAML, or a dict(...) string), got {hp['policy_kwargs']!r}"
+            f"{source}: policy_kwargs must be a mapping (YAML, or a dict(...) string), got {show(hp['policy_kwargs'])}"
         )
-    for key in SCHEDULED:
-        value = hp.get(key)
-        if isinstance(value, str):
-            kind, _, start = value.partition("_")
-            try:
-                ok = kind == "lin" and float(start) > 0
-            except ValueError:
-                ok = False
-            if not ok:
-                raise ValueError(f"{source}: {key} {value!r} must be a number or rl-zoo3's linear schedule 'lin_X'")
-    return hp
+    try:
+        if "normalize" in hp:
+            normalize_options(hp["normalize"])
+        env_options(hp)
+    except ValueError as err:
+        raise ValueError(f"{source}: {err}") from None
+    return check_entry(algo, hp, source)
 
 
-def _read_hyperparams(text: str, source: str) -> dict:
-    """The checked ``USVStackelberg-v0`` entry of the YAML ``text`` (``source`` names it in errors)."""
+def _read_hyperparams(text: str, source: str, algo: str) -> dict:
+    """The checked ``USVStackelberg-v0`` entry of the YAML ``text`` for ``algo`` (``source`` names it in errors)."""
     data = safe_yaml(text, source)
     if not isinstance(data, dict) or ENV_ID not in data or not isinstance(data[ENV_ID], dict):
         raise ValueError(f"{source}: expected a mapping with a {ENV_ID!r} entry (rl-zoo3 format)")
-    return _zoo_conventions(dict(data[ENV_ID]), source)
+    return _zoo_conventions(dict(data[ENV_ID]), source, algo)
 
 
 def sb3_kwargs(hp: dict) -> dict:
@@ -184,16 +197,21 @@ def sb3_kwargs(hp: dict) -> dict:
     for key in SCHEDULED:
         if isinstance(kwargs.get(key), str):  # "lin_X": X at the start, 0 at the end (rl-zoo3's linear schedule)
             kwargs[key] = LinearSchedule(float(kwargs[key].partition("_")[2]), 0.0, 1.0)
+    if isinstance(kwargs.get("train_freq"), list):  # YAML's [1, episode]: SB3 takes a tuple (as rl-zoo3 converts it)
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
     pk = kwargs.get("policy_kwargs")
     if isinstance(pk, dict) and isinstance(pk.get("activation_fn"), str):
-        pk["activation_fn"] = getattr(torch.nn, pk["activation_fn"].removeprefix("nn."))
+        name = pk["activation_fn"].removeprefix("nn.")
+        if name not in ACTIVATIONS:
+            raise ValueError(f"policy_kwargs.activation_fn must be one of {sorted(ACTIVATIONS)}, got {show(name)}")
+        pk["activation_fn"] = getattr(torch.nn, name)
     return kwargs
 
 
 def _shipped_hyperparams(name: str) -> dict:
-    """The checked entry of the shipped file ``baselines/hyperparams/NAME.yml``."""
+    """The checked entry of the shipped file ``baselines/hyperparams/NAME.yml`` (``ppo_adversary``: a PPO's)."""
     text = resources.files("baselines").joinpath("hyperparams", f"{name}.yml").read_text()
-    return _read_hyperparams(text, f"baselines/hyperparams/{name}.yml")
+    return _read_hyperparams(text, f"baselines/hyperparams/{name}.yml", name.partition("_")[0])
 
 
 def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
@@ -202,7 +220,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
     if path is None:
         return _shipped_hyperparams(algo)
     text = read_text(path, f"--hyperparams {path}")
-    return _read_hyperparams(text, str(path))
+    return _read_hyperparams(text, str(path), algo)
 
 
 def load_adversary_hyperparams() -> dict:
