@@ -172,3 +172,12 @@ def test_a_closed_pipe_ends_quietly():
     finally:
         os.close(write)
     assert done.returncode == 141 and done.stderr == ""
+
+
+def test_a_number_too_large_for_a_float_is_one_short_named_line():
+    cfg = {**load_scenario("paper").config, "horizon": 10**400}
+    with pytest.raises(ValueError, match=r"scenario.horizon must be a positive number, got 1000.*\(401 characters\)$"):
+        load_scenario(cfg)
+    cfg["horizon"] = 10**5000  # past Python's limit on int -> str: shown as what it is
+    with pytest.raises(ValueError, match=r"scenario.horizon must be a positive number, got an int too large to show$"):
+        load_scenario(cfg)

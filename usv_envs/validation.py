@@ -21,16 +21,25 @@ def _condition(positive: bool, nonneg: bool) -> str:
     return "a positive number" if positive else ("a number >= 0" if nonneg else "a finite number")
 
 
+def shown(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (with its length) for an error message."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int past Python's 4,300-digit limit on str()
+        return f"an {type(value).__name__} too large to show"
+    return text if len(text) <= limit else f"{text[: limit - 3]}... ({len(text):,} characters)"
+
+
 def number(field: str, value: Any, positive: bool = False, nonneg: bool = False) -> float:
     """``value`` as a finite float (``> 0`` with ``positive``, ``>= 0`` with ``nonneg``); bools are refused."""
     if isinstance(value, bool):
-        raise ValueError(f"{field} must be {_condition(positive, nonneg)}, got {value!r}")
+        raise ValueError(f"{field} must be {_condition(positive, nonneg)}, got {shown(value)}")
     try:
         x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field} must be {_condition(positive, nonneg)}, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int of hundreds of digits
+        raise ValueError(f"{field} must be {_condition(positive, nonneg)}, got {shown(value)}") from None
     if not math.isfinite(x) or (positive and x <= 0) or (nonneg and x < 0):
-        raise ValueError(f"{field} must be {_condition(positive, nonneg)}, got {value!r}")
+        raise ValueError(f"{field} must be {_condition(positive, nonneg)}, got {shown(value)}")
     return x
 
 

@@ -31,6 +31,7 @@ from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.seeds import training_seed
 
 from .hyperparams import algorithm, env_options, load_adversary_hyperparams, load_hyperparams, sb3_kwargs
+from .hyperparams_schema import check_entry
 from .leader import SB3Leader
 from .policy import NormalizedPolicy
 from .resume import load_training_state, save_training_state
@@ -143,7 +144,8 @@ def _settings(algo: str, scenario, *, seed: int, steps: int | None, out, followe
         raise ValueError(f"follower must be one of {list(FOLLOWERS)} or a policy f(obs) -> (n, 3), got {follower!r}")
     follower_name = getattr(fixed, "name", "fixed") if fixed is not None else follower
     target = load_scenario(scenario)
-    hp = dict(load_hyperparams(algo) if hyperparams is None else hyperparams)
+    # a dict (the API, a sweep's sampled configuration) is checked as a file's entry is, before anything is built
+    hp = dict(load_hyperparams(algo) if hyperparams is None else check_entry(algo, dict(hyperparams), "hyperparams"))
     options = env_options(hp)
     n_envs = int(hp.get("n_envs", 1))
     total = int(steps if steps is not None else hp.get("n_timesteps", 100_000))

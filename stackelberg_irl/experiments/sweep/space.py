@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 
 from baselines.sb3 import OWN_KEYS, algorithm
+from usv_envs.yamlfile import read_text, safe_yaml
 
 from ..controllers import REGISTRY, ControllerSpec, sweepable
 
@@ -49,12 +50,8 @@ def _read_space(algo: str, source: str | Path | dict | None) -> tuple[object, st
         return yaml.safe_load(text), f"baselines/hyperparams/{algo}_space.yml"
     if isinstance(source, dict):
         return source, "search space"
-    try:
-        return yaml.safe_load(Path(source).read_text()), str(source)
-    except OSError as err:
-        raise ValueError(f"--space {source}: cannot read it ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        raise ValueError(f"--space {source}: not valid YAML ({err})") from None
+    name = f"--space {source}"  # the reader of scenario files: capped, one document, one-line errors
+    return safe_yaml(read_text(source, name), name), str(source)
 
 
 def _check_bounds(where: str, key: str, kind: str, args) -> None:
