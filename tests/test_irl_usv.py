@@ -8,6 +8,7 @@ import yaml
 from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.vessel import IRLController, USVIRLConfig, canceled_game, value_error
+from stackelberg_irl.vessel.checkpoint import upgrade_checkpoint
 from usv_envs import load_scenario
 from usv_envs.files import save_sealed_torch
 from usv_envs.rollout import rollout, tracking_metrics
@@ -239,7 +240,7 @@ def test_the_first_commands_are_the_known_laws_of_both_splits():
     np.testing.assert_allclose(tau, -M @ (jte + f) - 0.5 * M @ theta, rtol=1e-9)
 
 
-def test_old_checkpoints_load_as_the_backstepping_split(tmp_path):
+def test_old_checkpoints_are_refused_and_upgrade_to_the_backstepping_split(tmp_path):
     ctrl = IRLController(short(), USVIRLConfig(value_split="backstepping"))
     payload = ctrl.state()
     payload["version"] = 2
@@ -249,8 +250,12 @@ def test_old_checkpoints_load_as_the_backstepping_split(tmp_path):
         del cfg["learner"][key]
     path = tmp_path / "v2.pt"
     torch.save(payload, path)
-    with pytest.warns(UserWarning, match="cannot be verified"):  # version 2 files carry no checksum
-        old = IRLController.load(path)
+    with pytest.raises(
+        ValueError, match=rf"^{path}: IRL controller file version 2 has no checksum .*upgrade-model {path}$"
+    ):
+        IRLController.load(path)  # version 2 files carry no checksum: never loaded unverified
+    assert "NOT verified" in upgrade_checkpoint(path)
+    old = IRLController.load(path)  # now sealed, in the current layout
     assert old.config.value_split == "backstepping" and old.config.learner.critic == "gradient"
     assert old.config.learner.ls_ridge == 0.0 and not old.config.learner.definite_values
 

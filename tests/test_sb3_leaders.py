@@ -31,9 +31,15 @@ def tiny(algo):
     return hp
 
 
-@pytest.mark.parametrize("algo, steps", [("ppo", 256), ("sac", 120)])
-def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo, steps):
-    leader = train_sb3(algo, "paper", seed=0, steps=steps, out=tmp_path / algo, hyperparams=tiny(algo))
+@pytest.mark.parametrize(
+    "algo, steps, sde",
+    [("ppo", 256, False), ("sac", 120, False), ("ppo", 128, True), ("sac", 60, True)],  # sde: gSDE exploration
+)
+def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo, steps, sde):
+    hp = {**tiny(algo), "use_sde": True} if sde else tiny(algo)  # a gSDE leader's state dict has other shapes
+    if sde and algo == "sac":
+        hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "clip_mean": 0.0}
+    leader = train_sb3(algo, "paper", seed=0, steps=steps, out=tmp_path / algo, hyperparams=hp)
     again = SB3Leader.load(tmp_path / algo / "model")
     obs = np.random.default_rng(0).normal(size=(5, 14))
     np.testing.assert_array_equal(leader.policy(obs), again.policy(obs))
@@ -43,7 +49,7 @@ def test_tiny_training_gives_a_loadable_leader_that_acts_the_same(tmp_path, algo
     np.testing.assert_allclose(a, again.policy(obs)[0], rtol=1e-5, atol=1e-6)
     meta = json.loads((tmp_path / algo / "model" / "config.json").read_text())
     assert meta["algo"] == algo and meta["steps"] == steps and "stable_baselines3" in meta["versions"]
-    assert meta["hyperparams"] == tiny(algo)  # as given (SB3 adds keys to policy_kwargs in place)
+    assert meta["hyperparams"] == hp  # as given (SB3 adds keys to policy_kwargs in place)
     traj = rollout(again, "paper", seed=0, max_steps=200)
     m = tracking_metrics(traj)
     assert np.isfinite(m["rmse_position"])
@@ -155,7 +161,7 @@ def test_reward_scale_multiplies_the_training_reward_and_is_checked(tmp_path):
 
 
 def test_bad_hyperparameters_and_folders_are_clear_errors(tmp_path):
-    with pytest.raises(ValueError, match="hyperparameters for ppo"):
+    with pytest.raises(ValueError, match="^hyperparams: .learnig_rate. is not a hyperparameter of ppo"):
         train_sb3("ppo", "paper", steps=64, out=tmp_path / "x", hyperparams=dict(tiny("ppo"), learnig_rate=1e-3))
     with pytest.raises(ValueError, match="algorithm must be one of"):
         load_hyperparams("dqn")

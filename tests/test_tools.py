@@ -49,7 +49,7 @@ def test_every_study_parses_help(name, capsys):
     "tool, registry, names",
     [
         ("bench", "BENCHES", {"benchmark", "env", "learner", "model-flips", "optimum"}),
-        ("models", "TOOLS", {"seal", "index", "tb-scalars"}),
+        ("models", "TOOLS", {"index", "tb-scalars"}),
     ],
 )
 def test_every_script_subcommand_parses_help(tool, registry, names, capsys):

@@ -5,7 +5,8 @@
 - :func:`atomic_folder`: the same for a folder of files (a trained model);
 - :func:`load_torch`: ``torch.load(..., weights_only=True)`` with every failure mapped to one
   ``ValueError`` naming the file;
-- :func:`load_json`: a JSON file, with the same error rule;
+- :func:`load_json`: a JSON file, with the same error rule, its size and nesting capped (the bounded
+  reading of model files is :mod:`usv_envs.reading`);
 - :func:`check_format`: a payload's ``format`` and ``version`` fields, checked;
 - :func:`seal`, :func:`verify`: a payload's checksum (SHA-256 over its tensors, arrays and plain
   values, in a canonical order) and the library versions that wrote it, added on save and checked
@@ -13,19 +14,21 @@
   :func:`seal_files`, :func:`verify_files`: the same for the files of a model folder.
 
 A file whose checksum does not match (one flipped byte in a tensor, an edited value) is refused
-with one ``ValueError`` naming the file; so is a non-finite weight.
+with one ``ValueError`` naming the file; so is a non-finite weight, and so is a file of a format
+version written before checksums: such a file is upgraded only explicitly
+(``usv-stackelberg upgrade-model PATH``), never loaded unverified.
 """
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import os
 import platform
 import shutil
 import tempfile
-import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -33,6 +36,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from .reading import MAX_PAYLOAD_DEPTH, load_json, load_torch_bytes, one_line, read_model_bytes
 
 __all__ = [
     "INTEGRITY",
@@ -114,41 +119,9 @@ def load_torch(path: str | Path) -> Any:
     return load_torch_bytes(read_model_bytes(path), path)
 
 
-def read_model_bytes(path: str | Path) -> bytes:
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: no such model file")
-    try:
-        return path.read_bytes()
-    except OSError as err:
-        raise ValueError(f"{path}: not readable ({err})") from None
-
-
-def load_torch_bytes(raw: bytes, path: str | Path) -> Any:
-    """:func:`load_torch` of a file's bytes ``raw`` (``path`` names it in errors)."""
-    import io
-
-    import torch  # here, not at module level: importing the environments must not import torch
-
-    try:
-        return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for corrupt or unsafe files
-        raise ValueError(f"{path}: not a readable checkpoint ({type(err).__name__}: {one_line(err)})") from None
-
-
-def one_line(err: BaseException, limit: int = 200) -> str:
-    """An exception's message as one plain line (torch's are several lines with terminal colour codes)."""
-    import re
-
-    text = re.sub(r"\x1b\[[0-9;]*m", "", str(err)).strip()
-    return (text.splitlines() or [""])[0][:limit]
-
-
 def torch_bytes(payload) -> bytes:
     """``torch.save(payload)`` into memory: the canonical bytes of a payload (the archive's records are
     named ``archive/...`` whatever the file is called, and the same content gives the same bytes)."""
-    import io
-
     import torch
 
     buf = io.BytesIO()
@@ -161,8 +134,6 @@ def save_sealed_torch(payload: dict, path: str | Path) -> None:
     of the payload as loading gives it back, so that the check on load re-creates them exactly (pickle shares
     an object written twice; equal values written as separate objects, such as two one-character strings,
     come back as one cached object)."""
-    import io
-
     import torch
 
     data = torch_bytes(seal(payload))
@@ -170,38 +141,28 @@ def save_sealed_torch(payload: dict, path: str | Path) -> None:
     atomic_write(path, lambda tmp: tmp.write_bytes(data))
 
 
-def load_sealed_torch(path: str | Path, legacy: bool = False) -> dict:
-    """Load and verify a file written by :func:`save_sealed_torch` (:func:`check_sealed_bytes`); ``legacy``:
-    a payload without a record is loaded with a warning."""
+def load_sealed_torch(path: str | Path) -> dict:
+    """Load and verify a file written by :func:`save_sealed_torch` (:func:`check_sealed_bytes`)."""
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
-    check_sealed_bytes(payload, raw, path, legacy)
+    check_sealed_bytes(payload, raw, path)
     return payload
 
 
-def check_sealed_bytes(payload, raw: bytes, path: str | Path, legacy: bool = False) -> None:
+def check_sealed_bytes(payload, raw: bytes, path: str | Path) -> None:
     """:func:`verify` the payload loaded from the bytes ``raw`` (its checksum, finite values) and, when the
     running torch is the one that wrote it, that ``raw`` is exactly its content's canonical bytes
     (:func:`torch_bytes`), so a flipped byte outside the tensors and values (the archive's headers,
     timestamps or padding) is refused too."""
-    verify(payload, path, legacy=legacy)
-    record = payload.get(INTEGRITY)
-    if record is not None:
-        import torch
+    verify(payload, path)
+    import torch
 
-        if record.get("versions", {}).get("torch") == torch.__version__ and torch_bytes(payload) != raw:
-            raise ValueError(
-                f"{path}: the file's bytes are not the canonical bytes of its content (damaged after "
-                f"it was written, or not written by save_sealed_torch)"
-            )
-
-
-def load_json(path: str | Path, what: str) -> Any:
-    """The JSON value in ``path``; an unreadable or invalid file is a ``ValueError`` naming it as ``what``."""
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path}: not a {what} file ({err})") from None
+    versions = payload[INTEGRITY].get("versions")
+    if isinstance(versions, dict) and versions.get("torch") == torch.__version__ and torch_bytes(payload) != raw:
+        raise ValueError(
+            f"{path}: the file's bytes are not the canonical bytes of its content (damaged after "
+            f"it was written, or not written by save_sealed_torch)"
+        )
 
 
 def check_format(payload: Any, path: str | Path, fmt: str, version: int, what: str | None = None) -> dict:
@@ -209,9 +170,10 @@ def check_format(payload: Any, path: str | Path, fmt: str, version: int, what: s
     what = what or f"{fmt}"
     if not isinstance(payload, dict) or payload.get("format") != fmt:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
-        raise ValueError(f"{path}: not a {what} file (format {found!r}, expected {fmt!r})")
+        raise ValueError(f"{path}: not a {what} file (format {repr(found)[:60]}, expected {fmt!r})")
     if payload.get("version") != version:
-        raise ValueError(f"{path}: {what} version {payload.get('version')!r}, this code reads version {version}")
+        found = payload.get("version")
+        raise ValueError(f"{path}: {what} version {repr(found)[:20]}, this code reads version {version}")
     return payload
 
 
@@ -219,19 +181,27 @@ def _is_tensor(x) -> bool:
     return type(x).__module__.startswith("torch") and hasattr(x, "detach") and hasattr(x, "numpy")
 
 
-def _feed(h, obj, where: str) -> None:
+def _deeper(where: str, depth: int) -> int:
+    if depth >= MAX_PAYLOAD_DEPTH:
+        raise ValueError(f"{where[:80]}...: nested more than {MAX_PAYLOAD_DEPTH} levels deep")
+    return depth + 1
+
+
+def _feed(h, obj, where: str, depth: int = 0) -> None:
     """Feed ``obj`` to the hash ``h`` canonically: mappings by sorted key, sequences in order, tensors and
-    arrays as dtype, shape and bytes, anything else as its JSON."""
+    arrays as dtype, shape and bytes, anything else as its JSON (nested at most :data:`MAX_PAYLOAD_DEPTH`)."""
     if isinstance(obj, dict):
+        depth = _deeper(where, depth)
         h.update(b"{")
         for key in sorted(obj, key=str):
-            _feed(h, str(key), where)
-            _feed(h, obj[key], f"{where}.{key}")
+            _feed(h, str(key), where, depth)
+            _feed(h, obj[key], f"{where}.{key}", depth)
         h.update(b"}")
     elif isinstance(obj, (list, tuple)):
+        depth = _deeper(where, depth)
         h.update(b"[")
         for i, v in enumerate(obj):
-            _feed(h, v, f"{where}[{i}]")
+            _feed(h, v, f"{where}[{i}]", depth)
         h.update(b"]")
     elif _is_tensor(obj) or isinstance(obj, np.ndarray):
         a = np.ascontiguousarray(obj.detach().cpu().numpy() if _is_tensor(obj) else obj)
@@ -240,8 +210,8 @@ def _feed(h, obj, where: str) -> None:
     else:
         try:
             h.update(("V" + json.dumps(obj, sort_keys=True, allow_nan=True)).encode())
-        except TypeError:
-            raise ValueError(f"{where}: a {type(obj).__name__} cannot be checksummed") from None
+        except (TypeError, ValueError):  # ValueError: an int too long to write as text
+            raise ValueError(f"{where[:80]}: a {type(obj).__name__} cannot be checksummed") from None
 
 
 def digest(payload) -> str:
@@ -255,18 +225,14 @@ def digest(payload) -> str:
     return h.hexdigest()
 
 
-def _non_finite(obj, where: str) -> str | None:
+def _non_finite(obj, where: str, depth: int = 0) -> str | None:
     """The location of the first non-finite floating-point value in ``obj`` (None: all finite)."""
-    import numpy as np
-
-    if isinstance(obj, dict):
-        for key, v in obj.items():
-            bad = _non_finite(v, f"{where}.{key}" if where else str(key))
-            if bad:
-                return bad
-    elif isinstance(obj, (list, tuple)):
-        for i, v in enumerate(obj):
-            bad = _non_finite(v, f"{where}[{i}]")
+    if isinstance(obj, (dict, list, tuple)):
+        depth = _deeper(where or "payload", depth)
+        items = obj.items() if isinstance(obj, dict) else enumerate(obj)
+        for key, v in items:
+            inner = (f"{where}.{key}" if where else str(key)) if isinstance(obj, dict) else f"{where}[{key}]"
+            bad = _non_finite(v, inner, depth)
             if bad:
                 return bad
     elif _is_tensor(obj) or isinstance(obj, np.ndarray):
@@ -299,24 +265,20 @@ def seal(payload: dict, versions: dict | None = None) -> dict:
     return sealed
 
 
-def verify(payload, path: str | Path, legacy: bool = False) -> None:
-    """Check a loaded payload: its checksum matches its content and every floating-point value is finite.
-    ``legacy``: a file of a format version written before checksums (loaded with a warning, unverified)."""
+def verify(payload, path: str | Path) -> None:
+    """Check a loaded payload: its checksum matches its content and every floating-point value is finite."""
     if not isinstance(payload, dict):
         raise ValueError(f"{path}: not a checkpoint (a {type(payload).__name__}, expected a mapping)")
     record = payload.get(INTEGRITY)
-    if record is None and legacy:
-        warnings.warn(
-            f"{path}: written before model files carried a checksum; its content cannot be verified "
-            f"(save it again to add one)",
-            UserWarning,
-            stacklevel=3,
-        )
-    elif not isinstance(record, dict) or not isinstance(record.get("sha256"), str):
+    if not isinstance(record, dict) or not isinstance(record.get("sha256"), str):
         raise ValueError(f"{path}: no checksum record ({INTEGRITY!r}); the file is damaged or not this project's")
-    elif digest(payload) != record["sha256"]:
+    try:
+        same = digest(payload) == record["sha256"]
+        check_finite({k: v for k, v in payload.items() if k != INTEGRITY}, path)
+    except ValueError as err:
+        raise ValueError(one_line(err) if str(err).startswith(str(path)) else f"{path}: {one_line(err)}") from None
+    if not same:
         raise ValueError(f"{path}: checksum mismatch: the file was changed or damaged after it was written")
-    check_finite({k: v for k, v in payload.items() if k != INTEGRITY}, path)
 
 
 def library_versions() -> dict:
@@ -353,29 +315,29 @@ def seal_files(folder: str | Path, names, meta: dict) -> dict:
     return sealed
 
 
-def verify_files(folder: str | Path, meta: dict, legacy: bool = False) -> None:
-    """Check a folder against its JSON record sealed by :func:`seal_files` (``legacy``: a format version
-    written before checksums, loaded with a warning)."""
+def verify_files(folder: str | Path, meta: dict, data: dict) -> None:
+    """Check a folder's JSON record ``meta`` sealed by :func:`seal_files` (its own checksum) and the files'
+    bytes ``data`` (``{name: bytes}``, :func:`read_folder`) against the checksums it records, which must be
+    exactly those files'."""
     folder = Path(folder)
-    record = meta.get(INTEGRITY)
-    if record is None and legacy:
-        warnings.warn(
-            f"{folder}: written before model folders carried checksums; its files cannot be verified "
-            f"(save it again to add them)",
-            UserWarning,
-            stacklevel=3,
-        )
-        return
+    record = meta.get(INTEGRITY) if isinstance(meta, dict) else None
     if not isinstance(record, dict) or not isinstance(record.get("files"), dict):
         raise ValueError(f"{folder}: no checksum record ({INTEGRITY!r}) in its JSON; damaged or not this project's")
-    if digest(meta) != record.get("sha256"):
+    try:
+        same = digest(meta) == record.get("sha256")
+    except ValueError as err:
+        raise ValueError(f"{folder}: {one_line(err)}") from None
+    if not same:
         raise ValueError(f"{folder}: checksum mismatch in its JSON record: changed or damaged after it was written")
-    for name, expected in record["files"].items():
-        path = folder / str(name)
-        if not path.is_file():
-            raise ValueError(f"{folder}: {name} is missing")
-        if file_digest(path) != expected:
-            raise ValueError(f"{path}: checksum mismatch: the file was changed or damaged after it was written")
+    if set(record["files"]) != set(data):
+        raise ValueError(
+            f"{folder}: its JSON record's checksums are of {sorted(record['files'])[:4]}, not {sorted(data)}"
+        )
+    for name, raw in data.items():
+        if hashlib.sha256(raw).hexdigest() != record["files"][name]:
+            raise ValueError(
+                f"{folder / name}: checksum mismatch: the file was changed or damaged after it was written"
+            )
 
 
 def machine() -> dict:

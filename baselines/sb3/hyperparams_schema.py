@@ -327,6 +327,9 @@ def check_entry(algo: str, hp: dict, source: str) -> dict:
     freq = out.get("train_freq")
     if algo == "sac" and isinstance(freq, list) and freq[1] == "episode" and out.get("n_envs", 1) != 1:
         raise ValueError(f"{source}: hyperparameter train_freq [N, episode] needs n_envs: 1 (SB3's episodic training)")
+    arch = out.get("policy_kwargs", {}).get("net_arch")
+    if algo == "sac" and isinstance(arch, dict) and set(arch) != {"pi", "qf"}:  # SB3's SAC asserts both
+        raise ValueError(f"{source}: hyperparameter policy_kwargs.net_arch as a mapping needs both pi and qf for SAC")
     clip = out.get("policy_kwargs", {}).get("clip_mean", 2.0)  # SB3's default: 2
     if algo == "sac" and out.get("use_sde") and clip != 0:
         raise ValueError(

@@ -3,7 +3,9 @@
 :class:`NormalizedPolicy` does what SB3 does around its network (observation frame, the saved
 ``VecNormalize`` statistics :class:`ObsStats`, the action box); a loaded (frozen) policy evaluates
 its actor in float64 with :class:`Float64Actor`, so a batched evaluation gives each row the numbers
-it gets alone.
+it gets alone. :func:`policy_shapes`: the parameter shapes of a saved policy's architecture, checked against
+the hyperparameter schema's limits, so that a saved folder's tensors are compared with them before any
+network is built.
 """
 
 from __future__ import annotations
@@ -17,7 +19,50 @@ from usv_envs.validation import choice
 
 from .wrappers import physical_box, training_obs_frame
 
-__all__ = ["Float64Actor", "NormalizedPolicy", "ObsStats"]
+__all__ = ["Float64Actor", "NormalizedPolicy", "ObsStats", "policy_shapes"]
+
+N_OBS, N_ACT = 14, 3  # the env's observation and action sizes
+
+
+def _linear(name: str, n_in: int, n_out: int) -> dict:
+    return {f"{name}.weight": (n_out, n_in), f"{name}.bias": (n_out,)}
+
+
+def _mlp(prefix: str, n_in: int, widths: list, n_out: int | None = None) -> dict:
+    """The parameter shapes of SB3's ``create_mlp``: Linear layers at every other index (an activation between)."""
+    shapes, sizes = {}, [n_in, *widths] + ([n_out] if n_out is not None else [])
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
+        shapes.update(_linear(f"{prefix}{2 * i}", a, b))
+    return shapes
+
+
+def policy_shapes(algo: str, hyperparams: dict, source: str = "config.json") -> dict:
+    """``{name: shape}`` of the state dict of SB3's ``MlpPolicy`` for ``algo`` built with ``hyperparams``'
+    ``policy_kwargs`` and ``use_sde``, after checking both by the schema training checks them by
+    (:func:`~baselines.sb3.hyperparams_schema.check_entry`: only the keys the saved leader honours, at most
+    ``MAX_LAYERS`` layers of ``MAX_LAYER_WIDTH`` units, a known activation, ``MAX_N_CRITICS`` critics), so a
+    folder's tensors are compared with them before anything is built. Computed, not built: arithmetic only.
+    Raises a one-line ``ValueError`` starting with ``source`` for anything else."""
+    from .hyperparams_schema import check_entry
+
+    entry = {k: hyperparams[k] for k in ("policy_kwargs", "use_sde") if k in hyperparams}
+    kwargs, sde = dict(check_entry(algo, entry, source).get("policy_kwargs") or {}), bool(entry.get("use_sde"))
+    other = "vf" if algo == "ppo" else "qf"
+    arch = kwargs.get("net_arch", [64, 64] if algo == "ppo" else [256, 256])
+    pi, vf = (arch.get("pi", []), arch.get(other, [])) if isinstance(arch, dict) else (arch, arch)
+    last = (pi or [N_OBS])[-1]
+    std = (last, N_ACT if kwargs.get("full_std", True) else 1)  # gSDE's exploration matrix
+    if algo == "ppo":
+        shapes = {"log_std": std if sde else (N_ACT,), **_mlp("mlp_extractor.policy_net.", N_OBS, pi)}
+        shapes.update(_mlp("mlp_extractor.value_net.", N_OBS, vf))
+        shapes.update({**_linear("action_net", last, N_ACT), **_linear("value_net", (vf or [N_OBS])[-1], 1)})
+        return shapes
+    shapes = {**_mlp("actor.latent_pi.", N_OBS, pi), **_linear("actor.mu", last, N_ACT)}
+    shapes.update({"actor.log_std": std} if sde else _linear("actor.log_std", last, N_ACT))
+    for net in ("critic", "critic_target"):
+        for i in range(kwargs.get("n_critics", 2)):
+            shapes.update(_mlp(f"{net}.qf{i}.", N_OBS + N_ACT, vf, 1))
+    return shapes
 
 
 class ObsStats:

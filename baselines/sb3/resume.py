@@ -3,7 +3,10 @@
 ``policy.pt`` (the policy's ``state_dict``), ``optimizers.pt`` (the optimizers' state dicts and
 SAC's ``log_ent_coef``), ``normalization.npz`` (``VecNormalize``'s running statistics) and
 ``state.json`` (:data:`TRAINING_FORMAT` version 2: the step count, the learning curve so far, the
-run's identity and the checksums of the three other files).
+run's identity and the checksums of the three other files). It is read as a model folder is
+(:mod:`usv_envs.reading`: regular files of bounded sizes, every checksum verified before anything is
+unpacked); a version-1 state (no checksums) is refused, and rewritten only by :func:`upgrade_training_state`
+(``usv-stackelberg upgrade-model``).
 """
 
 from __future__ import annotations
@@ -16,12 +19,17 @@ import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecNormalize
 
-from usv_envs import files
+from usv_envs import files, reading
 
-__all__ = ["TRAINING_FORMAT", "load_training_state", "save_training_state"]
+__all__ = ["TRAINING_FORMAT", "load_training_state", "save_training_state", "upgrade_training_state"]
 
 TRAINING_FORMAT = "usv-stackelberg/sb3-training-state"
 _STATS = ("obs_rms", "ret_rms")  # VecNormalize's running statistics (obs_rms exists only with norm_obs)
+_CAPS = {
+    "policy.pt": reading.MAX_MODEL_BYTES,
+    "optimizers.pt": reading.MAX_MODEL_BYTES,
+    "normalization.npz": reading.MAX_ARRAYS_BYTES,
+}
 
 
 def _optimizers(model) -> dict:
@@ -61,55 +69,87 @@ def save_training_state(folder: str | Path, model, env, identity: dict, curve=()
         (tmp / "state.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
 
 
-def _read_meta(folder: Path, identity: dict) -> dict:
-    """The checked ``state.json`` (version 1 read as 2, every file's checksum verified); a run whose
-    ``identity`` differs from the saved one is refused."""
-    meta = files.load_json(folder / "state.json", "training state")
-    legacy = isinstance(meta, dict) and meta.get("format") == TRAINING_FORMAT and meta.get("version") == 1
-    meta = files.check_format(
-        {**meta, "version": 2} if legacy else meta, folder, fmt=TRAINING_FORMAT, version=2, what="SB3 training state"
-    )
-    files.verify_files(folder, meta, legacy=legacy)
+def _read_meta(folder: Path, upgrading: bool = False) -> tuple[dict, dict]:
+    """The checked ``state.json`` (a version-1 one refused unless ``upgrading``) and the files' bytes, their
+    checksums verified (version 2)."""
+    if not (folder / "state.json").exists() and not (folder / "state.json").is_symlink():
+        raise ValueError(f"--resume {folder}: no state.json (not a training state folder)")
+    reading.read_folder(folder, {})  # every entry a regular file
+    raw = reading.read_capped(folder / "state.json", reading.MAX_JSON_BYTES, "training state")
+    meta = reading.parse_json(raw, folder / "state.json", "training state")
+    ours = isinstance(meta, dict) and meta.get("format") == TRAINING_FORMAT
+    if ours and meta.get("version") == 1 and not upgrading:
+        raise reading.old_version(folder, "SB3 training state", 1)
+    old = ours and meta.get("version") == 1
+    files.check_format({**meta, "version": 2} if old else meta, folder, TRAINING_FORMAT, 2, "SB3 training state")
+    data = reading.read_folder(folder, _CAPS)
+    if not old:
+        files.verify_files(folder, meta, data)
+    return meta, data
+
+
+def _check_identity(folder: Path, meta: dict, identity: dict) -> None:
+    """A run whose ``identity`` differs from the saved one is refused."""
     for key, value in identity.items():
         if json.loads(json.dumps(meta.get(key), default=float)) != json.loads(json.dumps(value, default=float)):
             raise ValueError(f"--resume {folder}: it was trained with another {key} than this run's")
-    return meta
 
 
-def _restore_weights(folder: Path, model) -> dict:
-    """Load the policy, the optimizers (and SAC's entropy coefficient) into ``model``; returns the saved
-    normalization statistics. Any malformed content is one named error."""
-    try:
-        weights = files.load_torch(folder / "policy.pt")
+def _restore_weights(folder: Path, data: dict, model) -> dict:
+    """Load the policy, the optimizers (and SAC's entropy coefficient) into ``model`` (``None``: only read
+    and check them); returns the saved normalization statistics. Any malformed content is one named error."""
+    with reading.named_errors(folder, "training state"):
+        weights = reading.load_torch_bytes(data["policy.pt"], folder / "policy.pt")
         files.check_finite(weights, folder / "policy.pt")
-        model.policy.load_state_dict(weights)
-        saved = files.load_torch(folder / "optimizers.pt")
-        for name, opt in _optimizers(model).items():
-            opt.load_state_dict(saved[name])
-        if "log_ent_coef" in saved:
-            with torch.no_grad():
-                model.log_ent_coef.copy_(saved["log_ent_coef"])
-        with np.load(folder / "normalization.npz", allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    except Exception as err:  # one named error for any malformed content
-        raise ValueError(
-            f"--resume {folder}: not a readable training state ({type(err).__name__}: {files.one_line(err)})"
-        ) from None
+        saved = reading.load_torch_bytes(data["optimizers.pt"], folder / "optimizers.pt")
+        files.check_finite(saved, folder / "optimizers.pt")
+        stats = reading.load_arrays_bytes(data["normalization.npz"], folder / "normalization.npz")
+        if model is not None:
+            model.policy.load_state_dict(weights)
+            for name, opt in _optimizers(model).items():
+                opt.load_state_dict(saved[name])
+            if "log_ent_coef" in saved:
+                with torch.no_grad():
+                    model.log_ent_coef.copy_(saved["log_ent_coef"])
+        return stats
 
 
 def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
     """Restore a :func:`save_training_state` folder into a freshly built ``model`` and its ``env``; returns
     the learning curve so far. A foreign, corrupt or mismatched folder is a clear error."""
     folder = Path(folder)
-    meta = _read_meta(folder, identity)
-    stats = _restore_weights(folder, model)
+    meta, data = _read_meta(folder)
+    _check_identity(folder, meta, identity)
+    stats = _restore_weights(folder, data, model)
     if isinstance(env, VecNormalize) and stats:
         for name in _STATS:
             rms = vars(env).get(name)
             if rms is not None and f"{name}_mean" in stats:
                 rms.mean, rms.var = stats[f"{name}_mean"], stats[f"{name}_var"]
                 rms.count = float(stats[f"{name}_count"])
-    model.num_timesteps = int(meta["num_timesteps"])
+    steps, curve = meta.get("num_timesteps"), meta.get("eval_curve") or []
+    if type(steps) is not int or steps < 0 or not isinstance(curve, list):
+        raise ValueError(f"--resume {folder}: state.json's num_timesteps must be a count, its eval_curve a list")
+    model.num_timesteps = steps
     if isinstance(model, SAC):  # an empty buffer: refill before the updates resume
         model.learning_starts = model.num_timesteps + model.learning_starts
-    return list(meta.get("eval_curve") or [])
+    return list(curve)
+
+
+def upgrade_training_state(folder: str | Path) -> str:
+    """Rewrite a training state of version 1 (no checksums) as version 2 (``state.json`` atomically, sealed
+    over the files as they are), after reading and checking every file (they load, their values are finite);
+    whether they are the files that were written cannot be verified."""
+    folder = Path(folder)
+    meta, data = _read_meta(folder, upgrading=True)
+    if meta["version"] == 2:
+        _restore_weights(folder, data, None)
+        return "already version 2 (checksums verified); left as it is"
+    _restore_weights(folder, data, None)
+    meta = files.seal_files(folder, tuple(_CAPS), {**meta, "version": 2})
+    files.atomic_write_text(folder / "state.json", json.dumps(meta, indent=2, default=float) + "\n")
+    _read_meta(folder)
+    return (
+        "upgraded version 1 -> 2; NOT verified: version 1 carries no checksums, so whether its files are the "
+        "ones that were written cannot be checked (they load and are finite)"
+    )

@@ -32,6 +32,7 @@ from ..experiments.optimum import OptimumError
 from ..experiments.studies import add_study_command
 from .benchmark import add_benchmark
 from .common import Parser, check_outputs
+from .models import add_upgrade_model
 from .optimum import add_optimum
 from .runs import add_evaluate, add_reproduce_paper, add_scenarios, add_simulate
 from .sweep import add_sweep
@@ -54,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         add_sweep,
         add_simulate,
         add_scenarios,
+        add_upgrade_model,
     ):
         add(sub)
     add_study_command(sub)  # study NAME ...: the research measurements (stackelberg_irl.experiments.studies)
@@ -66,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         check_outputs(args)
         return args.func(args)
     except (ValueError, OptimumError) as err:
-        print(f"usv-stackelberg: error: {err}", file=sys.stderr)
+        print(f"usv-stackelberg: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, always
         return 2
     except KeyboardInterrupt:  # outside the benchmark's own handling (which keeps its finished cells)
         print("usv-stackelberg: interrupted", file=sys.stderr)

@@ -1,5 +1,12 @@
 """The IRL controller's file format: what :meth:`IRLController.save` writes and :func:`read_checkpoint`
-reads, with the migrations of older versions."""
+reads; :func:`upgrade_checkpoint` rewrites a file of an older version (before checksums) in the current one.
+
+A model file is read as :mod:`usv_envs.reading` reads one (a regular file, never a symbolic link, of at most
+:data:`~usv_envs.reading.MAX_MODEL_BYTES`, its zip records checked before ``torch.load(..., weights_only=True)``);
+its checksum and exact bytes are verified before anything is used, and its scenario is a built-in name or an
+embedded mapping, never a path. A file of version 1-3 carries no checksum: it is refused with a one-line error
+naming ``usv-stackelberg upgrade-model``, the one way to rewrite it (saying what it could not verify).
+"""
 
 from __future__ import annotations
 
@@ -8,44 +15,77 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from usv_envs.files import check_format, check_sealed_bytes, load_torch_bytes, read_model_bytes, verify
+from usv_envs.files import INTEGRITY, check_finite, check_format, check_sealed_bytes, save_sealed_torch
+from usv_envs.reading import load_torch_bytes, old_version, read_model_bytes, scenario_field
 
 from .identifier import N_FEATURES
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "read_checkpoint", "read_weights"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "read_checkpoint", "read_weights", "upgrade_checkpoint"]
 
 FORMAT = "usv-stackelberg/irl-controller"
 # 2: the learner settings nested under config["learner"]; 3: value_split (2 and 1: backstepping); 4: an integrity
-# record (checksum of the content, library versions), verified on load (1-3 load unverified, with a warning)
+# record (checksum of the content, library versions), verified on load (1-3: refused, upgraded explicitly)
 FORMAT_VERSION = 4
 
 _LEARNER_KEYS = ("leader", "interval_steps", "k1c", "k1a", "k2c", "k2a", "pi_coupling")
 
 
 def read_checkpoint(path: str | Path) -> dict:
-    """The payload of an IRL controller file, checked: a ``weights_only`` load, the format and version, the
-    checksum (version 4; :func:`usv_envs.files.verify`) and finite weights. Files of versions 1-3 (before
-    the checksum) load with a warning. Version 1 files (flat learner settings) are read by nesting them
-    under ``learner``; versions 1 and 2 (before the value split was a setting) ran the backstepping split
-    with the gradient critic, which their missing keys are given."""
+    """The payload of an IRL controller file, checked: a bounded ``weights_only`` load, the format and version,
+    the checksum and the file's exact bytes (:func:`usv_envs.files.check_sealed_bytes`), finite weights, and a
+    scenario field that is a built-in name or a mapping. Files of versions 1-3 (before the checksum) are
+    refused, naming the upgrade command (:func:`upgrade_checkpoint`)."""
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
-    if isinstance(payload, dict) and payload.get("format") == FORMAT:
-        version = payload.get("version")
-        if version in (1, 2, 3):
-            verify(payload, path, legacy=True)
-            payload = {**payload, "version": FORMAT_VERSION}
-        elif version == FORMAT_VERSION:
-            check_sealed_bytes(payload, raw, path)  # the checksum, finite weights, and the file's exact bytes
-        if version in (1, 2):
-            cfg = dict(payload.get("config") or {})
-            if version == 1:
-                cfg["learner"] = {k: cfg.pop(k) for k in _LEARNER_KEYS if k in cfg}
-            if isinstance(cfg.get("learner"), dict):
-                cfg["learner"] = {"critic": "gradient", **cfg["learner"]}
-            cfg.setdefault("value_split", "backstepping")
-            payload = {**payload, "config": cfg}
-    return check_format(payload, path, FORMAT, FORMAT_VERSION)
+    if isinstance(payload, dict) and payload.get("format") == FORMAT and payload.get("version") in (1, 2, 3):
+        raise old_version(path, "IRL controller file", payload["version"])
+    payload = check_format(payload, path, FORMAT, FORMAT_VERSION)
+    check_sealed_bytes(payload, raw, path)  # the checksum, finite weights, and the file's exact bytes
+    scenario_field(payload.get("scenario"), path)
+    return payload
+
+
+def _migrated(payload: dict) -> dict:
+    """A version 1-3 payload in the current layout: version 1 files (flat learner settings) nest them under
+    ``learner``; versions 1 and 2 (before the value split was a setting) ran the backstepping split with the
+    gradient critic, which their missing keys are given."""
+    version = payload["version"]
+    payload = {**{k: v for k, v in payload.items() if k != INTEGRITY}, "version": FORMAT_VERSION}
+    if version in (1, 2):
+        cfg = dict(payload.get("config") or {})
+        if version == 1:
+            cfg["learner"] = {k: cfg.pop(k) for k in _LEARNER_KEYS if k in cfg}
+        if isinstance(cfg.get("learner"), dict):
+            cfg["learner"] = {"critic": "gradient", **cfg["learner"]}
+        cfg.setdefault("value_split", "backstepping")
+        payload = {**payload, "config": cfg}
+    return payload
+
+
+def upgrade_checkpoint(path: str | Path) -> str:
+    """Rewrite an IRL controller file of version 1-3 in the current version (sealed, atomically), and say
+    what could not be verified: those versions carry no checksum, so whether the weights are the ones that
+    were written cannot be checked; what can be is (a bounded ``weights_only`` load, the settings converted
+    as the format's history says, finite weights, a controller built from it, the rewritten file loaded)."""
+    from .controller import IRLController  # the controller imports this module
+
+    raw = read_model_bytes(path)
+    payload = load_torch_bytes(raw, path)
+    version = payload.get("version") if isinstance(payload, dict) and payload.get("format") == FORMAT else None
+    if version not in (1, 2, 3):
+        IRLController.load(path)  # the current version, verified; anything else, its error
+        return f"already version {FORMAT_VERSION} (checksum verified); left as it is"
+    converted = _migrated(payload)
+    check_finite(converted, path)
+    scenario_field(converted.get("scenario"), path)
+    before = IRLController._from_payload(converted, path)
+    save_sealed_torch(converted, path)
+    if IRLController.load(path).config != before.config:  # never silently change what the file means
+        raise ValueError(f"{path}: upgrading changed the controller's settings; restore it from a copy")
+    return (
+        f"upgraded version {version} -> {FORMAT_VERSION}; NOT verified: version {version} carries no checksum, so "
+        f"whether its weights are the ones that were written cannot be checked (they load, build and are finite)"
+    )
 
 
 def read_weights(payload: dict) -> tuple[dict, np.ndarray]:

@@ -81,8 +81,9 @@ import numpy as np
 import torch
 
 from usv_envs._fast import PARALLEL_RUNS
-from usv_envs.files import one_line, save_sealed_torch
+from usv_envs.files import save_sealed_torch
 from usv_envs.info import measured
+from usv_envs.reading import named_errors
 from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.tracking import Weight
 from usv_envs.validation import matrix, number
@@ -349,14 +350,17 @@ class IRLController:
 
     @classmethod
     def load(cls, path: str | Path, learning: bool | None = None, record: bool = False, scenario=None) -> IRLController:
-        """Read a file written by :meth:`save` (``weights_only=True``); ``learning`` overrides
-        the saved setting (False: frozen pre-trained controller, True: warm start);
-        ``scenario`` runs the weights on another scenario (its nominal model and limits)."""
-        payload = read_checkpoint(path)
-        try:
+        """Read a file written by :meth:`save` (:func:`~stackelberg_irl.vessel.checkpoint.read_checkpoint`:
+        bounded, ``weights_only=True``, verified; an older version is refused, naming ``usv-stackelberg
+        upgrade-model``); ``learning`` overrides the saved setting (False: frozen pre-trained controller,
+        True: warm start); ``scenario`` runs the weights on another scenario (its nominal model and limits)."""
+        return cls._from_payload(read_checkpoint(path), path, learning, record, scenario)
+
+    @classmethod
+    def _from_payload(cls, payload: dict, path, learning=None, record=False, scenario=None) -> IRLController:
+        """:meth:`_from_state` with any malformed content as one ``ValueError`` naming ``path``."""
+        with named_errors(path, "IRL controller file"):
             return cls._from_state(payload, learning, record, scenario)
-        except Exception as err:  # any malformed content (a legacy file is not checksummed) is one named error
-            raise ValueError(f"{path}: invalid IRL controller file ({type(err).__name__}: {one_line(err)})") from None
 
     @classmethod
     def _from_state(cls, payload: dict, learning: bool | None, record: bool, scenario) -> IRLController:
