@@ -177,7 +177,12 @@ def main(argv=None) -> int:
             probe = Probe(sc, K, args.omega, bw, D_lin, known)
             rows.append({"law": "lq", "q_scale": qs, "bandwidth": bw, **windows(probe, sc)})
             print(json.dumps(rows[-1]), flush=True)
-    report = {"command": "python scripts/vessel_game_probe.py " + " ".join(sys.argv[1:] if argv is None else argv)}
+    return write_report("vessel_game_probe", argv, args, rows)
+
+
+def write_report(script: str, argv, args, rows: list) -> int:
+    """``args.json``: the command that made it (``python scripts/SCRIPT.py ...``), its arguments and ``rows``."""
+    report = {"command": f"python scripts/{script}.py " + " ".join(sys.argv[1:] if argv is None else argv)}
     report.update(vars(args), rows=rows)
     atomic_write_text(Path(args.json), json.dumps(report, indent=2) + "\n")
     return 0

@@ -38,16 +38,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 from scipy.linalg import solve_continuous_are
 from scipy.signal import place_poles
-from vessel_game_probe import windows
+from vessel_game_probe import windows, write_report
 
 from stackelberg_irl.vessel.identifier import known_drift
-from usv_envs.files import atomic_write_text
 from usv_envs.info import MEASURED, measured
 from usv_envs.scenario import load_scenario
 
@@ -181,10 +178,7 @@ def main(argv=None) -> int:
             )
             rows.append({"q_scale": qs, "bandwidth": bw, **windows(law, sc), "t_switch": law.t_switch})
             print(json.dumps({k: v for k, v in rows[-1].items() if not isinstance(v, list)}), flush=True)
-    report = {"command": "python scripts/vessel_game_split.py " + " ".join(sys.argv[1:] if argv is None else argv)}
-    report.update(vars(args), rows=rows)
-    atomic_write_text(Path(args.json), json.dumps(report, indent=2) + "\n")
-    return 0
+    return write_report("vessel_game_split", argv, args, rows)
 
 
 if __name__ == "__main__":
