@@ -44,33 +44,18 @@ from scipy.linalg import solve_continuous_are
 from scipy.signal import place_poles
 from vessel_game_probe import windows, write_report
 
+from stackelberg_irl.vessel.disturbance_game import disturbance_game_matrices
 from stackelberg_irl.vessel.identifier import known_drift
 from usv_envs.info import MEASURED, measured
 from usv_envs.scenario import load_scenario
 
 
 def game_gain(sc, omega: float, discount: float, q_scale: float, kin: bool) -> np.ndarray:
-    """``K`` (3, 12) of the game in the module docstring (its LQ optimum, discounted)."""
-    M = sc.nominal.mass_matrix
-    Minv, G1, Id, Z = np.linalg.inv(M), np.asarray(sc.gamma1, float), np.eye(3), np.zeros((3, 3))
-    harmonic = np.zeros((6, 6))
-    to_force = np.zeros((3, 6))
-    for i in range(3):  # per axis (h_i, h_i_dot)
-        harmonic[2 * i, 2 * i + 1], harmonic[2 * i + 1, 2 * i] = 1.0, -(omega**2)
-        to_force[i, 2 * i] = 1.0
-    A = np.block(
-        [
-            [G1 if kin else Z, -G1 @ G1 if kin else Z, Minv @ to_force],
-            [Id, -G1, np.zeros((3, 6))],
-            [np.zeros((6, 6)), harmonic],
-        ]
-    )
-    B = np.vstack([Minv, Z, np.zeros((6, 3))])
-    Q = np.zeros((12, 12))
-    Q[:3, :3] = q_scale * np.asarray(sc.Q, float)
-    Q[3:, 3:] += 1e-9 * np.eye(9)  # the uncontrollable load states carry no weight of their own
+    """``K`` (3, 12) of the game in the module docstring (its LQ optimum against no follower, discounted):
+    the matrices of :func:`stackelberg_irl.vessel.disturbance_game.disturbance_game_matrices`."""
+    A, B, Q = disturbance_game_matrices(sc, omega, q_scale, kin)
     R = np.asarray(sc.R, float)
-    P = solve_continuous_are(A - 0.5 * discount * np.eye(12), B, Q, R)
+    P = solve_continuous_are(A - 0.5 * discount * np.eye(len(A)), B, Q, R)
     return np.linalg.solve(R, B.T @ P)
 
 

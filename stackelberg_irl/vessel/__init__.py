@@ -7,12 +7,16 @@
   step in :mod:`stackelberg_irl._fast.vessel`);
 - :mod:`~stackelberg_irl.vessel.game`: the ground truth of the learned-feedback split (:func:`canceled_game`,
   :func:`value_error`);
+- :mod:`~stackelberg_irl.vessel.disturbance_game`: the vessel's game with a disturbance state (the known drift
+  cancelled but its kinematic part, a harmonic load model), discounted, and its analytic value
+  (:func:`disturbance_game`);
 - :mod:`~stackelberg_irl.vessel.checkpoint`: the file format (:func:`read_checkpoint`, migrations).
 """
 
 from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint
 from .config import VALUE_SPLITS, USVIRLConfig
 from .controller import IRLController
+from .disturbance_game import disturbance_game
 from .game import canceled_game, value_error
 
 __all__ = [
@@ -22,6 +26,7 @@ __all__ = [
     "IRLController",
     "USVIRLConfig",
     "canceled_game",
+    "disturbance_game",
     "read_checkpoint",
     "value_error",
 ]
