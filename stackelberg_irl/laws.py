@@ -24,6 +24,7 @@ __all__ = [
     "gradient_times",
     "identifier_law",
     "leader_policy",
+    "ls_critics",
     "matrix_to_weights",
     "quadratic_features",
     "quadratic_features_gradient",
@@ -191,3 +192,34 @@ def monotone(W_new, actor, kept, phi, runs):
     keep = ~worse
     kept_c[keep], kept_a[keep] = W[keep], actor[keep]
     return W, worse, kept
+
+
+def ls_critics(reg, b1, b2, prev1, prev2, ridge: float):
+    """Both critics of every run from its stacked interval equations ``reg W = b`` ((B, N, k), (B, N)):
+    least squares, or with ``ridge`` > 0 Tikhonov-regularized toward the previous critics ``prev1``,
+    ``prev2`` (B, k), ``min |reg W - b|^2 + lam |W - prev|^2``, ``lam = ridge * s_max^2`` (``s_max`` the
+    regressor's largest singular value): directions the data do not excite keep their old value.
+    The ridge solves are one stacked LAPACK call over the runs (each run's numbers its own).
+    Data that are not finite (a run that blew up) give NaN weights. Returns ``(W1c, W2c, s)``, ``s``
+    (B, k) the regressors' singular values, descending (NaN for a run whose data are not finite)."""
+    B, _, k = reg.shape
+    ok = np.isfinite(reg).all(axis=(1, 2)) & np.isfinite(b1).all(axis=1) & np.isfinite(b2).all(axis=1)
+    W1c, W2c, s = np.full((B, k), np.nan), np.full((B, k), np.nan), np.full((B, k), np.nan)
+    if not ok.any():
+        return W1c, W2c, s
+    A, rhs = reg[ok], np.stack([b1[ok], b2[ok]], axis=2)  # (b, N, k), (b, N, 2)
+    s[ok] = np.linalg.svd(A, compute_uv=False)
+    if ridge == 0.0:
+        sol = np.stack([np.linalg.lstsq(a, r, rcond=None)[0] for a, r in zip(A, rhs)])
+    else:
+        lam = ridge * s[ok, 0] ** 2  # (b,)
+        prev = np.stack([prev1[ok], prev2[ok]], axis=2)  # (b, k, 2)
+        sol = prev.copy()  # no data at all (an all-zero regressor): the old values
+        pos = lam > 0.0
+        if pos.any():
+            A, rhs, lam = A[pos], rhs[pos], lam[pos]
+            At = A.transpose(0, 2, 1)
+            normal = At @ A + lam[:, None, None] * np.eye(k)
+            sol[pos] = np.linalg.solve(normal, At @ rhs + lam[:, None, None] * prev[pos])
+    W1c[ok], W2c[ok] = sol[:, :, 0], sol[:, :, 1]
+    return W1c, W2c, s

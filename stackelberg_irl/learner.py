@@ -20,6 +20,11 @@ over each step). Excitation and off-policy data are handled by one correction
 evaluated with the regressor ``phi(t) - phi(t - Delta) - int dphi g (tau - pi) dt`` and
 the reward ``r(x, pi(x))``, where ``tau`` is what was applied; this removes the bias
 of probing noise and also covers saturated inputs and a follower that is not applied.
+With ``IRLConfig.discount`` ``gamma`` > 0 each value is ``V(x(t)) = int_t^inf exp(-gamma (s - t)) r ds``
+(Modares and Lewis, Automatica 50(7), 2014, eqs. 9 and 23): the regressor becomes
+``exp(-gamma Delta) phi(t) - phi(t - Delta) - int exp(-gamma (s - t + Delta)) dphi g (tau - pi) ds`` and
+the reward ``int exp(-gamma (s - t + Delta)) r ds`` (each step's trapezoid weighted at its middle); the
+policies' stationarity conditions are unchanged.
 
 Critic updates (``IRLConfig.critic``):
 
@@ -49,7 +54,7 @@ from usv_envs._fast import PARALLEL_RUNS
 from usv_envs.validation import choice, matrix, number, positive_int
 
 from ._fast.laws import NONE2, NONE3, features_gradient, gradient_times, learner_kernels
-from .laws import actor_law, bellman_error, critic_law, monotone, weights_to_matrix
+from .laws import actor_law, bellman_error, critic_law, ls_critics, monotone, weights_to_matrix
 
 __all__ = ["IRLConfig", "StackelbergIRL"]
 
@@ -77,6 +82,7 @@ class IRLConfig:
     ls_actor_step: float = 1.0  # least squares: actors move this fraction toward the critics (1: policy iteration)
     ls_monotone: bool = False  # least squares: revert a leader policy its own evaluation finds worse (see below)
     pi_coupling: float = 0.0  # lambda of the paper's Pi term in r2, lambda * x' dV1 (0: off, see below)
+    discount: float = 0.0  # 1/s: each value is int exp(-discount (s - t)) r ds (see below; 0: the paper's)
 
     def __post_init__(self) -> None:
         choice("IRLConfig.leader", self.leader, LEADER_MODES)
@@ -84,6 +90,7 @@ class IRLConfig:
         positive_int("IRLConfig.interval_steps", self.interval_steps)
         positive_int("IRLConfig.ls_intervals", self.ls_intervals)
         number("IRLConfig.pi_coupling", self.pi_coupling)
+        number("IRLConfig.discount", self.discount, nonneg=True)
         for name in ("k1c", "k1a", "k2c", "k2a", "actor_leak", "ls_ridge", "ls_min_excitation"):
             number(f"IRLConfig.{name}", getattr(self, name), nonneg=True)
         if self.ls_min_excitation >= 1.0:
@@ -290,7 +297,8 @@ class StackelbergIRL:
         if self._start is None:
             self._start = a
         tau = np.asarray(tau, dtype=DTYPE)
-        self._kernels.accumulate(self._corr, self._r1, self._r2, self._kcorr, a["ends"], b["ends"], tau, 0.5 * dt)
+        h = 0.5 * dt * np.exp(-self.config.discount * (self._steps + 0.5) * dt)  # the step's discount, at its middle
+        self._kernels.accumulate(self._corr, self._r1, self._r2, self._kcorr, a["ends"], b["ends"], tau, h)
         self._last = b
         self._steps += 1
         if self._steps < self.config.interval_steps:
@@ -300,10 +308,11 @@ class StackelbergIRL:
 
     def _close_interval(self, dt: float) -> None:
         s, e = self._start, self._last
-        reg = e["phi"] - s["phi"] - self._corr
-        known = None if s["kv"] is None else (e["kv"] - s["kv"] - self._kcorr)
-        r1, r2 = self._r1, self._r2
         delta = dt * self._steps
+        decay = np.exp(-self.config.discount * delta)  # exp(-discount Delta) V(x(t)) - V(x(t - Delta))
+        reg = decay * e["phi"] - s["phi"] - self._corr
+        known = None if s["kv"] is None else (decay * e["kv"] - s["kv"] - self._kcorr)
+        r1, r2 = self._r1, self._r2
         self.last_errors = (
             bellman_error(self.W1c, reg, r1),
             bellman_error(self.W2c, reg, r2, known),
@@ -328,7 +337,7 @@ class StackelbergIRL:
         reg = np.stack([r[0] for r in self._ls_rows], axis=1)  # (B, N, k)
         b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
-        W1c, W2c, s = self._solve(reg, b1, b2)
+        W1c, W2c, s = ls_critics(reg, b1, b2, self.W1c, self.W2c, self.config.ls_ridge)
         finite = ~np.isnan(s[:, 0])  # a run whose data blew up got NaN weights from _solve
         weak = np.zeros(self.batch, dtype=bool)
         if self.config.ls_min_excitation > 0:
@@ -366,37 +375,6 @@ class StackelbergIRL:
                 self.W2a[worse] = self._evaluated[1][worse]
         self._ls_rows.clear()
         self.iterations += 1
-
-    def _solve(self, reg, b1, b2):
-        """Both critics of every run from its stacked interval equations ``reg W = b`` ((B, N, k), (B, N)):
-        least squares, or with ``ls_ridge`` > 0 Tikhonov-regularized toward the previous critic ``prev``,
-        ``min |reg W - b|^2 + lam |W - prev|^2``, ``lam = ls_ridge * s_max^2`` (``s_max`` the
-        regressor's largest singular value): directions the data do not excite keep their old value.
-        The ridge solves are one stacked LAPACK call over the runs (each run's numbers its own).
-        Data that are not finite (a run that blew up) give NaN weights. Returns ``(W1c, W2c, s)``, ``s``
-        (B, k) the regressors' singular values, descending (NaN for a run whose data are not finite)."""
-        B, k = self.batch, self.k
-        ok = np.isfinite(reg).all(axis=(1, 2)) & np.isfinite(b1).all(axis=1) & np.isfinite(b2).all(axis=1)
-        W1c, W2c, s = np.full((B, k), np.nan), np.full((B, k), np.nan), np.full((B, k), np.nan)
-        if not ok.any():
-            return W1c, W2c, s
-        A, rhs = reg[ok], np.stack([b1[ok], b2[ok]], axis=2)  # (b, N, k), (b, N, 2)
-        s[ok] = np.linalg.svd(A, compute_uv=False)
-        ridge = self.config.ls_ridge
-        if ridge == 0.0:
-            sol = np.stack([np.linalg.lstsq(a, r, rcond=None)[0] for a, r in zip(A, rhs)])
-        else:
-            lam = ridge * s[ok, 0] ** 2  # (b,)
-            prev = np.stack([self.W1c[ok], self.W2c[ok]], axis=2)  # (b, k, 2)
-            sol = prev.copy()  # no data at all (an all-zero regressor): the old values
-            pos = lam > 0.0
-            if pos.any():
-                A, rhs, lam = A[pos], rhs[pos], lam[pos]
-                At = A.transpose(0, 2, 1)
-                normal = At @ A + lam[:, None, None] * np.eye(k)
-                sol[pos] = np.linalg.solve(normal, At @ rhs + lam[:, None, None] * prev[pos])
-        W1c[ok], W2c[ok] = sol[:, :, 0], sol[:, :, 1]
-        return W1c, W2c, s
 
     def discard_interval(self) -> None:
         """Drop the open interval (e.g. after a reset of the simulated state)."""

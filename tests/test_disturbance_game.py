@@ -7,6 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import solve_continuous_are
 
+from stackelberg_irl.experiments.lq_learning import learn_lq_games
+from stackelberg_irl.laws import matrix_to_weights
 from stackelberg_irl.lq import solve_lq_game
 from stackelberg_irl.vessel.disturbance_game import N_STATE, disturbance_game, disturbance_game_matrices
 from usv_envs import load_scenario
@@ -94,3 +96,23 @@ def test_the_matrices_are_the_documented_dynamics():
 def test_bad_settings_are_named(kwargs, field):
     with pytest.raises(ValueError, match=f"^{field} must be a positive number"):
         disturbance_game("paper", **kwargs)
+
+
+@pytest.mark.parametrize("leader", ["stackelberg", "nash"])
+def test_the_irl_learner_learns_the_games_value_model_free(leader):
+    # the discounted IRL learner (IRLConfig.discount) on the linear game, from a prior 20x too stiff (a
+    # stabilizing start: from zero the follower's best response makes the discounted value infinite) reaches
+    # the analytic value; it sees states, B and the applied inputs, never A
+    discount, sc = 1e-2, load_scenario("paper")
+    exact = disturbance_game("paper", leader, discount=discount)
+    prior = disturbance_game("paper", leader, discount=discount, q_scale=20.0)
+    A, B, Q = disturbance_game_matrices("paper")
+    runs = learn_lq_games(
+        A, B, Q, sc.R, sc.G, sc.R, leader, seeds=(0, 1), discount=discount, ls_intervals=200, iterations=15,
+        leader_weights=matrix_to_weights(prior.P_leader),
+    )  # fmt: skip
+    start = np.linalg.norm(prior.P_leader - exact.P_leader) / np.linalg.norm(exact.P_leader)
+    for run in runs:
+        assert np.linalg.norm(run.P_leader - exact.P_leader) / np.linalg.norm(exact.P_leader) < 1e-3 < start
+        assert np.linalg.norm(run.P_follower - exact.P_follower) / np.linalg.norm(exact.P_follower) < 2e-3
+        np.testing.assert_allclose(run.K_leader, exact.K_leader, rtol=0, atol=2e-3 * np.abs(exact.K_leader).max())

@@ -121,6 +121,19 @@ def test_model_free_learner_matches_the_solver_within_2_percent(system, mode):
     assert np.all(learned.closed_loop_eigenvalues.real < 0)
 
 
+@pytest.mark.parametrize("discount", [0.5, 2.0])
+@pytest.mark.parametrize("critic", ["least_squares", "gradient"])
+def test_a_discounted_learner_reaches_the_game_on_the_shifted_drift(discount, critic):
+    # V = int exp(-discount (s - t)) r ds: its game is the undiscounted one on A - discount/2 I (Modares and
+    # Lewis 2014); the learner runs on the plant's own A and discounts its interval equations
+    exact = solve_lq_game(A_TV - 0.5 * discount * np.eye(2), B_TV, **TV)
+    plain = solve_lq_game(A_TV, B_TV, **TV)
+    options = {"iterations": 60, "k1c": 5.0, "k2c": 5.0} if critic == "gradient" else {}
+    learned = learn_lq_game(A_TV, B_TV, **TV, seed=0, discount=discount, critic=critic, **options)
+    assert rel(learned.P_leader, exact.P_leader) < (0.02 if critic == "least_squares" else 0.1)
+    assert rel(plain.P_leader, exact.P_leader) > 0.1  # the discount matters at these rates
+
+
 def test_the_papers_gradient_laws_converge_on_the_test_vector():
     exact = solve_lq_game(A_TV, B_TV, **TV)
     learned = learn_lq_game(
@@ -286,6 +299,7 @@ def test_definite_values_keep_a_leader_value_of_the_wrong_sign_and_accept_a_foll
 def test_a_run_without_data_keeps_its_critics_in_the_batched_ridge_solve():
     # an all-zero regressor (a state exactly constant over the window) has no ridge weight: that run keeps
     # its previous critics and the other runs of the batch are solved as alone
+    from stackelberg_irl.laws import ls_critics
     from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 
     cfg = IRLConfig(critic="least_squares", ls_ridge=1e-4, ls_intervals=6)
@@ -293,10 +307,10 @@ def test_a_run_without_data_keeps_its_critics_in_the_batched_ridge_solve():
     rng = np.random.default_rng(1)
     reg = np.stack([rng.normal(size=(6, 3)), np.zeros((6, 3))])  # (B, N, k)
     b = rng.normal(size=(2, 6))
-    W1, W2, s = lrn._solve(reg, b, b)
+    W1, W2, s = ls_critics(reg, b, b, lrn.W1c, lrn.W2c, cfg.ls_ridge)
     np.testing.assert_array_equal(W1[1], lrn.W1c[1])
     np.testing.assert_array_equal(W2[1], lrn.W2c[1])
     alone = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, 0.6, cfg, batch=1)
-    A1, A2, _ = alone._solve(reg[:1], b[:1], b[:1])
+    A1, A2, _ = ls_critics(reg[:1], b[:1], b[:1], alone.W1c, alone.W2c, cfg.ls_ridge)
     np.testing.assert_array_equal(W1[0], A1[0])
     np.testing.assert_array_equal(W2[0], A2[0])

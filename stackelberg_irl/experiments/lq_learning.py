@@ -28,7 +28,7 @@ def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
-_LAW_OPTIONS = ("k1c", "k1a", "k2c", "k2a", "actor_leak", "pi_coupling")
+_LAW_OPTIONS = ("k1c", "k1a", "k2c", "k2a", "actor_leak", "pi_coupling", "discount")
 
 
 def learn_lq_games(
