@@ -361,7 +361,7 @@ def test_an_irl_file_over_the_size_cap_is_refused_without_reading_it_whole(irl_f
 
     from usv_envs import reading
 
-    assert reading.MAX_MODEL_BYTES == 256 * 2**20
+    assert reading.MAX_MODEL_BYTES == 512 * 2**20
     big = tmp_path / "big.pt"
     with open(big, "wb") as f:
         f.truncate(64 * 2**20)  # a sparse 64 MB file

@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines.sb3 import SB3Leader, leader
-from baselines.sb3.hyperparams_schema import MAX_LAYER_WIDTH, MAX_N_CRITICS, MAX_NET_WEIGHTS
+from baselines.sb3.hyperparams_schema import MAX_LAYER_WIDTH, MAX_N_CRITICS, MAX_NET_WEIGHTS, MAX_POLICY_PARAMETERS
 from baselines.sb3.policy import policy_shapes
 from usv_envs import load_scenario
 from usv_envs.files import seal_files
@@ -112,7 +112,7 @@ def test_a_resealed_huge_net_arch_is_refused_before_any_allocation(folder, monke
             rf"config.json: hyperparameter policy_kwargs.net_arch\[0\] must be an integer in \[1, {MAX_LAYER_WIDTH}\]",
         )
     assert alloc.numel == 0 and alloc.peak < PYTHON_PEAK and built == []
-    meta["hyperparams"]["policy_kwargs"]["net_arch"] = [MAX_LAYER_WIDTH] * 2  # within the limits, not the file's
+    meta["hyperparams"]["policy_kwargs"]["net_arch"] = [MAX_LAYER_WIDTH, 2048]  # within the limits, not the file's
     reseal(folder, meta)
     with Allocations() as alloc:
         refused(folder, r"policy.pt: its tensors do not match .* \(mlp_extractor.policy_net.0.weight: \(64, 14\) saved")
@@ -162,7 +162,7 @@ def test_symbolic_links_and_non_regular_entries_in_a_folder_are_refused(folder, 
 
 
 def test_files_over_their_caps_are_refused_whatever_size_they_report(folder, monkeypatch):
-    assert (MAX_JSON_BYTES, MAX_ARRAYS_BYTES, leader._CAPS["policy.pt"]) == (2**20, 2**20, 256 * 2**20)
+    assert (MAX_JSON_BYTES, MAX_ARRAYS_BYTES, leader._CAPS["policy.pt"]) == (2**20, 2**20, 512 * 2**20)
     text = (folder / "config.json").read_text()
     (folder / "config.json").write_text(text + " " * (MAX_JSON_BYTES + 1 - len(text.encode())))  # valid JSON
     refused(folder, "config.json: larger than 1,048,576 bytes, the most a model record may be")
@@ -233,11 +233,13 @@ def test_the_shapes_compared_before_building_are_the_built_policys(algo, kwargs,
 
 def test_the_limits_on_a_saved_architecture_are_trainings():
     """What train ppo|sac accepts loads, and what it refuses is refused the same way (one schema)."""
-    widest = policy_shapes("ppo", {"policy_kwargs": {"net_arch": [MAX_LAYER_WIDTH] * 2}})
+    widest = policy_shapes("ppo", {"policy_kwargs": {"net_arch": {"pi": [MAX_LAYER_WIDTH] * 2, "vf": [64]}}})
     assert widest["mlp_extractor.policy_net.2.weight"] == (MAX_LAYER_WIDTH, MAX_LAYER_WIDTH)
     wide = {"policy_kwargs": {"net_arch": [MAX_LAYER_WIDTH] * 3}}  # 2 x 4096^2 weights: over MAX_NET_WEIGHTS
     with pytest.raises(ValueError, match=rf"^config.json: .*weights between its layers; at most {MAX_NET_WEIGHTS:,}$"):
         policy_shapes("ppo", wide)
+    with pytest.raises(ValueError, match=f"parameters .*; at most {MAX_POLICY_PARAMETERS:,}$"):  # the files' caps
+        policy_shapes("ppo", {"policy_kwargs": {"net_arch": [MAX_LAYER_WIDTH] * 2}})  # 2 x 16.8 M
     with pytest.raises(ValueError, match="needs both pi and qf for SAC"):  # SB3's SAC would assert
         policy_shapes("sac", {"policy_kwargs": {"net_arch": {"pi": [8]}}})
     with pytest.raises(ValueError, match="use_sde with SAC needs policy_kwargs.clip_mean: 0"):
@@ -308,7 +310,10 @@ def _mutate(folder: Path, mutation) -> tuple[str | None, dict]:
         widths = arg[0]
         within = all(1 <= w <= MAX_LAYER_WIDTH for w in widths)
         within = within and sum(a * b for a, b in zip(widths, widths[1:])) <= MAX_NET_WEIGHTS
-        return ("do not match the architecture" if within else "hyperparameter policy_kwargs.net_arch"), caps
+        last = (widths or [14])[-1]  # PPO's two networks, its action and value heads and log_std
+        size = 2 * sum((a + 1) * b for a, b in zip([14, *widths], widths)) + (last + 1) * 4 + 3
+        within = within and size <= MAX_POLICY_PARAMETERS
+        return ("do not match the architecture" if within else "hyperparameters? policy_kwargs"), caps
     if kind == "tensor":  # a tensor of another shape, re-sealed
         name, shape = arg
         weights = torch.load(folder / "policy.pt", weights_only=True)

@@ -59,6 +59,7 @@ __all__ = [
     "one_line",
     "read_model_bytes",
     "save_sealed_torch",
+    "sealed_torch_bytes",
     "seal",
     "seal_files",
     "torch_bytes",
@@ -134,11 +135,16 @@ def save_sealed_torch(payload: dict, path: str | Path) -> None:
     of the payload as loading gives it back, so that the check on load re-creates them exactly (pickle shares
     an object written twice; equal values written as separate objects, such as two one-character strings,
     come back as one cached object)."""
+    data = sealed_torch_bytes(payload)
+    atomic_write(path, lambda tmp: tmp.write_bytes(data))
+
+
+def sealed_torch_bytes(payload: dict) -> bytes:
+    """The bytes :func:`save_sealed_torch` writes for ``payload``."""
     import torch
 
     data = torch_bytes(seal(payload))
-    data = torch_bytes(torch.load(io.BytesIO(data), weights_only=True))
-    atomic_write(path, lambda tmp: tmp.write_bytes(data))
+    return torch_bytes(torch.load(io.BytesIO(data), weights_only=True))
 
 
 def load_sealed_torch(path: str | Path) -> dict:
@@ -171,7 +177,7 @@ def check_format(payload: Any, path: str | Path, fmt: str, version: int, what: s
     if not isinstance(payload, dict) or payload.get("format") != fmt:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise ValueError(f"{path}: not a {what} file (format {repr(found)[:60]}, expected {fmt!r})")
-    if payload.get("version") != version:
+    if type(payload.get("version")) is not int or payload.get("version") != version:  # JSON true == 1
         found = payload.get("version")
         raise ValueError(f"{path}: {what} version {repr(found)[:20]}, this code reads version {version}")
     return payload

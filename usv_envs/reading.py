@@ -23,6 +23,7 @@ import math
 import os
 import re
 import stat
+import struct
 import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -36,8 +37,10 @@ __all__ = [
     "MAX_JSON_BYTES",
     "MAX_JSON_DEPTH",
     "MAX_MODEL_BYTES",
+    "MAX_ZIP_ENTRIES",
     "UPGRADE",
     "json_depth",
+    "format_version",
     "load_arrays_bytes",
     "load_json",
     "load_torch_bytes",
@@ -54,12 +57,16 @@ __all__ = [
 UPGRADE = "usv-stackelberg upgrade-model"  # the one command that rewrites a model file of an older format version
 # What a model file may make us read (each is read whole, at most its cap plus one byte, before it is parsed):
 # a torch file (policy.pt, an IRL .pt): the project's are < 100 kB; this bounds what one reads and allocates
-MAX_MODEL_BYTES = 256 * 2**20
+# the largest SB3 policy the hyperparameter schema allows (2^25 parameters): policy.pt 128 MiB, optimizers.pt 256 MiB
+MAX_MODEL_BYTES = 512 * 2**20
 MAX_JSON_BYTES = 2**20  # a model folder's config.json / state.json: the project's are < 10 kB
 MAX_ARRAYS_BYTES = 2**20  # normalization.npz: a few arrays of 14 and 3 numbers (< 2 kB)
 MAX_JSON_DEPTH = 64  # nesting of any JSON read here (the project's records: 5 levels; json.loads recurses)
 MAX_PAYLOAD_DEPTH = 64  # nesting inside a model's payload (the checksum and the finite-value check recurse)
 _BLOCK = 2**20  # bytes read at a time
+# records of a .pt or .npz archive (one per tensor or array, and a few more): a policy of SAC's 10 critics of 16
+# layers with its optimizer state has ~3,000; 200,000 empty records (16 MiB) made ZipFile allocate 245 MiB
+MAX_ZIP_ENTRIES = 10_000
 MAX_JSON_FILE_BYTES = 64 * 2**20  # any other JSON file load_json reads (finished jobs, controller settings)
 
 
@@ -135,6 +142,15 @@ def _check_archive(raw: bytes, path, what: str) -> zipfile.ZipFile:
     """``raw`` as a zip archive whose records are stored uncompressed (as ``torch.save`` and ``np.savez``
     write them) and fit in it: a record's declared size is what a reader allocates for it."""
     try:
+        end = zipfile._EndRecData(io.BytesIO(raw))  # the end record (zip64 too): CPython's own reader's first step
+    except (OSError, ValueError, EOFError, struct.error):
+        end = None
+    if end is None:
+        raise ValueError(f"{path}: not a {what} (not a zip archive: no end of central directory record)")
+    if end[zipfile._ECD_ENTRIES_TOTAL] > MAX_ZIP_ENTRIES:  # ZipFile would build an object per record first
+        entries = end[zipfile._ECD_ENTRIES_TOTAL]
+        raise ValueError(f"{path}: not a {what} ({entries:,} records in its archive; at most {MAX_ZIP_ENTRIES:,})")
+    try:
         archive = zipfile.ZipFile(io.BytesIO(raw))
         infos = archive.infolist()
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as err:
@@ -185,17 +201,25 @@ def load_arrays_bytes(raw: bytes, path: str | Path) -> dict:
     return out
 
 
-_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
-_NOT_BRACKET = re.compile(r"[^\[\]{}]")
-
-
-def json_depth(text: str) -> int:
-    """The deepest nesting of arrays and objects in the JSON ``text``, counted without parsing (strings
-    removed, then the brackets' running count): linear time, no recursion."""
-    brackets = np.frombuffer(_NOT_BRACKET.sub("", _JSON_STRING.sub("", text)).encode(), dtype=np.uint8)
-    if brackets.size == 0:
+def json_depth(data: bytes) -> int:
+    """The deepest nesting of arrays and objects in the JSON text ``data`` (UTF-8 bytes: no multi-byte
+    character holds an ASCII byte), counted without parsing, in linear time and without recursion: a quote
+    preceded by an odd run of backslashes is escaped, the others open and close strings, and the brackets
+    outside strings are counted. A regular expression over strings would rescan the rest of the text from every
+    quote of an unterminated string: quadratic, an hour on 1 MB."""
+    a = np.frombuffer(data, dtype=np.uint8)
+    if a.size == 0:
         return 0
-    return int(np.cumsum(np.where((brackets == ord("[")) | (brackets == ord("{")), 1, -1)).max())
+    slash = a == ord("\\")
+    run = np.cumsum(slash)  # backslashes so far; minus the count at the last non-backslash: the run ending here
+    run -= np.maximum.accumulate(np.where(slash, 0, run))
+    before = np.concatenate([[0], run[:-1]])  # the run of backslashes just before each byte
+    quote = (a == ord('"')) & (before % 2 == 0)
+    inside = (np.cumsum(quote) % 2 == 1) | quote  # within a string, or one of its quotes
+    opening = ((a == ord("[")) | (a == ord("{"))) & ~inside
+    closing = ((a == ord("]")) | (a == ord("}"))) & ~inside
+    steps = opening.astype(np.int64) - closing
+    return int(max(np.cumsum(steps).max(), 0))
 
 
 def parse_json(raw: bytes, path: str | Path, what: str) -> Any:
@@ -205,7 +229,7 @@ def parse_json(raw: bytes, path: str | Path, what: str) -> Any:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise ValueError(f"{path}: not a {what} file (not UTF-8 text: byte {err.start}: {err.reason})") from None
-    depth = json_depth(text)
+    depth = json_depth(raw)
     if depth > MAX_JSON_DEPTH:
         raise ValueError(f"{path}: not a {what} file (nested {depth} levels deep; at most {MAX_JSON_DEPTH})")
     try:
@@ -231,6 +255,14 @@ def named_errors(path: str | Path, what: str) -> Iterator[None]:
         raise ValueError(text if text.startswith(str(path)) else f"{path}: invalid {what} ({text})") from None
     except Exception as err:  # malformed content of any kind (a RecursionError, a TypeError) is one named error
         raise ValueError(f"{path}: invalid {what} ({type(err).__name__}: {one_line(err)})") from None
+
+
+def format_version(payload, fmt: str) -> int | None:
+    """``payload``'s ``version`` when it is a mapping of the format ``fmt`` whose version is an integer (JSON's
+    ``true`` and ``1.0`` equal 1 in Python, and are no version); otherwise None."""
+    if isinstance(payload, dict) and payload.get("format") == fmt and type(payload.get("version")) is int:
+        return payload["version"]
+    return None
 
 
 def old_version(path: str | Path, what: str, version) -> ValueError:

@@ -33,9 +33,9 @@ from ._fast.step import GRID, REF
 from .actions import as_array, validate_action
 from .info import StateInfo
 from .policies import as_policy
-from .scenario import Scenario, load_scenario
+from .scenario import MAX_STEPS, Scenario, load_scenario
 from .simulator import COLUMNS, DIVERGED, Simulator
-from .validation import number, positive_int
+from .validation import number, positive_int, shown
 
 __all__ = [
     "METRIC_KEYS",
@@ -104,6 +104,8 @@ def rollouts(
     if single and n != 1:
         raise ValueError(f"rollouts: single=True needs one seed, got {n}")
     steps = sc.horizon_steps if max_steps is None else positive_int("rollouts: max_steps", max_steps)
+    if steps > MAX_STEPS:  # the scenario's own bound on an episode's steps
+        raise ValueError(f"rollouts: max_steps must be at most {MAX_STEPS:,}, got {shown(max_steps)}")
     unknown = set(record) - set(TRAJECTORY_KEYS)
     if unknown:
         raise ValueError(f"rollouts: record must name keys among {list(TRAJECTORY_KEYS)}, got {sorted(unknown)}")

@@ -33,6 +33,7 @@ MAX_YAML_DEPTH = 32  # nested collections: a scenario nests 4 deep; the parser a
 
 # libyaml's parser when PyYAML has it (30 times faster than the pure-Python one); both give the same data
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_RESOLVER = yaml.resolver.Resolver()  # the safe loader's: a plain scalar's type (keys 'a' and a are one, 1 and '1' two)
 # characters YAML 1.1 does not allow in a stream (the parser's own check, found here with its place)
 _FORBIDDEN = re.compile("[^\t\n\r\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 _WHAT_CHARS = 200  # at most this much of the parser's explanation is shown
@@ -111,6 +112,8 @@ def _check_events(text: str, name: str) -> None:
     first_alias_over = first_node_over = None  # where each limit was first passed
     sizes: dict[str, int] = {}  # anchor -> nodes of its node, aliases expanded
     open_nodes: list[tuple[str | None, int]] = []  # the collections being read: (anchor, nodes before it)
+    keys: list[set | None] = []  # per open collection: a mapping's plain keys so far (None: a sequence)
+    at_key: list[bool] = []  # per open collection: whether a mapping's next node is a key
     for ev in yaml.parse(text, Loader=_LOADER):
         where = _at(name, ev.start_mark.line, ev.start_mark.column)
         written += isinstance(ev, yaml.NodeEvent)  # scalars, collections, aliases
@@ -133,15 +136,27 @@ def _check_events(text: str, name: str) -> None:
             nodes += 1
             if ev.anchor is not None:
                 sizes[ev.anchor] = 1
+            if keys and keys[-1] is not None and at_key[-1] and ev.value != "<<":
+                key = (ev.tag or _RESOLVER.resolve(yaml.ScalarNode, ev.value, ev.implicit), ev.value)  # (type, text)
+                if key in keys[-1]:  # the constructor would keep the last value silently
+                    raise _Refused(f"{where}: the key {ev.value[:60]!r} is given twice in one mapping")
+                keys[-1].add(key)
         elif isinstance(ev, yaml.CollectionStartEvent):
             nodes += 1
             open_nodes.append((ev.anchor, nodes - 1))
             if len(open_nodes) > MAX_YAML_DEPTH:
                 raise _Refused(f"{where}: nested more than {MAX_YAML_DEPTH} levels deep; at most {MAX_YAML_DEPTH}")
+            keys.append(set() if isinstance(ev, yaml.MappingStartEvent) else None)
+            at_key.append(True)
+            continue  # its parent's key/value turn passes when it ends
         elif isinstance(ev, yaml.CollectionEndEvent):
             anchor, before = open_nodes.pop()
+            keys.pop()
+            at_key.pop()
             if anchor is not None:
                 sizes[anchor] = nodes - before
+        if isinstance(ev, (yaml.ScalarEvent, yaml.AliasEvent, yaml.CollectionEndEvent)) and at_key:
+            at_key[-1] = not at_key[-1]  # a node of the open collection has ended: a mapping's key, then its value
         if nodes > MAX_YAML_NODES and first_node_over is None:
             first_node_over = where
     if first_alias_over is not None:

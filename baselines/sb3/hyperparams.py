@@ -126,9 +126,15 @@ def _literal(node, where: str):
     if node is None:  # a ``**`` in a dict display
         raise ValueError(f"{where}: '**' is not a literal (policy_kwargs strings are parsed, never eval'ed)")
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
-        return {kw.arg: _literal(kw.value, where) for kw in node.keywords if kw.arg is not None}
+        if any(kw.arg is None for kw in node.keywords):  # dict(**{...})
+            raise ValueError(f"{where}: '**' is not a literal (policy_kwargs strings are parsed, never eval'ed)")
+        return {kw.arg: _literal(kw.value, where) for kw in node.keywords}  # a repeated keyword: a SyntaxError
     if isinstance(node, ast.Dict):
-        return {_literal(k, where): _literal(v, where) for k, v in zip(node.keys, node.values)}
+        keys = [_literal(k, where) for k in node.keys]
+        twice = next((k for i, k in enumerate(keys) if k in keys[:i]), None)
+        if twice is not None:  # {'net_arch': [99999], 'net_arch': [64]} would keep the last silently
+            raise ValueError(f"{where}: the key {show(twice)} is given twice")
+        return dict(zip(keys, (_literal(v, where) for v in node.values)))
     if isinstance(node, (ast.List, ast.Tuple)):
         return [_literal(e, where) for e in node.elts]
     if isinstance(node, ast.Attribute) and node.attr in ACTIVATIONS:

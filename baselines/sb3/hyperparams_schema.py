@@ -18,7 +18,15 @@ from usv_envs.gym_env import OBS_DTYPES
 from usv_envs.scenario import MAX_STEPS
 from usv_envs.tracking import OBS_FRAMES
 
-__all__ = ["MAX_CONTROL_PERIOD", "MAX_LAYERS", "MAX_LAYER_WIDTH", "MAX_N_ENVS", "MAX_TIMESTEPS", "check_entry"]
+__all__ = [
+    "MAX_CONTROL_PERIOD",
+    "MAX_LAYERS",
+    "MAX_LAYER_WIDTH",
+    "MAX_N_ENVS",
+    "MAX_POLICY_PARAMETERS",
+    "MAX_TIMESTEPS",
+    "check_entry",
+]
 
 # -- limits (each bounds memory or the time of one step; far above anything that trains well here) --
 MAX_N_ENVS = 256  # training envs: 32 times the shipped PPO's 8 (n_envs 1e6 ran out of memory building them)
@@ -26,6 +34,9 @@ MAX_TIMESTEPS = 1_000_000_000  # env steps of a run (n_timesteps, learning_start
 MAX_LAYER_WIDTH = 4096  # units of a hidden layer (net_arch [1e9] asked torch for 56 GB)
 MAX_LAYERS = 16  # hidden layers of one network
 MAX_NET_WEIGHTS = 4096 * 4096  # weights between the hidden layers of one network: 64 MB of float32
+# parameters of a whole policy (actor, critics, SAC's target critics): 128 MiB of float32, so that its saved
+# policy.pt and optimizers.pt (Adam's two moments: 256 MiB) fit within usv_envs.reading.MAX_MODEL_BYTES
+MAX_POLICY_PARAMETERS = 2**25
 MAX_N_STEPS = 65_536  # PPO's rollout per env (SAC's n_steps: its n-step return, at most MAX_N_STEP_RETURN)
 MAX_ROLLOUT = 1_048_576  # PPO's n_steps * n_envs: its rollout buffer, ~100 bytes an entry here (100 MB)
 MAX_N_STEP_RETURN = 1000  # SAC's n_steps: the n-step return sums that many rewards for every sample
@@ -330,6 +341,15 @@ def check_entry(algo: str, hp: dict, source: str) -> dict:
     arch = out.get("policy_kwargs", {}).get("net_arch")
     if algo == "sac" and isinstance(arch, dict) and set(arch) != {"pi", "qf"}:  # SB3's SAC asserts both
         raise ValueError(f"{source}: hyperparameter policy_kwargs.net_arch as a mapping needs both pi and qf for SAC")
+    from .policy import architecture_shapes  # here: the policy module checks a saved leader by this schema
+
+    shapes = architecture_shapes(algo, out.get("policy_kwargs", {}), bool(out.get("use_sde")))
+    size = sum(math.prod(shape) for shape in shapes.values())
+    if size > MAX_POLICY_PARAMETERS:
+        raise ValueError(
+            f"{source}: hyperparameters policy_kwargs give a policy of {size:,} parameters (every network, SAC's "
+            f"target critics included); at most {MAX_POLICY_PARAMETERS:,}"
+        )
     clip = out.get("policy_kwargs", {}).get("clip_mean", 2.0)  # SB3's default: 2
     if algo == "sac" and out.get("use_sde") and clip != 0:
         raise ValueError(

@@ -41,6 +41,7 @@ from usv_envs.reading import (
     MAX_ARRAYS_BYTES,
     MAX_JSON_BYTES,
     MAX_MODEL_BYTES,
+    format_version,
     load_arrays_bytes,
     load_torch_bytes,
     named_errors,
@@ -59,7 +60,7 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "SB3Leader", "pretrained_path", "upgrade_
 
 FORMAT = "usv-stackelberg/sb3-leader"
 # 3: config.json names the observation layout (obs_frame); 2: it carries the checksums of the folder's files
-# (read as the world layout, or as its hyperparameters' env_kwargs say); 1: no checksums (loads with a warning)
+# (read as the world layout, or as its hyperparameters' env_kwargs say); 1: no checksums (refused; upgrade-model)
 FORMAT_VERSION = 3
 _FILES = ("policy.pt", "normalization.npz")
 _CAPS = {"policy.pt": MAX_MODEL_BYTES, "normalization.npz": MAX_ARRAYS_BYTES}
@@ -150,10 +151,10 @@ def _read_config(path, upgrading: bool = False) -> tuple[Path, dict]:
     read_folder(path, {})  # every entry of the folder a regular file
     record = read_capped(path / "config.json", MAX_JSON_BYTES, "model record")
     raw = parse_json(record, path / "config.json", FORMAT)
-    ours = isinstance(raw, dict) and raw.get("format") == FORMAT
-    if ours and raw.get("version") == 1 and not upgrading:
+    version = format_version(raw, FORMAT)
+    if version == 1 and not upgrading:
         raise old_version(path, f"{FORMAT} folder", 1)
-    older = ours and raw.get("version") in (1, 2)  # 1: no checksums; 2: no obs_frame field
+    older = version in (1, 2)  # 1: no checksums; 2: no obs_frame field
     check_format(
         {**raw, "version": FORMAT_VERSION} if older else raw, path, FORMAT, FORMAT_VERSION, f"{FORMAT} folder's"
     )
@@ -246,8 +247,9 @@ class SB3Leader:
             np_policy = NormalizedPolicy(
                 policy, low=norm["low"], high=norm["high"], normalizer=stats, float64=True, obs_frame=frame
             )
+            saved = load_scenario(saved_scenario)  # checked whether or not the caller runs another scenario
             if scenario is None:
-                scenario = load_scenario(saved_scenario)
+                scenario = saved
         sc = load_scenario(scenario)  # the caller's scenario: its errors are its own
         return cls(algo, np_policy, {k: v for k, v in meta.items() if k not in ("format", "version")}, sc)
 

@@ -19,7 +19,7 @@ from usv_envs.validation import choice
 
 from .wrappers import physical_box, training_obs_frame
 
-__all__ = ["Float64Actor", "NormalizedPolicy", "ObsStats", "policy_shapes"]
+__all__ = ["Float64Actor", "NormalizedPolicy", "ObsStats", "architecture_shapes", "policy_shapes"]
 
 N_OBS, N_ACT = 14, 3  # the env's observation and action sizes
 
@@ -46,7 +46,12 @@ def policy_shapes(algo: str, hyperparams: dict, source: str = "config.json") -> 
     from .hyperparams_schema import check_entry
 
     entry = {k: hyperparams[k] for k in ("policy_kwargs", "use_sde") if k in hyperparams}
-    kwargs, sde = dict(check_entry(algo, entry, source).get("policy_kwargs") or {}), bool(entry.get("use_sde"))
+    kwargs = dict(check_entry(algo, entry, source).get("policy_kwargs") or {})
+    return architecture_shapes(algo, kwargs, bool(entry.get("use_sde")))
+
+
+def architecture_shapes(algo: str, kwargs: dict, sde: bool) -> dict:
+    """:func:`policy_shapes` of ``policy_kwargs`` already checked (arithmetic only)."""
     other = "vf" if algo == "ppo" else "qf"
     arch = kwargs.get("net_arch", [64, 64] if algo == "ppo" else [256, 256])
     pi, vf = (arch.get("pi", []), arch.get(other, [])) if isinstance(arch, dict) else (arch, arch)

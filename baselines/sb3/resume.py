@@ -77,10 +77,10 @@ def _read_meta(folder: Path, upgrading: bool = False) -> tuple[dict, dict]:
     reading.read_folder(folder, {})  # every entry a regular file
     raw = reading.read_capped(folder / "state.json", reading.MAX_JSON_BYTES, "training state")
     meta = reading.parse_json(raw, folder / "state.json", "training state")
-    ours = isinstance(meta, dict) and meta.get("format") == TRAINING_FORMAT
-    if ours and meta.get("version") == 1 and not upgrading:
+    version = reading.format_version(meta, TRAINING_FORMAT)
+    if version == 1 and not upgrading:
         raise reading.old_version(folder, "SB3 training state", 1)
-    old = ours and meta.get("version") == 1
+    old = version == 1
     files.check_format({**meta, "version": 2} if old else meta, folder, TRAINING_FORMAT, 2, "SB3 training state")
     data = reading.read_folder(folder, _CAPS)
     if not old:
@@ -100,8 +100,12 @@ def _restore_weights(folder: Path, data: dict, model) -> dict:
     and check them); returns the saved normalization statistics. Any malformed content is one named error."""
     with reading.named_errors(folder, "training state"):
         weights = reading.load_torch_bytes(data["policy.pt"], folder / "policy.pt")
+        if not isinstance(weights, dict) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
+            raise ValueError(f"{folder / 'policy.pt'}: not a state dict of tensors")
         files.check_finite(weights, folder / "policy.pt")
         saved = reading.load_torch_bytes(data["optimizers.pt"], folder / "optimizers.pt")
+        if not isinstance(saved, dict) or not all(isinstance(v, (dict, torch.Tensor)) for v in saved.values()):
+            raise ValueError(f"{folder / 'optimizers.pt'}: not the optimizers' state dicts")
         files.check_finite(saved, folder / "optimizers.pt")
         stats = reading.load_arrays_bytes(data["normalization.npz"], folder / "normalization.npz")
         if model is not None:
@@ -112,6 +116,14 @@ def _restore_weights(folder: Path, data: dict, model) -> dict:
                 with torch.no_grad():
                     model.log_ent_coef.copy_(saved["log_ent_coef"])
         return stats
+
+
+def _progress(folder: Path, meta: dict) -> tuple[int, list]:
+    """``state.json``'s step count and learning curve, checked."""
+    steps, curve = meta.get("num_timesteps"), meta.get("eval_curve") or []
+    if type(steps) is not int or steps < 0 or not isinstance(curve, list):
+        raise ValueError(f"--resume {folder}: state.json's num_timesteps must be a count, its eval_curve a list")
+    return steps, curve
 
 
 def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
@@ -127,9 +139,7 @@ def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
             if rms is not None and f"{name}_mean" in stats:
                 rms.mean, rms.var = stats[f"{name}_mean"], stats[f"{name}_var"]
                 rms.count = float(stats[f"{name}_count"])
-    steps, curve = meta.get("num_timesteps"), meta.get("eval_curve") or []
-    if type(steps) is not int or steps < 0 or not isinstance(curve, list):
-        raise ValueError(f"--resume {folder}: state.json's num_timesteps must be a count, its eval_curve a list")
+    steps, curve = _progress(folder, meta)
     model.num_timesteps = steps
     if isinstance(model, SAC):  # an empty buffer: refill before the updates resume
         model.learning_starts = model.num_timesteps + model.learning_starts
@@ -138,7 +148,8 @@ def load_training_state(folder: str | Path, model, env, identity: dict) -> list:
 
 def upgrade_training_state(folder: str | Path) -> str:
     """Rewrite a training state of version 1 (no checksums) as version 2 (``state.json`` atomically, sealed
-    over the files as they are), after reading and checking every file (they load, their values are finite);
+    over the files as they are), after reading and checking every file (state dicts of finite tensors, a step
+    count and a learning curve; the shapes are checked against the policy only when training resumes);
     whether they are the files that were written cannot be verified."""
     folder = Path(folder)
     meta, data = _read_meta(folder, upgrading=True)
@@ -146,6 +157,7 @@ def upgrade_training_state(folder: str | Path) -> str:
         _restore_weights(folder, data, None)
         return "already version 2 (checksums verified); left as it is"
     _restore_weights(folder, data, None)
+    _progress(folder, meta)
     meta = files.seal_files(folder, tuple(_CAPS), {**meta, "version": 2})
     files.atomic_write_text(folder / "state.json", json.dumps(meta, indent=2, default=float) + "\n")
     _read_meta(folder)

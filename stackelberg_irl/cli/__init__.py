@@ -3,13 +3,15 @@
 Commands:
     reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
     train irl|ppo|sac online IRL over episodes, or an SB3 leader; logs and checkpoints
-    evaluate          any controller on any scenario and seeds, metrics as JSON (--regret: beside the optimum)
-    optimum           the perfect-knowledge optimum of J2 per seed (CasADi + IPOPT), JSON
+    evaluate          any controller on any scenario and seeds: a table, the metrics as JSON with --json
+                      (--regret: beside the optimum)
+    optimum           the perfect-knowledge optimum of J2 per seed (CasADi + IPOPT): a table, --json
     benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
     sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC or IRL
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
     study NAME        a research measurement (stackelberg_irl.experiments.studies), JSON
+    upgrade-model P.. rewrite model files of a format version before checksums in the current one
 
 Errors in the input are one line on stderr and exit status 2. This module parses
 arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stackelberg_irl.experiments.training`,
@@ -27,6 +29,7 @@ import os
 import sys
 
 from usv_envs import __version__
+from usv_envs.validation import shown
 
 from ..experiments.optimum import OptimumError
 from ..experiments.studies import add_study_command
@@ -79,3 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError, AttributeError):  # stdout is not a file (captured, replaced)
             pass
         return 141
+    except OSError as err:  # a path the system refuses (a name too long, a permission): the user's input
+        where = "" if err.filename is None else f"{shown(str(err.filename), 80)}: "
+        print(f"usv-stackelberg: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2

@@ -25,7 +25,7 @@ def upgrade_model(path: str | Path) -> str:
     """Upgrade one model (an IRL ``.pt`` file, an SB3 leader folder, an SB3 training state); returns what was
     done and what could not be verified. Errors are one-line ``ValueError`` naming the path."""
     path = Path(path)
-    if path.is_dir() and not path.is_symlink():
+    if path.is_dir():  # a folder given through a link is read as loading reads it: its entries must be regular files
         if os.path.lexists(path / "state.json") and not os.path.lexists(path / "config.json"):
             from baselines.sb3.resume import upgrade_training_state
 

@@ -15,8 +15,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from usv_envs.files import INTEGRITY, check_finite, check_format, check_sealed_bytes, save_sealed_torch
-from usv_envs.reading import load_torch_bytes, old_version, read_model_bytes, scenario_field
+from usv_envs.files import INTEGRITY, atomic_write, check_finite, check_format, check_sealed_bytes, sealed_torch_bytes
+from usv_envs.reading import (
+    format_version,
+    load_torch_bytes,
+    named_errors,
+    old_version,
+    read_model_bytes,
+    scenario_field,
+)
 
 from .identifier import N_FEATURES
 
@@ -37,7 +44,7 @@ def read_checkpoint(path: str | Path) -> dict:
     refused, naming the upgrade command (:func:`upgrade_checkpoint`)."""
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
-    if isinstance(payload, dict) and payload.get("format") == FORMAT and payload.get("version") in (1, 2, 3):
+    if format_version(payload, FORMAT) in (1, 2, 3):
         raise old_version(path, "IRL controller file", payload["version"])
     payload = check_format(payload, path, FORMAT, FORMAT_VERSION)
     check_sealed_bytes(payload, raw, path)  # the checksum, finite weights, and the file's exact bytes
@@ -71,17 +78,21 @@ def upgrade_checkpoint(path: str | Path) -> str:
 
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
-    version = payload.get("version") if isinstance(payload, dict) and payload.get("format") == FORMAT else None
+    version = format_version(payload, FORMAT)
     if version not in (1, 2, 3):
         IRLController.load(path)  # the current version, verified; anything else, its error
         return f"already version {FORMAT_VERSION} (checksum verified); left as it is"
-    converted = _migrated(payload)
-    check_finite(converted, path)
-    scenario_field(converted.get("scenario"), path)
-    before = IRLController._from_payload(converted, path)
-    save_sealed_torch(converted, path)
-    if IRLController.load(path).config != before.config:  # never silently change what the file means
-        raise ValueError(f"{path}: upgrading changed the controller's settings; restore it from a copy")
+    with named_errors(path, "IRL controller file"):  # malformed content of any kind: one line naming the file
+        converted = _migrated(payload)
+        check_finite(converted, path)
+        scenario_field(converted.get("scenario"), path)
+        before = IRLController._from_payload(converted, path)
+        data = sealed_torch_bytes(converted)  # checked as loading checks it before anything is written
+        again = load_torch_bytes(data, path)
+        check_sealed_bytes(again, data, path)
+        if IRLController._from_payload(again, path).config != before.config:  # never change what the file means
+            raise ValueError(f"{path}: upgrading would change the controller's settings; the file is left as it is")
+    atomic_write(path, lambda tmp: tmp.write_bytes(data))
     return (
         f"upgraded version {version} -> {FORMAT_VERSION}; NOT verified: version {version} carries no checksum, so "
         f"whether its weights are the ones that were written cannot be checked (they load, build and are finite)"

@@ -360,6 +360,7 @@ class IRLController:
     def _from_payload(cls, payload: dict, path, learning=None, record=False, scenario=None) -> IRLController:
         """:meth:`_from_state` with any malformed content as one ``ValueError`` naming ``path``."""
         with named_errors(path, "IRL controller file"):
+            load_scenario(payload.get("scenario"))  # the saved scenario, checked even when another one runs
             return cls._from_state(payload, learning, record, scenario)
 
     @classmethod
