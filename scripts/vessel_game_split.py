@@ -28,10 +28,15 @@ after 30 s 0.099 m. In-sample: the law's settings were chosen on this episode. W
 ``Q`` (``--q-scale 1``) 4215.5; cancelling the known drift fully (``--no-kin``) 4529.1; without the hybrid
 (``--switch none``) 7083.9, the transient costing 6148 in 0-10 s; with the disturbance known exactly
 (``--disturbance perfect``, not causal) 4047.4: the observer's load includes the plant's damping beyond the
-nominal model's, which this game leaves out.
+nominal model's, which this game leaves out. The equilibrium leader of the same game against the scenario's
+follower (``--gain stackelberg``, weight G = 0.89; the gain a learner of the game converges to) is more
+cautious and costs more on this episode: 4251.0 (``--q-scale 1``: 4577.3), ``--gain nash`` 4361.7 (4699.1),
+position RMSE after 30 s 0.14-0.18 m: against the paper's follower weight the issue's target (4137) is out of
+reach of this game's equilibrium leader; only the follower-free optimum reaches it.
 
     python scripts/vessel_game_split.py --json results/vessel_game_split.json
     python scripts/vessel_game_split.py --q-scale 1 --json F    # and --no-kin, --switch none, --disturbance perfect
+    python scripts/vessel_game_split.py --gain stackelberg --q-scale 2 1 --json F    # and --gain nash
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ from scipy.linalg import solve_continuous_are
 from scipy.signal import place_poles
 from vessel_game_probe import windows, write_report
 
-from stackelberg_irl.vessel.disturbance_game import disturbance_game_matrices
+from stackelberg_irl.vessel.disturbance_game import disturbance_game, disturbance_game_matrices
 from stackelberg_irl.vessel.identifier import known_drift
 from usv_envs.info import MEASURED, measured
 from usv_envs.scenario import load_scenario
@@ -140,6 +145,12 @@ def main(argv=None) -> int:
     p.add_argument("--no-kin", action="store_true", help="cancel the known drift fully (its kinematic part too)")
     p.add_argument("--disturbance", choices=("observer", "perfect"), default="observer")
     p.add_argument("--switch", default="sat", help="'sat' (default), a time in s, or 'none'")
+    p.add_argument(
+        "--gain",
+        choices=("lqr", "stackelberg", "nash"),
+        default="lqr",
+        help="the game's LQ optimum against no follower (default), or its equilibrium leader against the follower",
+    )
     p.add_argument("--hold", type=float, default=1.0)
     p.add_argument("--stiff", type=float, default=0.3)
     p.add_argument("--json", required=True)
@@ -148,7 +159,11 @@ def main(argv=None) -> int:
     switch = None if args.switch == "none" else args.switch
     rows = []
     for qs in args.q_scale:
-        K = game_gain(sc, args.omega, args.discount, qs, not args.no_kin)
+        if args.gain == "lqr":
+            K = game_gain(sc, args.omega, args.discount, qs, not args.no_kin)
+        else:  # the equilibrium leader of the game with the scenario's follower (v = K_leader x)
+            kw = {"omega": args.omega, "discount": args.discount, "q_scale": qs, "kin": not args.no_kin}
+            K = -disturbance_game(sc, args.gain, **kw).K_leader
         for bw in args.bandwidth:
             law = SplitLaw(
                 sc,
