@@ -93,8 +93,13 @@ def test_vector_env_takes_a_seed_per_run():
     obs, _ = vec.reset(seed=[5, 9])
     for i, s in enumerate((5, 9)):
         np.testing.assert_array_equal(obs[i], USVStackelbergEnv(RANDOM).reset(seed=s)[0])
-    for bad in ([5], [5, -1], [5, 1.5], "5"):
-        with pytest.raises(ValueError, match="seed must be an int >= 0 or a list of 2 such ints"):
+    for bad, why in [
+        ([5], r"seed must be an int >= 0 or a list of 2 such ints, got \[5\]"),
+        ([5, -1], r"^reset: seed\[1\] must be None or an integer >= 0, got -1 \(int\)$"),
+        ([5, 1.5], r"^reset: seed\[1\] must be None or an integer >= 0, got 1.5 \(float\)$"),
+        ("5", r"^reset: seed \(or a list of one seed per run\) must be None or an integer >= 0, got '5' \(str\)$"),
+    ]:
+        with pytest.raises(ValueError, match=why):
             vec.reset(seed=bad)
 
 

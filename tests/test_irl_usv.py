@@ -8,7 +8,7 @@ import yaml
 from stackelberg_irl.laws import matrix_to_weights, weights_to_matrix
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.vessel import IRLController, USVIRLConfig, canceled_game, value_error
-from stackelberg_irl.vessel.checkpoint import upgrade_checkpoint
+from stackelberg_irl.vessel.upgrade import upgrade_checkpoint
 from usv_envs import load_scenario
 from usv_envs.files import save_sealed_torch
 from usv_envs.rollout import rollout, tracking_metrics

@@ -18,6 +18,8 @@ from usv_envs.gym_env import OBS_DTYPES
 from usv_envs.scenario import MAX_STEPS
 from usv_envs.tracking import OBS_FRAMES
 
+from .architecture import architecture_shapes
+
 __all__ = [
     "MAX_CONTROL_PERIOD",
     "MAX_LAYERS",
@@ -341,8 +343,6 @@ def check_entry(algo: str, hp: dict, source: str) -> dict:
     arch = out.get("policy_kwargs", {}).get("net_arch")
     if algo == "sac" and isinstance(arch, dict) and set(arch) != {"pi", "qf"}:  # SB3's SAC asserts both
         raise ValueError(f"{source}: hyperparameter policy_kwargs.net_arch as a mapping needs both pi and qf for SAC")
-    from .policy import architecture_shapes  # here: the policy module checks a saved leader by this schema
-
     shapes = architecture_shapes(algo, out.get("policy_kwargs", {}), bool(out.get("use_sde")))
     size = sum(math.prod(shape) for shape in shapes.values())
     if size > MAX_POLICY_PARAMETERS:

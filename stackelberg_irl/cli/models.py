@@ -37,7 +37,7 @@ def upgrade_model(path: str | Path) -> str:
         from baselines.sb3.leader import upgrade_leader
 
         return upgrade_leader(path)
-    from ..vessel.checkpoint import upgrade_checkpoint
+    from ..vessel.upgrade import upgrade_checkpoint
 
     return upgrade_checkpoint(path)
 

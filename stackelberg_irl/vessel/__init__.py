@@ -10,7 +10,8 @@
 - :mod:`~stackelberg_irl.vessel.disturbance_game`: the vessel's game with a disturbance state (the known drift
   cancelled but its kinematic part, a harmonic load model), discounted, and its analytic value
   (:func:`disturbance_game`);
-- :mod:`~stackelberg_irl.vessel.checkpoint`: the file format (:func:`read_checkpoint`, migrations).
+- :mod:`~stackelberg_irl.vessel.checkpoint`: the file format (:func:`read_checkpoint`, migrations);
+  :mod:`~stackelberg_irl.vessel.upgrade`: ``upgrade-model`` for IRL files.
 """
 
 from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint

@@ -1,5 +1,6 @@
 """The IRL controller's file format: what :meth:`IRLController.save` writes and :func:`read_checkpoint`
-reads; :func:`upgrade_checkpoint` rewrites a file of an older version (before checksums) in the current one.
+reads; :func:`migrated` converts a file of an older version (before checksums) to the current layout, which
+:func:`stackelberg_irl.vessel.upgrade.upgrade_checkpoint` rewrites.
 
 A model file is read as :mod:`usv_envs.reading` reads one (a regular file, never a symbolic link, of at most
 :data:`~usv_envs.reading.MAX_MODEL_BYTES`, its zip records checked before ``torch.load(..., weights_only=True)``);
@@ -15,11 +16,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from usv_envs.files import INTEGRITY, atomic_write, check_finite, check_format, check_sealed_bytes, sealed_torch_bytes
+from usv_envs.files import INTEGRITY, check_format, check_sealed_bytes
 from usv_envs.reading import (
     format_version,
     load_torch_bytes,
-    named_errors,
     old_version,
     read_model_bytes,
     scenario_field,
@@ -27,7 +27,7 @@ from usv_envs.reading import (
 
 from .identifier import N_FEATURES
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "read_checkpoint", "read_weights", "upgrade_checkpoint"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "migrated", "read_checkpoint", "read_weights"]
 
 FORMAT = "usv-stackelberg/irl-controller"
 # 2: the learner settings nested under config["learner"]; 3: value_split (2 and 1: backstepping); 4: an integrity
@@ -41,7 +41,7 @@ def read_checkpoint(path: str | Path) -> dict:
     """The payload of an IRL controller file, checked: a bounded ``weights_only`` load, the format and version,
     the checksum and the file's exact bytes (:func:`usv_envs.files.check_sealed_bytes`), finite weights, and a
     scenario field that is a built-in name or a mapping. Files of versions 1-3 (before the checksum) are
-    refused, naming the upgrade command (:func:`upgrade_checkpoint`)."""
+    refused, naming the upgrade command (:func:`stackelberg_irl.vessel.upgrade.upgrade_checkpoint`)."""
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
     if format_version(payload, FORMAT) in (1, 2, 3):
@@ -52,7 +52,7 @@ def read_checkpoint(path: str | Path) -> dict:
     return payload
 
 
-def _migrated(payload: dict) -> dict:
+def migrated(payload: dict) -> dict:
     """A version 1-3 payload in the current layout: version 1 files (flat learner settings) nest them under
     ``learner``; versions 1 and 2 (before the value split was a setting) ran the backstepping split with the
     gradient critic, which their missing keys are given."""
@@ -67,36 +67,6 @@ def _migrated(payload: dict) -> dict:
         cfg.setdefault("value_split", "backstepping")
         payload = {**payload, "config": cfg}
     return payload
-
-
-def upgrade_checkpoint(path: str | Path) -> str:
-    """Rewrite an IRL controller file of version 1-3 in the current version (sealed, atomically), and say
-    what could not be verified: those versions carry no checksum, so whether the weights are the ones that
-    were written cannot be checked; what can be is (a bounded ``weights_only`` load, the settings converted
-    as the format's history says, finite weights, a controller built from it, the rewritten file loaded)."""
-    from .controller import IRLController  # the controller imports this module
-
-    raw = read_model_bytes(path)
-    payload = load_torch_bytes(raw, path)
-    version = format_version(payload, FORMAT)
-    if version not in (1, 2, 3):
-        IRLController.load(path)  # the current version, verified; anything else, its error
-        return f"already version {FORMAT_VERSION} (checksum verified); left as it is"
-    with named_errors(path, "IRL controller file"):  # malformed content of any kind: one line naming the file
-        converted = _migrated(payload)
-        check_finite(converted, path)
-        scenario_field(converted.get("scenario"), path)
-        before = IRLController._from_payload(converted, path)
-        data = sealed_torch_bytes(converted)  # checked as loading checks it before anything is written
-        again = load_torch_bytes(data, path)
-        check_sealed_bytes(again, data, path)
-        if IRLController._from_payload(again, path).config != before.config:  # never change what the file means
-            raise ValueError(f"{path}: upgrading would change the controller's settings; the file is left as it is")
-    atomic_write(path, lambda tmp: tmp.write_bytes(data))
-    return (
-        f"upgraded version {version} -> {FORMAT_VERSION}; NOT verified: version {version} carries no checksum, so "
-        f"whether its weights are the ones that were written cannot be checked (they load, build and are finite)"
-    )
 
 
 def read_weights(payload: dict) -> tuple[dict, np.ndarray]:
