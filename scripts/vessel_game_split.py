@@ -118,7 +118,7 @@ class SplitLaw:
         if self.kin:
             base = base + self.M @ (self.G1 @ theta - self.G1 @ self.G1 @ jte)
         x = np.concatenate([theta, jte, np.stack([h, h_dot], axis=1).reshape(-1)])
-        tau = base - self.K @ x
+        tau = base + self.feedback(x)
         if not self.game:
             cancel = -drift - c_hat - h - self.M @ (self.stiff * theta + jte)
             if self.switch == "sat":
@@ -133,7 +133,15 @@ class SplitLaw:
                 tau = cancel
         applied = np.clip(tau, -self.limits, self.limits)
         self.u_in = applied + drift  # the observer's known input: the force applied and the known drift
+        self.record(x, applied - base)
         return tau if single else tau[None]
+
+    def feedback(self, x: np.ndarray) -> np.ndarray:
+        """The game's input ``v`` at its state ``x`` (12,): ``-K x``."""
+        return -self.K @ x
+
+    def record(self, x: np.ndarray, v_applied: np.ndarray) -> None:
+        """Called after each step's command with the game's state and the input it applied beyond the base."""
 
 
 def main(argv=None) -> int:

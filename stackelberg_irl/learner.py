@@ -150,6 +150,11 @@ class StackelbergIRL:
         self.n, self.m, self.batch = n, m, batch
         self.k = n * (n + 1) // 2
         self.config = config or IRLConfig()
+        if self.config.critic == "least_squares" and self.config.ls_intervals < self.k:
+            raise ValueError(
+                f"IRLConfig.ls_intervals must be at least the {self.k} weights of a critic on {n} states (a "
+                f"least-squares evaluation needs as many interval equations), got {self.config.ls_intervals}"
+            )
         self.known_part = bool(known_part)
         self._kernels = learner_kernels(self.config.leader, self.known_part)
         kernel = self._kernels.sample

@@ -116,3 +116,10 @@ def test_the_irl_learner_learns_the_games_value_model_free(leader):
         assert np.linalg.norm(run.P_leader - exact.P_leader) / np.linalg.norm(exact.P_leader) < 1e-3 < start
         assert np.linalg.norm(run.P_follower - exact.P_follower) / np.linalg.norm(exact.P_follower) < 2e-3
         np.testing.assert_allclose(run.K_leader, exact.K_leader, rtol=0, atol=2e-3 * np.abs(exact.K_leader).max())
+
+
+def test_a_least_squares_window_shorter_than_the_critic_is_refused():
+    from stackelberg_irl.learner import IRLConfig, StackelbergIRL
+
+    with pytest.raises(ValueError, match=r"^IRLConfig.ls_intervals must be at least the 78 weights .* got 40$"):
+        StackelbergIRL(N_STATE, 3, np.eye(N_STATE), 1.0, 1.0, config=IRLConfig(critic="least_squares", ls_intervals=40))
