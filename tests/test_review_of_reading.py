@@ -70,6 +70,20 @@ def test_a_zip_declaring_more_records_than_a_model_has_is_refused_before_they_ar
     (folder / "config.json").write_text(json.dumps(seal_files(folder, ("policy.pt", "normalization.npz"), _meta())))
     with pytest.raises(ValueError, match=r"policy.pt: not a readable checkpoint \(10,001 records in its archive"):
         SB3Leader.load(folder)
+    # an end record that declares one record: ZipFile reads the directory by its size, so that is bounded too
+    for records, why in [(MAX_ZIP_ENTRIES + 1, "10,001 records in its archive"), (30_000, "a central directory of")]:
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as z:
+            for i in range(records):
+                z.writestr(f"r{i}", b"")
+        raw = bytearray(buf.getvalue())
+        end = raw.rfind(b"PK\x05\x06")
+        raw[end + 8 : end + 12] = (1).to_bytes(2, "little") * 2
+        (folder / "policy.pt").write_bytes(bytes(raw))
+        sealed = seal_files(folder, ("policy.pt", "normalization.npz"), _meta())
+        (folder / "config.json").write_text(json.dumps(sealed))
+        with pytest.raises(ValueError, match=rf"policy.pt: not a readable checkpoint \({why}"):
+            SB3Leader.load(folder)
 
 
 def _meta(folder: Path = SHIPPED_PPO) -> dict:

@@ -67,6 +67,7 @@ _BLOCK = 2**20  # bytes read at a time
 # records of a .pt or .npz archive (one per tensor or array, and a few more): a policy of SAC's 10 critics of 16
 # layers with its optimizer state has ~3,000; 200,000 empty records (16 MiB) made ZipFile allocate 245 MiB
 MAX_ZIP_ENTRIES = 10_000
+_DIRECTORY_ENTRY_BYTES = 128  # a record's share of the central directory: torch's take 61 (46 + name + zip64 extra)
 MAX_JSON_FILE_BYTES = 64 * 2**20  # any other JSON file load_json reads (finished jobs, controller settings)
 
 
@@ -147,14 +148,21 @@ def _check_archive(raw: bytes, path, what: str) -> zipfile.ZipFile:
         end = None
     if end is None:
         raise ValueError(f"{path}: not a {what} (not a zip archive: no end of central directory record)")
-    if end[zipfile._ECD_ENTRIES_TOTAL] > MAX_ZIP_ENTRIES:  # ZipFile would build an object per record first
-        entries = end[zipfile._ECD_ENTRIES_TOTAL]
+    entries, directory = end[zipfile._ECD_ENTRIES_TOTAL], end[zipfile._ECD_SIZE]
+    if entries > MAX_ZIP_ENTRIES:  # ZipFile would build an object per record first
         raise ValueError(f"{path}: not a {what} ({entries:,} records in its archive; at most {MAX_ZIP_ENTRIES:,})")
+    if directory > MAX_ZIP_ENTRIES * _DIRECTORY_ENTRY_BYTES:  # ZipFile reads the directory by its size, not count
+        raise ValueError(
+            f"{path}: not a {what} (a central directory of {directory:,} bytes; at most "
+            f"{MAX_ZIP_ENTRIES * _DIRECTORY_ENTRY_BYTES:,})"
+        )
     try:
         archive = zipfile.ZipFile(io.BytesIO(raw))
         infos = archive.infolist()
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as err:
         raise ValueError(f"{path}: not a {what} (not a zip archive: {one_line(err)})") from None
+    if len(infos) > MAX_ZIP_ENTRIES:  # an end record that understates its directory (which is bounded above)
+        raise ValueError(f"{path}: not a {what} ({len(infos):,} records in its archive; at most {MAX_ZIP_ENTRIES:,})")
     for info in infos:
         if info.compress_type != zipfile.ZIP_STORED or info.file_size != info.compress_size:
             raise ValueError(f"{path}: not a {what} (record {info.filename[:60]!r} is compressed)")
