@@ -17,8 +17,9 @@ __all__ = ["upgrade_checkpoint"]
 def upgrade_checkpoint(path: str | Path) -> str:
     """Rewrite an IRL controller file of version 1-3 in the current version (sealed, atomically), and say
     what could not be verified: those versions carry no checksum, so whether the weights are the ones that
-    were written cannot be checked; what can be is (a bounded ``weights_only`` load, the settings converted
-    as the format's history says, finite weights, a controller built from it, the rewritten file loaded)."""
+    were written cannot be checked; what can be is, before anything is written (a bounded ``weights_only``
+    load, the settings converted as the format's history says, finite weights, a controller built from it,
+    the sealed bytes read back as loading reads them, with the same settings)."""
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
     version = format_version(payload, FORMAT)
