@@ -46,6 +46,7 @@ gain is improved from outside, by descending that learned cost
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -302,7 +303,9 @@ class StackelbergIRL:
         if self._start is None:
             self._start = a
         tau = np.asarray(tau, dtype=DTYPE)
-        h = 0.5 * dt * np.exp(-self.config.discount * (self._steps + 0.5) * dt)  # the step's discount, at its middle
+        h = 0.5 * dt  # with a discount, weighted at the step's middle
+        if self.config.discount:
+            h *= math.exp(-self.config.discount * (self._steps + 0.5) * dt)
         self._kernels.accumulate(self._corr, self._r1, self._r2, self._kcorr, a["ends"], b["ends"], tau, h)
         self._last = b
         self._steps += 1
