@@ -60,6 +60,25 @@ def test_against_a_negligible_follower_the_leaders_gain_is_the_discounted_lqr():
 
 
 @pytest.mark.parametrize("leader", ["stackelberg", "nash"])
+def test_the_follower_weight_is_the_scenarios_G_scaled(leader):
+    # follower_weight multiplies G: the same game as a scenario whose G is that much larger
+    cfg = load_scenario("paper").config
+    heavier = {**cfg, "costs": {**cfg["costs"], "G": 3.0 * 0.89}}
+    scaled = disturbance_game("paper", leader, follower_weight=3.0)
+    direct = disturbance_game(heavier, leader)
+    np.testing.assert_allclose(scaled.P_leader, direct.P_leader, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(scaled.K_leader, direct.K_leader, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(scaled.P_follower, direct.P_follower, rtol=1e-9, atol=1e-12)
+    # and a weaker follower leaves the leader less to fear: its value moves toward the discounted LQR's
+    A, B, Q = disturbance_game_matrices("paper")
+    lqr = solve_continuous_are(A - 0.5e-2 * np.eye(N_STATE), B, Q, 0.38 * np.eye(3))
+    gaps = [
+        np.linalg.norm(disturbance_game("paper", leader, follower_weight=k).P_leader - lqr) for k in (1.0, 3.0, 30.0)
+    ]
+    assert gaps[0] > gaps[1] > gaps[2] > 0
+
+
+@pytest.mark.parametrize("leader", ["stackelberg", "nash"])
 def test_without_the_kinematic_part_its_velocity_block_is_the_canceled_games(leader):
     # kin=False: theta's dynamics are M^-1 (v + w + h), J'e and the load do not act back on what the players
     # steer, so the value's theta block is the canceled game's (A = 0, shifted by the discount)
@@ -91,7 +110,12 @@ def test_the_matrices_are_the_documented_dynamics():
 
 @pytest.mark.parametrize(
     "kwargs, field",
-    [({"omega": 0.0}, "omega"), ({"discount": -1.0}, "discount"), ({"q_scale": float("nan")}, "q_scale")],
+    [
+        ({"omega": 0.0}, "omega"),
+        ({"discount": -1.0}, "discount"),
+        ({"q_scale": float("nan")}, "q_scale"),
+        ({"follower_weight": 0.0}, "follower_weight"),
+    ],
 )
 def test_bad_settings_are_named(kwargs, field):
     with pytest.raises(ValueError, match=f"^{field} must be a positive number"):

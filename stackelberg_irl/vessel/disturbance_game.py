@@ -72,16 +72,22 @@ def disturbance_game(
     discount: float = 1e-2,
     q_scale: float = 1.0,
     kin: bool = True,
+    follower_weight: float = 1.0,
 ) -> LQGameSolution:
     """The analytic equilibrium of the discounted game of the module docstring (``leader``: ``stackelberg``,
     ``nash`` or ``commitment``, as :func:`~stackelberg_irl.lq.solve_lq_game`), the scenario's ``R``, ``G`` and
-    cross weight ``R``. ``P_leader``, ``P_follower`` (12, 12) are the discounted values ``V = x' P x``; the
-    gains ``v = K_leader x``, ``w = K_follower x``; ``closed_loop_eigenvalues`` those of ``A - discount/2 I +
-    B (K_leader + K_follower)`` (the load's modes at ``-discount/2 +- i omega``). Raises
-    :class:`~stackelberg_irl.lq.NoStabilizingSolution` when the game has no stabilizing solution."""
+    cross weight ``R``; ``follower_weight`` multiplies the follower's input weight ``G`` (a weaker adversary
+    above 1: its reaction to the leader's input, ``T = -G^-1 R / 2``, and its own input shrink with it).
+    ``P_leader``, ``P_follower`` (12, 12) are the discounted values ``V = x' P x``; the gains ``v = K_leader x``,
+    ``w = K_follower x``; ``closed_loop_eigenvalues`` those of ``A - discount/2 I + B (K_leader + K_follower)``
+    (the load's modes at ``-discount/2 +- i omega``). Raises :class:`~stackelberg_irl.lq.NoStabilizingSolution`
+    when the game has no stabilizing solution."""
     discount = number("discount", discount, positive=True)
+    follower_weight = number("follower_weight", follower_weight, positive=True)
     A, B, Q = disturbance_game_matrices(scenario, omega, q_scale, kin)
     sc = load_scenario(scenario)
     follower, leader_cost = paper_costs(Q, sc.R, sc.G, sc.R, m=3, n=N_STATE)
-    follower = type(follower)(Q=-Q / q_scale, R=follower.R, G=follower.G, N=follower.N)  # r1 on theta' Q theta
+    follower = type(follower)(
+        Q=-Q / q_scale, R=follower.R, G=follower_weight * follower.G, N=follower.N
+    )  # r1 on theta' Q theta
     return solve_lq_game_general(A - 0.5 * discount * np.eye(N_STATE), B, follower, leader_cost, leader)
