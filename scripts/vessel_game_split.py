@@ -32,11 +32,15 @@ nominal model's, which this game leaves out. The equilibrium leader of the same 
 follower (``--gain stackelberg``, weight G = 0.89; the gain a learner of the game converges to) is more
 cautious and costs more on this episode: 4251.0 (``--q-scale 1``: 4577.3), ``--gain nash`` 4361.7 (4699.1),
 position RMSE after 30 s 0.14-0.18 m: against the paper's follower weight the issue's target (4137) is out of
-reach of this game's equilibrium leader; only the follower-free optimum reaches it.
+reach of this game's equilibrium leader. A weaker follower (``--follower-weight``, multiplying G) makes the
+leader bolder: with ``--q-scale 2`` (and 1), weight 3 gives 4031.7 (4275.0), 10 gives 4004.4 (4226.7), 100
+gives 3998.0 (4216.4), position RMSE after 30 s 0.108, 0.102, 0.100 m (0.148, 0.145, 0.144 m): from weight 3
+the equilibrium leader meets the target, at the price of a game against a follower a third as strong.
 
     python scripts/vessel_game_split.py --json results/vessel_game_split.json
     python scripts/vessel_game_split.py --q-scale 1 --json F    # and --no-kin, --switch none, --disturbance perfect
     python scripts/vessel_game_split.py --gain stackelberg --q-scale 2 1 --json F    # and --gain nash
+    python scripts/vessel_game_split.py --gain stackelberg --q-scale 2 1 --follower-weight 3 --json F
 """
 
 from __future__ import annotations
@@ -159,6 +163,9 @@ def main(argv=None) -> int:
         default="lqr",
         help="the game's LQ optimum against no follower (default), or its equilibrium leader against the follower",
     )
+    p.add_argument(
+        "--follower-weight", type=float, default=1.0, help="multiplies the follower's G in --gain stackelberg|nash"
+    )
     p.add_argument("--hold", type=float, default=1.0)
     p.add_argument("--stiff", type=float, default=0.3)
     p.add_argument("--json", required=True)
@@ -171,6 +178,7 @@ def main(argv=None) -> int:
             K = game_gain(sc, args.omega, args.discount, qs, not args.no_kin)
         else:  # the equilibrium leader of the game with the scenario's follower (v = K_leader x)
             kw = {"omega": args.omega, "discount": args.discount, "q_scale": qs, "kin": not args.no_kin}
+            kw["follower_weight"] = args.follower_weight
             K = -disturbance_game(sc, args.gain, **kw).K_leader
         for bw in args.bandwidth:
             law = SplitLaw(
