@@ -24,14 +24,23 @@ Measured (the learning does not work yet; the ground truth it should reach is te
 - with the vessel controller's safeguards (ridge 1e-4 toward the last critic, definite values, an excitation
   gate of 2e-4, the defaults here), every least-squares window is skipped as not exciting (4 in episode 1, 9
   after two): the interval regressor's smallest singular value is 6e-8 of its largest (3e-10 without the
-  scaling), along the ``J'e x J'e`` and ``J'e x load`` features: in the steady state the position error hardly
-  moves over an interval, so those features' interval differences vanish. Longer intervals (``--interval-steps
-  50 --ls-intervals 100``) do not change it;
+  scaling). The cause is structural, not a matter of units: the three axes' loads are harmonics of one
+  frequency, so within a window the six load states lie on a two-dimensional subspace and the features that
+  pair them (``h_X h_N``, ``J'e h_N``, ...) are degenerate. Scaling each state by its RMS over an episode
+  (``--scale 0.136 0.057 0.041 0.063 0.031 0.012 5.4 5.3 2.8 2.7 2.0 2.0``) leaves 2.3e-7, with 22 of the 78
+  singular values below 1e-4 of the largest; longer intervals (``--interval-steps 50 --ls-intervals 100``) do
+  not change it;
+- without the gate (``--min-excitation 0``), every update is refused as not definite; without that check too
+  (``--no-definite``), the ridge keeps the unexcited directions at their old values and the updates still
+  diverge: after 1-3 episodes J2 33,343-183,965 (ridge 1e-2) and 49,873-88,137 (ridge 1e-4);
 - ``--unguarded`` (plain least squares): the first episode's update diverges: value error 20.7, J2 1.1e7,
   position RMSE after 30 s 29 m.
 
+``scripts/vessel_game_feedback.py`` learns only the (theta, J'e) block, where the data do excite.
+
     python scripts/vessel_game_learned.py --episodes 2 --json F               # the safeguards: nothing learned
     python scripts/vessel_game_learned.py --episodes 2 --unguarded --json F   # plain least squares: divergence
+    python scripts/vessel_game_learned.py --episodes 3 --min-excitation 0 --no-definite --ls-ridge 1e-2 --json F
 """
 
 from __future__ import annotations
@@ -94,13 +103,16 @@ def main(argv=None) -> int:
     p.add_argument("--ls-intervals", type=int, default=200)
     p.add_argument("--interval-steps", type=int, default=10)
     p.add_argument("--ls-ridge", type=float, default=1e-4)
+    p.add_argument("--min-excitation", type=float, default=2e-4, help="the excitation gate (0: none)")
+    p.add_argument("--no-definite", action="store_true", help="accept values that are not definite")
     p.add_argument("--unguarded", action="store_true", help="plain least squares: no ridge, no excitation gate")
     p.add_argument(
         "--scale",
         type=float,
-        nargs=4,
+        nargs="+",
         default=[0.05, 0.05, 1.0, 1.0],
-        help="typical sizes of theta (m/s, rad/s), J'e (m, rad), h (N), h_dot (N/s): the learner's units",
+        help="typical sizes of theta (m/s, rad/s), J'e (m, rad), h (N), h_dot (N/s): the learner's units "
+        "(4 values, or 12: one per state)",
     )
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
@@ -108,8 +120,11 @@ def main(argv=None) -> int:
     exact = disturbance_game(exact_sc, args.leader, discount=args.discount, q_scale=args.q_scale)
     prior = disturbance_game(exact_sc, args.leader, discount=args.discount, q_scale=args.prior_q_scale)
     _, _, Q = disturbance_game_matrices(exact_sc, q_scale=args.q_scale)
-    scale = np.repeat(np.asarray(args.scale[:2]), 3)
-    scale = np.concatenate([scale, np.tile(args.scale[2:], 3)])  # theta, J'e per axis; (h, h_dot) per axis
+    if len(args.scale) not in (4, N_STATE):
+        p.error(f"--scale takes 4 or {N_STATE} values, got {len(args.scale)}")
+    scale = np.asarray(args.scale, float)
+    if len(scale) == 4:  # theta, J'e per axis; (h, h_dot) per axis
+        scale = np.concatenate([np.repeat(scale[:2], 3), np.tile(scale[2:], 3)])
     S = np.diag(scale)  # x = S z: the learner's value z' P_z z = x' (S^-1 P_z S^-1) x, its weight S Q S
     cfg = IRLConfig(
         leader=args.leader,
@@ -118,8 +133,10 @@ def main(argv=None) -> int:
         ls_intervals=args.ls_intervals,
         discount=args.discount,
         ls_ridge=0.0 if args.unguarded else args.ls_ridge,
-        definite_values=not args.unguarded,  # the vessel controller's safeguards (stackelberg_irl.vessel.config)
-        ls_min_excitation=0.0 if args.unguarded else 2e-4,
+        definite_values=not (
+            args.unguarded or args.no_definite
+        ),  # the vessel controller's safeguards (stackelberg_irl.vessel.config)
+        ls_min_excitation=0.0 if args.unguarded else args.min_excitation,
     )
     sc0 = exact_sc
     learner = StackelbergIRL(
