@@ -37,6 +37,12 @@ is the analytic leader for a Q 20 times stiffer, J2 4415.0, RMSE after 30 s 0.03
   4155.1, then 108,009 at episode 4); with ``--definite`` every update is refused (the game's value has an
   eigenvalue near 0 along a J'e direction, which the estimate's noise takes below 0).
 
+Where it does not learn: from a weak start (``--prior-q-scale 0.1``, J2 on the exact experiment 5221, value error
+0.19) the excitation gate refuses every window (5 episodes: 15 windows, 0 updates); on ``realistic`` (``--scenario
+realistic``) the law never switches to the game (with sensor noise the cancelling law never stays inside the
+actuator limits for ``--hold`` s), so the learner takes no data and the law is the cancelling one throughout
+(J2 10,384 on its exact experiment).
+
 What this probe does not settle: the feedforward ``K_ff`` is the analytic game's, not learned or adapted to the
 learned feedback; the game's follower weight (3) is a choice (``vessel_game_split.py`` measures the
 trade-off); and it is a script, not yet the ``IRLController``'s value split.
@@ -44,6 +50,7 @@ trade-off); and it is a script, not yet the ``IRLController``'s value split.
     python scripts/vessel_game_feedback.py --episodes 20 --json F
     python scripts/vessel_game_feedback.py --seed 1 --json F
     python scripts/vessel_game_feedback.py --episodes 5 --no-guard --json F
+    python scripts/vessel_game_feedback.py --episodes 5 --prior-q-scale 0.1 --json F     # and --scenario realistic
 """
 
 from __future__ import annotations
@@ -105,6 +112,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--seed", type=int, default=0, help="the training seed (training and held-out episodes)")
+    p.add_argument("--scenario", default="paper", help="trained on it randomized, scored on its exact experiment")
     p.add_argument("--leader", choices=("stackelberg", "nash"), default="stackelberg")
     p.add_argument("--q-scale", type=float, default=2.0, help="the game's Q is this times the scenario's")
     p.add_argument("--follower-weight", type=float, default=3.0, help="the game's G is this times the scenario's")
@@ -134,7 +142,7 @@ def main(argv=None) -> int:
     )
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
-    exact_sc = load_scenario("paper").without_randomization()
+    exact_sc = load_scenario(args.scenario).without_randomization()
     kw = {"discount": args.discount, "follower_weight": args.follower_weight}
     exact = disturbance_game(exact_sc, args.leader, q_scale=args.q_scale, **kw)
     prior = disturbance_game(exact_sc, args.leader, q_scale=args.prior_q_scale, **kw)
@@ -166,7 +174,7 @@ def main(argv=None) -> int:
     heldout = heldout_seeds(args.seed, 1)[0]
 
     def heldout_j2() -> float:
-        c = FeedbackLearned(load_scenario("paper"), learner, K_ff, args.probe, 0, scale, args.settle, **law)
+        c = FeedbackLearned(load_scenario(args.scenario), learner, K_ff, args.probe, 0, scale, args.settle, **law)
         c.learning = False
         tr = rollout(c, c.sc, seed=heldout)
         return float(tr["r2"].sum() * c.sc.dt)
@@ -176,7 +184,7 @@ def main(argv=None) -> int:
         reverted = False
         if episode:
             ctrl = FeedbackLearned(
-                load_scenario("paper"), learner, K_ff, args.probe, episode, scale, args.settle, **law
+                load_scenario(args.scenario), learner, K_ff, args.probe, episode, scale, args.settle, **law
             )
             rollout(ctrl, ctrl.sc, seed=training_seed(args.seed, episode - 1))
             if kept is not None:
