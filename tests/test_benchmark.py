@@ -116,7 +116,7 @@ def test_mismatch_scales_the_plant_not_the_nominal_model():
 def test_bad_grids_are_clear_errors(scenarios):
     with pytest.raises(ValueError, match="needs a trained model"):
         make_cells(["ppo"], [scenarios[0]], [0])  # a file reusing the name 'paper' gets no shipped model
-    with pytest.raises(ValueError, match="is not one of"):
+    with pytest.raises(ValueError, match="^--controllers: controller must be one of .*, got 'pid'"):
         make_cells(["pid"], ["paper"], [0])
     with pytest.raises(ValueError, match="built-in name"):
         make_cells(["irl"], ["stormy"], [0])

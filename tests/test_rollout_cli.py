@@ -82,9 +82,11 @@ def test_cli_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert main(["simulate", "--scenario", "nowhere", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("usv-stackelberg: error:") and "\n" not in err
-    assert main(["simulate", "--controller", "pid"]) == 2  # argparse's usage errors are one line too
+    assert main(["simulate", "--controller", "pid"]) == 2  # a name that is none of what --controller takes
     err = capsys.readouterr().err.strip()
-    assert "simulate: argument --controller: invalid choice: 'pid'" in err and "\n" not in err
+    assert "controller must be one of ['irl'," in err and "got 'pid'" in err and "\n" not in err
+    assert main(["simulate", "--scenario", "stormy"]) == 2  # argparse's usage errors are one line too
+    assert "\n" not in capsys.readouterr().err.strip()
 
 
 @pytest.mark.slow
@@ -279,7 +281,7 @@ def test_train_progress_has_j2_and_the_commitment_leader_trains(tmp_path):
         (["train", "ppo", "--episodes", "3"], "unrecognized arguments: --episodes 3"),
         (["train", "ppo", "--resume", "/nonexistent"], "not a training state folder"),
         (["train", "sac", "--leader", "nash"], "unrecognized arguments: --leader nash"),
-        (["evaluate", "--controller", "pid"], "evaluate: argument --controller: invalid choice: 'pid'"),
+        (["evaluate", "--controller", "pid"], "a reference 'module:factory' or an installed plugin"),
         (["benchmark", "--seeds"], "benchmark: argument --seeds: expected one argument"),
         (["train", "irl", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
         (["simulate", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),

@@ -18,6 +18,7 @@ from .common import (
     add_resume,
     bar,
     command_line,
+    controller_help,
     print_report,
     same_names,
     sigterm_interrupts,
@@ -90,12 +91,11 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def add_benchmark(sub) -> None:
-    names = ", ".join(REGISTRY)
     s = sub.add_parser("benchmark", help="controllers x scenarios x seeds: results.json, report.md, plots")
     s.add_argument(
         "--controllers",
         default="irl,dob-smc,ppo,sac",
-        help=f"comma list of {names} (default: irl,dob-smc,ppo,sac)",
+        help=f"comma list, each {controller_help(REGISTRY)} (default: irl,dob-smc,ppo,sac)",
     )
     s.add_argument("--scenarios", default="paper,waves,current,gusts", help="comma list of names or YAML paths")
     s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")

@@ -26,6 +26,7 @@ __all__ = [
     "bar",
     "check_outputs",
     "command_line",
+    "controller_help",
     "one_of",
     "print_report",
     "print_result",
@@ -34,6 +35,16 @@ __all__ = [
     "sigterm_interrupts",
     "step_bars",
 ]
+
+
+def controller_help(names: Iterable[str]) -> str:
+    """What a controller argument accepts: the registered ``names``, a reference, a plugin's name."""
+    return (
+        f"a registered name ({', '.join(names)}), a reference module:factory (factory(scenario) builds the "
+        "controller; the module must be importable), or the name of an installed plugin (entry point group "
+        "usv_stackelberg.controllers)"
+    )
+
 
 SCENARIO_HELP = f"built-in name ({', '.join(BUILTIN_SCENARIOS)}) or YAML path (default: paper)"
 

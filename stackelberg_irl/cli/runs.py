@@ -9,12 +9,12 @@ from pathlib import Path
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import describe_builtins, load_scenario
 
-from ..experiments.controllers import REGISTRY, make_controller
+from ..experiments.controllers import REGISTRY, make_controller, resolve
 from ..experiments.evaluation import COMPUTE_MODES, evaluate, parse_seeds
 from ..experiments.optimum import add_regret
 from ..experiments.paper import reproduce_paper
-from ..experiments.simulate import simulate, simulate_controllers
-from .common import NONNEG, SCENARIO_HELP, bar, print_result, runs_table, step_bars
+from ..experiments.simulate import simulate
+from .common import NONNEG, SCENARIO_HELP, bar, controller_help, print_result, runs_table, step_bars
 from .optimum import add_scenario_variants, scenario_variant
 
 __all__ = ["add_evaluate", "add_reproduce_paper", "add_scenarios", "add_simulate"]
@@ -40,6 +40,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
+    if args.controller != "zero":
+        resolve(args.controller)  # a bad name is an error before the run's progress bar
     with bar(sc.horizon_steps, f"{sc.name} / {args.controller} / seed {args.seed}") as b:
         summary = simulate(
             args.controller, sc, seed=args.seed, model=args.model, out=args.out, on_step=lambda: b.update(1)
@@ -89,9 +91,8 @@ def add_reproduce_paper(sub) -> None:
 
 
 def add_evaluate(sub) -> None:
-    names = tuple(REGISTRY)
     s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
-    s.add_argument("--controller", required=True, choices=names, help=", ".join(names))
+    s.add_argument("--controller", required=True, help=controller_help(REGISTRY))
     s.add_argument(
         "--model",
         help="a saved controller (without it: IRL learns online from its prior, ppo/sac use the leader shipped "
@@ -121,7 +122,11 @@ def add_evaluate(sub) -> None:
 def add_simulate(sub) -> None:
     s = sub.add_parser("simulate", help="run one controller for one episode")
     s.add_argument("--scenario", default="paper", help=SCENARIO_HELP)
-    s.add_argument("--controller", default="dob-smc", choices=simulate_controllers(), help="(default: dob-smc)")
+    s.add_argument(
+        "--controller",
+        default="dob-smc",
+        help=f"{controller_help(REGISTRY)}; or zero (no leader force) (default: dob-smc)",
+    )
     s.add_argument("--model", help="a saved controller")
     s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")
     s.add_argument("--out", default="results/simulate", help="output folder (default: results/simulate)")

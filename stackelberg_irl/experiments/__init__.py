@@ -16,7 +16,17 @@ This is the only code that imports both the baselines (:mod:`baselines`) and the
 - :mod:`.executors`, :mod:`.report`, :mod:`.plots`: where jobs run, tables, figures.
 """
 
-from .controllers import CONTROLLERS, REGISTRY, ControllerSpec, make_controller, register
+from .controllers import CONTROLLERS, REGISTRY, ControllerSpec, make_controller, register, register_controller, resolve
 from .evaluation import evaluate, parse_seeds
 
-__all__ = ["CONTROLLERS", "REGISTRY", "ControllerSpec", "evaluate", "make_controller", "parse_seeds", "register"]
+__all__ = [
+    "CONTROLLERS",
+    "REGISTRY",
+    "ControllerSpec",
+    "evaluate",
+    "make_controller",
+    "parse_seeds",
+    "register",
+    "register_controller",
+    "resolve",
+]

@@ -16,16 +16,29 @@ a saved one, and what the controller needs, so that no code outside this module 
   (``sweep_keys``), and the sweep saves the best one as ``best_file``.
 
 Every controller implements :class:`usv_envs.controller.Controller`. A new controller is one file (its
-class) plus one entry: in :data:`BUILTINS` below, or at run time with :func:`register` (known to this
-process and to the names the CLI offers when its parser is built afterwards; the workers of a process
-pool import this module afresh, so a controller registered at run time runs with ``workers=1``, or
-registers in a module the workers import).
+class) plus one entry: in :data:`BUILTINS` below, or at run time with :func:`register_controller` (or
+:func:`register` with a whole :class:`ControllerSpec`; known to this process, so a controller registered at
+run time runs with ``workers=1`` or registers in a module the workers import). Without any registration,
+wherever a controller name is accepted (:func:`make_controller`, the benchmark, ``usv-stackelberg evaluate
+--controller``, ``simulate``, ``benchmark --controllers``) so is
+
+- a reference ``module:factory`` (``mypackage.control:MyController``): ``factory(scenario)`` builds the
+  controller, ``factory.load(path, scenario=)`` (where it has one) loads a saved one, and an attribute that is
+  a :class:`ControllerSpec` is used whole; the module is imported by name, in each worker too, so it must be
+  importable there (installed, or on ``PYTHONPATH``). Importing it runs its code: name only modules you trust;
+- the name of an entry point of the group :data:`ENTRY_POINT_GROUP` (``usv_stackelberg.controllers``) that
+  an installed distribution declares, its value such a reference.
+
+:func:`resolve` turns any of these into its :class:`ControllerSpec`.
 """
 
 from __future__ import annotations
 
+import importlib
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from baselines import DOBSMC, DOBSMCGains
@@ -40,11 +53,14 @@ from ..vessel import IRLController, USVIRLConfig
 __all__ = [
     "BUILTINS",
     "CONTROLLERS",
+    "ENTRY_POINT_GROUP",
     "REGISTRY",
     "TRAINERS",
     "ControllerSpec",
     "make_controller",
     "register",
+    "register_controller",
+    "resolve",
     "sb3_leaders",
     "sweepable",
     "trainable",
@@ -269,6 +285,98 @@ def register(spec: ControllerSpec) -> ControllerSpec:
     return spec
 
 
+ENTRY_POINT_GROUP = "usv_stackelberg.controllers"  # installed plugins: name = "module:factory"
+_REFERENCE = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
+_RESOLVED: dict[str, ControllerSpec] = {}  # references and plugins resolved in this process
+
+
+def _summary(obj) -> str:
+    doc = (getattr(obj, "__doc__", None) or "").strip()
+    return doc.splitlines()[0] if doc else f"{getattr(obj, '__qualname__', type(obj).__name__)} (user-defined)"
+
+
+def _loader(name: str, factory) -> Callable[[str, Scenario], Controller]:
+    load = getattr(factory, "load", None)
+    if callable(load):
+        return lambda path, sc: load(path, scenario=sc)
+
+    def refuse(path: str, sc: Scenario) -> Controller:
+        raise ValueError(f"controller {name} cannot load --model {path}: its factory has no load(path, scenario=)")
+
+    return refuse
+
+
+def _spec_of(name: str, obj, where: str) -> ControllerSpec:
+    if isinstance(obj, ControllerSpec):
+        return replace(obj, name=name)
+    if not callable(obj):
+        raise ValueError(f"controller {name}: {where} is a {type(obj).__name__}, not a factory or a ControllerSpec")
+    return ControllerSpec(name=name, description=_summary(obj), build=obj, load=_loader(name, obj))
+
+
+def _from_reference(name: str, reference: str) -> ControllerSpec:
+    """The spec of ``module:factory`` (see the module docstring), named ``name``."""
+    if not _REFERENCE.match(reference):
+        raise ValueError(f"controller {name}: {reference!r} is not a reference 'module:factory'")
+    module_name, _, attr = reference.partition(":")
+    try:
+        obj = importlib.import_module(module_name)
+    except ImportError as err:
+        raise ValueError(f"controller {name}: cannot import module {module_name!r} ({err})") from None
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"controller {name}: module {module_name!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    return _spec_of(name, obj, reference)
+
+
+def resolve(name: str) -> ControllerSpec:
+    """The :class:`ControllerSpec` of ``name``: a registered name, a reference ``module:factory``, or an
+    installed entry point of :data:`ENTRY_POINT_GROUP` (see the module docstring). Anything else is a
+    ``ValueError`` naming what is accepted."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"controller must be a non-empty string, got {name!r}")
+    if name in REGISTRY:
+        return REGISTRY[name]
+    if name not in _RESOLVED:
+        if ":" in name:
+            _RESOLVED[name] = _from_reference(name, name)
+        else:
+            found = [ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
+            if not found:
+                raise ValueError(
+                    f"controller must be one of {list(REGISTRY)}, a reference 'module:factory' or an installed "
+                    f"plugin of {ENTRY_POINT_GROUP!r}, got {name!r}"
+                )
+            _RESOLVED[name] = _from_reference(name, found[0].value)
+    return _RESOLVED[name]
+
+
+def register_controller(
+    name: str,
+    factory: Callable[[Scenario], Controller],
+    *,
+    description: str | None = None,
+    load: Callable[[str, Scenario], Controller] | None = None,
+    pretrained: Callable[[Scenario], Path | None] | None = None,
+) -> ControllerSpec:
+    """Register ``factory(scenario) -> Controller`` under ``name`` (a name already registered is refused):
+    ``load(path, scenario)`` loads a saved one (default: ``factory.load(path, scenario=)`` where the factory
+    has it); ``description`` defaults to the first line of the factory's docstring. Returns the spec."""
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][\w.+-]*", name):
+        raise ValueError(f"register_controller: name must be letters, digits and . _ + -, got {name!r}")
+    if not callable(factory):
+        raise ValueError(f"register_controller: factory must be callable (scenario -> controller), got {factory!r}")
+    spec = ControllerSpec(
+        name=name,
+        description=_summary(factory) if description is None else description,
+        build=factory,
+        load=_loader(name, factory) if load is None else load,
+        pretrained=pretrained,
+    )
+    return register(spec)
+
+
 def trainable(kind: str) -> tuple[str, ...]:
     """The names ``usv-stackelberg train`` trains with the trainer ``kind`` (:data:`TRAINERS`)."""
     return tuple(n for n, s in REGISTRY.items() if s.train == kind)
@@ -288,9 +396,7 @@ def sweepable() -> tuple[str, ...]:
 def make_controller(name: str, scenario, model: str | Path | None = None) -> Controller:
     """The controller ``name`` for ``scenario``; with ``model``, loaded from that file or folder
     (one that needs a model uses, without one, the model shipped for a built-in scenario, if any)."""
-    if name not in REGISTRY:
-        raise ValueError(f"controller must be one of {list(REGISTRY)}, got {name!r}")
-    spec = REGISTRY[name]
+    spec = resolve(name)
     sc = load_scenario(scenario)
     if model is None and spec.needs_model:
         model = spec.shipped_model(sc)
@@ -299,4 +405,10 @@ def make_controller(name: str, scenario, model: str | Path | None = None) -> Con
             raise ValueError(
                 f"controller {name} needs --model ({made}); no pre-trained {name} leader ships for scenario {sc.name!r}"
             )
-    return spec.build(sc) if model is None else spec.load(str(model), sc)
+    ctrl = spec.build(sc) if model is None else spec.load(str(model), sc)
+    missing = [m for m in ("act", "reset") if not callable(getattr(ctrl, m, None))]
+    if missing:
+        raise ValueError(
+            f"controller {name}: its factory returned a {type(ctrl).__name__} without {', '.join(missing)}"
+        )
+    return ctrl

@@ -53,7 +53,8 @@ def simulate(
     out="results/simulate",
     on_step: Callable[[], object] | None = None,
 ) -> dict:
-    """Run ``controller`` (a registry name or ``zero``) once and write the outputs; returns the metrics."""
+    """Run ``controller`` (a registry name, a ``module:factory`` reference, a plugin's name, or ``zero``) once
+    and write the outputs; returns the metrics."""
     sc = load_scenario(scenario)
     ctrl = zero_force if controller == "zero" else make_controller(controller, sc, model)
     out = Path(out)

@@ -8,7 +8,7 @@ import numpy as np
 from usv_envs.rollout import rollout
 from usv_envs.scenario import load_scenario
 
-from ..controllers import REGISTRY, make_controller
+from ..controllers import make_controller, resolve
 
 __all__ = ["sample_efficiency", "steps_to_target"]
 
@@ -51,7 +51,7 @@ def sample_efficiency(controllers, models, *, target: float = 0.1, seed: int = 0
     sc = load_scenario(scenario)
     for c in controllers:
         row = {"controller": c, "scenario": sc.name, "target_rmse_m": target}
-        if REGISTRY[c].sb3_algorithm is not None:
+        if resolve(c).sb3_algorithm is not None:
             _from_learning_curve(make_controller(c, sc, models.get(c)), row, target)
         else:
             traj = rollout(make_controller(c, sc, models.get(c)), sc, seed=seed)

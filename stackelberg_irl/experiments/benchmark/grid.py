@@ -12,7 +12,7 @@ from usv_envs.scenario import Scenario, load_scenario
 from usv_envs.validation import choice
 
 from ..adversarial import ADVERSARY_OBJECTIVES
-from ..controllers import REGISTRY
+from ..controllers import resolve
 
 __all__ = ["VARIANTS", "BenchmarkSpec", "Cell", "make_cells", "variant_scenario"]
 
@@ -68,8 +68,8 @@ def _models(controllers, scenarios, models: Mapping[str, str]) -> dict[tuple[str
         sc = load_scenario(s)  # fail early on a bad name or file
         for c in controllers:
             chosen[c, s] = models.get(c)
-            if REGISTRY[c].needs_model and chosen[c, s] is None:
-                path = REGISTRY[c].shipped_model(sc)
+            if resolve(c).needs_model and chosen[c, s] is None:
+                path = resolve(c).shipped_model(sc)
                 if path is None:
                     raise ValueError(
                         f"--controllers {c} needs a trained model for scenario {sc.name!r}: --model {c}=PATH "
@@ -97,8 +97,10 @@ def make_cells(
     cell: the timing pass is one more episode of one vessel, step by step). ``regret``: every tracking cell
     also carries its episode's optimum (``J2_optimal``, ``regret``)."""
     for c in controllers:
-        if c not in REGISTRY:
-            raise ValueError(f"--controllers: {c!r} is not one of {list(REGISTRY)}")
+        try:
+            resolve(c)
+        except ValueError as err:
+            raise ValueError(f"--controllers: {err}") from None
     chosen = _models(controllers, scenarios, dict(models or {}))
     variants = list(VARIANTS) if mismatch else ["nominal"]
     first = min(seeds)
