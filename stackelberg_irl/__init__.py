@@ -13,15 +13,43 @@ These modules import :mod:`usv_envs` only. The drivers live in :mod:`stackelberg
 baselines); the command line in :mod:`stackelberg_irl.cli`.
 """
 
-from .learner import IRLConfig, StackelbergIRL
-from .lq import LQGameSolution, solve_lq_game
-from .vessel import IRLController, USVIRLConfig
+from __future__ import annotations
 
-__all__ = [
-    "IRLConfig",
-    "IRLController",
-    "LQGameSolution",
-    "StackelbergIRL",
-    "USVIRLConfig",
-    "solve_lq_game",
-]
+import importlib
+from typing import TYPE_CHECKING
+
+# imported on first use (PEP 562): ``import stackelberg_irl.cli`` (the command line's help) loads neither
+# torch nor the compiled kernels
+_EXPORTS = {
+    "IRLConfig": "learner",
+    "StackelbergIRL": "learner",
+    "LQGameSolution": "lq",
+    "solve_lq_game": "lq",
+    "IRLController": "vessel",
+    "USVIRLConfig": "vessel",
+}
+
+__all__ = ["IRLConfig", "IRLController", "LQGameSolution", "StackelbergIRL", "USVIRLConfig", "solve_lq_game"]
+
+if TYPE_CHECKING:
+    from .learner import IRLConfig, StackelbergIRL
+    from .lq import LQGameSolution, solve_lq_game
+    from .vessel import IRLController, USVIRLConfig
+
+
+def __getattr__(name: str):
+    """A public name on first use (its module imported then), or a subpackage (``stackelberg_irl.lq``)."""
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as err:
+        if err.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -18,36 +18,50 @@ of ``baselines`` or ``stackelberg_irl``.
 
 from __future__ import annotations
 
-import gymnasium as gym
+import importlib
+from typing import TYPE_CHECKING
 
-from usv_envs_gym_plugin import ENV_ID, RL_ENV_ID, register  # noqa: E402  (the one registration)
+from usv_envs_gym_plugin import ENV_ID, RL_ENV_ID, install  # noqa: E402  (the one registration)
 
-from .controller import Controller
-from .dynamics import INTEGRATORS, integrate, vessel_derivative
-from .frames import rotation
-from .gym_env import USVStackelbergEnv
-from .parallel import USVStackelbergParallelEnv, aec_env, parallel_env
-from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
-from .simulator import SimState, Simulator
-from .tracking import (
-    OBS_NAMES,
-    OBS_NAMES_BODY,
-    body_frame_observation,
-    running_costs,
-    tracking_errors,
-    virtual_control_derivative,
-)
-from .vector import USVStackelbergVectorEnv
-from .vessel import VesselParams, cybership2, scaled
+# The public names and the module each lives in. They are imported when first used (PEP 562), so that
+# ``import usv_envs`` (and the command line's help) does not load Gymnasium, PettingZoo or the compiled
+# kernels before something needs them.
+_EXPORTS = {
+    "Controller": "controller",
+    "INTEGRATORS": "dynamics",
+    "integrate": "dynamics",
+    "vessel_derivative": "dynamics",
+    "rotation": "frames",
+    "USVStackelbergEnv": "gym_env",
+    "USVStackelbergParallelEnv": "parallel",
+    "aec_env": "parallel",
+    "env": "parallel",  # PettingZoo's convention: usv_envs.env() is the AEC env (aec_env)
+    "parallel_env": "parallel",
+    "BUILTIN_SCENARIOS": "scenario",
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "SimState": "simulator",
+    "Simulator": "simulator",
+    "OBS_NAMES": "tracking",
+    "OBS_NAMES_BODY": "tracking",
+    "body_frame_observation": "tracking",
+    "running_costs": "tracking",
+    "tracking_errors": "tracking",
+    "virtual_control_derivative": "tracking",
+    "USVStackelbergVectorEnv": "vector",
+    "VesselParams": "vessel",
+    "cybership2": "vessel",
+    "scaled": "vessel",
+}
 
 __all__ = [
     "BUILTIN_SCENARIOS",
     "Controller",
     "ENV_ID",
-    "RL_ENV_ID",
     "INTEGRATORS",
     "OBS_NAMES",
     "OBS_NAMES_BODY",
+    "RL_ENV_ID",
     "Scenario",
     "SimState",
     "Simulator",
@@ -55,6 +69,7 @@ __all__ = [
     "USVStackelbergParallelEnv",
     "USVStackelbergVectorEnv",
     "VesselParams",
+    "aec_env",
     "body_frame_observation",
     "cybership2",
     "env",
@@ -73,17 +88,58 @@ __all__ = [
 
 __version__ = "0.7.0"
 
+if TYPE_CHECKING:  # what the lazy names are, for type checkers and documentation tools
+    from .controller import Controller
+    from .dynamics import INTEGRATORS, integrate, vessel_derivative
+    from .frames import rotation
+    from .gym_env import USVStackelbergEnv
+    from .parallel import USVStackelbergParallelEnv, aec_env, parallel_env
+    from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
+    from .simulator import SimState, Simulator
+    from .tracking import (
+        OBS_NAMES,
+        OBS_NAMES_BODY,
+        body_frame_observation,
+        running_costs,
+        tracking_errors,
+        virtual_control_derivative,
+    )
+    from .vector import USVStackelbergVectorEnv
+    from .vessel import VesselParams, cybership2, scaled
 
-env = aec_env  # PettingZoo's convention: usv_envs.env() is the AEC env, usv_envs.parallel_env() the parallel one
+
+def __getattr__(name: str):
+    """A public name on first use (its module imported then), or a submodule (``usv_envs.scenario``)."""
+    if name in _EXPORTS:
+        module = importlib.import_module(f".{_EXPORTS[name]}", __name__)
+        value = module.aec_env if name == "env" else getattr(module, name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as err:
+        if err.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
 
 
 def register_envs() -> None:
-    """Register ``USVStackelberg-v0`` and ``USVStackelbergRL-v0`` with Gymnasium (idempotent)."""
-    register(gym)
+    """Register ``USVStackelberg-v0`` and ``USVStackelbergRL-v0`` with Gymnasium (idempotent): now if Gymnasium
+    is loaded, else the moment it is imported."""
+    install()
 
 
-def make(scenario="paper", **kwargs) -> gym.Env:
+def make(scenario="paper", **kwargs):
     """``gym.make(ENV_ID, scenario=scenario, **kwargs)`` (the env truncates at the scenario's horizon)."""
+    import gymnasium as gym
+
+    from .scenario import load_scenario
+
+    register_envs()
     return gym.make(ENV_ID, scenario=load_scenario(scenario), **kwargs)
 
 
