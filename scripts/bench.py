@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import sys
 
-from benches import benchmark_grid, env, learner, model_flips, optimum
+from benches import benchmark_grid, cli, env, learner, model_flips, optimum
 
 from stackelberg_irl.experiments.studies.tools import Tool, run_tool
 
 BENCHES = {
     "benchmark": Tool.of(benchmark_grid),
+    "cli": Tool.of(cli),
     "env": Tool.of(env),
     "learner": Tool.of(learner),
     "model-flips": Tool.of(model_flips),

@@ -20,7 +20,9 @@ arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stack
 
 # The package: one module a command or a group of them (runs: reproduce-paper, evaluate, simulate,
 # scenarios; train; benchmark; sweep), each with its parser (add_NAME) and its command function; common:
-# what they share. The docstring above is the parser's description (usv-stackelberg --help).
+# what they share; choices: what the parsers offer, as data. The docstring above is the parser's
+# description (usv-stackelberg --help). Building the parsers imports no library behind the commands (no
+# torch, no compiled kernels: tests/test_cli_light.py); each command imports what it needs when it runs.
 
 from __future__ import annotations
 
@@ -29,10 +31,7 @@ import os
 import sys
 
 from usv_envs import __version__
-from usv_envs.validation import shown
 
-from ..experiments.optimum import OptimumError
-from ..experiments.studies import add_study_command
 from .benchmark import add_benchmark
 from .common import Parser, check_outputs
 from .models import add_upgrade_model
@@ -61,16 +60,39 @@ def build_parser() -> argparse.ArgumentParser:
         add_upgrade_model,
     ):
         add(sub)
-    add_study_command(sub)  # study NAME ...: the research measurements (stackelberg_irl.experiments.studies)
+    _add_study(sub)  # study NAME ...: the research measurements (stackelberg_irl.experiments.studies)
     return p
 
 
+def _add_study(sub) -> None:
+    """``study NAME ...``: the rest of the command line goes, unparsed, to the studies' own parser
+    (:func:`stackelberg_irl.experiments.studies.main`, which lists them for ``study --help``)."""
+    s = sub.add_parser("study", help="a research measurement by name (study --help lists them)", add_help=False)
+    s.add_argument("argv", nargs=argparse.REMAINDER, metavar="NAME ...", help="the study and its options")
+    s.set_defaults(func=_run_study)
+
+
+def _run_study(args: argparse.Namespace) -> int:
+    from ..experiments.studies import main as study
+
+    return study(args.argv)
+
+
+def _optimum_error(err: BaseException) -> bool:
+    """Whether ``err`` is the optimum's solver failure (only possible once its module was imported)."""
+    oracle = sys.modules.get("stackelberg_irl.experiments.optimum.oracle")
+    return oracle is not None and isinstance(err, oracle.OptimumError)
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        if argv[:1] == ["study"]:  # the studies parse their own command lines (study --help lists them)
+            return _run_study(argparse.Namespace(argv=argv[1:]))
         args = build_parser().parse_args(argv)
         check_outputs(args)
         return args.func(args)
-    except (ValueError, OptimumError) as err:
+    except ValueError as err:
         print(f"usv-stackelberg: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, always
         return 2
     except KeyboardInterrupt:  # outside the benchmark's own handling (which keeps its finished cells)
@@ -83,6 +105,13 @@ def main(argv: list[str] | None = None) -> int:
             pass
         return 141
     except OSError as err:  # a path the system refuses (a name too long, a permission): the user's input
+        from usv_envs.validation import shown
+
         where = "" if err.filename is None else f"{shown(str(err.filename), 80)}: "
         print(f"usv-stackelberg: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+    except RuntimeError as err:
+        if not _optimum_error(err):
+            raise
+        print(f"usv-stackelberg: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, always
         return 2

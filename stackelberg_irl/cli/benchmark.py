@@ -7,11 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..experiments.adversarial import ADVERSARY_OBJECTIVES
-from ..experiments.benchmark import BenchmarkInterrupted, BenchmarkSpec, benchmark
-from ..experiments.controllers import REGISTRY
-from ..experiments.evaluation import parse_seeds
-from ..experiments.executors import EXECUTORS
+from .choices import ADVERSARY_OBJECTIVES, CONTROLLERS, EXECUTORS
 from .common import (
     NONNEG,
     add_pool_options,
@@ -50,6 +46,9 @@ def _names(text: str) -> list[str]:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
+    from ..experiments.benchmark import BenchmarkInterrupted, BenchmarkSpec, benchmark
+    from ..experiments.evaluation import parse_seeds
+
     for flag, text in (("--controllers", args.controllers), ("--scenarios", args.scenarios)):
         if not _names(text):
             raise ValueError(f"{flag} must name at least one, got {text!r}")
@@ -95,7 +94,7 @@ def add_benchmark(sub) -> None:
     s.add_argument(
         "--controllers",
         default="irl,dob-smc,ppo,sac",
-        help=f"comma list, each {controller_help(REGISTRY)} (default: irl,dob-smc,ppo,sac)",
+        help=f"comma list, each {controller_help(CONTROLLERS)} (default: irl,dob-smc,ppo,sac)",
     )
     s.add_argument("--scenarios", default="paper,waves,current,gusts", help="comma list of names or YAML paths")
     s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")

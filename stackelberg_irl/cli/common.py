@@ -14,7 +14,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from usv_envs.scenario import BUILTIN_SCENARIOS
+from .choices import BUILTIN_SCENARIOS
 
 __all__ = [
     "NONNEG",

@@ -5,13 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from usv_envs.files import atomic_write_text
-from usv_envs.scenario import load_scenario
-
-from ..experiments.controllers import REGISTRY
-from ..experiments.evaluation import parse_seeds, summarize
-from ..experiments.optimum import optimum, started_on_reference
-from ..experiments.optimum.problem import check_interval
+from .choices import CONTROLLERS
 from .common import SCENARIO_HELP, bar, print_result, runs_table
 
 __all__ = ["add_optimum", "add_scenario_variants", "scenario_variant"]
@@ -33,6 +27,10 @@ def add_scenario_variants(s: argparse.ArgumentParser) -> None:
 
 
 def scenario_variant(args: argparse.Namespace):
+    from usv_envs.scenario import load_scenario
+
+    from ..experiments.optimum import started_on_reference
+
     sc = load_scenario(args.scenario)
     if args.no_randomize:
         sc = sc.without_randomization()
@@ -40,6 +38,12 @@ def scenario_variant(args: argparse.Namespace):
 
 
 def cmd_optimum(args: argparse.Namespace) -> int:
+    from usv_envs.files import atomic_write_text
+
+    from ..experiments.evaluation import parse_seeds, summarize
+    from ..experiments.optimum import optimum
+    from ..experiments.optimum.problem import check_interval
+
     sc = scenario_variant(args)
     seeds = parse_seeds(args.seeds)
     check_interval(sc.dt, sc.horizon_steps, args.interval)  # before the progress bar: a one-line error
@@ -83,7 +87,7 @@ def add_optimum(sub) -> None:
     add_scenario_variants(s)
     s.add_argument("--interval", type=_interval, default=0.1, help="s between force changes (default: 0.1)")
     s.add_argument(
-        "--warm-start", default="dob-smc", choices=tuple(REGISTRY), help="the controller whose run starts the solver"
+        "--warm-start", default="dob-smc", choices=CONTROLLERS, help="the controller whose run starts the solver"
     )
     s.add_argument("--no-cache", action="store_true", help="solve even when the cache has the result (not stored)")
     s.add_argument("--json", help="write the result to this file")

@@ -6,14 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from usv_envs.files import atomic_write_text
-from usv_envs.scenario import describe_builtins, load_scenario
-
-from ..experiments.controllers import REGISTRY, make_controller, resolve
-from ..experiments.evaluation import COMPUTE_MODES, evaluate, parse_seeds
-from ..experiments.optimum import add_regret
-from ..experiments.paper import reproduce_paper
-from ..experiments.simulate import simulate
+from .choices import COMPUTE_MODES, CONTROLLERS
 from .common import NONNEG, SCENARIO_HELP, bar, controller_help, print_result, runs_table, step_bars
 from .optimum import add_scenario_variants, scenario_variant
 
@@ -34,11 +27,18 @@ EVALUATE_COLUMNS = {
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
+    from usv_envs.scenario import describe_builtins, load_scenario
+
     print(describe_builtins() if args.name is None else load_scenario(args.name).to_yaml(), end="")
     return 0
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from usv_envs.scenario import load_scenario
+
+    from ..experiments.controllers import resolve
+    from ..experiments.simulate import simulate
+
     sc = load_scenario(args.scenario)
     if args.controller != "zero":
         resolve(args.controller)  # a bad name is an error before the run's progress bar
@@ -53,6 +53,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce_paper(args: argparse.Namespace) -> int:
+    from ..experiments.paper import reproduce_paper
+
     progress, bars = step_bars()
     try:
         md, paths = reproduce_paper(args.out, args.seed, progress)
@@ -65,6 +67,12 @@ def cmd_reproduce_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    from usv_envs.files import atomic_write_text
+
+    from ..experiments.controllers import make_controller
+    from ..experiments.evaluation import evaluate, parse_seeds
+    from ..experiments.optimum import add_regret
+
     sc = scenario_variant(args)
     seeds = parse_seeds(args.seeds)
     if args.model is not None and not Path(args.model).exists():
@@ -92,7 +100,7 @@ def add_reproduce_paper(sub) -> None:
 
 def add_evaluate(sub) -> None:
     s = sub.add_parser("evaluate", help="evaluate a controller on a scenario and seeds")
-    s.add_argument("--controller", required=True, help=controller_help(REGISTRY))
+    s.add_argument("--controller", required=True, help=controller_help(CONTROLLERS))
     s.add_argument(
         "--model",
         help="a saved controller (without it: IRL learns online from its prior, ppo/sac use the leader shipped "
@@ -125,7 +133,7 @@ def add_simulate(sub) -> None:
     s.add_argument(
         "--controller",
         default="dob-smc",
-        help=f"{controller_help(REGISTRY)}; or zero (no leader force) (default: dob-smc)",
+        help=f"{controller_help(CONTROLLERS)}; or zero (no leader force) (default: dob-smc)",
     )
     s.add_argument("--model", help="a saved controller")
     s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")

@@ -7,22 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from baselines.sb3 import load_hyperparams
-
-from ..experiments.controllers import sb3_leaders, sweepable
-from ..experiments.evaluation import parse_seeds
-from ..experiments.executors import EXECUTORS
-from ..experiments.sweep import (
-    OBJECTIVES,
-    SCHEDULERS,
-    SweepInterrupted,
-    SweepSpec,
-    execute_sweep,
-    plan_sweep,
-    sweep_target,
-    untrained,
-    write_sweep,
-)
+from .choices import EXECUTORS, SB3_LEADERS, SCHEDULERS, SWEEP_OBJECTIVES, SWEEPABLE
 from .common import (
     NONNEG,
     POSITIVE,
@@ -46,12 +31,19 @@ SAME_NAMES = "algo scenario space samples steps eval_every executor scheduler ad
 def _sweep_base(args: argparse.Namespace):
     """The base hyperparameters of an SB3 sweep; a configurable controller has none (``--hyperparams`` is
     then an error)."""
+    from baselines.sb3 import load_hyperparams
+
+    from ..experiments.sweep import sweep_target, untrained
+
     if untrained(args.algo):
         return None if args.hyperparams is None else {"--hyperparams": args.hyperparams}
     return load_hyperparams(sweep_target(args.algo).sb3_algorithm, args.hyperparams)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from ..experiments.evaluation import parse_seeds
+    from ..experiments.sweep import SweepInterrupted, SweepSpec, execute_sweep, plan_sweep, write_sweep
+
     if args.space is not None and not Path(args.space).exists():
         raise ValueError(f"--space {args.space}: no such file")
     spec = SweepSpec(
@@ -75,9 +67,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def add_sweep(sub) -> None:
-    names = sweepable()
-    leaders = [n.upper() for n in names if n in sb3_leaders()]
-    configurable = [n.upper() for n in names if n not in sb3_leaders()]
+    names = SWEEPABLE
+    leaders = [n.upper() for n in names if n in SB3_LEADERS]
+    configurable = [n.upper() for n in names if n not in SB3_LEADERS]
     s = sub.add_parser(
         "sweep",
         help=f"hyperparameter / seed sweep of a {' or '.join(leaders)} leader, configuration sweep of "
@@ -107,7 +99,7 @@ def add_sweep(sub) -> None:
     add_resume(s, "local sweep of the same plan", "trials in OUT/done")
     s.add_argument(
         "--objective",
-        choices=tuple(OBJECTIVES),
+        choices=SWEEP_OBJECTIVES,
         default="rmse",
         help="what a configuration minimizes on the evaluation seeds: position RMSE after 10 s, or the leader's "
         "game cost J2 (default: rmse)",

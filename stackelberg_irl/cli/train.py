@@ -8,21 +8,18 @@ import sys
 import warnings
 from pathlib import Path
 
-from baselines.sb3 import load_hyperparams
-from usv_envs.scenario import load_scenario
-from usv_envs.seeds import training_seed
-
-from ..experiments.controllers import REGISTRY, trainable
-from ..experiments.model_free import FOLLOWERS, train_model_free
-from ..experiments.training import HELDOUT_EPISODES, LearningMadeWorse, train_irl
-from ..learner import LEADER_MODES
-from ..vessel import VALUE_SPLITS
+from .choices import FOLLOWERS, HELDOUT_EPISODES, LEADER_MODES, TRAINABLE_EPISODES, TRAINABLE_SB3, VALUE_SPLITS
 from .common import NONNEG, POSITIVE, SCENARIO_HELP, bar, one_of
 
 __all__ = ["add_train"]
 
 
 def cmd_train_episodes(args: argparse.Namespace) -> int:
+    from usv_envs.scenario import load_scenario
+    from usv_envs.seeds import training_seed
+
+    from ..experiments.training import LearningMadeWorse, train_irl
+
     sc = load_scenario(args.scenario)
     training_seed(args.seed, args.episodes - 1)  # the episodes' env seeds exist: checked before any work
     checks = args.episodes + 1 if args.heldout else 0  # held-out checks: a batch each (the start's, each episode's)
@@ -55,6 +52,11 @@ def cmd_train_episodes(args: argparse.Namespace) -> int:
 
 
 def cmd_train_sb3(args: argparse.Namespace) -> int:
+    from baselines.sb3 import load_hyperparams
+
+    from ..experiments.controllers import REGISTRY
+    from ..experiments.model_free import train_model_free
+
     algo = REGISTRY[args.algo].sb3_algorithm
     hp = load_hyperparams(algo, args.hyperparams)
     if args.resume is not None and not (Path(args.resume) / "state.json").is_file():
@@ -147,7 +149,7 @@ def _add_sb3(algos, name: str) -> None:
 
 
 def add_train(sub) -> None:
-    episodes, sb3 = trainable("irl-episodes"), trainable("sb3")
+    episodes, sb3 = TRAINABLE_EPISODES, TRAINABLE_SB3
     what = one_of([*(f"{n} (episodes of online learning)" for n in episodes), *sb3])
     s = sub.add_parser("train", help=f"train a controller: {what}")
     algos = s.add_subparsers(dest="algo", required=True, metavar="{" + ",".join((*episodes, *sb3)) + "}")

@@ -17,11 +17,10 @@ Their results live outside the package, in the repository's ``studies/`` and ``r
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 
 from . import irl_vessel, j2_structure, model_free_heading, training_seeds
-from .tools import RAW, Tool, run_tool
+from .tools import Tool, run_tool
 
 STUDIES: dict[str, Tool] = {
     "irl-vessel": Tool.of(irl_vessel),
@@ -40,16 +39,3 @@ def _listing() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study ``argv[0]`` with the options ``argv[1:]``; its exit status."""
     return run_tool(PROG, __doc__.split("\n\n")[0] + "\n\n" + _listing(), STUDIES, argv)
-
-
-def add_study_command(sub: argparse._SubParsersAction) -> None:
-    """Register ``study NAME ...`` on the CLI's subcommands: the rest of the command line is handed,
-    unparsed, to :func:`main` (so each study parses its own options and ``--help``)."""
-    s = sub.add_parser(
-        "study",
-        help="a research measurement by name (study --help lists them)",
-        description=_listing(),
-        formatter_class=RAW,
-    )
-    s.add_argument("argv", nargs=argparse.REMAINDER, metavar="NAME ...", help="the study and its options")
-    s.set_defaults(func=lambda args: main(args.argv))
