@@ -10,6 +10,7 @@ from importlib.metadata import EntryPoint
 import pytest
 from conftest import write_short_scenarios
 from example_controller import Damper
+from markdown_tables import assert_well_formed
 
 from stackelberg_irl.cli import main
 from stackelberg_irl.experiments.benchmark import BenchmarkSpec, benchmark, make_cells
@@ -161,7 +162,8 @@ def test_a_reference_runs_through_every_command_its_numbers_in_the_report_and_th
     rows = [r for r in res["runs"] if r["controller"] == REFERENCE]
     assert [r["J2"] for r in rows] == [r["J2"] for r in evaluated["runs"]]  # the benchmark's numbers are evaluate's
     report = (bench / "report.md").read_text()
-    assert f"| metric | {REFERENCE} | dob-smc |" in report
+    assert f"| metric | {REFERENCE} | dob-smc |" in report and assert_well_formed(report) == 1
+    assert f"  - {REFERENCE}: ``tau = clip(-gain theta)``" in report  # what it is, from its own docstring
     assert REFERENCE in figure_texts["error_distributions.png"]  # its box
     assert f"{REFERENCE} (seed 0)" in figure_texts["trajectories.png"]  # its path
     assert f"{REFERENCE} (seed 0)" in figure_texts["transients.png"]

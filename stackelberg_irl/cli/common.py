@@ -14,6 +14,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from ..experiments.report import fmt
 from .choices import BUILTIN_SCENARIOS
 
 __all__ = [
@@ -109,7 +110,7 @@ def _cell(value) -> str:
         return "-"
     if isinstance(value, bool):
         return "yes" if value else "no"
-    return f"{value:.5g}" if isinstance(value, float) else str(value)
+    return fmt(value, 5) if isinstance(value, float) else str(value)
 
 
 def runs_table(runs: list[dict], columns: dict[str, str]) -> str:

@@ -16,8 +16,23 @@ This is the only code that imports both the baselines (:mod:`baselines`) and the
 - :mod:`.executors`, :mod:`.report`, :mod:`.plots`: where jobs run, tables, figures.
 """
 
-from .controllers import CONTROLLERS, REGISTRY, ControllerSpec, make_controller, register, register_controller, resolve
-from .evaluation import evaluate, parse_seeds
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+# imported on first use (PEP 562), so that a light module of this package (.report) loads nothing heavy
+_EXPORTS = {
+    "CONTROLLERS": "controllers",
+    "REGISTRY": "controllers",
+    "ControllerSpec": "controllers",
+    "make_controller": "controllers",
+    "register": "controllers",
+    "register_controller": "controllers",
+    "resolve": "controllers",
+    "evaluate": "evaluation",
+    "parse_seeds": "evaluation",
+}
 
 __all__ = [
     "CONTROLLERS",
@@ -30,3 +45,33 @@ __all__ = [
     "register_controller",
     "resolve",
 ]
+
+if TYPE_CHECKING:
+    from .controllers import (
+        CONTROLLERS,
+        REGISTRY,
+        ControllerSpec,
+        make_controller,
+        register,
+        register_controller,
+        resolve,
+    )
+    from .evaluation import evaluate, parse_seeds
+
+
+def __getattr__(name: str):
+    """A public name on first use (its module imported then), or a submodule (``experiments.paper``)."""
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as err:
+        if err.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

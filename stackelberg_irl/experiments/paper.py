@@ -24,7 +24,7 @@ from ..vessel import IRLController
 from .controllers import make_controller
 from .optimum import optimum, regret
 from .plots import paper_figures
-from .report import markdown_table
+from .report import fmt, markdown_table
 
 __all__ = ["ABLATIONS", "METRIC_LABELS", "metrics_markdown", "reproduce_paper"]
 
@@ -39,7 +39,7 @@ METRIC_LABELS = (
     ("rmse_heading", "heading RMSE (rad)"),
     ("iae", "IAE of the position error (m s)"),
     ("max_position_error", "maximum position error (m)"),
-    ("control_energy", "control energy, integral of |tau|^2 (N^2 s)"),
+    ("control_energy", "control energy, int tau' tau dt (N^2 s)"),
     ("saturation_fraction", "fraction of steps saturated"),
     ("diverged", "diverged"),
 )
@@ -55,7 +55,7 @@ def metrics_markdown(metrics: dict, notes: list[str]) -> str:
 
 
 def _settings(obj) -> str:
-    return ", ".join(f"{k}={v}" for k, v in obj.items())
+    return ", ".join(f"{k}={fmt(v) if isinstance(v, float) else v}" for k, v in obj.items())
 
 
 def reproduce_paper(

@@ -9,7 +9,7 @@ from pathlib import Path
 from usv_envs.files import atomic_write_text
 
 from ..plots import benchmark_plots
-from ..report import markdown_table
+from ..report import fmt, markdown_table
 from .stats import LOWER_IS_BETTER, results_summary, significantly_worse
 
 __all__ = [
@@ -39,7 +39,7 @@ METRIC_LABELS = {
     "peak_command_Y": "peak commanded sway force (N)",
     "peak_command_N": "peak commanded yaw moment (N m)",
     "saturated_time": "time saturated (s)",
-    "control_energy": "control energy, int |tau|^2 (N^2 s)",
+    "control_energy": "control energy, int tau' tau dt (N^2 s)",
     "saturation_fraction": "fraction of steps saturated",
     "diverged": "diverged runs",
 }
@@ -68,21 +68,43 @@ COMPUTE_NOTE = (
 DOES_NOT_SHOW = (
     "- Anything outside these scenarios, seeds and variants: each seed draws the initial state, the "
     "exogenous signals' time offset and the disturbance scale of its scenario's randomize section.",
-    "- A tuned-against-tuned ranking unless every controller was tuned with the same budget (dob-smc uses "
-    "gains matched to the IRL loop, dob-smc-paper method.md's; the shipped PPO and SAC leaders were "
-    "trained on the unrandomized built-ins with one seed each).",
-    "- Worst-case robustness: see the adversarial table when --adversary-steps is set.",
+    "- A tuned-against-tuned ranking unless every controller was tuned with the same budget. What each one "
+    "is, and what its model was trained on:",
 )
+WORST_CASE = "- Worst-case robustness: see the adversarial table when --adversary-steps is set."
+
+
+def _model_text(scenario: str, m: dict) -> str:
+    where = "the leader shipped for it" if m["shipped"] else f"the model {m['path']} (given)"
+    t = m.get("training")
+    if t is None:
+        return f"on {scenario}: {where}"
+    spread = "randomized" if t["randomized"] else "unrandomized"
+    steps = "?" if t["steps"] is None else fmt(int(t["steps"]))
+    return (
+        f"on {scenario}: {where}, trained on {t['scenario']} ({spread}) with training seed {t['seed']} for "
+        f"{steps} env steps, follower {t['follower']}"
+    )
+
+
+def controllers_markdown(facts: dict) -> list[str]:
+    """One sub-bullet per controller: its registry description, then the model of each scenario (the facts of
+    :func:`~stackelberg_irl.experiments.benchmark.run.controller_facts`)."""
+    lines = []
+    for name, f in facts.items():
+        models = "; ".join(_model_text(sc, m) for sc, m in f["models"].items())
+        lines.append(f"  - {name}: {f['description']}" + (f"; {models}" if models else ""))
+    return lines
 
 
 def _cell_text(stats: dict, key: str, runs: int) -> str:
     if key == "diverged":
         return f"{int(round(stats['mean'] * runs))} of {runs}"
     if key.startswith("compute_") and stats["n"] == 1:  # timed on one seed per cell: no interval
-        return f"{stats['mean']:.4g} (seed {stats['seeds'][0]})"
+        return f"{fmt(stats['mean'])} (seed {stats['seeds'][0]})"
     lo, hi = stats["ci95"]
     counted = "" if stats["n"] == runs else f", over the {stats['n']} of {runs} runs with a value"
-    return f"{stats['mean']:.4g} [{lo:.3g}, {hi:.3g}]{counted}"
+    return f"{fmt(stats['mean'])} [{fmt(lo, 3)}, {fmt(hi, 3)}]{counted}"
 
 
 def _findings(ctrls: dict) -> list[str]:
@@ -102,9 +124,9 @@ def _findings(ctrls: dict) -> list[str]:
         best = min(full, key=full.get)
         ties = [n for n in full if n != best and significantly_worse(ctrls[best][key], ctrls[n][key]) is False]
         tie = f" (not significantly better than {', '.join(ties)})" if ties else ""
-        others = ", ".join(f"{n} {full[n]:.4g}" for n in full if n != best)
+        others = ", ".join(f"{n} {fmt(full[n])}" for n in full if n != best)
         rest = f"; not ranked: {', '.join(partial)}" if partial else ""
-        out.append(f"lowest {what}: {best}, {full[best]:.4g}{unit}{tie}; {others}{rest}")
+        out.append(f"lowest {what}: {best}, {fmt(full[best])}{unit}{tie}; {others}{rest}")
     return out
 
 
@@ -133,7 +155,7 @@ def _table_rows(ctrls: dict) -> list[list[str]]:
     return rows
 
 
-def report_markdown(summary: dict, command: str) -> str:
+def report_markdown(summary: dict, command: str, controllers: dict | None = None) -> str:
     """A table per scenario and variant (units in the row labels): mean and bootstrap 95 % CI over seeds;
     the best mean bold, a dagger on means not significantly worse than it (paired bootstrap over the same
     seeds); then what the numbers show and what they do not."""
@@ -152,13 +174,14 @@ def report_markdown(summary: dict, command: str) -> str:
                 lo, hi = optimal["ci95"]
                 lines += [
                     f"The perfect-knowledge optimum of these episodes (usv-stackelberg optimum): J2 "
-                    f"{optimal['mean']:.4g} [{lo:.3g}, {hi:.3g}] over {optimal['n']} seeds; "
+                    f"{fmt(optimal['mean'])} [{fmt(lo, 3)}, {fmt(hi, 3)}] over {optimal['n']} seeds; "
                     "regret = J2 / J2_optimal - 1.",
                     "",
                 ]
             lines += [markdown_table(["metric", *ctrls], _table_rows(ctrls)), ""]
             shows += [f"- {sc} / {var}: {f}" for f in _findings(ctrls)]
-    lines += ["## What this shows", "", *shows, "", "## What it does not show", "", *DOES_NOT_SHOW, ""]
+    lines += ["## What this shows", "", *shows, "", "## What it does not show", "", *DOES_NOT_SHOW]
+    lines += [*controllers_markdown(controllers or {}), WORST_CASE, ""]
     return "\n".join(lines)
 
 
@@ -183,7 +206,7 @@ def adversarial_markdown(rows: list[dict]) -> str:
             str(a["adversary_steps"]),
             a["leader_cost"],
             a["leader_cost_adversarial"],
-            f"{a['cost_ratio']:.3g}",
+            fmt(a["cost_ratio"], 3),
             a["rmse_position"],
             a["rmse_position_adversarial"],
         ]
@@ -206,8 +229,8 @@ def sample_efficiency_markdown(rows: list[dict]) -> str:
             [
                 r["controller"],
                 r["scenario"],
-                str(r["target_rmse_m"]),
-                "-" if r["steps"] is None else f"{r['steps']:,}",
+                fmt(float(r["target_rmse_m"])),
+                "-" if r["steps"] is None else fmt(int(r["steps"])),
                 r["note"],
             ]
             for r in rows
@@ -237,7 +260,7 @@ def write_benchmark(
     write_results(out, command, settings, results, **extra)
     adversarial = [r for r in results if "adversarial" in r]
     tracking = [r for r in results if "adversarial" not in r]
-    md = report_markdown(summary, command)
+    md = report_markdown(summary, command, settings.get("controllers"))
     if adversarial:
         md += "\n" + adversarial_markdown(adversarial)
     if efficiency:

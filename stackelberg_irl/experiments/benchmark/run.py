@@ -19,7 +19,7 @@ from usv_envs.rollout import METRIC_KEYS, rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
 from ..adversarial import adversarial_robustness
-from ..controllers import make_controller
+from ..controllers import make_controller, resolve
 from ..executors import EXECUTORS, Interrupted, imap_local, imap_ray, job_key, run_resumable
 from ..optimum import optimum, regret
 from .efficiency import sample_efficiency
@@ -206,6 +206,34 @@ def run_benchmark(
     return [by_cell[id(c)] for c in cells]
 
 
+def controller_facts(cells) -> dict:
+    """What the report says of each controller of ``cells``: its registry description, and per scenario the
+    model it ran (the path, whether it is the one shipped for the scenario; for an SB3 leader what it was
+    trained on, read from the model's own record)."""
+    facts: dict = {}
+    for c in cells:
+        spec = resolve(c.controller)
+        entry = facts.setdefault(c.controller, {"description": spec.description, "models": {}})
+        sc = load_scenario(c.scenario)
+        if c.model is None or sc.name in entry["models"]:
+            continue
+        shipped = spec.shipped_model(sc)
+        model = {"path": str(c.model), "shipped": shipped is not None and Path(shipped) == Path(c.model)}
+        if spec.sb3_algorithm is not None:
+            cfg = make_controller(c.controller, sc, c.model).config
+            trained = cfg.get("training_scenario") or {}
+            spread = trained.get("randomize") or {}
+            model["training"] = {
+                "scenario": trained.get("name"),
+                "randomized": any(np.any(np.asarray(v, float) != 0) for v in spread.values() if v is not None),
+                "seed": cfg.get("seed"),
+                "steps": cfg.get("steps"),
+                "follower": cfg.get("follower"),
+            }
+        entry["models"][sc.name] = model
+    return facts
+
+
 def benchmark(spec: BenchmarkSpec, *, on_cells: Callable[[int], Callable[[], None]] | None = None) -> list[Path]:
     """Build the grid of ``spec``, run it, optionally measure sample efficiency (steps to a position-RMSE
     ``spec.target`` in m), write everything into ``spec.out`` (each finished batch at once, in
@@ -229,7 +257,7 @@ def benchmark(spec: BenchmarkSpec, *, on_cells: Callable[[int], Callable[[], Non
         settings.update(complete=False, finished_cells=len(stop.rows), wall_time_s=time.perf_counter() - t0)
         path = write_results(out, spec.command, settings, stop.rows)
         raise BenchmarkInterrupted(len(stop.rows), len(cells), path) from None
-    settings.update(complete=True, wall_time_s=time.perf_counter() - t0)
+    settings.update(complete=True, wall_time_s=time.perf_counter() - t0, controllers=controller_facts(cells))
     efficiency = None
     if spec.sample_efficiency:
         efficiency = sample_efficiency(spec.controllers, spec.models, target=spec.target, seed=min(spec.seeds))

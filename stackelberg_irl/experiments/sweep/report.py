@@ -12,7 +12,7 @@ from baselines.sb3 import ENV_ID
 from usv_envs.files import atomic_write_text
 from usv_envs.scenario import load_scenario
 
-from ..report import markdown_table
+from ..report import fmt, markdown_table
 from .space import apply_overrides, sweep_target, untrained
 
 __all__ = ["report_markdown", "write_sweep"]
@@ -23,9 +23,10 @@ def report_markdown(sweep: dict) -> str:
     s = sweep["settings"]
     rows = []
     for rank, r in enumerate(sweep["ranking"], 1):
-        obj = "-" if r["objective"] is None else f"{r['objective']:.4g}"
-        per = ", ".join("-" if o is None else f"{o:.4g}" for o in r["per_seed"])
-        over = ", ".join(f"{k}={v}" for k, v in r["overrides"].items()) or "(base hyperparameters)"
+        obj = "-" if r["objective"] is None else fmt(r["objective"])
+        per = ", ".join("-" if o is None else fmt(o) for o in r["per_seed"])
+        over = ", ".join(f"{k}={fmt(v) if isinstance(v, float) else v}" for k, v in r["overrides"].items())
+        over = over or "(base hyperparameters)"
         rows.append([str(rank), str(r["config"]), obj, per, over])
     trained = (
         "nothing trained offline (the configuration is the controller)"
