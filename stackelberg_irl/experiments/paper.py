@@ -23,7 +23,7 @@ from usv_envs.scenario import load_scenario
 from ..vessel import IRLController
 from .controllers import make_controller
 from .optimum import optimum, regret
-from .plots import paper_figures
+from .paper_figures import CAPTIONS, paper_figures
 from .report import fmt, markdown_table
 
 __all__ = ["ABLATIONS", "METRIC_LABELS", "metrics_markdown", "reproduce_paper"]
@@ -87,7 +87,8 @@ def reproduce_paper(
     for m in metrics.values():
         m["J2_optimal"] = best.J2_optimal
         m["regret"] = None if m["diverged"] else regret(m["J2"], best.J2_optimal)
-    figures = paper_figures({"irl": trajs["irl"], "dob-smc": trajs["dob-smc-paper"]}, irl.history, out)
+    shown = {name: trajs[name] for name in ("irl", "dob-smc-paper", "dob-smc")}  # the paper's and the matched
+    figures = paper_figures(shown, irl.history, out, limits=sc.actuator_limits)
     settings = {
         name: ({"gains": asdict(c.gains)} if isinstance(c, DOBSMC) else {"config": c.config.to_dict()})
         for name, c in runs.items()
@@ -112,7 +113,8 @@ def reproduce_paper(
         f"online on one episode; learner {_settings(asdict(cfg.learner))}; Gamma1 = {sc.config['gamma1']}, "
         f"Gamma_gamma = {cfg.gamma_gamma}, Gamma_h = {cfg.gamma_h}; identifier gain {cfg.identifier_gain}, leak "
         f"{cfg.identifier_leak}, observer gain {cfg.observer_gain}; probing {cfg.probing:g} N (reconstructed).",
-        f"dob-smc-paper (the paper's comparison, figures 2-6): {_settings(asdict(dob.gains))} (method.md section 6). "
+        f"dob-smc-paper (the paper's comparison; figures 2, 3 and 6 show it and the matched dob-smc): "
+        f"{_settings(asdict(dob.gains))} (method.md section 6). "
         f"dob-smc: the same controller with the IRL loop's gains ({_settings(asdict(runs['dob-smc'].gains))}).",
         f"irl-no-learning: the irl controller with its actor-critic learning off (the prior and the identifier alone). "
         f"J2 with learning differs from it by {100 * change:+.2f} % on this scenario: within one episode and without "
@@ -126,6 +128,7 @@ def reproduce_paper(
         f"piecewise constant on {best.interval:g} s; CasADi + IPOPT, {best.iterations} iterations; "
         f"usv-stackelberg optimum --scenario paper --no-randomize --seeds {seed}).",
     ]
-    md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes)
+    captions = "\n".join(f"- `{p.name}`: {CAPTIONS[p.name]}" for p in figures)
+    md = "# Paper reproduction: metrics\n\n" + metrics_markdown(metrics, notes) + "\n## Figures\n\n" + captions + "\n"
     atomic_write_text(out / "metrics.md", md)
     return md, [*figures, out / "metrics.json", out / "metrics.md"]

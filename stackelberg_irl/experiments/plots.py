@@ -1,5 +1,5 @@
-"""Figures, written as PNG: the analogues of the paper's figures 2-6, the benchmark's plots and one
-episode's trajectory (matplotlib with the Agg backend)."""
+"""Figures, written as PNG: the benchmark's plots and one episode's trajectory (matplotlib with the Agg
+backend); the paper's figures 2-6 are :mod:`.paper_figures`."""
 
 from __future__ import annotations
 
@@ -7,106 +7,17 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["benchmark_plots", "paper_figures", "trajectory_plot"]
-
-LABELS = {"irl": "Stackelberg IRL", "dob-smc": "DOB-SMC (method.md gains)"}
+__all__ = ["benchmark_plots", "pyplot", "trajectory_plot"]
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def paper_figures(trajs: dict[str, dict], history: dict[str, list], out: Path) -> list[Path]:
-    """Figures 2-6 from the rollouts (``trajs`` keyed by controller) and the IRL history."""
-    plt = _plt()
-    out = Path(out)
-    paths = []
-
-    def save(fig, name):
-        path = out / name
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-
-    ref = next(iter(trajs.values()))["eta_ref"]
-    # Fig. 2: trajectories
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.5, label="desired")
-    for name, tr in trajs.items():
-        ax.plot(tr["eta"][:, 0], tr["eta"][:, 1], lw=1.3, label=LABELS.get(name, name))
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title("Fig. 2 analogue: desired and actual trajectories (paper scenario)")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    save(fig, "fig2_trajectories.png")
-
-    # Fig. 3: pose and velocity errors
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6), sharex=True)
-    names = (("e_x (m)", "e_y (m)", "e_psi (rad)"), ("theta_u (m/s)", "theta_v (m/s)", "theta_r (rad/s)"))
-    for row, key in enumerate(("e", "theta")):
-        for i in range(3):
-            ax = axes[row, i]
-            for name, tr in trajs.items():
-                ax.plot(tr["t"], tr[key][:, i], lw=1.0, label=LABELS.get(name, name))
-            ax.set_ylabel(names[row][i])
-            ax.grid(alpha=0.3)
-    for ax in axes[1]:
-        ax.set_xlabel("t (s)")
-    axes[0, 0].legend()
-    fig.suptitle("Fig. 3 analogue: pose errors e and velocity errors theta")
-    save(fig, "fig3_errors.png")
-
-    # Fig. 4: actor and critic weights
-    t = np.asarray(history["t"])
-    fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True)
-    titles = {
-        "W1c": "follower critic W1c",
-        "W1a": "follower actor W1a",
-        "W2c": "leader critic W2c (E: the value, or the backstepping split's residual)",
-        "W2a": "leader actor W2a",
-    }
-    for ax, key in zip(axes.flat, ("W1c", "W1a", "W2c", "W2a")):
-        ax.plot(t, np.asarray(history[key]), lw=1.0)
-        ax.set_title(titles[key])
-        ax.grid(alpha=0.3)
-    for ax in axes[1]:
-        ax.set_xlabel("t (s)")
-    fig.suptitle("Fig. 4 analogue: convergence of the actor and critic weights")
-    save(fig, "fig4_weights.png")
-
-    # Fig. 5: identifier weight norm
-    fig, ax = plt.subplots(figsize=(8, 3.8))
-    ax.plot(t, history["Wf_norm"], lw=1.2)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("||Wf||")
-    ax.set_title("Fig. 5 analogue: norm of the identifier weights")
-    ax.grid(alpha=0.3)
-    save(fig, "fig5_identifier.png")
-
-    # Fig. 6: both players' inputs
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
-    rc, rd = np.asarray(history["pi_rc"]), np.asarray(history["pi_rd"])
-    units = ("X (N)", "Y (N)", "N (N m)")
-    for i, ax in enumerate(axes):
-        ax.plot(t, rc[:, i], lw=1.0, label="leader pi_rc (applied)")
-        ax.plot(t, rd[:, i], lw=1.0, label="follower pi_rd (learned worst case)")
-        if "dob-smc" in trajs:
-            tr = trajs["dob-smc"]
-            ax.plot(tr["t"][1:], tr["tau"][1:, i], lw=0.8, alpha=0.6, label="DOB-SMC tau")
-        ax.set_ylabel(units[i])
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("t (s)")
-    fig.suptitle("Fig. 6 analogue: control inputs of both players")
-    save(fig, "fig6_inputs.png")
-    return paths
 
 
 def _steady(run: dict) -> float:
@@ -119,7 +30,7 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
     """Distributions of the position RMSE after 30 s per scenario (and of the regret to the optimum in a
     benchmark with --regret), the first seed's paths and its first 30 s (the position error: the transient a
     steady-state number hides)."""
-    plt = _plt()
+    plt = pyplot()
 
     paths = []
     scenarios = list(dict.fromkeys(r["scenario_name"] for r in results))
@@ -183,7 +94,7 @@ def _save(plt, fig, paths: list, path: Path) -> None:
 
 def trajectory_plot(traj, sc, label, path: Path) -> None:
     """One episode: the path against the reference, and the pose errors over time."""
-    plt = _plt()
+    plt = pyplot()
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     ax = axes[0]
