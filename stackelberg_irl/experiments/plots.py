@@ -62,7 +62,8 @@ def benchmark_plots(results: list[dict], out: Path) -> list[Path]:
                 ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
                 drawn_ref = True
             xy = np.asarray(r["path"]["xy"])
-            ax.plot(xy[:, 0], xy[:, 1], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")
+            line = ax.plot(xy[:, 0], xy[:, 1], lw=1.0, label=f"{r['controller']} (seed {r['seed']})")[0]
+            ax.plot(xy[0, 0], xy[0, 1], "o", ms=4, color=line.get_color())  # where it starts
         _label(ax, sc, "x (m)", "y (m)")
     _save(plt, fig, paths, out / "trajectories.png")
     fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3.2 * len(scenarios)), squeeze=False)
