@@ -69,7 +69,7 @@ from .validation import check_keys, choice, number, positive_int, symmetric_posi
 from .vessel import VESSEL_MODELS, VesselParams
 from .yamlfile import read_text, safe_yaml
 
-__all__ = ["BUILTIN_SCENARIOS", "Scenario", "describe_builtins", "load_scenario", "resolve"]
+__all__ = ["BUILTIN_SCENARIOS", "Scenario", "load_scenario", "resolve"]
 
 MAX_SUBSTEPS = 1000  # integrator substeps per env step
 MAX_STEPS = 10_000_000  # env steps per episode (horizon / dt)
@@ -363,13 +363,3 @@ def load_scenario(scenario: str | Path | Mapping | Scenario | None = "paper") ->
             raise ValueError(f"scenario file {source} must hold a mapping at the top level")
         return Scenario.from_dict(data)
     raise ValueError(f"scenario must be a name, a path, a dict or a Scenario, got {type(scenario).__name__}")
-
-
-def describe_builtins() -> str:
-    """One line per built-in scenario: name, horizon, plant damping, disturbances."""
-    lines = []
-    for name in BUILTIN_SCENARIOS:
-        sc = load_scenario(name)
-        kinds = ", ".join(d["type"] for d in sc.disturbances) or "no external disturbance"
-        lines.append(f"{name:8s} {sc.horizon:6.1f} s  vessel damping {sc.vessel.damping_name:11s} {kinds}\n")
-    return "".join(lines)

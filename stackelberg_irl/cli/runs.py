@@ -27,9 +27,9 @@ EVALUATE_COLUMNS = {
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
-    from usv_envs.scenario import describe_builtins, load_scenario
+    from usv_envs.describe import annotated_yaml, describe_builtins
 
-    print(describe_builtins() if args.name is None else load_scenario(args.name).to_yaml(), end="")
+    print(describe_builtins() if args.name is None else annotated_yaml(args.name), end="")
     return 0
 
 
@@ -92,7 +92,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def add_reproduce_paper(sub) -> None:
-    s = sub.add_parser("reproduce-paper", help="the paper's simulation: IRL vs DOB-SMC, figures 2-6, metrics")
+    s = sub.add_parser(
+        "reproduce-paper",
+        help="the paper's simulation: IRL vs DOB-SMC, figures 2-6, metrics",
+        description="Runs the online IRL leader, the paper's DOB-SMC and the matched one, the learning ablation and "
+        "the other leader modes on the paper's exact experiment, and the episode's perfect-knowledge optimum "
+        "(cached after the first run). Writes into --out: fig2_trajectories.png, fig3_errors.png, fig4_weights.png, "
+        "fig5_identifier.png, fig6_inputs.png, metrics.json (every metric, the settings, the optimum) and "
+        "metrics.md (the metric x controller table, the notes, a caption per figure).",
+    )
     s.add_argument("--out", default="results/paper", help="output folder (default: results/paper)")
     s.add_argument("--seed", type=NONNEG, default=0, help="environment seed (default: 0)")
     s.set_defaults(func=cmd_reproduce_paper)
