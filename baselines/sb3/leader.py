@@ -139,6 +139,19 @@ def _check_norm(norm: dict, file: Path) -> None:
         raise ValueError(f"{file}: var, clip_obs and epsilon must not be negative")
 
 
+def _hint(path: Path) -> str:
+    """What a path that is not an SB3 leader folder probably was, for the error."""
+    if path.is_dir() and (path / "model" / "config.json").is_file():
+        return f"; it is a 'train' output folder, whose leader is {path / 'model'}"
+    if path.suffix == ".zip":
+        return (
+            "; an SB3 zip (rl-zoo3's layout) is a pickle and is not loaded: give the folder OUT/model written beside it"
+        )
+    if path.suffix == ".pt" and path.is_file():
+        return "; a .pt file is an IRL model (it loads as --controller irl)"
+    return ""
+
+
 def _read_config(path, upgrading: bool = False) -> tuple[Path, dict]:
     """The folder (``path``, or the folder of ``path``/config.json) and its ``config.json``: a regular file of at
     most :data:`MAX_JSON_BYTES`, nested at most 64 levels, of this format (version 1: a one-line refusal
@@ -147,7 +160,7 @@ def _read_config(path, upgrading: bool = False) -> tuple[Path, dict]:
     if path.name == "config.json" and not path.is_dir():
         path = path.parent
     if not os.path.lexists(path / "config.json"):
-        raise ValueError(f"{path}: not an SB3 leader folder (no config.json)")
+        raise ValueError(f"{path}: not an SB3 leader folder (no config.json){_hint(path)}")
     read_folder(path, {})  # every entry of the folder a regular file
     record = read_capped(path / "config.json", MAX_JSON_BYTES, "model record")
     raw = parse_json(record, path / "config.json", FORMAT)

@@ -42,6 +42,7 @@ def read_checkpoint(path: str | Path) -> dict:
     the checksum and the file's exact bytes (:func:`usv_envs.files.check_sealed_bytes`), finite weights, and a
     scenario field that is a built-in name or a mapping. Files of versions 1-3 (before the checksum) are
     refused, naming the upgrade command (:func:`stackelberg_irl.vessel.upgrade.upgrade_checkpoint`)."""
+    _refuse_a_folder(path)
     raw = read_model_bytes(path)
     payload = load_torch_bytes(raw, path)
     if format_version(payload, FORMAT) in (1, 2, 3):
@@ -50,6 +51,20 @@ def read_checkpoint(path: str | Path) -> dict:
     check_sealed_bytes(payload, raw, path)  # the checksum, finite weights, and the file's exact bytes
     scenario_field(payload.get("scenario"), path)
     return payload
+
+
+def _refuse_a_folder(path) -> None:
+    """A folder given for an IRL model file: a one-line error saying which file or controller was meant."""
+    p = Path(path)
+    if not p.is_dir() or p.is_symlink():
+        return
+    if (p / "model.pt").is_file():
+        raise ValueError(f"{path}: a folder; the model a 'train irl' run writes is {p / 'model.pt'}")
+    if (p / "config.json").is_file() or (p / "model" / "config.json").is_file():
+        raise ValueError(f"{path}: an SB3 leader's folder, not an IRL model (it loads as --controller ppo or sac)")
+    raise ValueError(
+        f"{path}: a folder, not an IRL model file (a .pt file written by 'train irl' or IRLController.save)"
+    )
 
 
 def migrated(payload: dict) -> dict:
