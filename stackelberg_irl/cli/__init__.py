@@ -1,4 +1,4 @@
-"""The ``usv-stackelberg`` command line.
+"""usv-stackelberg: the command line of the toolkit (usv-stackelberg COMMAND --help for each).
 
 Commands:
     reproduce-paper   the paper's simulation: online IRL vs DOB-SMC, figures 2-6 and metrics
@@ -7,15 +7,15 @@ Commands:
                       (--regret: beside the optimum)
     optimum           the perfect-knowledge optimum of J2 per seed (CasADi + IPOPT): a table, --json
     benchmark         controllers x scenarios x seeds (local or Ray): results.json, report.md, plots
-    sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC or IRL
+    sweep ALGO        hyperparameter / seed sweep of a PPO or SAC leader, configuration sweep of DOB-SMC, IRL or NMPC
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
     study NAME        a research measurement (stackelberg_irl.experiments.studies), JSON
     upgrade-model P.. rewrite model files of a format version before checksums in the current one
 
-Errors in the input are one line on stderr and exit status 2. This module parses
-arguments and calls the library (:mod:`stackelberg_irl.experiments`, :mod:`stackelberg_irl.experiments.training`,
-:mod:`baselines.sb3`); nothing else.
+A controller is a built-in name, a reference module:factory to your own, or an installed plugin's name; a
+scenario is a built-in name or a YAML file. Errors in the input are one line on stderr and exit status 2.
+The manual: docs/ (mkdocs serve).
 """
 
 # The package: one module a command or a group of them (runs: reproduce-paper, evaluate, simulate,

@@ -96,7 +96,11 @@ def add_benchmark(sub) -> None:
         default="irl,dob-smc,ppo,sac",
         help=f"comma list, each {controller_help(CONTROLLERS)} (default: irl,dob-smc,ppo,sac)",
     )
-    s.add_argument("--scenarios", default="paper,waves,current,gusts", help="comma list of names or YAML paths")
+    s.add_argument(
+        "--scenarios",
+        default="paper,waves,current,gusts",
+        help="comma list of names or YAML paths (default: paper,waves,current,gusts)",
+    )
     s.add_argument("--seeds", default="0-9", help="'0,1,2' or a range '0-9' (default: 0-9)")
     s.add_argument(
         "--model",

@@ -65,7 +65,8 @@ def cmd_train_sb3(args: argparse.Namespace) -> int:
             f"OUT/checkpoints/last of an earlier run)"
         )
     steps = int(args.steps if args.steps is not None else hp.get("n_timesteps", 100_000))
-    with bar(steps, f"train {args.algo} on {args.scenario} ({args.follower} follower)") as b:
+    against = "no follower" if args.follower == "none" else f"the {args.follower} follower"
+    with bar(steps, f"train {args.algo} on {args.scenario} against {against}") as b:
         train_model_free(
             algo,
             args.scenario,
@@ -78,7 +79,12 @@ def cmd_train_sb3(args: argparse.Namespace) -> int:
             eval_every=args.eval_every,
             resume=args.resume,
         )
-    print(f"wrote {Path(args.out) / 'model'} (policy.pt, normalization.npz, config.json)")
+    out = Path(args.out)
+    print(
+        f"wrote {out / 'model'} (policy.pt, normalization.npz, config.json: what --model loads), rl-zoo3's layout "
+        f"in {out / 'zoo'}, TensorBoard logs in {out / 'tensorboard'}, the training state in "
+        f"{out / 'checkpoints' / 'last'}"
+    )
     return 0
 
 
