@@ -1,7 +1,7 @@
 """baselines: controllers to compare against the IRL learner.
 
 - :class:`baselines.dob_smc.DOBSMC`: disturbance observer + sliding-mode control
-  (the paper's comparison, method.md section 6), built on the scenario's nominal model.
+  (the paper's comparison, docs/method.md section 6), built on the scenario's nominal model.
 - :class:`baselines.nmpc.NMPC`: nonlinear model-predictive control on the nominal model with a predicting
   disturbance observer (``nmpc``), and its true-model, known-future reference (``nmpc-oracle``); imported on
   demand (it loads CasADi).

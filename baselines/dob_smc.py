@@ -1,4 +1,4 @@
-"""Disturbance observer + sliding-mode control (the paper's comparison, method.md section 6).
+"""Disturbance observer + sliding-mode control (the paper's comparison, docs/method.md section 6).
 
 Built on the scenario's *nominal* model (``scenario.nominal``: M, C, D_nom), never on
 the true plant, so unmodeled dynamics are a deliberate mismatch the observer must
@@ -48,7 +48,7 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True)
 class DOBSMCGains:
-    """Diagonal gains. The field defaults are the ones method.md section 6 reports working on
+    """Diagonal gains. The field defaults are the ones docs/method.md section 6 reports working on
     CyberShip II (:meth:`paper`, the ``dob-smc-paper`` preset); :class:`DOBSMC` defaults to
     :meth:`matched`, the IRL loop's gains."""
 
@@ -66,7 +66,7 @@ class DOBSMCGains:
 
     @classmethod
     def paper(cls) -> DOBSMCGains:
-        """method.md section 6's gains: Gamma1 = 0.5, K = (2, 2, 1), eps = (0.3, 0.3, 0.1), phi = 0.05,
+        """docs/method.md section 6's gains: Gamma1 = 0.5, K = (2, 2, 1), eps = (0.3, 0.3, 0.1), phi = 0.05,
         K0 = 10 (settles the paper scenario in about 25 s)."""
         return cls()
 
@@ -127,7 +127,7 @@ class DOBSMC:
     Args:
         scenario: a scenario (name, path, dict or object); its nominal model, ``dt``,
             reference and actuator limits are used.
-        gains: :class:`DOBSMCGains` (default: :meth:`DOBSMCGains.matched` for this scenario; method.md's
+        gains: :class:`DOBSMCGains` (default: :meth:`DOBSMCGains.matched` for this scenario; docs/method.md's
             gains are :meth:`DOBSMCGains.paper`).
         compiled: ``act`` through the compiled kernel (the default), or through the numpy specification
             :func:`dob_smc_act` (the same numbers to 1e-12; slower).

@@ -3,7 +3,7 @@
 A probe for the leader game of issue 22, not a controller of the project. The game's state is
 ``x = [theta, J'e, c, h, h_dot]``: the velocity error, the position error in the body frame, and the load on
 ``M theta_dot`` that the kinematics do not explain, split into a constant ``c`` and a harmonic ``h`` at
-``--omega`` (rad/s). Its linear model (the kinematic coupling of method.md section 2 kept, rotation ignored):
+``--omega`` (rad/s). Its linear model (the kinematic coupling of docs/method.md section 2 kept, rotation ignored):
 
     theta_dot = Gamma1 theta - Gamma1^2 J'e + M^-1 (tau + c + h),   d/dt J'e = theta - Gamma1 J'e,
     c_dot = 0,   h_ddot = -omega^2 h,

@@ -135,7 +135,7 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None, ga
 
     ``nash`` (``anticipation=None``): the paper's eq. 15, ``u = -1/2 R^-1 g' dV2``.
     ``stackelberg``: ``u = -1/2 R^-1 (I + T)' g' dV2`` with the follower's reaction slope
-    ``T = -1/2 G^-1 C'`` (method.md section 3: eq. 15 omits ``(I + T)'``), ``anticipation = I + T``.
+    ``T = -1/2 G^-1 C'`` (docs/method.md section 3: eq. 15 omits ``(I + T)'``), ``anticipation = I + T``.
     ``commitment`` (``gain`` (B, m, n) given, with the state ``x``): a direct linear law
     ``u = gain x - 1/2 R^-1 g' known_grad`` (the actor ``Wa`` is not used).
     """

@@ -16,7 +16,7 @@ fixed), then the leader's (follower fixed).
 
 Interval integrals use the trapezoidal rule on the simulator's steps (inputs held
 over each step). Excitation and off-policy data are handled by one correction
-(method.md section 4): the Bellman equation of the *target* policies ``pi`` is
+(docs/method.md section 4): the Bellman equation of the *target* policies ``pi`` is
 evaluated with the regressor ``phi(t) - phi(t - Delta) - int dphi g (tau - pi) dt`` and
 the reward ``r(x, pi(x))``, where ``tau`` is what was applied; this removes the bias
 of probing noise and also covers saturated inputs and a follower that is not applied.
@@ -264,7 +264,7 @@ class StackelbergIRL:
         phi, gp, u, w, r1, r2, gpg, kgg = self._sample_terms(x, g3, self.W1a, self.W2a, kg, self._A, K, self._mats)
         if self.config.pi_coupling:
             # the paper's Pi(pi_rd), read as the follower's costate along the state: x' dV1.
-            # method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
+            # docs/method.md section 3: in the LQ case it adds 2 lambda P1 (negative definite) to the
             # leader's state weight, and no stabilizing solution exists for the paper's weights.
             r2 = r2 + self.config.pi_coupling * (x * gradient_times(gp, self.W1c)).sum(-1)
         pi = u + w

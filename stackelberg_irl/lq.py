@@ -1,4 +1,4 @@
-"""Ground truth for the learner: the linear-quadratic leader-follower game (method.md section 5).
+"""Ground truth for the learner: the linear-quadratic leader-follower game (docs/method.md section 5).
 
 System ``x_dot = A x + B (u + w)`` with leader input ``u`` and follower input ``w``
 entering through the same gain. Each player ``i`` pays
@@ -19,7 +19,7 @@ Leader: ``stackelberg`` minimizes its Hamiltonian with ``w`` replaced by that re
 With ``Ku``, ``Kw = T Ku + Kwx`` and ``Ac = A + B (Ku + Kw)``, each ``P_i`` solves
 ``Ac' P_i + P_i Ac + Q_i + Ku' R_i Ku + Kw' G_i Kw + Ku' N_i Kw + Kw' N_i' Ku = 0``.
 
-``commitment`` (method.md section 3) is the leader-optimal linear feedback commitment: the
+``commitment`` (docs/method.md section 3) is the leader-optimal linear feedback commitment: the
 leader picks its whole gain ``K`` knowing that the follower best-responds to ``u = K x``
 (:func:`follower_best_response`: the follower's Riccati equation with ``u = K x``
 substituted, a cross term ``K' N_1``), and minimizes its own cost ``trace(P_2(K))``
@@ -285,7 +285,7 @@ def _commitment(A, B, follower: PlayerCost, leader: PlayerCost) -> LQGameSolutio
 
 
 def solve_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg") -> LQGameSolution:
-    """The model-based equilibrium of the paper's game (method.md section 5).
+    """The model-based equilibrium of the paper's game (docs/method.md section 5).
 
     Args:
         A: drift matrix of ``x_dot = A x + B (u + w)``.
@@ -309,7 +309,7 @@ def solve_lq_game(A, B, Q, R, G, cross=None, leader: str = "stackelberg") -> LQG
 
 def velocity_error_linearization(params) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of a vessel's velocity dynamics linearized at rest: ``A = -M^-1 D0``, ``B = M^-1``,
-    with ``D0`` the constant part of the damping (``C(0) = 0``); method.md section 5."""
+    with ``D0`` the constant part of the damping (``C(0) = 0``); docs/method.md section 5."""
     M = params.mass_matrix
     D0 = damping_matrix(params, np.zeros(3))
     return -np.linalg.solve(M, D0), np.linalg.inv(M)

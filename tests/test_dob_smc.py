@@ -1,4 +1,4 @@
-"""DOB-SMC on the paper scenario: the behaviour method.md section 6 reports, through the env."""
+"""DOB-SMC on the paper scenario: the behaviour docs/method.md section 6 reports, through the env."""
 
 import json
 
@@ -14,7 +14,7 @@ from usv_envs.rollout import rollout, tracking_metrics
 
 @pytest.fixture(scope="module")
 def paper_run():
-    sc = load_scenario("paper").without_randomization()  # method.md's experiment: the paper's start and phases
+    sc = load_scenario("paper").without_randomization()  # docs/method.md's experiment: the paper's start and phases
     return rollout(DOBSMC(sc, DOBSMCGains.paper()), sc, seed=0)
 
 
@@ -46,7 +46,7 @@ def test_observer_estimates_the_lumped_disturbance():
 def test_observer_starts_at_zero_estimate():
     # with xi(0) = -K0 M nu(0) the first command has no observer spike: it is the command of d_hat = 0,
     # within the actuator limits before any saturation (the env's saturation flags stay off)
-    ctrl = DOBSMC("paper", DOBSMCGains.paper())  # method.md's gains (the matched ones saturate at once)
+    ctrl = DOBSMC("paper", DOBSMCGains.paper())  # docs/method.md's gains (the matched ones saturate at once)
     traj = rollout(ctrl, "paper", seed=0, max_steps=1)
     assert not traj["leader_saturated"][1].any()
     ctrl.reset()
@@ -62,7 +62,7 @@ def test_observer_starts_at_zero_estimate():
 
 
 def test_the_observer_matters(paper_run):
-    # without it (K0 -> 0) the error is several times larger (method.md section 6)
+    # without it (K0 -> 0) the error is several times larger (docs/method.md section 6)
     sc = load_scenario("paper").without_randomization()
     no_dob = rollout(DOBSMC(sc, DOBSMCGains(K0=1e-9)), sc, seed=0)
     with_dob = tracking_metrics(paper_run, after=30.0)["rmse_position"]

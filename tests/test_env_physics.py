@@ -71,7 +71,7 @@ def test_info_disturbance_is_what_entered_the_dynamics():
 
 
 def test_tracking_error_dynamics_hold_along_a_trajectory():
-    # e_dot = -Gamma1 e + J(psi) theta (method.md section 2), central differences of the env's e
+    # e_dot = -Gamma1 e + J(psi) theta (docs/method.md section 2), central differences of the env's e
     sc = load_scenario("paper")
     env = USVStackelbergEnv(sc)
     obs, info = env.reset(seed=0)

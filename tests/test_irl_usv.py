@@ -36,7 +36,7 @@ def test_online_irl_tracks_the_paper_reference(paper_irl):
 
 def test_weights_stay_put_without_excitation(paper_irl):
     # one online episode without probing: the regularized, sign-checked least squares keep the critics from
-    # drifting (method.md: without leakage or projection they drift) and the weights end finite
+    # drifting (docs/method.md: without leakage or projection they drift) and the weights end finite
     ctrl, _ = paper_irl
     for name in ("W1c", "W2c", "W2a"):
         w = np.asarray(ctrl.history[name])
@@ -185,7 +185,7 @@ def test_canceled_game_is_the_lq_game_with_a_zero_drift():
     g = np.linalg.inv(sc.nominal.mass_matrix)
     exact = solve_lq_game(np.zeros((3, 3)), g, sc.Q, sc.R, sc.G, sc.R, "nash")
     np.testing.assert_allclose(canceled_game(sc, "nash").P_leader, exact.P_leader)
-    np.testing.assert_allclose(np.diag(exact.P_leader), [126.53, 165.76, 13.54], atol=0.01)  # method.md section 4
+    np.testing.assert_allclose(np.diag(exact.P_leader), [126.53, 165.76, 13.54], atol=0.01)  # docs/method.md section 4
 
 
 def test_value_error_is_zero_for_the_analytic_value_and_refuses_the_backstepping_split():

@@ -151,7 +151,7 @@ def test_runs_in_a_batch_equal_runs_one_at_a_time():
     assert not np.array_equal(both[0].P_leader, both[1].P_leader)
 
 
-# ---------------------------------------------------------------- commitment (method.md section 3)
+# ---------------------------------------------------------------- commitment (docs/method.md section 3)
 def nominal_model():
     return np.zeros((3, 3)), np.linalg.inv(cybership2().mass_matrix)
 

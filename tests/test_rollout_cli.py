@@ -118,7 +118,7 @@ def test_reproduce_paper_writes_figures_and_metrics(tmp_path, capsys):
         "dob-smc",
     ):
         assert keys <= set(metrics[ctrl]) and metrics[ctrl]["diverged"] is False
-    # the paper's claim holds against its own comparison (method.md's gains), not against the matched DOB-SMC
+    # the paper's claim holds against its own comparison (docs/method.md's gains), not against the matched DOB-SMC
     assert metrics["irl"]["rmse_position_after_10s"] < metrics["dob-smc-paper"]["rmse_position_after_10s"]
     assert metrics["dob-smc"]["rmse_position_after_30s"] < metrics["irl"]["rmse_position_after_30s"]
     # the perfect-knowledge optimum of this episode: the independent value 3761.7 (0.1 s forces) within 0.5 %

@@ -13,7 +13,7 @@ rad) and ``nu = [u, v, r]`` (body frame, m/s, m/s, rad/s); ``tau = [X, Y, N]`` (
 - ``C(nu)``: skew-symmetric, built from ``M``: ``c13 = -m22 v - m23 r``, ``c23 = m11 u`` with ``m23``
   the mean of ``M``'s off-diagonal pair (Fossen 2011, eq. 6.43 for a port-starboard symmetric vessel).
 - ``D(nu)``: the damping structure of Skjetne, Smogeli and Fossen (2004) for CyberShip II
-  (method.md section 1): ``d11 = a0 + a1 |u| + a2 u^2``, ``d_ij = b0 + b1 |v| + b2 |r|`` for
+  (docs/method.md section 1): ``d11 = a0 + a1 |u| + a2 u^2``, ``d_ij = b0 + b1 |v| + b2 |r|`` for
   ``ij`` in 22, 23, 32, 33 (its symmetric part need not be definite).
 - An earth-fixed ocean current ``(V_x, V_y)`` (m/s) enters through the relative velocity in the
   damping (Fossen 2011, section 10.3); the Coriolis term keeps the absolute velocity (an

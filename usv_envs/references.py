@@ -253,7 +253,7 @@ def paper_reference() -> Sinusoid:
     """Meng et al. (2025) section 4: ``x_d = 0.23 t``, ``y_d = 4 sin(t / 6.8)``, tangent heading.
 
     The paper switches formula at t = 50 s but the second branch is illegible in the
-    OCR; method.md section 7 reconstructs it as the same formula for the whole run.
+    OCR; docs/method.md section 7 reconstructs it as the same formula for the whole run.
     """
     return Sinusoid(speed=0.23, amplitude=4.0, omega=1.0 / 6.8)
 

@@ -133,7 +133,7 @@ def tracking_errors(eta: Sequence, nu: Sequence, ref: Sequence, gamma1):
 
 def virtual_control_derivative(eta: Sequence, nu: Sequence, ref: Sequence, gamma1):
     """``nu_d_dot = J_dot(psi)' w + J(psi)' (-Gamma1 e_dot + eta_d_ddot)`` with ``w = -Gamma1 e + eta_d_dot``
-    and ``e_dot = J(psi) nu - eta_d_dot`` (method.md section 2), as a 3-tuple (floats, or arrays of shape
+    and ``e_dot = J(psi) nu - eta_d_dot`` (docs/method.md section 2), as a 3-tuple (floats, or arrays of shape
     (n,)). Plain numpy: the specification of the compiled :func:`usv_envs._fast.tracking.nu_d_dot`."""
     e, _, _, Jpsi, G1, eta_d_dot, eta_d_ddot, V = _errors(eta, nu, ref, gamma1)
     c, s = Jpsi[:, 0, 0], Jpsi[:, 1, 0]

@@ -45,7 +45,7 @@ __all__ = [
 # Damping coefficient sets: (surge (a0, a1, a2), sway-yaw rows d22, d23, d32, d33 as
 # (b0, b1, b2)). Units: N s/m (surge, sway), N s (cross terms), N m s (yaw).
 DAMPING_SETS: dict[str, tuple[tuple[float, float, float], tuple[tuple[float, float, float], ...]]] = {
-    # Skjetne, Smogeli, Fossen (2004), CyberShip II (method.md section 1).
+    # Skjetne, Smogeli, Fossen (2004), CyberShip II (docs/method.md section 1).
     "skjetne2004": (
         (0.72253, 1.32742, 5.86643),
         (

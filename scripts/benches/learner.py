@@ -1,6 +1,6 @@
 """The learner: its accuracy against the LQ game and its speed on the vessel, as JSON.
 
-Accuracy: for the test vector of method.md section 5 and the CyberShip II velocity-error
+Accuracy: for the test vector of docs/method.md section 5 and the CyberShip II velocity-error
 linearization (paper weights), both leader modes, both critic laws (least-squares
 policy iteration, and the paper's normalized-gradient laws with raised gains):
 relative Frobenius errors of the learned P (leader, follower) and K_leader.

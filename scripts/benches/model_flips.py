@@ -1,4 +1,4 @@
-"""Every single-bit flip of an IRL model file, loaded: how many are refused (the README's figure), as JSON.
+"""Every single-bit flip of an IRL model file, loaded: how many are refused (docs/guides/model-files.md), as JSON.
 
 A fresh IRL controller is saved (a short paper scenario); for every byte of the file and each of
 ``--bits`` bit positions, the byte is flipped and the file loaded with ``IRLController.load``. A flip

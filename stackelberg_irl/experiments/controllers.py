@@ -252,7 +252,7 @@ BUILTINS: tuple[ControllerSpec, ...] = (
     ),
     _dob_smc(
         "dob-smc-paper",
-        "DOB-SMC with method.md section 6's gains (DOBSMCGains.paper)",
+        "DOB-SMC with docs/method.md section 6's gains (DOBSMCGains.paper)",
         gains=lambda sc: DOBSMCGains.paper(),
     ),
     _nmpc(

@@ -1,7 +1,7 @@
 """The LQ game learned model-free: the harness that runs the IRL learner on ``x_dot = A x + B (u + w)``.
 
 :func:`learn_lq_game` (one seed) and :func:`learn_lq_games` (seeds as one batch) learn the equilibrium of
-a leader mode; :func:`learn_lq_commitment` the leader-optimal linear commitment (method.md section 3).
+a leader mode; :func:`learn_lq_commitment` the leader-optimal linear commitment (docs/method.md section 3).
 The ground truth they are compared with is the model-based solver of :mod:`stackelberg_irl.lq`.
 """
 
@@ -143,7 +143,7 @@ def learn_lq_commitment(
     trust: float = 0.1,
     **options,
 ) -> LQGameSolution:
-    """The leader-optimal linear commitment learned model-free (method.md section 3).
+    """The leader-optimal linear commitment learned model-free (docs/method.md section 3).
 
     Two time scales. Inner (fast): for a fixed leader gain ``K`` the follower learns its best
     response by IRL policy iteration and the leader's critic learns ``P_2(K)`` against it

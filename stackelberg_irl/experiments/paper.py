@@ -1,4 +1,4 @@
-"""The paper reproduction (Meng et al. 2025, section 4, as reconstructed in method.md section 7).
+"""The paper reproduction (Meng et al. 2025, section 4, as reconstructed in docs/method.md section 7).
 
 :func:`reproduce_paper` runs the online IRL leader, DOB-SMC, the learning ablation
 ``irl-no-learning`` (the same IRL controller with its actor-critic learning off), the other
@@ -69,7 +69,7 @@ def reproduce_paper(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     irl = IRLController(sc, record=True)
-    dob = DOBSMC(sc, DOBSMCGains.paper())  # the paper's comparison: method.md section 6's gains
+    dob = DOBSMC(sc, DOBSMCGains.paper())  # the paper's comparison: docs/method.md section 6's gains
     runs = {"irl": irl, "dob-smc-paper": dob}
     runs.update({name: make_controller(name, sc) for name in ABLATIONS})
     trajs, metrics, wall = {}, {}, {}
@@ -105,8 +105,8 @@ def reproduce_paper(
     limits = ", ".join(f"{x:g}" for x in sc.actuator_limits)
     change = metrics["irl"]["J2"] / metrics["irl-no-learning"]["J2"] - 1.0
     notes = [
-        f"Paper scenario as reconstructed in method.md section 7 (plant damping = the paper's Delta, nominal model "
-        f"M and C only, actuator limits {limits} N, N, N m), with its randomize section off (the paper's initial "
+        f"Paper scenario as reconstructed in docs/method.md section 7 (plant damping = the paper's Delta, nominal "
+        f"model M and C only, actuator limits {limits} N, N, N m), with its randomize section off (the paper's initial "
         f"state and disturbance phases), seed {seed}; command: usv-stackelberg reproduce-paper --out {out}.",
         f"IRL: value split {cfg.value_split} (the known part cancels the identified dynamics and the e-theta "
         f"coupling; the feedback on theta is learned, starting from the prior v = -{cfg.prior_gain:g} M theta), "
@@ -114,11 +114,11 @@ def reproduce_paper(
         f"Gamma_gamma = {cfg.gamma_gamma}, Gamma_h = {cfg.gamma_h}; identifier gain {cfg.identifier_gain}, leak "
         f"{cfg.identifier_leak}, observer gain {cfg.observer_gain}; probing {cfg.probing:g} N (reconstructed).",
         f"dob-smc-paper (the paper's comparison; figures 2, 3 and 6 show it and the matched dob-smc): "
-        f"{_settings(asdict(dob.gains))} (method.md section 6). "
+        f"{_settings(asdict(dob.gains))} (docs/method.md section 6). "
         f"dob-smc: the same controller with the IRL loop's gains ({_settings(asdict(runs['dob-smc'].gains))}).",
         f"irl-no-learning: the irl controller with its actor-critic learning off (the prior and the identifier alone). "
         f"J2 with learning differs from it by {100 * change:+.2f} % on this scenario: within one episode and without "
-        f"probing the learning changes little (README, What the learning does).",
+        f"probing the learning changes little (docs/findings.md).",
         "irl-nash, irl-commitment: the other leader modes (the paper's eq. 15; the commitment gain of the canceled "
         "nominal game with critics online). irl-backstepping: the 0.2 value split, whose known part is a complete "
         "backstepping law with the paper's Gamma_theta = "

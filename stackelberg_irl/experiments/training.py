@@ -8,7 +8,7 @@ After every episode it appends a row to ``progress.csv``, writes TensorBoard sca
 ``resume`` continues from such a checkpoint and gives the numbers of an uninterrupted run.
 ``average`` (``train irl --average``) starts each episode from the running mean of the weights the
 episodes ended with (a decreasing step 1/(k+1) toward each episode's result), which makes the learned
-value settle over randomized episodes (README, "What the learning does").
+value settle over randomized episodes (docs/findings.md).
 
 **The held-out check and the guard.** Before the first episode and after each one, the weights the next
 episode would start from run ``heldout`` held-out episodes of the same scenario (env seeds

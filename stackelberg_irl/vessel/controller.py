@@ -1,10 +1,10 @@
-"""The IRL Stackelberg controller for the vessel (method.md sections 2-4 and 7).
+"""The IRL Stackelberg controller for the vessel (docs/method.md sections 2-4 and 7).
 
 The learner of :mod:`stackelberg_irl.learner` runs on the velocity-error system
 ``theta_dot = f + g (pi_rc + pi_rd)`` with ``g = M^-1`` of the scenario's nominal model.
 Per environment step (:meth:`IRLController.act`):
 
-1. **Identifier** for the unknown part of ``f`` (method.md section 4). The paper calls
+1. **Identifier** for the unknown part of ``f`` (docs/method.md section 4). The paper calls
    ``F(nu)`` known, and ``nu_d_dot`` is computable from the state and the reference, so
    ``f_hat = F_nom(nu) - nu_d_dot + D_hat`` with a network ``D_hat = Wf' sigma(z)`` for the
    lumped unknown (unmodeled damping and external disturbance):
@@ -12,7 +12,7 @@ Per environment step (:meth:`IRLController.act`):
    :func:`~stackelberg_irl.laws.identifier_law`; ``sigma(z) = [1, z, z |z|]``, ``z = [theta, nu]``.
 2. **Leader value decomposition** (eq. 31, ``USVIRLConfig.value_split``):
 
-   - ``"learned-feedback"`` (the default; method.md section 4, "How to split V2"): the known
+   - ``"learned-feedback"`` (the default; docs/method.md section 4, "How to split V2"): the known
      part cancels what is structurally known, ``u_known = -M (Gg J'e + Gh f_hat)`` (the
      identified dynamics and the ``e``-``theta`` coupling), and the whole feedback on
      ``theta`` comes from the learned critic and actor, ``v = -1/2 R^-1 A g' dphi' W2a``. The

@@ -13,7 +13,7 @@ __all__ = ["canceled_gain_value", "canceled_game", "value_error"]
 
 
 def canceled_game(scenario, leader: str = "stackelberg"):
-    """The analytic game of the learned-feedback split (method.md section 4): after the cancellation
+    """The analytic game of the learned-feedback split (docs/method.md section 4): after the cancellation
     the velocity-error system is ``theta_dot ~ g (v + w)``, ``A = 0``, ``B = g = M^-1`` of the
     scenario's nominal model, with the scenario's weights (cross weight ``R``). Returns the
     :class:`~stackelberg_irl.lq.LQGameSolution` of that leader mode: the ground truth of what the
@@ -47,7 +47,7 @@ def canceled_gain_value(scenario, K) -> np.ndarray:
 
 def value_error(ctrl) -> np.ndarray:
     """Per run, the relative Frobenius error of the leader's learned value ``P2`` (``W2c`` through
-    method.md's ``W -> P`` convention) against its analytic value in :func:`canceled_game`: the game's
+    docs/method.md's ``W -> P`` convention) against its analytic value in :func:`canceled_game`: the game's
     ``P_leader`` of the leader mode, or for the commitment leader the value of the gain it applies
     against the follower's best response."""
     if ctrl.split != "learned-feedback":

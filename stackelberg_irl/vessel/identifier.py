@@ -1,4 +1,4 @@
-"""The identifier of the IRL vessel controller (method.md section 4), as readable numpy.
+"""The identifier of the IRL vessel controller (docs/method.md section 4), as readable numpy.
 
 The paper calls ``F(nu)`` known, and ``nu_d_dot`` is computable from the state and the reference, so the
 drift of the velocity error ``theta`` is estimated as ``f_hat = F_nom(nu) - nu_d_dot + D_hat``, with a

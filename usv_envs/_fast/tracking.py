@@ -59,7 +59,7 @@ def errors(x, y, psi, u, v, r, ref, G1, g1diag):
 @njit(cache=True, inline="always")
 def nu_d_dot(x, y, psi, u, v, r, ref, G1, g1diag):
     """``nu_d_dot = J_dot' w + J' (-Gamma1 e_dot + eta_d_ddot)``, ``w = -Gamma1 e + eta_d_dot``,
-    ``e_dot = J nu - eta_d_dot`` (method.md section 2)."""
+    ``e_dot = J nu - eta_d_dot`` (docs/method.md section 2)."""
     e, _, _ = errors(x, y, psi, u, v, r, ref, G1, g1diag)
     c = math.cos(psi)
     s = math.sin(psi)

@@ -1,4 +1,4 @@
-# Meng et al. (2025), section 4, as reconstructed in method.md section 7.
+# Meng et al. (2025), section 4, as reconstructed in docs/method.md section 7.
 # Plant damping = the paper's uncertainty matrix Delta(nu); the controllers' nominal
 # model knows M and C only. d2 = 5.2 sin(t) cos(0.1 t) = 2.6 sin(1.1 t) + 2.6 sin(0.9 t);
 # d3 = -3 sin(t) (the OCR's "-3t" would be unbounded).

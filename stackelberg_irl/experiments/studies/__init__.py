@@ -1,4 +1,4 @@
-"""The research measurements behind the README's tables, one module per study, run by name.
+"""The research measurements behind the tables of docs/findings.md, one module per study, run by name.
 
     usv-stackelberg study NAME [options]      (usv-stackelberg study NAME --help for each)
 

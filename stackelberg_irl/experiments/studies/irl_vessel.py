@@ -1,11 +1,11 @@
 """What the learning and the leader modes do, measured (issue 10), as JSON.
 
-Sections (every number of the README's "What the learning does" tables):
+Sections (every number of the tables in docs/findings.md):
 
 - ``lq_modes``: the leader's cost trace(P2) against a best-responding follower of the three
   leader modes, model-based (:func:`stackelberg_irl.lq.solve_lq_game`) and learned model-free
   (:func:`~stackelberg_irl.experiments.lq_learning.learn_lq_game`,
-  :func:`~stackelberg_irl.experiments.lq_learning.learn_lq_commitment`), on the method.md test vector,
+  :func:`~stackelberg_irl.experiments.lq_learning.learn_lq_commitment`), on the docs/method.md test vector,
   the CyberShip II linearization and the canceled nominal model (A = 0).
 - ``vessel_modes``: the IRL controller in each leader mode on ``paper`` (one online episode), with
   no follower and with the follower applied as its best response to that mode's gain in the
