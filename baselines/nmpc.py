@@ -72,11 +72,8 @@ class OracleUnavailable(ValueError):
 class NMPCSettings:
     """The controller's knobs (module docstring). The defaults of ``horizon``, ``disturbance_model`` and
     ``observer_bandwidth`` are the best of ``usv-stackelberg sweep nmpc --samples 32 --objective J2
-    --workers 1`` (``studies/nmpc_paper_J2``: mean J2 9418 on paper seeds 1000-1002; ``omega`` is not read
-    by the ramp model). Tuned on ``paper`` like the other baselines, they do not carry over: the ramp's rate
-    estimate amplifies sensor noise and extrapolates fast waves, so on ``realistic`` and ``waves`` (seeds
-    0-2) the ramp gives mean J2 88725 and 17785 where ``disturbance_model="constant"``,
-    ``observer_bandwidth=5`` gives 16094 and 10456."""
+    --workers 1`` on ``paper`` (``studies/nmpc_paper_J2``; ``omega`` is not read by the ramp model); what they
+    give on the other scenarios, where they do not carry over, is in docs/guides/baselines.md."""
 
     horizon: float = 2.0  # s, the prediction horizon (a multiple of interval)
     interval: float = 0.1  # s, the control period (a multiple of the scenario's dt)

@@ -72,9 +72,8 @@ def pretrained_path(algo: str, scenario) -> Path | None:
     ``scenario`` must be a built-in one exactly (a name, or a scenario whose config equals
     the built-in's): a file that merely reuses a built-in's name gets no model. Each model
     was made by ``usv-stackelberg train ALGO --scenario SCENARIO --seed 0`` with the shipped
-    hyperparameters, in 0.2, when the built-ins did not yet randomize their seeds (its
-    ``config.json`` records that scenario, the command and library versions); it is used on the
-    randomized built-in as it is.
+    hyperparameters; its ``config.json`` records the training scenario (with its randomization), the seed,
+    the steps and the library versions (``baselines/pretrained/README.md``).
     """
     algorithm(algo)
     name = scenario if isinstance(scenario, str) else scenario.name

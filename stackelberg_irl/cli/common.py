@@ -5,6 +5,7 @@ interrupt."""
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 import tempfile
@@ -29,6 +30,7 @@ __all__ = [
     "command_line",
     "controller_help",
     "one_of",
+    "plain",
     "print_report",
     "print_result",
     "runs_table",
@@ -36,6 +38,12 @@ __all__ = [
     "sigterm_interrupts",
     "step_bars",
 ]
+
+
+def plain(doc: str) -> str:
+    """A docstring as help text: its reStructuredText roles and literals (``:func:`x```, double backquotes)
+    as plain text."""
+    return re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", doc).replace("``", "")
 
 
 def controller_help(names: Iterable[str]) -> str:

@@ -18,6 +18,8 @@ import argparse
 import os
 from pathlib import Path
 
+from .common import plain
+
 __all__ = ["add_upgrade_model", "upgrade_model"]
 
 
@@ -52,7 +54,7 @@ def add_upgrade_model(sub) -> None:
     s = sub.add_parser(
         "upgrade-model",
         help="rewrite model files of an older format version (before checksums) in the current one",
-        description=__doc__,
+        description=plain(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     s.add_argument("paths", nargs="+", type=Path, help="IRL .pt files, SB3 leader folders or training states")

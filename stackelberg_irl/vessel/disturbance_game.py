@@ -1,4 +1,4 @@
-"""The vessel's leader game with a disturbance state: its matrices and its analytic value (issue 22, part 1).
+"""The vessel's leader game with a disturbance state: its matrices and its analytic value.
 
 The learned-feedback split's game (:mod:`.game`) charges only the feedback on ``theta``, treats the
 cancellation of the identified disturbance as free and has no disturbance state, so its optimum is not the

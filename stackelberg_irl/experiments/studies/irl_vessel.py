@@ -1,4 +1,4 @@
-"""What the learning and the leader modes do, measured (issue 10), as JSON.
+"""What the learning and the leader modes do, measured, as JSON.
 
 Sections (every number of the tables in docs/findings.md):
 

@@ -1,4 +1,4 @@
-r"""Why a model-free leader does or does not control the heading (issue 11), as JSON.
+r"""Why a model-free leader does or does not control the heading, as JSON.
 
 For each trained SB3 leader folder (PPO or SAC, read from its ``config.json``), on ``--scenario`` over the
 evaluation seeds, after the first 30 s (the steady state):
