@@ -320,7 +320,7 @@ def test_rl_zoo3_entries_train_sb3_cannot_honour_are_named(tmp_path, line, match
 
 
 @pytest.mark.slow
-def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path):
+def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path, capsys):
     # beside the unpickle-free model/, train writes rl-zoo3's layout: the zip PPO.load reads (acting like the
     # project's own loader, to float32 precision), VecNormalize statistics, and what rl_zoo3.enjoy plays
     import subprocess
@@ -334,6 +334,8 @@ def test_training_exports_what_sb3_and_rl_zoo3_tools_read(tmp_path):
 
     out = tmp_path / "run"
     assert main(["train", "ppo", "--scenario", "calm", "--steps", "256", "--out", str(out)]) == 0
+    said = capsys.readouterr().out  # what it wrote, every part of it
+    assert all(str(out / part) in said for part in ("model", "zoo", "tensorboard", "checkpoints/last"))
     run = out / "zoo" / "ppo" / "USVStackelberg-v0_1"
     model = PPO.load(run / "USVStackelberg-v0.zip", device="cpu")
     venv = DummyVecEnv(
