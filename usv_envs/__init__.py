@@ -18,10 +18,11 @@ of ``baselines`` or ``stackelberg_irl``.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
 from usv_envs_gym_plugin import ENV_ID, RL_ENV_ID, install  # noqa: E402  (the one registration)
+
+from .lazy import lazy_exports
 
 # The public names and the module each lives in. They are imported when first used (PEP 562), so that
 # ``import usv_envs`` (and the command line's help) does not load Gymnasium, PettingZoo or the compiled
@@ -35,7 +36,7 @@ _EXPORTS = {
     "USVStackelbergEnv": "gym_env",
     "USVStackelbergParallelEnv": "parallel",
     "aec_env": "parallel",
-    "env": "parallel",  # PettingZoo's convention: usv_envs.env() is the AEC env (aec_env)
+    "env": "parallel",  # PettingZoo's convention: usv_envs.env() is the AEC env
     "parallel_env": "parallel",
     "BUILTIN_SCENARIOS": "scenario",
     "Scenario": "scenario",
@@ -108,23 +109,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and documentatio
     from .vessel import VesselParams, cybership2, scaled
 
 
-def __getattr__(name: str):
-    """A public name on first use (its module imported then), or a submodule (``usv_envs.scenario``)."""
-    if name in _EXPORTS:
-        module = importlib.import_module(f".{_EXPORTS[name]}", __name__)
-        value = module.aec_env if name == "env" else getattr(module, name)
-        globals()[name] = value
-        return value
-    try:
-        return importlib.import_module(f".{name}", __name__)
-    except ModuleNotFoundError as err:
-        if err.name != f"{__name__}.{name}":
-            raise
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__)
 
 
 def register_envs() -> None:

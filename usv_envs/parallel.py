@@ -14,7 +14,7 @@ from .scenario import Scenario, load_scenario
 from .simulator import Simulator
 from .validation import seed_value
 
-__all__ = ["USVStackelbergParallelEnv", "aec_env", "parallel_env"]
+__all__ = ["USVStackelbergParallelEnv", "aec_env", "env", "parallel_env"]
 
 STATE_NAMES = ("t", "x", "y", "psi", "u", "v", "r", "x_d", "y_d", "psi_d", "x_d_dot", "y_d_dot", "psi_d_dot")
 
@@ -130,3 +130,6 @@ def aec_env(scenario: str | Scenario | dict | None = "paper", render_mode: str |
     from pettingzoo.utils.conversions import parallel_to_aec
 
     return parallel_to_aec(parallel_env(scenario, render_mode, pi_term))
+
+
+env = aec_env  # PettingZoo's convention: module.env() is the AEC env, module.parallel_env() the parallel one

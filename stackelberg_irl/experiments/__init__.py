@@ -18,8 +18,9 @@ This is the only code that imports both the baselines (:mod:`baselines`) and the
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from usv_envs.lazy import lazy_exports
 
 # imported on first use (PEP 562), so that a light module of this package (.report) loads nothing heavy
 _EXPORTS = {
@@ -59,19 +60,4 @@ if TYPE_CHECKING:
     from .evaluation import evaluate, parse_seeds
 
 
-def __getattr__(name: str):
-    """A public name on first use (its module imported then), or a submodule (``experiments.paper``)."""
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    try:
-        return importlib.import_module(f".{name}", __name__)
-    except ModuleNotFoundError as err:
-        if err.name != f"{__name__}.{name}":
-            raise
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__)
