@@ -3,12 +3,13 @@ r"""Your own controller, benchmarked against the built-ins with the project's re
     python examples/my_controller.py                                   # paper and waves, seeds 0-4
     python examples/my_controller.py --scenarios calm --seeds 0-1 --horizon 5 --out /tmp/mine
 
-A controller is any object with ``reset()`` and ``act(obs, info) -> force`` (the protocol
-:class:`usv_envs.controller.Controller`; ``save``/``load`` only if it has a model). This one is a
-computed-torque law on the nominal model: it cancels the known Coriolis terms, feeds the reference's
-acceleration forward and puts a PD law on the velocity and position errors, ``tau = C(nu) nu + M (nu_d_dot
-- Kp J'e - Kd theta)``, within the actuator limits. The same class runs from the command line with no
-registration, by its reference (the module must be importable, here by ``PYTHONPATH``):
+A controller is any object with reset() and act(obs, info) -> force (the protocol
+usv_envs.controller.Controller adds name, save and load, which only a controller with a model needs). This
+one is a computed-torque law on the nominal model: it cancels the known Coriolis terms, feeds the reference's
+acceleration forward and puts a PD law on the velocity and position errors,
+tau = C(nu) nu + M (nu_d_dot - Kp J'e - Kd theta); the env saturates it at the actuator limits and reports
+that (saturated time, peak command), so the law does not clip it itself. The same class runs from the
+command line with no registration, by its reference (the module must be importable, here by PYTHONPATH):
 
     PYTHONPATH=examples usv-stackelberg benchmark --controllers my_controller:ComputedTorque,irl,dob-smc \
         --scenarios paper,waves --seeds 0-4 --out results/mine
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stackelberg_irl.experiments import parse_seeds
 from stackelberg_irl.experiments.benchmark import BenchmarkSpec, benchmark
 from usv_envs import load_scenario
 from usv_envs.info import measured
@@ -32,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # so that "my_controll
 
 
 class ComputedTorque:
-    """Computed torque on the nominal model: ``tau = C(nu) nu + M (nu_d_dot - Kp J'e - Kd theta)``, saturated."""
+    """Computed torque on the nominal model: ``tau = C(nu) nu + M (nu_d_dot - Kp J'e - Kd theta)`` (N, N, N m)."""
 
     name = "computed-torque"
 
@@ -40,7 +42,6 @@ class ComputedTorque:
         self.scenario = load_scenario(scenario)
         self.kp, self.kd = float(kp), float(kd)
         self.M = self.scenario.nominal.mass_matrix
-        self.limits = np.asarray(self.scenario.actuator_limits, dtype=float)
 
     def reset(self) -> None:
         """Nothing to restart: the law keeps no state."""
@@ -53,8 +54,7 @@ class ComputedTorque:
         nu_d_dot = np.stack(virtual_control_derivative(eta.T, nu.T, ref.T, self.scenario.gamma1), axis=1)
         coriolis = np.einsum("nij,nj->ni", coriolis_matrix(self.scenario.nominal, nu), nu)
         tau = coriolis + (nu_d_dot - self.kp * jte - self.kd * theta) @ self.M.T
-        tau = np.clip(tau, -self.limits, self.limits)
-        return tau[0] if single else tau
+        return tau[0] if single else tau  # the command: the env saturates it and reports the saturation
 
 
 def main(argv=None) -> int:
@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     p.add_argument("--horizon", type=float, help="s: shorten every episode (a quick look)")
     p.add_argument("--out", default="results/my_controller")
     args = p.parse_args(argv)
+    seeds = parse_seeds(args.seeds)  # a bad range is an error before anything is written
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = []
@@ -74,10 +75,7 @@ def main(argv=None) -> int:
             path.write_text(load_scenario({**sc.config, "horizon": args.horizon}).to_yaml())
             name = str(path)
         scenarios.append(name)
-    first, last = (int(x) for x in args.seeds.split("-"))
-    spec = BenchmarkSpec(
-        ["my_controller:ComputedTorque", "irl", "dob-smc"], scenarios, list(range(first, last + 1)), out=out
-    )
+    spec = BenchmarkSpec(["my_controller:ComputedTorque", "irl", "dob-smc"], scenarios, seeds, out=out)
     for path in benchmark(spec):
         print(f"wrote {path}")
     return 0

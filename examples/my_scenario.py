@@ -5,8 +5,8 @@
 
 A scenario is a YAML file (or a dict) of the fields in docs/guides/scenarios.md; anything it leaves out
 comes from the defaults, and a wrong field is a one-line error naming it. The same file works everywhere a
-built-in name does: ``usv-stackelberg evaluate --scenario examples/my_scenario.yaml``, ``gym.make(...,
-scenario=...)``, the benchmark.
+built-in name does: usv-stackelberg evaluate --scenario examples/my_scenario.yaml, gym.make(...,
+scenario=...), the benchmark.
 """
 
 from __future__ import annotations

@@ -3,12 +3,12 @@
     python examples/sb3_leader_rl_zoo3.py                              # PPO on calm, 200,000 env steps
     python examples/sb3_leader_rl_zoo3.py --steps 256 --out /tmp/ppo   # a smoke run
 
-``usv-stackelberg train ppo`` reads an rl-zoo3 hyperparameter file (``baselines/hyperparams/ppo.yml`` unless
-``--hyperparams``) and writes two things: the project's own unpickle-free leader (``OUT/model``, what
-``evaluate --model`` loads) and rl-zoo3's layout (``OUT/zoo/ppo/USVStackelberg-v0_1``), which
-``python -m rl_zoo3.enjoy`` plays as it plays any zoo agent (``pip install '.[zoo]'`` installs it).
-Going the other way, ``python -m rl_zoo3.train --algo ppo --env USVStackelberg-v0 -conf
-baselines/hyperparams/ppo.yml`` trains with the zoo itself (docs/guides/ecosystem.md).
+usv-stackelberg train ppo reads an rl-zoo3 hyperparameter file (baselines/hyperparams/ppo.yml unless
+--hyperparams) and writes two things: the project's own unpickle-free leader (OUT/model, what
+evaluate --model loads) and rl-zoo3's layout (OUT/zoo/ppo/USVStackelberg-v0_1), which
+python -m rl_zoo3.enjoy plays as it plays any zoo agent (pip install '.[zoo]' installs it).
+Going the other way, python -m rl_zoo3.train --algo ppo --env USVStackelberg-v0 -conf
+baselines/hyperparams/ppo.yml trains with the zoo itself (docs/guides/ecosystem.md).
 """
 
 from __future__ import annotations

@@ -142,11 +142,12 @@ policy_kwargs: {clip_mean: 0, n_critics: 2, activation_fn: nn.Tanh}"""
 
 @pytest.fixture
 def no_training(monkeypatch):
-    """The CLI's trainer replaced by a recorder: a refused file must never reach it."""
-    import stackelberg_irl.cli.train as cli_train
+    """The CLI's trainer replaced by a recorder: a refused file must never reach it (the command imports the
+    trainer when it runs, so the library's is replaced)."""
+    import stackelberg_irl.experiments.model_free as model_free
 
     calls = []
-    monkeypatch.setattr(cli_train, "train_model_free", lambda *a, **kw: calls.append((a, kw)))
+    monkeypatch.setattr(model_free, "train_model_free", lambda *a, **kw: calls.append((a, kw)))
     return calls
 
 

@@ -48,7 +48,7 @@ def test_every_study_parses_help(name, capsys):
 @pytest.mark.parametrize(
     "tool, registry, names",
     [
-        ("bench", "BENCHES", {"benchmark", "env", "learner", "model-flips", "optimum"}),
+        ("bench", "BENCHES", {"benchmark", "cli", "env", "learner", "model-flips", "optimum"}),
         ("models", "TOOLS", {"index", "tb-scalars"}),
     ],
 )

@@ -3,6 +3,8 @@ one scenario as a YAML template with every field's unit beside it (loading it gi
 
 from __future__ import annotations
 
+import re
+
 import yaml
 
 from .scenario import BUILTIN_SCENARIOS, Scenario, _builtin_path, load_scenario
@@ -103,16 +105,37 @@ def _what_else(sc: Scenario) -> str:
     return "; ".join(notes) or "-"
 
 
+def _first_sentence(text: str) -> str:
+    """The first sentence of a file's leading comment block (its lines joined)."""
+    lines = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line[1:].strip())
+    words = " ".join(lines)
+    for match in re.finditer(r"\. ", words):  # not after an abbreviation ("et al.", "e.g.")
+        if not re.search(r"(\bal|\be\.g|\bi\.e|\bcf)$", words[: match.start()]):
+            return words[: match.start() + 1]
+    return words
+
+
 def describe_builtins() -> str:
     """A table of the built-in scenarios: name, horizon, the plant's and the model's damping, disturbances, what
-    else sets it apart (sensors, thrusters, a model mass error), and the first line of its file's description."""
+    else sets it apart (sensors, thrusters, a model mass error), and the first sentence of its file's description."""
     rows = [("name", "horizon", "damping (plant / model)", "disturbances", "sensors, thrusters, model", "description")]
     for name in BUILTIN_SCENARIOS:
         sc = load_scenario(name)
         kinds = ", ".join(d["type"] for d in sc.disturbances) or "none"
-        first = next((ln[1:].strip() for ln in _builtin_path(name).read_text().splitlines() if ln.startswith("#")), "")
-        damping = f"{sc.vessel.damping_name} / {sc.nominal.damping_name}"
-        rows.append((name, f"{sc.horizon:g} s", damping, kinds, _what_else(sc), first))
+        rows.append(
+            (
+                name,
+                f"{sc.horizon:g} s",
+                f"{sc.vessel.damping_name} / {sc.nominal.damping_name}",
+                kinds,
+                _what_else(sc),
+                _first_sentence(_builtin_path(name).read_text()),
+            )
+        )
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r[:5], widths)) + "  " + r[5] for r in rows]
     return "\n".join(line.rstrip() for line in lines) + "\n"

@@ -11,7 +11,7 @@ Commands:
     simulate          one controller for one episode: CSV, JSON and a plot
     scenarios [NAME]  list the built-in scenarios, or print one as YAML
     study NAME        a research measurement (stackelberg_irl.experiments.studies), JSON
-    upgrade-model P.. rewrite model files of a format version before checksums in the current one
+    upgrade-model P.. rewrite model files written before model files carried checksums, verified
 
 A controller is a built-in name, a reference module:factory to your own, or an installed plugin's name; a
 scenario is a built-in name or a YAML file. Errors in the input are one line on stderr and exit status 2.

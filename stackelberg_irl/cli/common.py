@@ -118,7 +118,7 @@ def _cell(value) -> str:
         return "-"
     if isinstance(value, bool):
         return "yes" if value else "no"
-    return fmt(value, 5) if isinstance(value, float) else str(value)
+    return fmt(value, 5, grouping=False) if isinstance(value, float) else str(value)
 
 
 def runs_table(runs: list[dict], columns: dict[str, str]) -> str:

@@ -21,7 +21,7 @@ EVALUATE_COLUMNS = {
     "regret": "regret",
     "rmse_position_after_30s": "RMSE after 30 s [m]",
     "settling_time": "settling [s]",
-    "saturation_fraction": "saturated",
+    "saturation_fraction": "saturated (fraction)",
     "diverged": "diverged",
 }
 
@@ -78,7 +78,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.model is not None and not Path(args.model).exists():
         raise ValueError(f"--model {args.model}: no such file")
     controller = make_controller(args.controller, sc, args.model)
-    with bar(sc.horizon_steps, f"evaluate {args.controller} on {sc.name} ({len(seeds)} seeds, batched)") as b:
+    with bar(
+        sc.horizon_steps,
+        f"evaluate {args.controller} on {sc.name} ({len(seeds)} seed{'s' if len(seeds) > 1 else ''}, batched)",
+    ) as b:
         result = evaluate(controller, sc, seeds, on_step=lambda: b.update(1), compute=args.compute_time)
     if args.regret:
         with bar(len(seeds), f"optimum of {sc.name} per seed (cached after the first solve)", unit="seed") as b:

@@ -8,17 +8,19 @@ from collections.abc import Iterable, Sequence
 __all__ = ["fmt", "markdown_table"]
 
 
-def fmt(value, digits: int = 4) -> str:
+def fmt(value, digits: int = 4, grouping: bool = True) -> str:
     """A number as every report writes it: ``digits`` significant digits in fixed point (no float noise:
     ``56.76``, not ``56.760000000000005``; trailing zeros dropped), the integer part in full from 10^digits up
     with thousands separated (``10,190``, never ``1.019e+04``), scientific only below 10^-4 (``2.345e-05``);
-    ints in full (``600,000``); ``n/a`` for None, ``true``/``false`` for bools. Anything else as ``str``."""
+    ints in full (``600,000``); ``n/a`` for None, ``true``/``false`` for bools. Anything else as ``str``.
+    ``grouping=False``: no thousands separators (a plain-text table a script may parse)."""
     if value is None:
         return "n/a"
     if isinstance(value, bool):
         return str(value).lower()
+    sep = "," if grouping else ""
     if isinstance(value, int):
-        return f"{value:,}"
+        return f"{value:{sep}}"
     if not isinstance(value, float):
         return str(value)
     if not math.isfinite(value):
@@ -30,7 +32,7 @@ def fmt(value, digits: int = 4) -> str:
         return f"{value:.{digits - 1}e}"
     exponent = math.floor(math.log10(magnitude))
     decimals = max(0, digits - 1 - exponent)
-    text = f"{value:,.{decimals}f}"
+    text = f"{value:{sep}.{decimals}f}"
     if decimals and float(text.replace(",", "")) != 0.0:  # 1.500 -> 1.5; 2.000 -> 2
         text = text.rstrip("0").rstrip(".")
     return text

@@ -1,4 +1,4 @@
-"""Where the leader's game cost J2 comes from, and how much any linear feedback on theta can change it (issue 10).
+"""Where the leader's game cost J2 comes from, and how much any linear feedback on theta can change it.
 
 J2 = int theta' Q theta + tau' R tau dt over the run (the applied leader force). The sections:
 
