@@ -98,8 +98,9 @@ def add_reproduce_paper(sub) -> None:
     s = sub.add_parser(
         "reproduce-paper",
         help="the paper's simulation: IRL vs DOB-SMC, figures 2-6, metrics",
-        description="Runs the online IRL leader, the paper's DOB-SMC and the matched one, the learning ablation and "
-        "the other leader modes on the paper's exact experiment, and the episode's perfect-knowledge optimum "
+        description="Runs the online IRL leader, DOB-SMC with the reconstructed comparison gains and with matched "
+        "ones, the learning ablation and the other leader modes on the paper's exact experiment, and the episode's "
+        "perfect-knowledge optimum "
         "(cached after the first run). Writes into --out: fig2_trajectories.png, fig3_errors.png, fig4_weights.png, "
         "fig5_identifier.png, fig6_inputs.png, metrics.json (every metric, the settings, the optimum) and "
         "metrics.md (the metric x controller table, the notes, a caption per figure).",

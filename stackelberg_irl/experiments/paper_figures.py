@@ -18,7 +18,7 @@ __all__ = ["CAPTIONS", "LABELS", "paper_figures"]
 
 LABELS = {
     "irl": "Stackelberg IRL",
-    "dob-smc-paper": "DOB-SMC, the paper's gains",
+    "dob-smc-paper": "DOB-SMC, the reconstructed comparison gains",
     "dob-smc": "DOB-SMC, gains matched to the IRL loop",
 }
 STEADY_FROM = 30.0  # s: the insets' window
