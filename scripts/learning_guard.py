@@ -5,12 +5,15 @@ defaults unless a flag says otherwise) with the guard and without it; each train
 ``evaluate irl --model`` would (it goes on learning within the episode) beside the untrained ``irl`` (online
 from the prior) and ``irl-no-learning`` (the prior, frozen), on the evaluation seeds (``paper``: the paper's
 exact experiment, seed 0; otherwise seeds 0-9). Reports J2, the position RMSE after 30 s and the learned
-value's ``value_error`` (against the canceled game's analytic value), and the training runs' held-out
-checks. Within an episode the guard does not act: ``irl-monotone`` is the untrained ``irl`` with
-``IRLConfig.ls_monotone`` (a leader update its own next evaluation finds worse is reverted), the check of
-whether the learner's own evidence catches the harm there. Writes JSON.
+value's ``value_error`` (against its game's analytic value), and the training runs' held-out checks. Within an
+episode the guard does not act: ``irl-monotone`` is the untrained ``irl`` with ``IRLConfig.ls_monotone`` (a leader
+update its own next evaluation finds worse is reverted), the check of whether the learner's own evidence catches
+the harm there. ``--value-split disturbance`` runs the same for the disturbance split (``irl-disturbance``; its
+frozen prior in place of ``irl-no-learning``; each trained model also evaluated frozen, ``trained_*_frozen``;
+no ``irl-monotone``). Writes JSON.
 
     python scripts/learning_guard.py --scenarios paper realistic --episodes 30 20 --json results/learning_guard.json
+    python scripts/learning_guard.py --value-split disturbance --json results/learning_guard_disturbance.json
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", nargs="+", type=int, default=[30, 20], help="per scenario")
     p.add_argument("--average", action="store_true", help="train with --average")
     p.add_argument("--prior-gain", type=float)
+    p.add_argument("--value-split", choices=("learned-feedback", "disturbance"), default="learned-feedback")
     p.add_argument("--out", default="runs/learning_guard", help="training folders")
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
@@ -60,20 +64,26 @@ def main(argv=None) -> int:
         test = sc.without_randomization() if name == "paper" else sc
         seeds = [0] if name == "paper" else list(range(10))
         row = {"episodes": episodes, "evaluated_on": "paper exact, seed 0" if name == "paper" else "seeds 0-9"}
-        for ctrl_name in ("irl", "irl-no-learning"):
-            row[ctrl_name] = _summary(evaluate(make_controller(ctrl_name, test), test, seeds, compute="off"))
-        base = USVIRLConfig()
-        mono = IRLController(test, replace(base, learner=replace(base.learner, ls_monotone=True)))
-        row["irl-monotone"] = _summary(evaluate(mono, test, seeds, compute="off"))
-        row["irl-monotone"]["reverted"] = mono.learner.reverted
+        split = args.value_split
+        base = USVIRLConfig.for_split(split)
+        online = "irl" if split == "learned-feedback" else "irl-disturbance"  # and f"{online}-no-learning"
+        row[online] = _summary(evaluate(IRLController(test, base), test, seeds, compute="off"))
+        frozen = IRLController(test, replace(base, learning=False))
+        row[f"{online}-no-learning"] = _summary(evaluate(frozen, test, seeds, compute="off"))
+        if split == "learned-feedback":
+            mono = IRLController(test, replace(base, learner=replace(base.learner, ls_monotone=True)))
+            row["irl-monotone"] = _summary(evaluate(mono, test, seeds, compute="off"))
+            row["irl-monotone"]["reverted"] = mono.learner.reverted
         for guard in (True, False):
-            out = Path(args.out) / f"{name}_{'guard' if guard else 'no-guard'}"
+            out = Path(args.out) / f"{name}_{split}_{'guard' if guard else 'no-guard'}"
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                ctrl = train_irl(sc, episodes, out=out, guard=guard, average=args.average, prior_gain=args.prior_gain)
+                kw = {"guard": guard, "average": args.average, "prior_gain": args.prior_gain, "value_split": split}
+                ctrl = train_irl(sc, episodes, out=out, **kw)
             progress = list(csv.DictReader(open(out / "progress.csv")))
             trained = make_controller("irl", test, model=out / "model.pt")
             key = "trained_guard" if guard else "trained_no_guard"
+            row[key + "_frozen"] = _summary(evaluate(trained.copy(learning=False), test, seeds, compute="off"))
             row[key] = {
                 **_summary(evaluate(trained, test, seeds, compute="off")),
                 "value_error": float(value_error(ctrl.copy())[0]),
@@ -82,7 +92,7 @@ def main(argv=None) -> int:
                 "heldout_J2_last": float(progress[-1]["heldout_J2"]),
                 "warnings": [str(w.message) for w in caught],
             }
-        row["value_error_prior"] = float(value_error(make_controller("irl", sc))[0])
+        row["value_error_prior"] = float(value_error(IRLController(sc, base))[0])
         report[name] = row
         print(name, json.dumps(row, indent=1), flush=True)
     atomic_write_text(Path(args.json), json.dumps(report, indent=2) + "\n")

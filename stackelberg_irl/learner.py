@@ -186,6 +186,8 @@ class StackelbergIRL:
         self.iterations = 0  # least-squares policy evaluations done
         self.rejected = 0  # critic updates rejected by definite_values (summed over runs and players)
         self.unexcited = 0  # least-squares windows skipped by ls_min_excitation (summed over runs)
+        self.excluded = 0  # least-squares windows left out by exclude() (summed over runs)
+        self._window_ok = np.ones(batch, dtype=bool)  # the runs whose open window no exclude() has left out
         self._reset_interval()
         self._ls_rows: list[tuple[np.ndarray, ...]] = []
         self.reverted = 0  # leader policies reverted by ls_monotone (summed over runs)
@@ -210,6 +212,7 @@ class StackelbergIRL:
         self.K2 = self._gain(K)
         self._reset_interval()
         self._ls_rows.clear()
+        self._window_ok[:] = True
 
     def _init(self, W) -> np.ndarray:
         if W is None:
@@ -346,7 +349,11 @@ class StackelbergIRL:
         b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
         W1c, W2c, s = ls_critics(reg, b1, b2, self.W1c, self.W2c, self.config.ls_ridge)
-        finite = ~np.isnan(s[:, 0])  # a run whose data blew up got NaN weights from _solve
+        held = ~self._window_ok  # runs whose window the caller left out (exclude): both critics as they were
+        self.excluded += int(held.sum())
+        W1c[held], W2c[held] = self.W1c[held], self.W2c[held]
+        self._window_ok[:] = True
+        finite = ~np.isnan(s[:, 0]) & ~held  # a run whose data blew up got NaN weights from _solve
         weak = np.zeros(self.batch, dtype=bool)
         if self.config.ls_min_excitation > 0:
             # a window whose data do not excite every direction of the basis (relative to its strongest one)
@@ -383,6 +390,16 @@ class StackelbergIRL:
                 self.W2a[worse] = self._evaluated[1][worse]
         self._ls_rows.clear()
         self.iterations += 1
+
+    def exclude(self, runs) -> None:
+        """Leave the runs ``runs`` ((B,) bools) out of the least-squares window now open: at its solve they keep
+        both critics, as a window that does not excite them does (data the caller knows lie outside the model
+        being learned, such as a saturated transient). The window's boundaries stay shared by all runs, so
+        runs stay independent of each other."""
+        runs = np.asarray(runs)
+        if runs.shape != (self.batch,) or runs.dtype != bool:
+            raise ValueError(f"StackelbergIRL.exclude: runs must be {self.batch} bools, got {runs.dtype} {runs.shape}")
+        self._window_ok &= ~runs
 
     def discard_interval(self) -> None:
         """Drop the open interval (e.g. after a reset of the simulated state)."""
@@ -428,3 +445,4 @@ class StackelbergIRL:
         self._evaluated = None
         self._reset_interval()
         self._ls_rows.clear()
+        self._window_ok[:] = True

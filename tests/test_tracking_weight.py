@@ -60,5 +60,18 @@ def test_the_optimum_honours_the_tracking_weight():
 
 
 def test_the_irl_controller_refuses_a_weight_its_games_do_not_have():
-    with pytest.raises(ValueError, match="sets costs.Qe .* its leader games do not contain"):
+    with pytest.raises(ValueError, match="sets costs.Qe .* the leader games of this value split do not contain"):
         make_controller("irl", _exact(1.0, QE))
+
+
+def test_the_disturbance_splits_game_holds_the_tracking_weight_in_the_leaders_cost_only():
+    from stackelberg_irl.vessel.disturbance_game import disturbance_game, disturbance_game_matrices
+
+    plain, weighted = _exact(1.0), _exact(1.0, QE)
+    Qp, Qw = disturbance_game_matrices(plain, q_scale=2.0)[2], disturbance_game_matrices(weighted, q_scale=2.0)[2]
+    np.testing.assert_array_equal(Qw - Qp, np.pad(QE * np.eye(3), ((3, 6), (3, 6))))
+    a, b = disturbance_game(plain, q_scale=2.0), disturbance_game(weighted, q_scale=2.0)
+    assert np.linalg.eigvalsh(b.P_leader - a.P_leader).min() > 0  # a dearer tracking error: a dearer value
+    ctrl = make_controller("irl-disturbance", weighted)  # accepted: its learner's cost holds Qe on J'e
+    S = np.diag(ctrl.disturbance.scale)
+    np.testing.assert_allclose(ctrl.learner.Q, S @ Qw[:6, :6] @ S, rtol=1e-12)

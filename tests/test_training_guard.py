@@ -120,3 +120,17 @@ def test_ls_monotone_reverts_exactly_the_runs_whose_new_value_is_higher_on_the_w
     np.testing.assert_array_equal(state[1][0], kept[0])  # run 0 keeps the actor it reverts to
     with pytest.raises(ValueError, match="IRLConfig.ls_monotone must be true or false"):
         IRLConfig(ls_monotone=1)
+
+
+def test_the_disturbance_splits_check_runs_the_kept_weights_frozen_and_logs_its_games_value_error(tmp_path):
+    sc = _scenario(horizon=45.0)  # two 20 s windows; the first holds the transient and is left out
+    out = tmp_path / "d"
+    train_irl(sc, 2, 0, out, value_split="disturbance")
+    rows = _rows(out)
+    for ep, row in enumerate(rows):
+        ckpt = IRLController.load(out / "checkpoints" / f"episode_{ep:04d}.pt")
+        assert ckpt.split == "disturbance" and ckpt.config.probing == 0.3  # the split's defaults
+        assert float(row["value_error"]) == pytest.approx(float(value_error(ckpt)[0]), rel=1e-12)
+        assert float(row["heldout_J2"]) == pytest.approx(_heldout_J2(ckpt.copy(learning=False), sc), rel=1e-12)
+    prior = float(value_error(IRLController(sc, ckpt.config))[0])
+    assert rows[0]["accepted"] == "1" and float(rows[0]["value_error"]) != pytest.approx(prior)  # it learned

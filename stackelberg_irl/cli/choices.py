@@ -30,6 +30,7 @@ __all__ = [
 CONTROLLERS = (
     "irl",
     "irl-nash",
+    "irl-disturbance",
     "irl-commitment",
     "irl-no-learning",
     "irl-backstepping",
@@ -50,7 +51,7 @@ COMPUTE_MODES = ("first", "all", "off")  # stackelberg_irl.experiments.evaluatio
 FOLLOWERS = ("none", "fixed", "adversarial")  # stackelberg_irl.experiments.model_free
 HELDOUT_EPISODES = 2  # stackelberg_irl.experiments.training
 LEADER_MODES = ("stackelberg", "nash", "commitment")  # stackelberg_irl.learner
-VALUE_SPLITS = ("learned-feedback", "backstepping")  # stackelberg_irl.vessel
+VALUE_SPLITS = ("learned-feedback", "backstepping", "disturbance")  # stackelberg_irl.vessel
 BUILTIN_SCENARIOS = ("paper", "calm", "waves", "current", "gusts", "realistic")  # usv_envs.scenario
 SCHEDULERS = ("fifo", "asha")  # stackelberg_irl.experiments.sweep
 SWEEP_OBJECTIVES = ("rmse", "J2")  # tuple(stackelberg_irl.experiments.sweep.OBJECTIVES)

@@ -97,7 +97,9 @@ def _add_episodes(algos, name: str) -> None:
     t.add_argument("--episodes", type=POSITIVE, default=5, help="number of episodes (default: 5)")
     t.add_argument("--leader", choices=LEADER_MODES, default="stackelberg", help="leader mode (default: stackelberg)")
     t.add_argument(
-        "--probing", type=float, default=0.0, help="exploration amplitude in N of the training episodes (default: 0)"
+        "--probing",
+        type=float,
+        help="exploration amplitude in N of the training episodes (default: 0; 0.3 with --value-split disturbance)",
     )
     t.add_argument(
         "--value-split",

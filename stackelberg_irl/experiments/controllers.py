@@ -185,7 +185,7 @@ def _irl(name: str, description: str, needs: dict | None = None, **settings) -> 
     ``needs``: more fields of its :class:`ControllerSpec`. A saved model keeps its own settings, except that
     ``learning=False`` variants load frozen."""
     leader = settings.pop("leader", None)
-    base = USVIRLConfig()
+    base = USVIRLConfig.for_split(settings.pop("value_split", "learned-feedback"))
     learner = settings.pop("learner", base.learner)
     cfg = replace(base, learner=learner if leader is None else replace(learner, leader=leader), **settings)
     frozen = False if cfg.learning is False else None
@@ -225,6 +225,12 @@ BUILTINS: tuple[ControllerSpec, ...] = (
         },
     ),
     _irl("irl-nash", "online IRL, Nash leader (the paper's eq. 15)", leader="nash"),
+    _irl(
+        "irl-disturbance",
+        "online IRL on the vessel's game with a load state (the disturbance split: load observer, the game's "
+        "feedforward, the (theta, J'e) feedback learned; stackelberg_irl.vessel.disturbance_split)",
+        value_split="disturbance",
+    ),
     _irl(
         "irl-commitment",
         "IRL with the commitment leader: the nominal game's commitment gain, critics online",

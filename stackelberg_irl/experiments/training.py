@@ -14,7 +14,8 @@ value settle over randomized episodes (docs/findings.md).
 episode would start from run ``heldout`` held-out episodes of the same scenario (env seeds
 :func:`usv_envs.seeds.heldout_seeds`: training seeds no training episode uses, the same ones every time,
 so two checks are paired), as the trained controller is used afterwards (its own settings: it goes on
-learning within the episode when ``learning`` is on). ``progress.csv`` logs their mean J2
+learning within the episode when ``learning`` is on), except the disturbance split's, which runs the weights
+frozen (:func:`checks_frozen`). ``progress.csv`` logs their mean J2
 (``heldout_J2``) and position RMSE after 30 s, and the learned leader value's ``value_error`` against its
 game's analytic value (:func:`stackelberg_irl.vessel.value_error`; empty for the backstepping split).
 With ``guard`` (the default) an episode's result whose held-out J2 is higher than that of the weights it
@@ -79,11 +80,12 @@ class LearningMadeWorse(UserWarning):
 
 def heldout_check(ctrl: IRLController, sc, seeds: list[int], on_step=None) -> dict:
     """The held-out check of the weights ``ctrl``'s next episode starts from (module docstring): a copy of
-    it (its own settings) on the episodes ``seeds``, batched. Returns ``heldout_J2`` (the mean; infinite
-    when a run diverged), ``heldout_rmse_position_after_30s`` (the mean, None without runs that long) and
-    ``value_error`` (None for the backstepping split); all None without seeds."""
-    copy = ctrl.copy()
-    error = float(value_error(copy)[0]) if copy.split == "learned-feedback" else None
+    it (its own settings; the disturbance split's frozen, :func:`checks_frozen`) on the episodes ``seeds``,
+    batched. Returns ``heldout_J2`` (the mean; infinite when a run diverged), ``heldout_rmse_position_after_30s``
+    (the mean, None without runs that long) and ``value_error`` (None for the backstepping split); all None
+    without seeds."""
+    copy = ctrl.copy(learning=False if checks_frozen(ctrl) else None)
+    error = float(value_error(copy)[0]) if copy.split != "backstepping" else None
     if not seeds:
         return {"value_error": error, "heldout_J2": None, "heldout_rmse_position_after_30s": None}
     runs = [run_metrics(t) for t in rollouts(copy, sc, seeds, on_step=on_step)]
@@ -91,6 +93,13 @@ def heldout_check(ctrl: IRLController, sc, seeds: list[int], on_step=None) -> di
     late = [r["rmse_position_after_30s"] for r in runs if r["rmse_position_after_30s"] is not None]
     rmse = float(np.mean(late)) if late and len(late) == len(runs) else None
     return {"value_error": error, "heldout_J2": J2, "heldout_rmse_position_after_30s": rmse}
+
+
+def checks_frozen(ctrl: IRLController) -> bool:
+    """Whether the held-out check runs ``ctrl``'s weights frozen: for the disturbance split (it probes while it
+    learns, and its in-episode learning moves held-out J2 by more than an episode's improvement: docs/findings.md),
+    not for the others (they run as the trained controller is used afterwards)."""
+    return ctrl.split == "disturbance"
 
 
 def checkpoint_meta(path) -> dict:
@@ -113,7 +122,7 @@ def train_irl(
     resume: str | Path | None = None,
     *,
     on_step: Callable[[], object] | None = None,
-    probing: float = 0.0,
+    probing: float | None = None,
     value_split: str = "learned-feedback",
     on_episode: Callable[[IRLController], object] | None = None,
     config: USVIRLConfig | None = None,
@@ -124,8 +133,9 @@ def train_irl(
 ) -> IRLController:
     """Train for ``episodes`` episodes (see the module docstring); returns the trained controller,
     also written to ``out/model.pt``. ``probing`` (N): the exploration amplitude of the training
-    episodes (:class:`USVIRLConfig`); the saved model keeps it, and it acts only while learning.
-    ``on_episode(controller)`` is called after each episode (its weights kept). ``config``: the whole
+    episodes (:class:`USVIRLConfig`; None: the split's default, :meth:`USVIRLConfig.for_split`); the saved
+    model keeps it, and it acts only while learning. ``on_episode(controller)`` is called after each episode
+    (its weights kept). ``config``: the whole
     controller configuration instead of ``leader``, ``probing`` and ``value_split`` (a fresh run only).
     ``average``: each episode starts from the running average of the weights the episodes ended with
     (:meth:`IRLController.end_episode` with step ``1/(k+1)`` after episode ``k``: a decreasing step,
@@ -167,7 +177,7 @@ def train_irl(
         saved = ctrl.config
         for flag, given, kept in (
             ("--leader", leader, saved.learner.leader),
-            ("--probing", probing, saved.probing),
+            ("--probing", saved.probing if probing is None else probing, saved.probing),
             ("--value-split", value_split, saved.value_split),
             ("--prior-gain", saved.prior_gain if prior_gain is None else prior_gain, saved.prior_gain),
             ("--average", average, bool(meta.get("average", False))),
@@ -183,16 +193,15 @@ def train_irl(
                 f"nothing to train (ask for more episodes)"
             )
     else:
-        base = USVIRLConfig()
+        base = USVIRLConfig.for_split(value_split)  # the split's defaults (its learner, its probing)
         if config is None:
             config = replace(
                 base,
                 learner=replace(base.learner, leader=leader),
-                probing=probing,
-                value_split=value_split,
+                probing=base.probing if probing is None else probing,
                 prior_gain=base.prior_gain if prior_gain is None else prior_gain,
             )
-        elif (leader, probing, value_split, prior_gain) != ("stackelberg", 0.0, "learned-feedback", None):
+        elif (leader, probing, value_split, prior_gain) != ("stackelberg", None, "learned-feedback", None):
             raise ValueError("train_irl: pass leader, probing, value_split and prior_gain inside config, not beside it")
         ctrl = IRLController(sc, config)
     if resume:

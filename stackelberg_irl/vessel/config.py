@@ -1,4 +1,4 @@
-"""The settings of the IRL vessel controller (:class:`USVIRLConfig`)."""
+"""The settings of the IRL vessel controller: :class:`USVIRLConfig`, and :class:`DisturbanceConfig`."""
 
 from __future__ import annotations
 
@@ -8,9 +8,21 @@ from usv_envs.validation import check_keys, choice, number
 
 from ..learner import IRLConfig
 
-__all__ = ["VALUE_SPLITS", "USVIRLConfig"]
+__all__ = ["DISTURBANCE_LEARNER", "VALUE_SPLITS", "DisturbanceConfig", "USVIRLConfig"]
 
-VALUE_SPLITS = ("learned-feedback", "backstepping")  # the leader's value decomposition (controller docstring)
+VALUE_SPLITS = ("learned-feedback", "backstepping", "disturbance")  # the leader's value split (controller docstring)
+# the disturbance split's learner (stackelberg_irl.vessel.disturbance_split): discounted policy iteration over
+# 20 s windows, damped (the actors move 0.3 of the way to the critics), no definiteness gate (the game's value has
+# an eigenvalue near 0 along a J'e direction, which noise in the estimate takes below 0)
+DISTURBANCE_LEARNER = IRLConfig(
+    critic="least_squares",
+    ls_intervals=200,
+    discount=1e-2,
+    ls_ridge=1e-4,
+    ls_min_excitation=1e-4,
+    ls_actor_step=0.3,
+)
+_SCALE = (0.14, 0.06, 0.04, 0.06, 0.03, 0.012)  # typical theta (m/s, m/s, rad/s) and J'e (m, m, rad) in steady state
 _NONNEGATIVE = (
     "gamma_theta",
     "gamma_gamma",
@@ -20,6 +32,34 @@ _NONNEGATIVE = (
     "observer_gain",
     "probing",
 )
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """Settings of the disturbance split (:mod:`stackelberg_irl.vessel.disturbance_split`; its game is
+    :func:`~stackelberg_irl.vessel.disturbance_game.disturbance_game`)."""
+
+    load_frequency: float = 1.0  # rad/s: the internal model's harmonic load (the paper's disturbances' frequency)
+    observer_bandwidth: float = 5.0  # rad/s: the load observer's poles are -bandwidth (1, 1.1, 1.2, 1.3)
+    q_scale: float = 2.0  # the game's weight on theta is this times the scenario's Q (a design weight)
+    follower_weight: float = 3.0  # the game's follower input weight is this times the scenario's G
+    prior_q_scale: float = 40.0  # the start: the game's analytic equilibrium for Q this times the scenario's
+    switch_hold: float = 1.0  # s the cancelling law must stay inside the actuator limits before the game's law acts
+    switch_stiffness: float = 0.3  # 1/s: the cancelling law's gain on theta
+    settle: float = 10.0  # s after the switch before a run's data enter the learner
+    stability_margin: float = 0.1  # 1/s: a learned leader whose nominal (theta, J'e) loop decays slower is refused
+    state_scale: tuple = _SCALE  # the learner's units for (theta, J'e): its state is (theta, J'e) / state_scale
+
+    def __post_init__(self) -> None:
+        for name in ("load_frequency", "observer_bandwidth", "q_scale", "follower_weight", "prior_q_scale"):
+            number(f"DisturbanceConfig.{name}", getattr(self, name), positive=True)
+        for name in ("switch_hold", "switch_stiffness", "settle", "stability_margin"):
+            number(f"DisturbanceConfig.{name}", getattr(self, name), nonneg=True)
+        scale = self.state_scale
+        if isinstance(scale, (str, bytes)) or not hasattr(scale, "__len__") or len(scale) != 6:
+            raise ValueError(f"DisturbanceConfig.state_scale must be 6 positive numbers, got {scale!r}")
+        scale = tuple(number(f"DisturbanceConfig.state_scale[{i}]", x, positive=True) for i, x in enumerate(scale))
+        object.__setattr__(self, "state_scale", scale)
 
 
 @dataclass(frozen=True)
@@ -42,10 +82,24 @@ class USVIRLConfig:
     probing: float = 0.0  # amplitude (N) of a sum of sinusoids added to the leader's force
     probing_seed: int = 0
     learning: bool = True  # False: actor and critic weights frozen (the identifier keeps adapting)
+    disturbance: DisturbanceConfig = DisturbanceConfig()  # the disturbance split's settings
+
+    @classmethod
+    def for_split(cls, value_split: str, **settings) -> USVIRLConfig:
+        """The defaults of ``value_split`` with ``settings``: the disturbance split's learner is
+        :data:`DISTURBANCE_LEARNER` and its probing 0.3 N (without probing 3 of the 4 windows of the paper's
+        experiment are unexcited; at 1 N the probing itself costs 5 % of J2: docs/findings.md), the others the
+        field defaults."""
+        if value_split == "disturbance":
+            settings = {"learner": DISTURBANCE_LEARNER, "probing": 0.3, **settings}
+        return cls(value_split=value_split, **settings)
 
     def __post_init__(self) -> None:
         if not isinstance(self.learner, IRLConfig):
             raise ValueError(f"USVIRLConfig.learner must be an IRLConfig, got {type(self.learner).__name__}")
+        if not isinstance(self.disturbance, DisturbanceConfig):
+            got = type(self.disturbance).__name__
+            raise ValueError(f"USVIRLConfig.disturbance must be a DisturbanceConfig, got {got}")
         for name in _NONNEGATIVE:
             number(f"USVIRLConfig.{name}", getattr(self, name), nonneg=True)
         for name in ("learning", "residual_input"):
@@ -58,6 +112,15 @@ class USVIRLConfig:
                 raise ValueError(
                     "USVIRLConfig.prior_gain must be > 0 with value_split 'learned-feedback' (the initial policy "
                     f"v = -prior_gain M theta must stabilize the canceled system), got {self.prior_gain!r}"
+                )
+        elif self.value_split == "disturbance":
+            lc = self.learner
+            if lc.critic != "least_squares" or lc.discount <= 0 or lc.leader == "commitment":
+                raise ValueError(
+                    "USVIRLConfig: value_split 'disturbance' needs learner.critic 'least_squares', learner.discount "
+                    "> 0 (its game's harmonic load makes an undiscounted value infinite) and the leader 'stackelberg' "
+                    f"or 'nash'; got {lc.critic!r}, {lc.discount!r}, {lc.leader!r} (USVIRLConfig.for_split gives "
+                    "its defaults)"
                 )
         else:
             if self.learner.leader == "commitment":
@@ -75,4 +138,6 @@ class USVIRLConfig:
         """The inverse of :meth:`to_dict`; unknown keys are errors naming them."""
         d = check_keys("USVIRLConfig", data, {f.name for f in fields(cls)})
         learner = check_keys("USVIRLConfig.learner", d.pop("learner", {}), {f.name for f in fields(IRLConfig)})
-        return cls(learner=IRLConfig(**learner), **d)
+        names = {f.name for f in fields(DisturbanceConfig)}
+        disturbance = check_keys("USVIRLConfig.disturbance", d.pop("disturbance", {}), names)
+        return cls(learner=IRLConfig(**learner), disturbance=DisturbanceConfig(**disturbance), **d)

@@ -38,6 +38,12 @@ Per environment step (:meth:`IRLController.act`):
      (``Gt = 2.2``, the paper's) and only a residual ``E = W2' phi(theta)`` is learned: a valid
      controller in which the learning supplies about 1 % of the command.
 
+   - ``"disturbance"`` (:mod:`~stackelberg_irl.vessel.disturbance_split`): the vessel's own game, with r2 on the
+     whole force beyond the known drift's cancellation and a load state (a constant and a harmonic load per
+     axis, estimated by an observer that replaces the identifier): the learner learns the (theta, J'e) block of
+     :func:`~stackelberg_irl.vessel.disturbance_game.disturbance_game`, the load feedforward is that game's
+     analytic one, and a cancelling law acts until it stays inside the actuator limits.
+
    ``Gg = Gh = 1`` and both metrics are reconstructed (illegible in the OCR).
 3. **Players**: the leader acts (:func:`~stackelberg_irl.laws.leader_policy`), the follower
    responds (eq. 11). The follower is the learner's model of the worst-case disturbance; the
@@ -93,6 +99,7 @@ from ..laws import matrix_to_weights
 from ..learner import StackelbergIRL
 from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint, read_weights
 from .config import USVIRLConfig
+from .disturbance_split import N_LEARNED, DisturbanceSplit
 from .game import canceled_gain_value, canceled_game
 from .identifier import N_FEATURES
 
@@ -123,11 +130,12 @@ class IRLController:
         leader_gain=None,
     ):
         self.scenario = sc = load_scenario(scenario)
-        if sc.tracking_weight:
+        if sc.tracking_weight and (config or USVIRLConfig()).value_split != "disturbance":
             raise ValueError(
                 f"IRLController: scenario {sc.name!r} sets costs.Qe (a weight on the position error in r2), which "
-                "its leader games do not contain (their state is theta alone): it would learn one cost and be "
-                "scored on another; set costs.Qe to 0"
+                "the leader games of this value split do not contain (their state is theta alone): it would learn one "
+                "cost and be scored on another; use value_split 'disturbance' (its game holds J'e), or set costs.Qe "
+                "to 0"
             )
         self.config = cfg = config or USVIRLConfig()
         self.record = record
@@ -140,6 +148,7 @@ class IRLController:
         self.follower_limits = np.array(sc.follower_limits)
         self.g = self.Minv
         self.split = cfg.value_split
+        self.disturbance = DisturbanceSplit(sc, cfg) if self.split == "disturbance" else None
         if leader_gain is not None and cfg.learner.leader != "commitment":
             raise ValueError("IRLController: leader_gain is for the commitment leader mode only")
         if leader_gain is None:
@@ -194,6 +203,8 @@ class IRLController:
         cfg, sc, M = self.config, self.scenario, self.M
         if self.split == "backstepping":
             return {}
+        if self.disturbance is not None:  # the game's equilibrium for a stiffer Q (disturbance_split)
+            return {k: self.disturbance.learner_args[k] for k in ("leader_weights", "follower_weights")}
         mode = cfg.learner.leader
         if mode == "commitment":
             K = canceled_game(sc, "commitment").K_leader
@@ -205,6 +216,11 @@ class IRLController:
 
     def _learner(self, batch: int) -> StackelbergIRL:
         sc = self.scenario
+        if self.disturbance is not None:  # its (theta, J'e) game, in the learner's units
+            a, c = self.disturbance.learner_args, self.config.learner
+            return StackelbergIRL(
+                N_LEARNED, 3, Q=a["Q"], R=sc.R, G=a["G"], cross=sc.R, config=c, batch=batch, **self._leader_init
+            )
         return StackelbergIRL(
             3,
             3,
@@ -239,6 +255,8 @@ class IRLController:
         )
         self.Wf = np.repeat(Wf, n, axis=0)
         self._n = n
+        if self.disturbance is not None:
+            self.disturbance.start(n)
         build = "parallel" if n >= PARALLEL_RUNS else "serial"  # chosen once per episode
         self._first_step, self._next_step = getattr(FIRST_STEP, build), getattr(NEXT_STEP, build)
 
@@ -252,13 +270,15 @@ class IRLController:
         :func:`~stackelberg_irl.vessel.identifier.known_drift`), the known part of the value
         (:func:`~stackelberg_irl.vessel.split.known_part`) and the command
         (:func:`~stackelberg_irl.vessel.split.compose`)."""
-        cfg = self.config
         meas, ref, single = measured(info)
         n = meas.shape[0]
         if self._n is None:
             self._start(n)
         elif n != self._n:
             raise ValueError(f"IRLController.act: {n} vessels, but this episode started with {self._n}; call reset()")
+        if self.disturbance is not None:
+            return self._act_disturbance(meas, ref, single, info)
+        cfg = self.config
         theta = meas[:, MEASURED.slot("theta")].copy()
         if self._prev is None:  # the episode's first step: the identifier's estimate starts at theta
             self.theta_hat = np.empty((n, 3))
@@ -282,17 +302,23 @@ class IRLController:
             learned = closed if cfg.learner.critic == "gradient" else self.learner.iterations != solves
             sampled = self.learner.last_sample_policies()  # the policies at (theta, kg), if still current
         v, w_v, _ = sampled if sampled is not None else self.learner.act_with_gradient(theta, self.g, kgrad)
-        probe = v  # not read by the kernel without probing
-        if self._probing:
-            t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
-            probe = cfg.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
+        probe = self._probe(info, n) if self._probing else v  # v: not read by the kernel without probing
         tau, applied, tau_learner, follower = self._compose(
             v, w_v, u_known, u_f, theta, self.theta_hat, probe, self._compose_P
         )
-        self.last_follower = follower[0] if single else follower
         self.updates += int(learned or not cfg.learning)  # a learning step with its action, or a frozen one's action
         self._prev = {"theta": theta, "sigma": sigma, "known_drift": known_drift, "tau": applied, "kv": kv, "kg": kg}
         self._prev["tau_learner"] = tau_learner
+        self._record(info, applied, tau_learner, follower, single)
+        return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
+
+    def _probe(self, info: dict, n: int) -> np.ndarray:
+        """The probing signal at the step's time, (n, 3): a sum of four sinusoids per axis."""
+        t = np.asarray(info["t"], dtype=np.float64).reshape(n, 1, 1)
+        return self.config.probing * np.sin(self._probe_w * t + self._probe_p).sum(1)
+
+    def _record(self, info, applied, tau_learner, follower, single: bool) -> None:
+        self.last_follower = follower[0] if single else follower
         if self.record:
             h = self.history
             h["t"].append(float(np.asarray(info["t"]).reshape(-1)[0]))
@@ -302,7 +328,31 @@ class IRLController:
             h["pi_rc"].append(applied[0].copy())
             h["tau_learner"].append(tau_learner[0].copy())  # the leader's input as the learner sees it
             h["pi_rd"].append(follower[0].copy())
-        return tau[0] if single else tau  # the command; the env saturates it and reports the saturation
+
+    def _act_disturbance(self, meas, ref, single: bool, info: dict) -> np.ndarray:
+        """:meth:`act` of the disturbance split (:mod:`~stackelberg_irl.vessel.disturbance_split`): the load
+        observer and the switch, the learner on ``(theta, J'e)`` (a run's windows before it settled left out)."""
+        cfg, ds, n = self.config, self.disturbance, meas.shape[0]
+        st = ds.state(meas, ref, np.broadcast_to(np.asarray(info["t"], dtype=np.float64).reshape(-1), (n,)))
+        sampled, learned = None, False
+        if cfg.learning and self._prev is not None:
+            p, solves, before = self._prev, self.learner.iterations, self.learner.state_dict()
+            self.learner.exclude(~p["settled"])
+            self.learner.observe(p["s"], p["tau_learner"], st["s"], ds.g, dt=self.dt)
+            learned = self.learner.iterations != solves
+            if learned:  # a run whose new leader is not admissible keeps the weights it had before the solve
+                bad = ~ds.admissible(self.learner.linear_gains(ds.g)[0])
+                ds.refused += int(bad.sum())
+                for k in ("W1c", "W1a", "W2c", "W2a"):
+                    getattr(self.learner, k)[bad] = before[k][bad]
+            sampled = self.learner.last_sample_policies()
+        v, w, _ = sampled if sampled is not None else self.learner.act_with_gradient(st["s"], ds.g)
+        tau, applied, tau_learner = ds.command(st, v, self._probe(info, n) if self._probing else None)
+        follower = np.clip(w + (tau_learner - v) @ self.learner.T.T, -self.follower_limits, self.follower_limits)
+        self.updates += int(learned or not cfg.learning)
+        self._prev = {"s": st["s"], "settled": st["settled"], "tau_learner": tau_learner}
+        self._record(info, applied, tau_learner, follower, single)
+        return tau[0] if single else tau
 
     def end_episode(self, step: float = 1.0) -> None:
         """Keep what was learned as the starting point of the next :meth:`reset` (training, one run): the

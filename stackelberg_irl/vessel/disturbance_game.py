@@ -13,10 +13,11 @@ linearization, with ``x = [theta, J'e, h_X, h_X_dot, h_Y, h_Y_dot, h_N, h_N_dot]
     h_i_ddot  = -omega^2 h_i,
 
 ``v`` the leader's input beyond the known part of the force, ``w`` the follower's, both through ``M^-1``
-(the nominal mass matrix). The players' running costs are the paper's (eqs. 6-7, :func:`~stackelberg_irl.lq.
-paper_costs`): the leader's ``q_scale theta' Q theta + v' R v``, the follower's ``-theta' Q theta + w' G w +
-v' R w``; the states other than ``theta`` carry a weight of ``EPS_WEIGHT`` (the load states are
-uncontrollable: a weight of their own would only shift the value). Each player's value is discounted,
+(the nominal mass matrix). The players' running costs are the paper's (eqs. 6-7,
+:func:`~stackelberg_irl.lq.paper_costs`): the leader's ``q_scale theta' Q theta + e' Qe e + v' R v``, the
+follower's ``-theta' Q theta + w' G w + v' R w`` (``Qe`` the scenario's ``costs.Qe``, 0 by default, in r2 only,
+as in the env); every state carries a weight of ``EPS_WEIGHT`` more (the load states are uncontrollable: a weight
+of their own would only shift the value). Each player's value is discounted,
 
     V(x(t)) = int_t^inf exp(-discount (s - t)) r(x(s), v(s), w(s)) ds
 
@@ -44,7 +45,8 @@ EPS_WEIGHT = 1e-9  # the state weight of J'e and the load states (the cost is on
 def disturbance_game_matrices(scenario, omega: float = 1.0, q_scale: float = 1.0, kin: bool = True):
     """``(A, B, Q)`` of the game in the module docstring for ``scenario``'s nominal mass matrix, ``gamma1``
     and ``Q``: ``A`` (12, 12), ``B`` (12, 3) shared by both players, ``Q`` (12, 12) the leader's state weight
-    (``q_scale`` times the scenario's on ``theta``, :data:`EPS_WEIGHT` elsewhere)."""
+    (``q_scale`` times the scenario's on ``theta``, the scenario's ``costs.Qe`` on ``J'e``, :data:`EPS_WEIGHT`
+    added everywhere)."""
     sc = load_scenario(scenario)
     omega = number("omega", omega, positive=True)
     q_scale = number("q_scale", q_scale, positive=True)
@@ -61,6 +63,7 @@ def disturbance_game_matrices(scenario, omega: float = 1.0, q_scale: float = 1.0
     B[:3] = Minv
     Q = EPS_WEIGHT * np.eye(N_STATE)
     Q[:3, :3] = q_scale * np.asarray(sc.Q, float)
+    Q[3:6, 3:6] += sc.Qe  # costs.Qe on e (|J'e| = |e| in the plane: exact for an isotropic position weight)
     return A, B, Q
 
 
@@ -87,7 +90,7 @@ def disturbance_game(
     A, B, Q = disturbance_game_matrices(scenario, omega, q_scale, kin)
     sc = load_scenario(scenario)
     follower, leader_cost = paper_costs(Q, sc.R, sc.G, sc.R, m=3, n=N_STATE)
-    follower = type(follower)(
-        Q=-Q / q_scale, R=follower.R, G=follower_weight * follower.G, N=follower.N
-    )  # r1 on theta' Q theta
+    Qf = -Q / q_scale
+    Qf[3:6, 3:6] += sc.Qe / q_scale  # r1 on theta' Q theta: costs.Qe is the leader's (the env's r1 is the paper's)
+    follower = type(follower)(Q=Qf, R=follower.R, G=follower_weight * follower.G, N=follower.N)
     return solve_lq_game_general(A - 0.5 * discount * np.eye(N_STATE), B, follower, leader_cost, leader)

@@ -49,7 +49,12 @@ def value_error(ctrl) -> np.ndarray:
     """Per run, the relative Frobenius error of the leader's learned value ``P2`` (``W2c`` through
     docs/method.md's ``W -> P`` convention) against its analytic value in :func:`canceled_game`: the game's
     ``P_leader`` of the leader mode, or for the commitment leader the value of the gain it applies
-    against the follower's best response."""
+    against the follower's best response; for the disturbance split, against the analytic (theta, J'e) block
+    of its game (:meth:`~stackelberg_irl.vessel.disturbance_split.DisturbanceSplit.exact_value`)."""
+    if ctrl.split == "disturbance":  # the (theta, J'e) block of its game (disturbance_split)
+        exact = ctrl.disturbance.exact_value()
+        P2 = ctrl.disturbance.learned_value(ctrl.learner.W2c)
+        return np.linalg.norm(P2 - exact, axis=(1, 2)) / np.linalg.norm(exact)
     if ctrl.split != "learned-feedback":
         raise ValueError(
             "value_error: the backstepping split learns a residual on top of its known part, not the value of the "

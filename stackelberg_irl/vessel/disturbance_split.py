@@ -1,0 +1,173 @@
+"""The disturbance split (``value_split="disturbance"``): the leader learns the vessel's game with a load state.
+
+The learned-feedback split's game charges only the feedback on ``theta`` and treats the cancellation of the
+identified disturbance as free, so its optimum costs the vessel more J2 than its prior (docs/findings.md). This
+split plays the game of :mod:`stackelberg_irl.vessel.disturbance_game` instead: the running cost is r2 on the whole
+force beyond the known drift's cancellation, and the state holds what a J2-optimal causal policy uses, the load
+and its rate. Per run and step:
+
+1. **Load observer** (adaptive optimal output regulation's internal model: Gao and Jiang, IEEE TAC 61(12), 2016,
+   eqs. 1-3): per axis, on ``M theta``, the states ``(M theta, c, h, h_dot)`` of a constant load ``c`` and a harmonic
+   load ``h`` of ``load_frequency`` rad/s, fed with the applied force and the nominal model's known drift ``f_known``
+   (:func:`~stackelberg_irl.vessel.identifier.known_drift`), poles ``-observer_bandwidth (1, 1.1, 1.2, 1.3)``,
+   Euler steps of ``dt``. The neural identifier of the other splits is not used (its ``Wf`` stays zero).
+2. **Command** ``tau = base + v`` with ``base = -M f_known - c_hat + M (G1 theta - G1^2 J'e)`` (the known drift
+   cancelled but its linear kinematic part, which is in the game's dynamics) and
+
+       v = K_fb s + K_ff [h_X, h_X_dot, h_Y, h_Y_dot, h_N, h_N_dot],     s = [theta, J'e],
+
+   ``K_fb`` the learner's leader (on ``s / state_scale``), ``K_ff`` the load columns of the game's analytic
+   equilibrium leader (the load states are uncontrollable, so the game's (theta, J'e) block, what the learner
+   learns, does not depend on them; the feedforward is the analytic answer to the load its observer estimates).
+   **Hybrid start**: until the cancelling law ``-M f_known - c_hat - h - M (switch_stiffness theta + J'e)`` has stayed
+   inside the actuator limits for ``switch_hold`` s, it acts (the game's linear law through the saturated
+   transient costs about twice the optimum there: ``scripts/vessel_game_split.py --switch none``); then the game's
+   law, for the rest of the episode.
+3. **Learning** (docs/method.md section 4's least-squares IRL, discounted: Modares and Lewis, Automatica 50(7),
+   2014, eqs. 9, 19 and 23): the learner's state is ``s / state_scale`` (6), its input ``v_applied + h_hat`` (the
+   force beyond the base, and the estimated harmonic load, which enters ``theta_dot`` through ``M^-1`` as the input
+   does), its input gain ``[M^-1; 0] / state_scale``, its costs the game's (leader ``q_scale theta' Q theta + v' R v``,
+   follower weight ``follower_weight G``). Its off-policy correction removes the feedforward's and the probing's
+   part of the input. A run's data enter only from ``settle`` s after its switch (:meth:`StackelbergIRL.exclude`
+   leaves the windows before out): the transient is far from the linear game. Probing (``USVIRLConfig.probing``)
+   acts only on the game's law while learning.
+4. **Admissible updates**: a solve whose new leader would not stabilize the game's nominal (theta, J'e) loop with a
+   decay rate of at least ``stability_margin`` (the real parts of ``A_ss + B_s K`` below ``-stability_margin``;
+   the nominal model only refuses, it computes nothing) leaves that run's weights as they were before the solve
+   (:meth:`DisturbanceSplit.admissible`): a projection onto the stabilizing policies, as ``definite_values`` is
+   for the canceled game. Without it a weakly excited window can make the within-episode learning diverge
+   (docs/findings.md).
+
+The ground truth is the analytic (theta, J'e) block of :func:`~stackelberg_irl.vessel.disturbance_game.
+disturbance_game` (:meth:`DisturbanceSplit.exact_value`, :func:`stackelberg_irl.vessel.value_error`). The learner
+starts from the game's equilibrium for ``Q`` times ``prior_q_scale`` (a stiffer, stabilizing law).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import place_poles
+
+from usv_envs.info import MEASURED
+
+from ..laws import matrix_to_weights, weights_to_matrix
+from .disturbance_game import disturbance_game, disturbance_game_matrices
+from .identifier import known_drift
+
+__all__ = ["N_LEARNED", "DisturbanceSplit", "load_observer"]
+
+N_LEARNED = 6  # the learner's state: theta, J'e
+OBSERVER_POLES = (1.0, 1.1, 1.2, 1.3)  # times -observer_bandwidth
+
+
+def load_observer(omega: float, bandwidth: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Ao, L)``: one axis's observer of ``(M theta, c, h, h_dot)``, ``z_dot = Ao z + L (M theta - z_0) + e_0 u``
+    (``u`` the applied force plus the known drift times ``M``), its poles ``-bandwidth OBSERVER_POLES``
+    (``scipy.signal.place_poles`` on the dual system)."""
+    Ao = np.array([[0.0, 1.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, -(omega**2), 0.0]])
+    poles = -bandwidth * np.asarray(OBSERVER_POLES)
+    L = place_poles(Ao.T, np.array([[1.0], [0.0], [0.0], [0.0]]), poles).gain_matrix.T[:, 0]
+    return Ao, L
+
+
+class DisturbanceSplit:
+    """The disturbance split of one controller (see the module docstring): the game, its gains, the learner's
+    units, and per episode the load observer and the switch of each run."""
+
+    def __init__(self, scenario, config) -> None:
+        cfg, d = config, config.disturbance
+        self.sc, self.d = scenario, d
+        M = scenario.nominal.mass_matrix
+        self.M, self.G1 = M, np.asarray(scenario.gamma1, float)
+        self.limits, self.dt = np.asarray(scenario.actuator_limits, float), scenario.dt
+        kw = {"omega": d.load_frequency, "discount": cfg.learner.discount, "follower_weight": d.follower_weight}
+        leader = cfg.learner.leader
+        self.game = disturbance_game(scenario, leader, q_scale=d.q_scale, **kw)
+        prior = disturbance_game(scenario, leader, q_scale=d.prior_q_scale, **kw)
+        self.K_ff = self.game.K_leader[:, N_LEARNED:]
+        A, B, Q = disturbance_game_matrices(scenario, d.load_frequency, d.q_scale)
+        self.scale = np.asarray(d.state_scale, float)
+        S, n = np.diag(self.scale), N_LEARNED
+        self.g = B[:n] / self.scale[:, None]  # the learner's input gain in its units
+        self.A_s, self.B_s = A[:n, :n], B[:n]  # the nominal (theta, J'e) loop (admissible)
+        self.refused = 0  # solves refused by admissible() (summed over runs)
+        self.learner_args = {
+            "Q": S @ Q[:n, :n] @ S,
+            "G": d.follower_weight * np.asarray(scenario.G, float),
+            "leader_weights": matrix_to_weights(S @ prior.P_leader[:n, :n] @ S),
+            "follower_weights": matrix_to_weights(S @ prior.P_follower[:n, :n] @ S),
+        }
+        self.Ao, self.L = load_observer(d.load_frequency, d.observer_bandwidth)
+        self.start(0)
+
+    def exact_value(self) -> np.ndarray:
+        """The analytic leader value of the learned block, ``P`` (6, 6) with ``V = s' P s`` (the ground truth)."""
+        return self.game.P_leader[:N_LEARNED, :N_LEARNED]
+
+    def learned_value(self, W2c: np.ndarray) -> np.ndarray:
+        """The learner's leader critic ``W2c`` (B, 21) as ``P`` (B, 6, 6) in ``s``'s units."""
+        inv = 1.0 / self.scale
+        return inv[:, None] * weights_to_matrix(W2c, N_LEARNED) * inv[None, :]
+
+    def admissible(self, Ku: np.ndarray) -> np.ndarray:
+        """Per run, whether the leader gain ``Ku`` (B, 3, 6) on the learner's state makes the nominal loop
+        ``A_ss + B_s K`` (``K = Ku / state_scale``) decay at least at ``stability_margin``."""
+        K = Ku / self.scale
+        rates = np.linalg.eigvals(self.A_s + self.B_s @ K).real.max(axis=1)
+        return rates <= -self.d.stability_margin
+
+    def start(self, n: int) -> None:
+        """A new episode of ``n`` runs: observers unset, every run on the cancelling law."""
+        self.z = None
+        self.u_in = np.zeros((n, 3))
+        self.game_on = np.zeros(n, dtype=bool)
+        self.inside_since = np.full(n, np.nan)
+        self.t_switch = np.full(n, np.nan)
+
+    def _loads(self, q: np.ndarray) -> np.ndarray:
+        """The observer's state (B, 3, 4) after its Euler step on ``q = M theta``."""
+        if self.z is None:
+            self.z = np.zeros((q.shape[0], 3, 4))
+            self.z[:, :, 0] = q
+        else:
+            dz = self.z @ self.Ao.T + (q - self.z[:, :, 0])[:, :, None] * self.L
+            dz[:, :, 0] += self.u_in
+            self.z = self.z + self.dt * dz
+        return self.z
+
+    def state(self, meas: np.ndarray, ref: np.ndarray, t: np.ndarray) -> dict:
+        """The step's quantities per run: ``s`` (B, 6) in the learner's units, the load state ``x_load`` (B, 6), the
+        base force, the known drift times ``M``, the cancelling law, the harmonic estimate ``h``; the switch is
+        updated (``settled``: the run is on the game's law since at least ``settle`` s)."""
+        theta = meas[:, MEASURED.slot("theta")]
+        e, psi = meas[:, MEASURED.slot("e")], meas[:, MEASURED.slot("eta")][:, 2]
+        c, s = np.cos(psi), np.sin(psi)
+        jte = np.stack([c * e[:, 0] + s * e[:, 1], -s * e[:, 0] + c * e[:, 1], e[:, 2]], axis=1)
+        z = self._loads(theta @ self.M.T)
+        c_hat, h = z[:, :, 1], z[:, :, 2]
+        drift = known_drift(meas, ref, self.sc.nominal, self.G1) @ self.M.T  # M f_known
+        base = -drift - c_hat + (theta @ self.G1.T - jte @ (self.G1 @ self.G1).T) @ self.M.T
+        cancel = -drift - c_hat - h - (self.d.switch_stiffness * theta + jte) @ self.M.T
+        off = ~self.game_on
+        inside = np.all(np.abs(cancel) <= self.limits, axis=1)
+        self.inside_since = np.where(inside, np.where(np.isnan(self.inside_since), t, self.inside_since), np.nan)
+        switch = off & inside & (t - self.inside_since >= self.d.switch_hold)
+        self.t_switch = np.where(switch, t, self.t_switch)
+        self.game_on = self.game_on | switch
+        settled = self.game_on & (t >= self.t_switch + self.d.settle)
+        s_state = np.concatenate([theta, jte], axis=1) / self.scale
+        x_load = z[:, :, 2:].reshape(-1, 6)  # (h_X, h_X_dot, h_Y, h_Y_dot, h_N, h_N_dot)
+        return {"s": s_state, "x_load": x_load, "base": base, "drift": drift, "cancel": cancel, "h": h,
+                "settled": settled}  # fmt: skip
+
+    def command(self, st: dict, v_fb: np.ndarray, probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(tau, applied, learner_input)`` from the learner's feedback ``v_fb`` (B, 3) and ``probe`` ((B, 3) or
+        None: added to the game's law only); records the observer's input for the next step."""
+        v = v_fb + st["x_load"] @ self.K_ff.T
+        if probe is not None:
+            v = v + np.where(self.game_on[:, None], probe, 0.0)
+        on = self.game_on[:, None]
+        tau = np.where(on, st["base"] + v, st["cancel"])
+        applied = np.clip(tau, -self.limits, self.limits)
+        self.u_in = applied + st["drift"]
+        return tau, applied, applied - st["base"] + st["h"]

@@ -1,0 +1,178 @@
+"""The disturbance split of the IRL controller (value_split="disturbance", stackelberg_irl.vessel.disturbance_split)
+against answers known independently: the load observer's poles and its exact recovery of a constant and harmonic
+load, the analytic game's leader as the controller's frozen law (value error 0, the command of the probe law
+of scripts/vessel_game_split.py step by step), the learner's exclusion of a run's window, runs independent of
+their batch, and the file round trip."""
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stackelberg_irl.laws import matrix_to_weights
+from stackelberg_irl.learner import IRLConfig, StackelbergIRL
+from stackelberg_irl.vessel import IRLController, USVIRLConfig, disturbance_game, value_error
+from stackelberg_irl.vessel.config import DisturbanceConfig
+from stackelberg_irl.vessel.disturbance_split import OBSERVER_POLES, load_observer
+from usv_envs.rollout import rollout, rollouts
+from usv_envs.scenario import load_scenario
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+EXACT = load_scenario("paper").without_randomization()
+
+
+def analytic(ctrl: IRLController) -> IRLController:
+    """``ctrl`` with its learner's leader set to its game's analytic (theta, J'e) block (its units)."""
+    ds = ctrl.disturbance
+    S = np.diag(ds.scale)
+    state = ctrl.learner.state_dict()
+    W = matrix_to_weights(S @ ds.exact_value() @ S)[None]
+    state["W2c"], state["W2a"] = W.copy(), W.copy()
+    ctrl.learner.load_state_dict(state)
+    ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())
+    ctrl.reset()
+    return ctrl
+
+
+def test_the_load_observers_poles_are_the_ones_asked_for():
+    for omega, bw in ((1.0, 5.0), (0.6, 2.0)):
+        Ao, L = load_observer(omega, bw)
+        C = np.array([[1.0, 0.0, 0.0, 0.0]])
+        poles = np.sort(np.linalg.eigvals(Ao - np.outer(L, C)).real)
+        np.testing.assert_allclose(poles, np.sort(-bw * np.asarray(OBSERVER_POLES)), rtol=1e-9)
+
+
+def test_the_load_observer_recovers_a_constant_and_a_harmonic_load():
+    # q_dot = u + c + a sin(w t): the observer's estimates converge to c, a sin(w t) and a w cos(w t); its error
+    # dynamics are linear with the placed poles, so after 10 s at bandwidth 5 only the Euler step's error remains
+    omega, dt, c, a = 1.0, 1e-3, 0.7, 1.3
+    Ao, L = load_observer(omega, 5.0)
+    z, q = np.array([0.0, 0.0, 0.0, 0.0]), 0.0
+    for k in range(10_000):
+        t = k * dt
+        u = np.sin(3 * t)
+        z = z + dt * (Ao @ z + L * (q - z[0]) + np.array([u, 0, 0, 0]))
+        q = q + dt * (u + c + a * np.sin(omega * t))  # the same Euler grid as the observer
+    t = 10_000 * dt
+    np.testing.assert_allclose(z[1:], [c, a * np.sin(omega * t), a * omega * np.cos(omega * t)], atol=5e-3)
+
+
+def test_with_its_games_analytic_leader_the_value_error_is_zero_and_the_prior_is_the_stiffer_games():
+    ctrl = IRLController(EXACT, USVIRLConfig.for_split("disturbance", learning=False))
+    ds = ctrl.disturbance
+    d = ds.d
+    kw = {"omega": d.load_frequency, "discount": 1e-2, "follower_weight": d.follower_weight}
+    prior = disturbance_game(EXACT, "stackelberg", q_scale=d.prior_q_scale, **kw).P_leader[:6, :6]
+    exact = disturbance_game(EXACT, "stackelberg", q_scale=d.q_scale, **kw).P_leader[:6, :6]
+    expected = np.linalg.norm(prior - exact) / np.linalg.norm(exact)
+    assert value_error(ctrl)[0] == pytest.approx(expected, rel=1e-9)
+    assert expected > 0.3
+    assert value_error(analytic(ctrl))[0] < 1e-12
+
+
+def test_the_frozen_analytic_law_is_the_probe_laws_command_step_by_step():
+    # scripts/vessel_game_split.py's SplitLaw (the law whose J2 on this episode docs/findings.md reports) with the
+    # game's equilibrium leader gain: the controller gives the same command at every step of 30 s
+    sys.path.insert(0, str(SCRIPTS))
+    try:
+        from vessel_game_split import SplitLaw
+    finally:
+        sys.path.remove(str(SCRIPTS))
+    ctrl = analytic(IRLController(EXACT, USVIRLConfig.for_split("disturbance", learning=False)))
+    K = -disturbance_game(EXACT, "stackelberg", discount=1e-2, q_scale=2.0, follower_weight=3.0).K_leader
+    law = {"omega": 1.0, "bandwidth": 5.0, "kin": True, "perfect": False, "switch": "sat", "hold": 1.0, "stiff": 0.3}
+    probe = SplitLaw(EXACT, K, **law)
+    a, b = rollout(ctrl, EXACT, seed=0, max_steps=3000), rollout(probe, EXACT, seed=0, max_steps=3000)
+    assert probe.t_switch is not None and probe.t_switch < 10.0  # the game's law acts for most of the 30 s
+    assert float(ctrl.disturbance.t_switch[0]) == pytest.approx(probe.t_switch)
+    np.testing.assert_allclose(a["tau"], b["tau"], rtol=0, atol=1e-8)
+
+
+def test_an_excluded_run_keeps_its_critics_and_the_others_learn_as_alone():
+    cfg = IRLConfig(critic="least_squares", ls_intervals=6, interval_steps=2)
+    rng = np.random.default_rng(0)
+    xs, us = rng.normal(size=(13, 2, 2)), rng.normal(size=(12, 2, 1))
+
+    def run(batch_rows, exclude=None):
+        lrn = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, config=cfg, batch=len(batch_rows))
+        before = lrn.W2c.copy()
+        for k in range(12):
+            if exclude is not None and k == 3:
+                lrn.exclude(np.asarray(exclude))
+            lrn.observe(xs[k][batch_rows], us[k][batch_rows], xs[k + 1][batch_rows], np.array([[0.0], [1.0]]))
+        return lrn, before
+
+    both, before = run([0, 1], exclude=[False, True])
+    alone, _ = run([0])
+    assert both.iterations == 1 and both.excluded == 1
+    np.testing.assert_array_equal(both.W2c[1], before[1])
+    np.testing.assert_array_equal(both.W1c[1], before[1] * 0)  # the follower's critic too (it started at 0)
+    np.testing.assert_allclose(both.W2c[0], alone.W2c[0], rtol=1e-12)
+    assert not np.allclose(both.W2c[0], before[0])
+    with pytest.raises(ValueError, match=r"^StackelbergIRL.exclude: runs must be 2 bools"):
+        both.exclude([1, 0])
+
+
+def test_learning_runs_are_independent_of_their_batch_and_the_file_round_trip_is_exact(tmp_path):
+    ctrl = IRLController("paper", USVIRLConfig.for_split("disturbance"))
+    together = rollouts(ctrl, "paper", seeds=[3, 4], max_steps=4000)
+    W_together = ctrl.learner.W2c.copy()
+    assert ctrl.learner.iterations == 1  # one 20 s window solved in 40 s (the first is excluded: the transient)
+    alone = rollouts(ctrl, "paper", seeds=[4], max_steps=4000)[0]
+    np.testing.assert_allclose(alone["tau"], together[1]["tau"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ctrl.learner.W2c[0], W_together[1], rtol=1e-10)
+    rollout(ctrl, "paper", seed=5, max_steps=4000)
+    ctrl.end_episode()
+    ctrl.save(tmp_path / "m.pt")
+    back = IRLController.load(tmp_path / "m.pt")
+    assert back.config == ctrl.config and back.config.disturbance.state_scale == ctrl.config.disturbance.state_scale
+    a, b = rollout(ctrl, "paper", seed=6, max_steps=2500), rollout(back, "paper", seed=6, max_steps=2500)
+    np.testing.assert_array_equal(a["tau"], b["tau"])
+
+
+@pytest.mark.parametrize(
+    "settings, message",
+    [
+        ({"learner": IRLConfig(critic="least_squares", ls_intervals=200)}, "needs learner.critic 'least_squares'"),
+        ({"learner": IRLConfig(leader="commitment", critic="least_squares", discount=0.01)}, "the leader"),
+        ({"disturbance": {"q_scale": 2}}, "USVIRLConfig.disturbance must be a DisturbanceConfig"),
+    ],
+)
+def test_bad_settings_are_named(settings, message):
+    with pytest.raises(ValueError, match=message):
+        USVIRLConfig.for_split("disturbance", **settings)
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("state_scale", (1.0, 2.0), r"state_scale must be 6 positive numbers"),
+        ("state_scale", (1, 1, 1, 1, 1, 0), r"state_scale\[5\] must be a positive number"),
+        ("settle", -1.0, r"settle must be a number >= 0"),
+        ("follower_weight", 0.0, r"follower_weight must be a positive number"),
+    ],
+)
+def test_bad_disturbance_settings_are_named(field, value, message):
+    with pytest.raises(ValueError, match=f"^DisturbanceConfig.{message}"):
+        replace(DisturbanceConfig(), **{field: value})
+
+
+def test_a_leader_that_does_not_stabilize_the_nominal_loop_is_not_admissible():
+    ds = IRLController(EXACT, USVIRLConfig.for_split("disturbance")).disturbance
+    K = ds.game.K_leader[:, :6] * ds.scale  # the analytic leader in the learner's units: decays at 0.735/s
+    assert ds.admissible(K[None]).tolist() == [True]
+    # no feedback: the (theta, J'e) loop's eigenvalues are 0 (s^2 = 0 for each axis); a sign flip is unstable
+    assert ds.admissible(np.stack([0 * K, -K])).tolist() == [False, False]
+
+
+def test_with_no_admissible_update_learning_leaves_the_weights_as_they_started():
+    cfg = USVIRLConfig.for_split("disturbance")
+    cfg = replace(cfg, disturbance=replace(cfg.disturbance, stability_margin=100.0))  # refuses every solve
+    ctrl = IRLController("paper", cfg)
+    start = ctrl.learner.state_dict()
+    rollout(ctrl, "paper", seed=3, max_steps=6000)
+    assert ctrl.learner.iterations == 2 and ctrl.disturbance.refused == 2
+    for k in ("W1c", "W1a", "W2c", "W2a"):
+        np.testing.assert_array_equal(ctrl.learner.state_dict()[k], start[k])
