@@ -45,7 +45,8 @@ actuator limits for ``--hold`` s), so the learner takes no data and the law is t
 
 What this probe does not settle: the feedforward ``K_ff`` is the analytic game's, not learned or adapted to the
 learned feedback; the game's follower weight (3) is a choice (``vessel_game_split.py`` measures the
-trade-off); and it is a script, not yet the ``IRLController``'s value split.
+trade-off). The controller's value split ``disturbance`` (:mod:`stackelberg_irl.vessel.disturbance_split`) grew
+out of it.
 
     python scripts/vessel_game_feedback.py --episodes 20 --json F
     python scripts/vessel_game_feedback.py --seed 1 --json F

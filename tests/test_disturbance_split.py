@@ -11,29 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stackelberg_irl.laws import matrix_to_weights
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.vessel import IRLController, USVIRLConfig, disturbance_game, value_error
 from stackelberg_irl.vessel.config import DisturbanceConfig
 from stackelberg_irl.vessel.disturbance_split import OBSERVER_POLES, load_observer
+from stackelberg_irl.vessel.disturbance_split import analytic_leader as analytic
 from usv_envs.rollout import rollout, rollouts
 from usv_envs.scenario import load_scenario
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 EXACT = load_scenario("paper").without_randomization()
-
-
-def analytic(ctrl: IRLController) -> IRLController:
-    """``ctrl`` with its learner's leader set to its game's analytic (theta, J'e) block (its units)."""
-    ds = ctrl.disturbance
-    S = np.diag(ds.scale)
-    state = ctrl.learner.state_dict()
-    W = matrix_to_weights(S @ ds.exact_value() @ S)[None]
-    state["W2c"], state["W2a"] = W.copy(), W.copy()
-    ctrl.learner.load_state_dict(state)
-    ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())
-    ctrl.reset()
-    return ctrl
 
 
 def test_the_load_observers_poles_are_the_ones_asked_for():
@@ -176,3 +163,39 @@ def test_with_no_admissible_update_learning_leaves_the_weights_as_they_started()
     assert ctrl.learner.iterations == 2 and ctrl.disturbance.refused == 2
     for k in ("W1c", "W1a", "W2c", "W2a"):
         np.testing.assert_array_equal(ctrl.learner.state_dict()[k], start[k])
+
+
+def test_on_its_linear_game_the_splits_learner_reaches_the_analytic_block_model_free():
+    # the split's own learner (its units, its input v_applied + h, its discount) on the linear (theta, J'e) game
+    # driven by a harmonic load through the input and the game's load feedforward: the load states are
+    # uncontrollable and exogenous, so the value of this 6-state game is exactly the 12-state game's block.
+    # States advance by the exact zero-order-hold map; the learner sees states, B and the inputs, never A.
+    from scipy.linalg import expm
+
+    # (with the split's default ridge, 1e-4 of the data's largest singular value squared, the weak directions keep
+    # the prior's value: after 15 windows the error is still 0.46; docs/findings.md)
+    cfg = USVIRLConfig.for_split("disturbance")
+    ctrl = IRLController(EXACT, replace(cfg, learner=replace(cfg.learner, ls_ridge=1e-8, ls_min_excitation=1e-5)))
+    ds, lrn = ctrl.disturbance, ctrl.learner
+    dt, n = EXACT.dt, 6
+    big = np.zeros((n + 3, n + 3))
+    big[:n, :n], big[:n, n:] = ds.A_s, ds.B_s
+    Phi = expm(big * dt)
+    Ad, Bd = Phi[:n, :n], Phi[:n, n:]
+    rng = np.random.default_rng(1)
+    amp, phase = np.array([4.0, 3.0, 0.4]), rng.uniform(0, 2 * np.pi, 3)
+    w, p = rng.uniform(0.5, 5.0, (4, 3)), rng.uniform(0, 2 * np.pi, (4, 3))
+    s = np.array([0.1, -0.05, 0.02, 0.3, -0.2, 0.05])
+    start = value_error(ctrl)[0]
+    for k in range(15 * 200 * 10):  # 15 least-squares windows
+        t = k * dt
+        h = amp * np.sin(t + phase)
+        x_load = np.stack([h, amp * np.cos(t + phase)], axis=1).reshape(-1)
+        z = s / ds.scale
+        v = lrn.act(z[None], ds.g)[0][0] + ds.K_ff @ x_load + 2.0 * np.sin(w * t + p).sum(0)
+        u = v + h  # the learner's input: the force beyond the base plus the load
+        s_next = Ad @ s + Bd @ u
+        lrn.observe(z[None], u[None], (s_next / ds.scale)[None], ds.g, dt=dt)
+        s = s_next
+    assert lrn.iterations == 15 and lrn.unexcited == 0
+    assert value_error(ctrl)[0] < 0.03 < 0.4 < start  # 0.019 (0.016-0.02 from the 9th window on)

@@ -2,6 +2,8 @@
 trajectory), the optimum of that cost (the two optima's cross inequalities and the replay), and the
 controllers whose games do not contain it refusing it."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
@@ -75,3 +77,10 @@ def test_the_disturbance_splits_game_holds_the_tracking_weight_in_the_leaders_co
     ctrl = make_controller("irl-disturbance", weighted)  # accepted: its learner's cost holds Qe on J'e
     S = np.diag(ctrl.disturbance.scale)
     np.testing.assert_allclose(ctrl.learner.Q, S @ Qw[:6, :6] @ S, rtol=1e-12)
+
+
+def test_the_example_scenario_is_the_papers_with_the_tracking_weight():
+    example = load_scenario(str(Path(__file__).resolve().parents[1] / "examples" / "paper_tracking.yaml"))
+    paper = load_scenario("paper")
+    np.testing.assert_array_equal(example.Qe, QE * np.eye(3))
+    assert {**example.config, "name": "paper", "costs": paper.config["costs"]} == paper.config

@@ -9,13 +9,14 @@
   :func:`value_error`);
 - :mod:`~stackelberg_irl.vessel.disturbance_game`: the vessel's game with a disturbance state (the known drift
   cancelled but its kinematic part, a harmonic load model), discounted, and its analytic value
-  (:func:`disturbance_game`);
+  (:func:`disturbance_game`); :mod:`~stackelberg_irl.vessel.disturbance_split`: the value split that plays it
+  (``value_split="disturbance"``: the load observer, the switch, the learned (theta, J'e) block);
 - :mod:`~stackelberg_irl.vessel.checkpoint`: the file format (:func:`read_checkpoint`, migrations);
   :mod:`~stackelberg_irl.vessel.upgrade`: ``upgrade-model`` for IRL files.
 """
 
 from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint
-from .config import VALUE_SPLITS, USVIRLConfig
+from .config import VALUE_SPLITS, DisturbanceConfig, USVIRLConfig
 from .controller import IRLController
 from .disturbance_game import disturbance_game
 from .game import canceled_game, value_error
@@ -24,6 +25,7 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "VALUE_SPLITS",
+    "DisturbanceConfig",
     "IRLController",
     "USVIRLConfig",
     "canceled_game",

@@ -54,7 +54,7 @@ from ..laws import matrix_to_weights, weights_to_matrix
 from .disturbance_game import disturbance_game, disturbance_game_matrices
 from .identifier import known_drift
 
-__all__ = ["N_LEARNED", "DisturbanceSplit", "load_observer"]
+__all__ = ["N_LEARNED", "DisturbanceSplit", "analytic_leader", "load_observer"]
 
 N_LEARNED = 6  # the learner's state: theta, J'e
 OBSERVER_POLES = (1.0, 1.1, 1.2, 1.3)  # times -observer_bandwidth
@@ -171,3 +171,17 @@ class DisturbanceSplit:
         applied = np.clip(tau, -self.limits, self.limits)
         self.u_in = applied + st["drift"]
         return tau, applied, applied - st["base"] + st["h"]
+
+
+def analytic_leader(ctrl):
+    """``ctrl`` (an :class:`~stackelberg_irl.vessel.IRLController` of this split) with its leader's critic and actor
+    set to its game's analytic (theta, J'e) block, as the weights its episodes start from (the ground truth as a
+    controller: value error 0). Returns ``ctrl``."""
+    ds, state = ctrl.disturbance, ctrl.learner.state_dict()
+    S = np.diag(ds.scale)
+    W = np.repeat(matrix_to_weights(S @ ds.exact_value() @ S)[None], ctrl.learner.batch, axis=0)
+    state["W2c"], state["W2a"] = W.copy(), W.copy()
+    ctrl.learner.load_state_dict(state)
+    ctrl._initial = (ctrl.learner.state_dict(), ctrl.Wf.copy())
+    ctrl.reset()
+    return ctrl

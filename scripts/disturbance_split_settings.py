@@ -1,0 +1,76 @@
+"""The disturbance split's load model against the scenario's disturbance: J2 by scenario and setting, untrained.
+
+The split's internal model is a constant plus a harmonic of ``load_frequency`` rad/s per axis, seen by an observer
+of bandwidth ``observer_bandwidth`` (``stackelberg_irl.vessel.disturbance_split``). The defaults (1 rad/s, 5 rad/s)
+fit the paper's disturbance. For each scenario this runs, on the same seeds, ``irl`` (the learned-feedback split,
+learning online from its prior) and the disturbance split frozen, with its prior (``prior``) and with its game's
+analytic leader (``analytic``), for each ``--settings`` triple ``load_frequency,observer_bandwidth,q_scale``.
+Evaluated on the randomized scenario (``--seeds``) or, with ``--exact``, on its exact experiment (seed 0). Writes
+JSON (the mean J2 and position RMSE after 30 s of each).
+
+    python scripts/disturbance_split_settings.py --scenarios waves current gusts --seeds 0-4 --json F
+    python scripts/disturbance_split_settings.py --scenarios realistic paper --exact \\
+        --settings 1,5,2 1,3,2 1,1.5,2 1,1,2 1,0.7,2 --json F
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from stackelberg_irl.experiments.controllers import make_controller
+from stackelberg_irl.experiments.evaluation import parse_seeds
+from stackelberg_irl.vessel import IRLController, USVIRLConfig
+from stackelberg_irl.vessel.disturbance_split import analytic_leader
+from usv_envs.files import atomic_write_text
+from usv_envs.rollout import rollouts, run_metrics
+from usv_envs.scenario import load_scenario
+
+DEFAULT_SETTINGS = ["1,5,2", "5.2,10,2", "1,5,1", "1,2,2"]  # the defaults; the waves' peak (Tp 1.2 s); Q x 1; slower
+
+
+def _score(ctrl, sc, seeds) -> dict:
+    runs = [run_metrics(t) for t in rollouts(ctrl, sc, seeds)]
+    return {
+        "J2": float(np.mean([r["J2"] for r in runs])),
+        "rmse_position_after_30s": float(np.mean([r["rmse_position_after_30s"] for r in runs])),
+    }
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenarios", nargs="+", default=["waves", "current", "gusts"])
+    p.add_argument("--seeds", default="0-4")
+    p.add_argument("--exact", action="store_true", help="each scenario's exact experiment, seed 0")
+    p.add_argument("--settings", nargs="+", default=DEFAULT_SETTINGS, help="load_frequency,bandwidth,q_scale")
+    p.add_argument("--json", required=True)
+    args = p.parse_args(argv)
+    seeds = [0] if args.exact else parse_seeds(args.seeds)
+    report = {
+        "command": "python scripts/disturbance_split_settings.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    }
+    for name in args.scenarios:
+        sc = load_scenario(name).without_randomization() if args.exact else load_scenario(name)
+        row = {"irl": _score(make_controller("irl", sc), sc, seeds)}
+        for setting in args.settings:
+            omega, bw, qs = (float(x) for x in setting.split(","))
+            cfg = USVIRLConfig.for_split("disturbance", learning=False)
+            d = replace(cfg.disturbance, load_frequency=omega, observer_bandwidth=bw, q_scale=qs)
+            cfg = replace(cfg, disturbance=d)
+            row[setting] = {
+                "prior": _score(IRLController(sc, cfg), sc, seeds),
+                "analytic": _score(analytic_leader(IRLController(sc, cfg)), sc, seeds),
+            }
+        report[name] = row
+        print(name, json.dumps(row), flush=True)
+    atomic_write_text(Path(args.json), json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
