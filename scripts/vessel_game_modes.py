@@ -31,7 +31,7 @@ from vessel_game_split import SplitLaw
 
 from stackelberg_irl.lq import NoStabilizingSolution, gain_value, paper_costs
 from stackelberg_irl.vessel.config import DisturbanceConfig
-from stackelberg_irl.vessel.disturbance_game import N_STATE, disturbance_game_matrices
+from stackelberg_irl.vessel.disturbance_game import N_STATE, disturbance_game_matrices, follower_state_weight
 from stackelberg_irl.vessel.disturbance_game import disturbance_game as game
 from usv_envs.scenario import load_scenario
 
@@ -41,7 +41,7 @@ def worst_case(sc, K, q_scale: float, follower_weight: float, discount: float, s
     ``follower_weight`` (infinite when that response destabilizes the loop)."""
     A, B, Q = disturbance_game_matrices(sc, q_scale=q_scale)
     follower, leader = paper_costs(Q, sc.R, sc.G, sc.R, m=3, n=N_STATE)
-    follower = replace(follower, Q=-Q / q_scale, G=follower_weight * follower.G)
+    follower = replace(follower, Q=-follower_state_weight(sc, Q, q_scale), G=follower_weight * follower.G)
     try:
         P2 = gain_value(A - 0.5 * discount * np.eye(N_STATE), B, K, follower=follower, leader=leader)
     except NoStabilizingSolution:

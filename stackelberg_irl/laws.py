@@ -148,15 +148,17 @@ def leader_policy(grad_phi, g, Wa, R_inv, anticipation=None, known_grad=None, ga
     return u if gain is None else u + np.einsum("bmn,bn->bm", gain, x)
 
 
-def running_costs(x, u, w, Q, R, G, C):
-    """The paper's costs per run (eqs. 6-7, Pi off): ``r1 = w' G w + u' C w - x' Q x`` (follower) and
-    ``r2 = x' Q x + u' R u`` (leader); ``x`` (B, n), ``u``, ``w`` (B, m). Returns ``(r1, r2)``."""
+def running_costs(x, u, w, Q, R, G, C, Q1=None):
+    """The paper's costs per run (eqs. 6-7, Pi off): ``r1 = w' G w + u' C w - x' Q1 x`` (follower) and
+    ``r2 = x' Q x + u' R u`` (leader); ``x`` (B, n), ``u``, ``w`` (B, m); ``Q1`` the follower's state weight
+    (default ``Q``, the paper's). Returns ``(r1, r2)``."""
 
     def form(a, M, b):
         return np.einsum("bi,ij,bj->b", a, M, b)
 
     xq = form(x, Q, x)
-    return form(w, G, w) + form(u, C, w) - xq, xq + form(u, R, u)
+    x1 = xq if Q1 is None else form(x, Q1, x)
+    return form(w, G, w) + form(u, C, w) - x1, xq + form(u, R, u)
 
 
 def identifier_law(sigma, residual, Wf, gain, leak) -> np.ndarray:

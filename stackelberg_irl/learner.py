@@ -108,17 +108,14 @@ class IRLConfig:
         return asdict(self)
 
 
-def _matrix(name: str, M, m: int) -> np.ndarray:
-    return matrix(name, M, m)
-
-
 class StackelbergIRL:
     """Critics and actors of both players for ``batch`` independent runs.
 
     Args:
         n, m: state and input dimensions.
         Q, R, G: the paper's weights (scalars mean multiples of I); ``cross`` the
-            follower's cross weight (default ``R``).
+            follower's cross weight (default ``R``); ``Q_follower`` the follower's state weight in
+            ``r1 = w' G w + u' C w - x' Q_follower x`` (default ``Q``, the paper's).
         config: :class:`IRLConfig`.
         batch: number of independent runs.
         leader_weights, follower_weights: initial actor (and critic) weights ``(batch, k)``
@@ -147,6 +144,7 @@ class StackelbergIRL:
         follower_weights=None,
         leader_gain=None,
         known_part: bool = False,
+        Q_follower=None,
     ) -> None:
         self.n, self.m, self.batch = n, m, batch
         self.k = n * (n + 1) // 2
@@ -157,22 +155,20 @@ class StackelbergIRL:
                 f"least-squares evaluation needs as many interval equations), got {self.config.ls_intervals}"
             )
         self.known_part = bool(known_part)
-        self._kernels = learner_kernels(self.config.leader, self.known_part)
-        kernel = self._kernels.sample
-        self._sample_terms = kernel.parallel if batch >= PARALLEL_RUNS else kernel.serial  # built once
-        self.Q = _matrix("Q", Q, n)
-        self.R = _matrix("R", R, m)
-        self.G = _matrix("G", G, m)
-        self.C = self.R.copy() if cross is None else _matrix("cross", cross, m)
-        for name, M in (("R", self.R), ("G", self.G), ("Q", self.Q)):
+        self._kernels = kernels = learner_kernels(self.config.leader, self.known_part)
+        self._sample_terms = kernels.sample.parallel if batch >= PARALLEL_RUNS else kernels.sample.serial  # built once
+        self.Q, self.R, self.G = matrix("Q", Q, n), matrix("R", R, m), matrix("G", G, m)
+        self.Q1 = self.Q if Q_follower is None else matrix("Q_follower", Q_follower, n)
+        self.C = self.R.copy() if cross is None else matrix("cross", cross, m)
+        for name, M in (("R", self.R), ("G", self.G), ("Q", self.Q), ("Q_follower", self.Q1)):
             if np.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
                 raise ValueError(f"{name} must be positive definite")
         self.R_inv = np.linalg.inv(self.R)
         self.G_inv = np.linalg.inv(self.G)
         self.T = -0.5 * self.G_inv @ self.C.T  # follower's reaction slope dw/du
         self.anticipation = np.eye(m) + self.T if self.config.leader == "stackelberg" else None
-        # the kernels' matrices (Rinv_t, Ginv_t, C, Q, R, G) and the anticipation (a placeholder for nash, commitment)
-        self._mats = (self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G)
+        # the kernels' matrices (Rinv_t, Ginv_t, C, Q, R, G, Q1), the anticipation (a placeholder for nash, commitment)
+        self._mats = (self.R_inv.T, self.G_inv.T, self.C, self.Q, self.R, self.G, self.Q1)
         self._A = NONE2 if self.anticipation is None else self.anticipation
         self.commitment = self.config.leader == "commitment"
         if leader_gain is not None and not self.commitment:
@@ -187,6 +183,7 @@ class StackelbergIRL:
         self.rejected = 0  # critic updates rejected by definite_values (summed over runs and players)
         self.unexcited = 0  # least-squares windows skipped by ls_min_excitation (summed over runs)
         self.excluded = 0  # least-squares windows left out by exclude() (summed over runs)
+        self.solved = np.zeros(batch, dtype=bool)  # the runs whose critics the last window solved
         self._window_ok = np.ones(batch, dtype=bool)  # the runs whose open window no exclude() has left out
         self._reset_interval()
         self._ls_rows: list[tuple[np.ndarray, ...]] = []
@@ -240,8 +237,7 @@ class StackelbergIRL:
         if (known_grad is not None) != self.known_part:
             self._refuse_known()
         gp = features_gradient(np.asarray(x, dtype=DTYPE))
-        u, w = self._policies(x, gp, g, known_grad)
-        return u, w, gp
+        return (*self._policies(x, gp, g, known_grad), gp)
 
     def _refuse_known(self):
         need = "needs" if self.known_part else "was built without"
@@ -349,6 +345,7 @@ class StackelbergIRL:
         b1 = -np.stack([r[1] for r in self._ls_rows], axis=1)
         b2 = -np.stack([r[2] for r in self._ls_rows], axis=1)
         W1c, W2c, s = ls_critics(reg, b1, b2, self.W1c, self.W2c, self.config.ls_ridge)
+        actors = (self.W1a.copy(), self.W2a.copy())
         held = ~self._window_ok  # runs whose window the caller left out (exclude): both critics as they were
         self.excluded += int(held.sum())
         W1c[held], W2c[held] = self.W1c[held], self.W2c[held]
@@ -357,7 +354,7 @@ class StackelbergIRL:
         weak = np.zeros(self.batch, dtype=bool)
         if self.config.ls_min_excitation > 0:
             # a window whose data do not excite every direction of the basis (relative to its strongest one)
-            # determines the values only in part: such a run keeps both critics (its policies do not change)
+            # determines the values only in part: such a run keeps both critics and both actors
             weak[finite] = ~(s[finite, -1] >= self.config.ls_min_excitation * s[finite, 0])
             self.unexcited += int(weak.sum())
             W1c[weak], W2c[weak] = self.W1c[weak], self.W2c[weak]
@@ -388,14 +385,19 @@ class StackelbergIRL:
             self.W2a = self.W2c.copy() if beta == 1.0 else self.W2a + beta * (self.W2c - self.W2a)
             if worse is not None:  # a reverted run acts on the kept policy again (not on its improvement)
                 self.W2a[worse] = self._evaluated[1][worse]
+        idle = held | weak  # no data this window: a damped actor does not move toward its unchanged critic either
+        self.W1a[idle], self.W2a[idle] = actors[0][idle], actors[1][idle]
+        self.solved = check  # the runs whose critics this window solved
         self._ls_rows.clear()
         self.iterations += 1
 
     def exclude(self, runs) -> None:
         """Leave the runs ``runs`` ((B,) bools) out of the least-squares window now open: at its solve they keep
-        both critics, as a window that does not excite them does (data the caller knows lie outside the model
-        being learned, such as a saturated transient). The window's boundaries stay shared by all runs, so
-        runs stay independent of each other."""
+        their critics and actors, as a window that does not excite them does (data the caller knows lie outside
+        the model being learned, such as a saturated transient). The windows' boundaries stay shared by all
+        runs, so runs stay independent of each other."""
+        if self.config.critic != "least_squares":
+            raise ValueError("StackelbergIRL.exclude: only the least-squares critic has windows to leave runs out of")
         runs = np.asarray(runs)
         if runs.shape != (self.batch,) or runs.dtype != bool:
             raise ValueError(f"StackelbergIRL.exclude: runs must be {self.batch} bools, got {runs.dtype} {runs.shape}")

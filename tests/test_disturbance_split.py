@@ -32,8 +32,8 @@ def test_the_load_observers_poles_are_the_ones_asked_for():
 
 
 def test_the_load_observer_recovers_a_constant_and_a_harmonic_load():
-    # q_dot = u + c + a sin(w t): the observer's estimates converge to c, a sin(w t) and a w cos(w t); its error
-    # dynamics are linear with the placed poles, so after 10 s at bandwidth 5 only the Euler step's error remains
+    # q_dot = u + c + a sin(w t): the observer (load_observer's matrices, a forward Euler step on the same grid)
+    # converges to c, a sin(w t) and a w cos(w t); its error dynamics are linear with the placed poles
     omega, dt, c, a = 1.0, 1e-3, 0.7, 1.3
     Ao, L = load_observer(omega, 5.0)
     z, q = np.array([0.0, 0.0, 0.0, 0.0]), 0.0
@@ -44,6 +44,23 @@ def test_the_load_observer_recovers_a_constant_and_a_harmonic_load():
         q = q + dt * (u + c + a * np.sin(omega * t))  # the same Euler grid as the observer
     t = 10_000 * dt
     np.testing.assert_allclose(z[1:], [c, a * np.sin(omega * t), a * omega * np.cos(omega * t)], atol=5e-3)
+
+
+def test_the_splits_observer_step_is_the_documented_update():
+    # z_k = z_{k-1} + dt (Ao z_{k-1} + L (q_k - z_{k-1,0}) + e0 u_{k-1}): the previous estimate corrected by the
+    # newest measurement (q_k = M theta_k), u the applied force plus M times the known drift of the last step
+    ds = IRLController(EXACT, USVIRLConfig.for_split("disturbance")).disturbance
+    rng = np.random.default_rng(3)
+    ds.start(2)
+    q0 = rng.normal(size=(2, 3))
+    z = ds._loads(q0).copy()
+    np.testing.assert_array_equal(z[:, :, 0], q0)
+    assert not z[:, :, 1:].any()
+    u, q1 = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
+    ds.u_in = u
+    expected = z + ds.dt * (z @ ds.Ao.T + (q1 - z[:, :, 0])[:, :, None] * ds.L)
+    expected[:, :, 0] += ds.dt * u
+    np.testing.assert_allclose(ds._loads(q1), expected, rtol=1e-15, atol=1e-15)
 
 
 def test_with_its_games_analytic_leader_the_value_error_is_zero_and_the_prior_is_the_stiffer_games():
@@ -104,18 +121,22 @@ def test_an_excluded_run_keeps_its_critics_and_the_others_learn_as_alone():
 
 def test_learning_runs_are_independent_of_their_batch_and_the_file_round_trip_is_exact(tmp_path):
     ctrl = IRLController("paper", USVIRLConfig.for_split("disturbance"))
-    together = rollouts(ctrl, "paper", seeds=[3, 4], max_steps=4000)
+    prior = ctrl.learner.W2c.copy()
+    together = rollouts(ctrl, "paper", seeds=[3, 4], max_steps=6000)
     W_together = ctrl.learner.W2c.copy()
-    assert ctrl.learner.iterations == 1  # one 20 s window solved in 40 s (the first is excluded: the transient)
-    alone = rollouts(ctrl, "paper", seeds=[4], max_steps=4000)[0]
+    # two 20 s windows in 60 s: the first holds the transient and is left out, the second is solved
+    assert ctrl.learner.iterations == 2 and ctrl.learner.excluded == 2 and ctrl.disturbance.refused == 0
+    assert not np.allclose(W_together, prior)  # both runs learned
+    alone = rollouts(ctrl, "paper", seeds=[4], max_steps=6000)[0]
     np.testing.assert_allclose(alone["tau"], together[1]["tau"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(ctrl.learner.W2c[0], W_together[1], rtol=1e-10)
-    rollout(ctrl, "paper", seed=5, max_steps=4000)
+    rollout(ctrl, "paper", seed=5, max_steps=6000)
     ctrl.end_episode()
+    assert not np.allclose(ctrl._initial[0]["W2c"], prior)  # what is saved is learned, not the prior
     ctrl.save(tmp_path / "m.pt")
     back = IRLController.load(tmp_path / "m.pt")
     assert back.config == ctrl.config and back.config.disturbance.state_scale == ctrl.config.disturbance.state_scale
-    a, b = rollout(ctrl, "paper", seed=6, max_steps=2500), rollout(back, "paper", seed=6, max_steps=2500)
+    a, b = rollout(ctrl, "paper", seed=6, max_steps=6000), rollout(back, "paper", seed=6, max_steps=6000)
     np.testing.assert_array_equal(a["tau"], b["tau"])
 
 
@@ -160,7 +181,7 @@ def test_with_no_admissible_update_learning_leaves_the_weights_as_they_started()
     ctrl = IRLController("paper", cfg)
     start = ctrl.learner.state_dict()
     rollout(ctrl, "paper", seed=3, max_steps=6000)
-    assert ctrl.learner.iterations == 2 and ctrl.disturbance.refused == 2
+    assert ctrl.learner.iterations == 2 and ctrl.learner.excluded == 1 and ctrl.disturbance.refused == 1
     for k in ("W1c", "W1a", "W2c", "W2a"):
         np.testing.assert_array_equal(ctrl.learner.state_dict()[k], start[k])
 
@@ -173,7 +194,7 @@ def test_on_its_linear_game_the_splits_learner_reaches_the_analytic_block_model_
     from scipy.linalg import expm
 
     # (with the split's default ridge, 1e-4 of the data's largest singular value squared, the weak directions keep
-    # the prior's value: after 15 windows the error is still 0.46; docs/findings.md)
+    # the prior's value: docs/findings.md)
     cfg = USVIRLConfig.for_split("disturbance")
     ctrl = IRLController(EXACT, replace(cfg, learner=replace(cfg.learner, ls_ridge=1e-8, ls_min_excitation=1e-5)))
     ds, lrn = ctrl.disturbance, ctrl.learner
@@ -187,7 +208,7 @@ def test_on_its_linear_game_the_splits_learner_reaches_the_analytic_block_model_
     w, p = rng.uniform(0.5, 5.0, (4, 3)), rng.uniform(0, 2 * np.pi, (4, 3))
     s = np.array([0.1, -0.05, 0.02, 0.3, -0.2, 0.05])
     start = value_error(ctrl)[0]
-    for k in range(15 * 200 * 10):  # 15 least-squares windows
+    for k in range(25 * 200 * 10):  # 25 least-squares windows
         t = k * dt
         h = amp * np.sin(t + phase)
         x_load = np.stack([h, amp * np.cos(t + phase)], axis=1).reshape(-1)
@@ -197,5 +218,5 @@ def test_on_its_linear_game_the_splits_learner_reaches_the_analytic_block_model_
         s_next = Ad @ s + Bd @ u
         lrn.observe(z[None], u[None], (s_next / ds.scale)[None], ds.g, dt=dt)
         s = s_next
-    assert lrn.iterations == 15 and lrn.unexcited == 0
-    assert value_error(ctrl)[0] < 0.03 < 0.4 < start  # 0.019 (0.016-0.02 from the 9th window on)
+    assert lrn.iterations == 25 and lrn.unexcited == 0
+    assert value_error(ctrl)[0] < 0.005 < 0.4 < start  # 0.0006

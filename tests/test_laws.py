@@ -113,6 +113,7 @@ def test_bad_learner_configuration_is_rejected():
 def _sample_args(rng, B):
     """Random inputs of the stackelberg sample kernel with a known part: x, g3, W1a, W2a, kg, A, K, mats."""
     mats = (np.eye(3) * 2.6, np.eye(3) * 1.1, np.eye(3) * 0.38, np.eye(3) * 20.3, np.eye(3) * 0.38, np.eye(3) * 0.89)
+    mats = (*mats, np.diag([7.0, 9.0, 3.0]))  # the follower's own state weight (Q1), unlike Q
     r = rng.normal
     return (
         r(size=(B, 3)),
@@ -153,7 +154,7 @@ def test_the_compiled_learner_kernels_equal_the_readable_laws(mode, known):
 
     rng = np.random.default_rng(11)
     x, g3, W1a, W2a, kg, A, K, mats = _sample_args(rng, 5)
-    Rinv_t, Ginv_t, C, Q, R, G = mats
+    Rinv_t, Ginv_t, C, Q, R, G, Q1 = mats
     kernels = fast.learner_kernels(mode, known)
     kg_in = kg if known else fast.NONE2
     A_in = A if mode == "stackelberg" else fast.NONE2
@@ -176,7 +177,7 @@ def test_the_compiled_learner_kernels_equal_the_readable_laws(mode, known):
     w_spec = follower_policy(gp, g3, W1a, Ginv_t.T, C, u)
     np.testing.assert_allclose(u, u_spec, **close)
     np.testing.assert_allclose(w, w_spec, **close)
-    for a, b in zip((r1, r2), running_costs(x, u, w, Q, R, G, C)):
+    for a, b in zip((r1, r2), running_costs(x, u, w, Q, R, G, C, Q1)):
         np.testing.assert_allclose(a, b, **close)
     if known:
         np.testing.assert_allclose(kgg, np.einsum("bn,bnm->bm", kg, g3), **close)

@@ -134,3 +134,9 @@ def test_the_disturbance_splits_check_runs_the_kept_weights_frozen_and_logs_its_
         assert float(row["heldout_J2"]) == pytest.approx(_heldout_J2(ckpt.copy(learning=False), sc), rel=1e-12)
     prior = float(value_error(IRLController(sc, ckpt.config))[0])
     assert rows[0]["accepted"] == "1" and float(rows[0]["value_error"]) != pytest.approx(prior)  # it learned
+
+
+def test_the_learned_feedback_splits_prior_gain_is_refused_with_the_disturbance_split(tmp_path):
+    with pytest.raises(ValueError, match=r"^--prior-gain is the learned-feedback split's initial gain"):
+        train_irl("paper", 1, 0, tmp_path, value_split="disturbance", prior_gain=0.02)
+    assert not (tmp_path / "progress.csv").exists()

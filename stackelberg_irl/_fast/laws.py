@@ -194,27 +194,29 @@ def policy(gp, g3, Wa, kg, has_kg, A, has_A, Rinv_t, u_cross, cross, has_cross, 
 
 
 @njit(cache=True, inline="always")
-def _costs_row(x, u, w, r, Q, R, G, C):
-    """Run ``r``'s costs ``(r1, r2)`` (batch arrays and a row index, like the policy rows)."""
-    xq, ww, uw, uu = 0.0, 0.0, 0.0, 0.0
+def _costs_row(x, u, w, r, Q, R, G, C, Q1):
+    """Run ``r``'s costs ``(r1, r2)`` (batch arrays and a row index, like the policy rows); ``Q1`` the follower's
+    state weight."""
+    xq, x1, ww, uw, uu = 0.0, 0.0, 0.0, 0.0, 0.0
     for i in range(x.shape[1]):
         for j in range(x.shape[1]):
             xq += x[r, i] * Q[i, j] * x[r, j]
+            x1 += x[r, i] * Q1[i, j] * x[r, j]
     for i in range(u.shape[1]):
         for j in range(u.shape[1]):
             ww += w[r, i] * G[i, j] * w[r, j]
             uw += u[r, i] * C[i, j] * w[r, j]
             uu += u[r, i] * R[i, j] * u[r, j]
-    return ww + uw - xq, xq + uu
+    return ww + uw - x1, xq + uu
 
 
 @njit(cache=True)
-def running_costs(x, u, w, Q, R, G, C):
-    """``(r1, r2)`` per run: ``r1 = w' G w + u' C w - x' Q x``, ``r2 = x' Q x + u' R u``."""
+def running_costs(x, u, w, Q, R, G, C, Q1):
+    """``(r1, r2)`` per run: ``r1 = w' G w + u' C w - x' Q1 x``, ``r2 = x' Q x + u' R u``."""
     B = x.shape[0]
     r1, r2 = np.empty(B), np.empty(B)
     for b in range(B):
-        r1[b], r2[b] = _costs_row(x, u, w, b, Q, R, G, C)
+        r1[b], r2[b] = _costs_row(x, u, w, b, Q, R, G, C, Q1)
     return r1, r2
 
 
@@ -222,7 +224,8 @@ class LearnerKernels(NamedTuple):
     """The compiled kernels of one learner variant (:func:`learner_kernels`).
 
     - ``sample(x, g3, W1a, W2a, kg, A, K, mats)`` -> ``(phi, dphi, u, w, r1, r2, dphi g, kg g)``, with
-      ``mats = (Rinv_t, Ginv_t, C, Q, R, G)``; ``.serial`` and ``.parallel`` builds;
+      ``mats = (Rinv_t, Ginv_t, C, Q, R, G, Q1)`` (``Q1`` the follower's state weight); ``.serial`` and
+      ``.parallel`` builds;
     - ``policies(gp, g3, W1a, W2a, kg, A, K, x, mats)`` -> ``(u, w)``: the leader's input and the
       follower's response;
     - ``accumulate(corr, r1, r2, kcorr, a, b, tau, h)``: one step's trapezoid into an interval's integrals.
@@ -254,7 +257,7 @@ def _build(has_A: bool, has_gain: bool, has_kg: bool) -> LearnerKernels:
         leader's input ``u`` (``K`` its direct gain with the commitment leader), the follower's response
         ``w`` to it, the costs, ``dphi g`` and ``kg @ g``. The runs are independent (``prange``: the parallel
         build splits them over threads, each run's arithmetic unchanged)."""
-        Rinv_t, Ginv_t, C, Q, R, G = mats
+        Rinv_t, Ginv_t, C, Q, R, G, Q1 = mats
         B, n = x.shape
         k = n * (n + 1) // 2
         m = g3.shape[2]
@@ -269,7 +272,7 @@ def _build(has_A: bool, has_gain: bool, has_kg: bool) -> LearnerKernels:
             _dphi_g_row(gp, g3, kg, has_kg, r, gpg, kgg, r)
             _policy_row(gpg, r, W2a, r, kgg, has_kg, A, has_A, Rinv_t, u, C, False, K, x, has_gain, u, a, b)
             _policy_row(gpg, r, W1a, r, kgg, False, A, False, Ginv_t, u, C, True, K, x, False, w, a, b)
-            r1[r], r2[r] = _costs_row(x, u, w, r, Q, R, G, C)
+            r1[r], r2[r] = _costs_row(x, u, w, r, Q, R, G, C, Q1)
         return phi, gp, u, w, r1, r2, gpg, kgg
 
     def policies(gp, g3, W1a, W2a, kg, A, K, x, mats):

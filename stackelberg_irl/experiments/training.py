@@ -152,6 +152,11 @@ def train_irl(
         raise ValueError(
             f"--episodes must be <= {HELDOUT_OFFSET} (the held-out episodes' env seeds follow), got {episodes}"
         )
+    if prior_gain is not None and value_split == "disturbance":
+        raise ValueError(
+            "--prior-gain is the learned-feedback split's initial gain; the disturbance split starts from its game's "
+            "leader for a stiffer Q (DisturbanceConfig.prior_q_scale, in config)"
+        )
     held = heldout_seeds(seed, heldout)
     if not isinstance(guard, bool):
         raise ValueError(f"train_irl: guard must be true or false, got {guard!r}")

@@ -218,9 +218,8 @@ class IRLController:
         sc = self.scenario
         if self.disturbance is not None:  # its (theta, J'e) game, in the learner's units
             a, c = self.disturbance.learner_args, self.config.learner
-            return StackelbergIRL(
-                N_LEARNED, 3, Q=a["Q"], R=sc.R, G=a["G"], cross=sc.R, config=c, batch=batch, **self._leader_init
-            )
+            kw = {"Q_follower": a["Q_follower"], **self._leader_init}
+            return StackelbergIRL(N_LEARNED, 3, Q=a["Q"], R=sc.R, G=a["G"], cross=sc.R, config=c, batch=batch, **kw)
         return StackelbergIRL(
             3,
             3,
@@ -340,8 +339,8 @@ class IRLController:
             self.learner.exclude(~p["settled"])
             self.learner.observe(p["s"], p["tau_learner"], st["s"], ds.g, dt=self.dt)
             learned = self.learner.iterations != solves
-            if learned:  # a run whose new leader is not admissible keeps the weights it had before the solve
-                bad = ~ds.admissible(self.learner.linear_gains(ds.g)[0])
+            if learned:  # a solved run whose new leader is not admissible keeps the weights it had before the solve
+                bad = self.learner.solved & ~ds.admissible(self.learner.linear_gains(ds.g)[0])
                 ds.refused += int(bad.sum())
                 for k in ("W1c", "W1a", "W2c", "W2a"):
                     getattr(self.learner, k)[bad] = before[k][bad]

@@ -36,10 +36,10 @@ from usv_envs.validation import number
 
 from ..lq import LQGameSolution, paper_costs, solve_lq_game_general
 
-__all__ = ["EPS_WEIGHT", "N_STATE", "disturbance_game", "disturbance_game_matrices"]
+__all__ = ["EPS_WEIGHT", "N_STATE", "disturbance_game", "disturbance_game_matrices", "follower_state_weight"]
 
 N_STATE = 12  # theta (3), J'e (3), a harmonic load and its rate per axis (6)
-EPS_WEIGHT = 1e-9  # the state weight of J'e and the load states (the cost is on theta, as in r2)
+EPS_WEIGHT = 1e-9  # added to every state's weight (the load states' own: they are uncontrollable)
 
 
 def disturbance_game_matrices(scenario, omega: float = 1.0, q_scale: float = 1.0, kin: bool = True):
@@ -67,6 +67,14 @@ def disturbance_game_matrices(scenario, omega: float = 1.0, q_scale: float = 1.0
     return A, B, Q
 
 
+def follower_state_weight(scenario, Q: np.ndarray, q_scale: float = 1.0) -> np.ndarray:
+    """The follower's state weight ``Q1`` (its r1 charges ``-x' Q1 x``) from the leader's ``Q`` of
+    :func:`disturbance_game_matrices`: without ``q_scale`` and without ``costs.Qe`` (the env's r1 is the paper's)."""
+    Q1 = np.asarray(Q, float) / q_scale
+    Q1[3:6, 3:6] -= load_scenario(scenario).Qe / q_scale
+    return Q1
+
+
 def disturbance_game(
     scenario,
     leader: str = "stackelberg",
@@ -90,7 +98,6 @@ def disturbance_game(
     A, B, Q = disturbance_game_matrices(scenario, omega, q_scale, kin)
     sc = load_scenario(scenario)
     follower, leader_cost = paper_costs(Q, sc.R, sc.G, sc.R, m=3, n=N_STATE)
-    Qf = -Q / q_scale
-    Qf[3:6, 3:6] += sc.Qe / q_scale  # r1 on theta' Q theta: costs.Qe is the leader's (the env's r1 is the paper's)
+    Qf = -follower_state_weight(sc, Q, q_scale)
     follower = type(follower)(Q=Qf, R=follower.R, G=follower_weight * follower.G, N=follower.N)
     return solve_lq_game_general(A - 0.5 * discount * np.eye(N_STATE), B, follower, leader_cost, leader)

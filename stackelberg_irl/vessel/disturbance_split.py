@@ -10,7 +10,8 @@ and its rate. Per run and step:
    eqs. 1-3): per axis, on ``M theta``, the states ``(M theta, c, h, h_dot)`` of a constant load ``c`` and a harmonic
    load ``h`` of ``load_frequency`` rad/s, fed with the applied force and the nominal model's known drift ``f_known``
    (:func:`~stackelberg_irl.vessel.identifier.known_drift`), poles ``-observer_bandwidth (1, 1.1, 1.2, 1.3)``,
-   Euler steps of ``dt``. The neural identifier of the other splits is not used (its ``Wf`` stays zero).
+   one Euler step of ``dt`` per control step (from the previous estimate, corrected by the newest measurement).
+   The neural identifier of the other splits is not used (its ``Wf`` stays zero).
 2. **Command** ``tau = base + v`` with ``base = -M f_known - c_hat + M (G1 theta - G1^2 J'e)`` (the known drift
    cancelled but its linear kinematic part, which is in the game's dynamics) and
 
@@ -26,16 +27,17 @@ and its rate. Per run and step:
 3. **Learning** (docs/method.md section 4's least-squares IRL, discounted: Modares and Lewis, Automatica 50(7),
    2014, eqs. 9, 19 and 23): the learner's state is ``s / state_scale`` (6), its input ``v_applied + h_hat`` (the
    force beyond the base, and the estimated harmonic load, which enters ``theta_dot`` through ``M^-1`` as the input
-   does), its input gain ``[M^-1; 0] / state_scale``, its costs the game's (leader ``q_scale theta' Q theta + v' R v``,
-   follower weight ``follower_weight G``). Its off-policy correction removes the feedforward's and the probing's
-   part of the input. A run's data enter only from ``settle`` s after its switch (:meth:`StackelbergIRL.exclude`
-   leaves the windows before out): the transient is far from the linear game. Probing (``USVIRLConfig.probing``)
-   acts only on the game's law while learning.
+   does), its input gain ``[M^-1; 0] / state_scale``, its costs the game's (the leader's ``q_scale theta' Q theta +
+   e' Qe e + v' R v``; the follower's input weight ``follower_weight G`` and state weight the scenario's ``Q``: the
+   game's r1). Its off-policy correction removes the feedforward's and the probing's part of the input. A run's
+   data enter only from ``settle`` s after its switch (:meth:`StackelbergIRL.exclude` leaves the windows before out:
+   the transient is far from the linear game). Probing (``USVIRLConfig.probing``) acts on the game's law while
+   learning, from the switch on.
 4. **Admissible updates**: a solve whose new leader would not stabilize the game's nominal (theta, J'e) loop with a
    decay rate of at least ``stability_margin`` (the real parts of ``A_ss + B_s K`` below ``-stability_margin``;
    the nominal model only refuses, it computes nothing) leaves that run's weights as they were before the solve
-   (:meth:`DisturbanceSplit.admissible`): a projection onto the stabilizing policies, as ``definite_values`` is
-   for the canceled game. Without it a weakly excited window can make the within-episode learning diverge
+   (:meth:`DisturbanceSplit.admissible`): an accept-or-revert test, as ``definite_values`` is for the canceled
+   game. Without it a weakly excited window can make the within-episode learning diverge
    (docs/findings.md).
 
 The ground truth is the analytic (theta, J'e) block of :func:`~stackelberg_irl.vessel.disturbance_game.
@@ -51,7 +53,7 @@ from scipy.signal import place_poles
 from usv_envs.info import MEASURED
 
 from ..laws import matrix_to_weights, weights_to_matrix
-from .disturbance_game import disturbance_game, disturbance_game_matrices
+from .disturbance_game import disturbance_game, disturbance_game_matrices, follower_state_weight
 from .identifier import known_drift
 
 __all__ = ["N_LEARNED", "DisturbanceSplit", "analytic_leader", "load_observer"]
@@ -93,6 +95,7 @@ class DisturbanceSplit:
         self.refused = 0  # solves refused by admissible() (summed over runs)
         self.learner_args = {
             "Q": S @ Q[:n, :n] @ S,
+            "Q_follower": S @ follower_state_weight(scenario, Q, d.q_scale)[:n, :n] @ S,  # the game's r1
             "G": d.follower_weight * np.asarray(scenario.G, float),
             "leader_weights": matrix_to_weights(S @ prior.P_leader[:n, :n] @ S),
             "follower_weights": matrix_to_weights(S @ prior.P_follower[:n, :n] @ S),
@@ -113,7 +116,9 @@ class DisturbanceSplit:
         """Per run, whether the leader gain ``Ku`` (B, 3, 6) on the learner's state makes the nominal loop
         ``A_ss + B_s K`` (``K = Ku / state_scale``) decay at least at ``stability_margin``."""
         K = Ku / self.scale
-        rates = np.linalg.eigvals(self.A_s + self.B_s @ K).real.max(axis=1)
+        ok = np.isfinite(K).all(axis=(1, 2))  # a run whose data blew up has no admissible gain
+        rates = np.full(len(K), np.inf)
+        rates[ok] = np.linalg.eigvals(self.A_s + self.B_s @ K[ok]).real.max(axis=1)
         return rates <= -self.d.stability_margin
 
     def start(self, n: int) -> None:
