@@ -13,7 +13,7 @@ import pytest
 
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.vessel import IRLController, USVIRLConfig, disturbance_game, value_error
-from stackelberg_irl.vessel.config import DisturbanceConfig
+from stackelberg_irl.vessel.config import DISTURBANCE_LEARNER, DisturbanceConfig
 from stackelberg_irl.vessel.disturbance_split import OBSERVER_POLES, load_observer
 from stackelberg_irl.vessel.disturbance_split import analytic_leader as analytic
 from usv_envs.rollout import rollout, rollouts
@@ -94,14 +94,15 @@ def test_the_frozen_analytic_law_is_the_probe_laws_command_step_by_step():
     np.testing.assert_allclose(a["tau"], b["tau"], rtol=0, atol=1e-8)
 
 
-def test_an_excluded_run_keeps_its_critics_and_the_others_learn_as_alone():
-    cfg = IRLConfig(critic="least_squares", ls_intervals=6, interval_steps=2)
+def test_an_excluded_run_keeps_its_critics_and_actors_and_the_others_learn_as_alone():
+    cfg = IRLConfig(critic="least_squares", ls_intervals=6, interval_steps=2, ls_actor_step=0.5)
     rng = np.random.default_rng(0)
     xs, us = rng.normal(size=(13, 2, 2)), rng.normal(size=(12, 2, 1))
 
     def run(batch_rows, exclude=None):
         lrn = StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0, config=cfg, batch=len(batch_rows))
-        before = lrn.W2c.copy()
+        lrn.W2a = lrn.W2a + 0.1  # a damped actor that is not at its critic: it must not move on no data
+        before = lrn.state_dict()
         for k in range(12):
             if exclude is not None and k == 3:
                 lrn.exclude(np.asarray(exclude))
@@ -110,13 +111,15 @@ def test_an_excluded_run_keeps_its_critics_and_the_others_learn_as_alone():
 
     both, before = run([0, 1], exclude=[False, True])
     alone, _ = run([0])
-    assert both.iterations == 1 and both.excluded == 1
-    np.testing.assert_array_equal(both.W2c[1], before[1])
-    np.testing.assert_array_equal(both.W1c[1], before[1] * 0)  # the follower's critic too (it started at 0)
-    np.testing.assert_allclose(both.W2c[0], alone.W2c[0], rtol=1e-12)
-    assert not np.allclose(both.W2c[0], before[0])
+    assert both.iterations == 1 and both.excluded == 1 and both.solved.tolist() == [True, False]
+    for k in ("W1c", "W1a", "W2c", "W2a"):
+        np.testing.assert_array_equal(both.state_dict()[k][1], before[k][1])
+        np.testing.assert_allclose(both.state_dict()[k][0], alone.state_dict()[k][0], rtol=1e-12)
+    assert not np.allclose(both.W2c[0], before["W2c"][0]) and not np.allclose(both.W2a[0], before["W2a"][0])
     with pytest.raises(ValueError, match=r"^StackelbergIRL.exclude: runs must be 2 bools"):
         both.exclude([1, 0])
+    with pytest.raises(ValueError, match=r"^StackelbergIRL.exclude: only the least-squares critic"):
+        StackelbergIRL(2, 1, np.eye(2), 1.0, 4.0).exclude(np.array([True]))
 
 
 def test_learning_runs_are_independent_of_their_batch_and_the_file_round_trip_is_exact(tmp_path):
@@ -146,17 +149,28 @@ def test_learning_runs_are_independent_of_their_batch_and_the_file_round_trip_is
         ({"learner": IRLConfig(critic="least_squares", ls_intervals=200)}, "needs learner.critic 'least_squares'"),
         ({"learner": IRLConfig(leader="commitment", critic="least_squares", discount=0.01)}, "the leader"),
         ({"disturbance": {"q_scale": 2}}, "USVIRLConfig.disturbance must be a DisturbanceConfig"),
+        ({"prior_gain": 0.02}, "does not use prior_gain"),
+        ({"observer_gain": 5.0, "gamma_h": 2.0}, "does not use gamma_h, observer_gain"),
+        ({"learner": replace(DISTURBANCE_LEARNER, ls_monotone=True)}, "does not support learner.ls_monotone"),
     ],
 )
 def test_bad_settings_are_named(settings, message):
     with pytest.raises(ValueError, match=message):
         USVIRLConfig.for_split("disturbance", **settings)
+    with pytest.raises(ValueError, match="^USVIRLConfig: disturbance settings are for value_split 'disturbance'"):
+        USVIRLConfig(disturbance=DisturbanceConfig(settle=5.0))  # the learned-feedback split's
+
+
+def test_an_anisotropic_tracking_weight_is_refused():
+    cfg = {**EXACT.config, "costs": {**EXACT.config["costs"], "Qe": [100.0, 50.0, 1.0]}}
+    with pytest.raises(ValueError, match=r"needs scenario.costs.Qe isotropic in the plane .* got \[\[100.0"):
+        IRLController(cfg, USVIRLConfig.for_split("disturbance"))
 
 
 @pytest.mark.parametrize(
     "field, value, message",
     [
-        ("state_scale", (1.0, 2.0), r"state_scale must be 6 positive numbers"),
+        ("state_scale", (1.0, 2.0), r"state_scale must be a list of 6 numbers"),
         ("state_scale", (1, 1, 1, 1, 1, 0), r"state_scale\[5\] must be a positive number"),
         ("settle", -1.0, r"settle must be a number >= 0"),
         ("follower_weight", 0.0, r"follower_weight must be a positive number"),

@@ -99,7 +99,8 @@ def _add_episodes(algos, name: str) -> None:
     t.add_argument(
         "--probing",
         type=float,
-        help="exploration amplitude in N of the training episodes (default: 0; 0.3 with --value-split disturbance)",
+        help="exploration amplitude in N of the training episodes (default: 0, 0.3 with --value-split disturbance; a "
+        "resumed run keeps its own)",
     )
     t.add_argument(
         "--value-split",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from usv_envs.validation import check_keys, choice, number
+from usv_envs.validation import check_keys, choice, number, vector
 
 from ..learner import IRLConfig
 
@@ -12,8 +12,9 @@ __all__ = ["DISTURBANCE_LEARNER", "VALUE_SPLITS", "DisturbanceConfig", "USVIRLCo
 
 VALUE_SPLITS = ("learned-feedback", "backstepping", "disturbance")  # the leader's value split (controller docstring)
 # the disturbance split's learner (stackelberg_irl.vessel.disturbance_split): discounted policy iteration over
-# 20 s windows, damped (the actors move 0.3 of the way to the critics), no definiteness gate (the game's value has
-# an eigenvalue near 0 along a J'e direction, which noise in the estimate takes below 0)
+# windows of 200 intervals of 10 steps (20 s at the scenarios' dt of 0.01 s), damped (the actors move 0.3 of the
+# way to the critics), no definiteness gate (the game's value has an eigenvalue near 0 along a J'e direction,
+# which noise in the estimate takes below 0)
 DISTURBANCE_LEARNER = IRLConfig(
     critic="least_squares",
     ls_intervals=200,
@@ -22,6 +23,9 @@ DISTURBANCE_LEARNER = IRLConfig(
     ls_min_excitation=1e-4,
     ls_actor_step=0.3,
 )
+# the settings of the other splits (the identifier, the known part, the prior), unused by the disturbance split
+_OTHER_SPLITS = ("prior_gain", "residual_input", "gamma_theta", "gamma_gamma", "gamma_h", "identifier_gain",
+                 "identifier_leak", "observer_gain")  # fmt: skip
 _SCALE = (0.14, 0.06, 0.04, 0.06, 0.03, 0.012)  # typical theta (m/s, m/s, rad/s) and J'e (m, m, rad) in steady state
 _NONNEGATIVE = (
     "gamma_theta",
@@ -52,13 +56,10 @@ class DisturbanceConfig:
 
     def __post_init__(self) -> None:
         for name in ("load_frequency", "observer_bandwidth", "q_scale", "follower_weight", "prior_q_scale"):
-            number(f"DisturbanceConfig.{name}", getattr(self, name), positive=True)
+            object.__setattr__(self, name, number(f"DisturbanceConfig.{name}", getattr(self, name), positive=True))
         for name in ("switch_hold", "switch_stiffness", "settle", "stability_margin"):
-            number(f"DisturbanceConfig.{name}", getattr(self, name), nonneg=True)
-        scale = self.state_scale
-        if isinstance(scale, (str, bytes)) or not hasattr(scale, "__len__") or len(scale) != 6:
-            raise ValueError(f"DisturbanceConfig.state_scale must be 6 positive numbers, got {scale!r}")
-        scale = tuple(number(f"DisturbanceConfig.state_scale[{i}]", x, positive=True) for i, x in enumerate(scale))
+            object.__setattr__(self, name, number(f"DisturbanceConfig.{name}", getattr(self, name), nonneg=True))
+        scale = vector("DisturbanceConfig.state_scale", self.state_scale, 6, positive=True)
         object.__setattr__(self, "state_scale", scale)
 
 
@@ -107,6 +108,10 @@ class USVIRLConfig:
                 raise ValueError(f"USVIRLConfig.{name} must be true or false, got {getattr(self, name)!r}")
         choice("USVIRLConfig.value_split", self.value_split, VALUE_SPLITS)
         number("USVIRLConfig.prior_gain", self.prior_gain, nonneg=True)
+        if self.value_split != "disturbance" and self.disturbance != DisturbanceConfig():
+            raise ValueError(
+                f"USVIRLConfig: disturbance settings are for value_split 'disturbance', not {self.value_split!r}"
+            )
         if self.value_split == "learned-feedback":
             if self.prior_gain <= 0:
                 raise ValueError(
@@ -114,7 +119,15 @@ class USVIRLConfig:
                     f"v = -prior_gain M theta must stabilize the canceled system), got {self.prior_gain!r}"
                 )
         elif self.value_split == "disturbance":
-            lc = self.learner
+            lc, base = self.learner, USVIRLConfig()
+            unused = [f for f in _OTHER_SPLITS if getattr(self, f) != getattr(base, f)]
+            if unused:
+                raise ValueError(
+                    f"USVIRLConfig: value_split 'disturbance' does not use {', '.join(unused)} (the other splits' "
+                    "settings); leave them at their defaults"
+                )
+            if lc.ls_monotone:
+                raise ValueError("USVIRLConfig: value_split 'disturbance' does not support learner.ls_monotone")
             if lc.critic != "least_squares" or lc.discount <= 0 or lc.leader == "commitment":
                 raise ValueError(
                     "USVIRLConfig: value_split 'disturbance' needs learner.critic 'least_squares', learner.discount "

@@ -78,6 +78,13 @@ class DisturbanceSplit:
 
     def __init__(self, scenario, config) -> None:
         cfg, d = config, config.disturbance
+        Qe = scenario.Qe
+        if Qe[0, 0] != Qe[1, 1] or Qe[0, 1] != 0 or Qe[0, 2] != 0 or Qe[1, 2] != 0:
+            raise ValueError(
+                "IRLController: value_split 'disturbance' needs scenario.costs.Qe isotropic in the plane (equal x and y"
+                " weights, no xy or position-heading cross terms: its game writes e' Qe e as (J'e)' Qe J'e), got "
+                f"{Qe.tolist()}"
+            )
         self.sc, self.d = scenario, d
         M = scenario.nominal.mass_matrix
         self.M, self.G1 = M, np.asarray(scenario.gamma1, float)
