@@ -88,9 +88,9 @@ class USVIRLConfig:
     @classmethod
     def for_split(cls, value_split: str, **settings) -> USVIRLConfig:
         """The defaults of ``value_split`` with ``settings``: the disturbance split's learner is
-        :data:`DISTURBANCE_LEARNER` and its probing 0.3 N (without probing 3 of the 4 windows of the paper's
-        experiment are unexcited; at 1 N the probing itself costs 5 % of J2: docs/findings.md), the others the
-        field defaults."""
+        :data:`DISTURBANCE_LEARNER` and its probing 0.3 N (at 1 N the learning-on evaluation of a trained model
+        cost 6 % more than the same model frozen, at 0.3 N 0.4 %: docs/findings.md), the others the field
+        defaults."""
         if value_split == "disturbance":
             settings = {"learner": DISTURBANCE_LEARNER, "probing": 0.3, **settings}
         return cls(value_split=value_split, **settings)
