@@ -89,7 +89,7 @@ class USVIRLConfig:
     def for_split(cls, value_split: str, **settings) -> USVIRLConfig:
         """The defaults of ``value_split`` with ``settings``: the disturbance split's learner is
         :data:`DISTURBANCE_LEARNER` and its probing 0.3 N (at 1 N the learning-on evaluation of a trained model
-        cost 6 % more than the same model frozen, at 0.3 N 0.4 %: docs/findings.md), the others the field
+        cost 6 % more than the same model frozen, at 0.3 N 0.3 %: docs/findings.md), the others the field
         defaults."""
         if value_split == "disturbance":
             settings = {"learner": DISTURBANCE_LEARNER, "probing": 0.3, **settings}
