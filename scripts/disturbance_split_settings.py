@@ -1,10 +1,12 @@
 """The disturbance split's load model against the scenario's disturbance: J2 by scenario and setting, untrained.
 
 The split's internal model is a constant plus a harmonic of ``load_frequency`` rad/s per axis, seen by an observer
-of bandwidth ``observer_bandwidth`` (``stackelberg_irl.vessel.disturbance_split``). The defaults (1 rad/s, 5 rad/s)
-fit the paper's disturbance. For each scenario this runs, on the same seeds, ``irl`` (the learned-feedback split,
-learning online from its prior) and the disturbance split frozen, with its prior (``prior``) and with its game's
-analytic leader (``analytic``), for each ``--settings`` triple ``load_frequency,observer_bandwidth,q_scale``.
+of bandwidth ``observer_bandwidth`` (``stackelberg_irl.vessel.disturbance_split``). The defaults (starting at
+1 rad/s, 5 rad/s) fit the paper's disturbance. For each scenario this runs, on the same seeds, ``irl`` (the
+learned-feedback split, learning online from its prior) and the disturbance split frozen, with its prior
+(``prior``) and with its game's analytic leader (``analytic``), for each ``--settings`` triple
+``load_frequency,observer_bandwidth,q_scale``: the load model fixed at that frequency, or with ``,adaptive``
+appended starting there and following the load's frequency (``adaptive_frequency``, the split's default).
 Evaluated on the randomized scenario (``--seeds``) or, with ``--exact``, on its exact experiment (seed 0). Writes
 JSON (the mean J2 and position RMSE after 30 s of each).
 
@@ -31,7 +33,8 @@ from usv_envs.files import atomic_write_text
 from usv_envs.rollout import rollouts, run_metrics
 from usv_envs.scenario import load_scenario
 
-DEFAULT_SETTINGS = ["1,5,2", "5.2,10,2", "1,5,1", "1,2,2"]  # the defaults; the waves' peak (Tp 1.2 s); Q x 1; slower
+# the defaults (adaptive); the same fixed at 1 rad/s; fixed at the waves' peak (Tp 1.2 s); Q x 1; a slower observer
+DEFAULT_SETTINGS = ["1,5,2,adaptive", "1,5,2", "5.2,5,2", "1,5,1", "1,2,2"]
 
 
 def _score(ctrl, sc, seeds) -> dict:
@@ -47,7 +50,7 @@ def main(argv=None) -> int:
     p.add_argument("--scenarios", nargs="+", default=["waves", "current", "gusts"])
     p.add_argument("--seeds", default="0-4")
     p.add_argument("--exact", action="store_true", help="each scenario's exact experiment, seed 0")
-    p.add_argument("--settings", nargs="+", default=DEFAULT_SETTINGS, help="load_frequency,bandwidth,q_scale")
+    p.add_argument("--settings", nargs="+", default=DEFAULT_SETTINGS, help="frequency,bandwidth,q_scale[,adaptive]")
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
     seeds = [0] if args.exact else parse_seeds(args.seeds)
@@ -58,9 +61,13 @@ def main(argv=None) -> int:
         sc = load_scenario(name).without_randomization() if args.exact else load_scenario(name)
         row = {"irl": _score(make_controller("irl", sc), sc, seeds)}
         for setting in args.settings:
-            omega, bw, qs = (float(x) for x in setting.split(","))
+            fields = setting.split(",")
+            if len(fields) not in (3, 4) or fields[3:] not in ([], ["adaptive"]):
+                p.error(f"--settings: {setting!r} is not load_frequency,bandwidth,q_scale[,adaptive]")
+            omega, bw, qs = (float(x) for x in fields[:3])
             cfg = USVIRLConfig.for_split("disturbance", learning=False)
-            d = replace(cfg.disturbance, load_frequency=omega, observer_bandwidth=bw, q_scale=qs)
+            d = replace(cfg.disturbance, load_frequency=omega, observer_bandwidth=bw, q_scale=qs,
+                        adaptive_frequency=len(fields) == 4)  # fmt: skip
             cfg = replace(cfg, disturbance=d)
             row[setting] = {
                 "prior": _score(IRLController(sc, cfg), sc, seeds),

@@ -10,12 +10,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from stackelberg_irl.learner import IRLConfig, StackelbergIRL
 from stackelberg_irl.vessel import IRLController, USVIRLConfig, disturbance_game, value_error
 from stackelberg_irl.vessel.config import DISTURBANCE_LEARNER, DisturbanceConfig
 from stackelberg_irl.vessel.disturbance_split import OBSERVER_POLES, load_observer
 from stackelberg_irl.vessel.disturbance_split import analytic_leader as analytic
+from stackelberg_irl.vessel.load_frequency import BAND_Q, LoadFrequencyEstimator
+from usv_envs.files import save_sealed_torch
 from usv_envs.rollout import rollout, rollouts
 from usv_envs.scenario import load_scenario
 
@@ -58,7 +62,8 @@ def test_the_splits_observer_step_is_the_documented_update():
     assert not z[:, :, 1:].any()
     u, q1 = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
     ds.u_in = u
-    expected = z + ds.dt * (z @ ds.Ao.T + (q1 - z[:, :, 0])[:, :, None] * ds.L)
+    _, Ao, L = ds.model(ds.d.load_frequency)
+    expected = z + ds.dt * (z @ Ao.T + (q1 - z[:, :, 0])[:, :, None] * L)
     expected[:, :, 0] += ds.dt * u
     np.testing.assert_allclose(ds._loads(q1), expected, rtol=1e-15, atol=1e-15)
 
@@ -84,7 +89,8 @@ def test_the_frozen_analytic_law_is_the_probe_laws_command_step_by_step():
         from vessel_game_split import SplitLaw
     finally:
         sys.path.remove(str(SCRIPTS))
-    ctrl = analytic(IRLController(EXACT, USVIRLConfig.for_split("disturbance", learning=False)))
+    fixed = DisturbanceConfig(adaptive_frequency=False)  # the probe's load model is 1 rad/s throughout
+    ctrl = analytic(IRLController(EXACT, USVIRLConfig.for_split("disturbance", learning=False, disturbance=fixed)))
     K = -disturbance_game(EXACT, "stackelberg", discount=1e-2, q_scale=2.0, follower_weight=3.0).K_leader
     law = {"omega": 1.0, "bandwidth": 5.0, "kin": True, "perfect": False, "switch": "sat", "hold": 1.0, "stiff": 0.3}
     probe = SplitLaw(EXACT, K, **law)
@@ -221,16 +227,210 @@ def test_on_its_linear_game_the_splits_learner_reaches_the_analytic_block_model_
     amp, phase = np.array([4.0, 3.0, 0.4]), rng.uniform(0, 2 * np.pi, 3)
     w, p = rng.uniform(0.5, 5.0, (4, 3)), rng.uniform(0, 2 * np.pi, (4, 3))
     s = np.array([0.1, -0.05, 0.02, 0.3, -0.2, 0.05])
-    start = value_error(ctrl)[0]
+    start, K_ff = value_error(ctrl)[0], ds.model(1.0)[0]  # the game's feedforward for this 1 rad/s load
     for k in range(25 * 200 * 10):  # 25 least-squares windows
         t = k * dt
         h = amp * np.sin(t + phase)
         x_load = np.stack([h, amp * np.cos(t + phase)], axis=1).reshape(-1)
         z = s / ds.scale
-        v = lrn.act(z[None], ds.g)[0][0] + ds.K_ff @ x_load + 2.0 * np.sin(w * t + p).sum(0)
+        v = lrn.act(z[None], ds.g)[0][0] + K_ff @ x_load + 2.0 * np.sin(w * t + p).sum(0)
         u = v + h  # the learner's input: the force beyond the base plus the load
         s_next = Ad @ s + Bd @ u
         lrn.observe(z[None], u[None], (s_next / ds.scale)[None], ds.g, dt=dt)
         s = s_next
     assert lrn.iterations == 25 and lrn.unexcited == 0
     assert value_error(ctrl)[0] < 0.005 < 0.4 < start  # 0.0006
+
+
+# ----------------------------------------------------------------- the load's frequency, estimated online
+
+
+def _bank_on(signal, lo=1.0, hi=8.0, dt=0.01, seconds=60.0):
+    est = LoadFrequencyEstimator(lo, hi, dt, 10.0)
+    est.reset(len(signal))
+    for k in range(int(round(seconds / dt))):
+        est.update(np.stack([f(k * dt) for f in signal]))
+    return est
+
+
+def test_each_band_passes_its_centre_whole():
+    # H_k(j w_k) = 1: a unit sinusoid at a band's centre leaves that band's averaged power at 1/2 (the bilinear
+    # transform's warping at w dt = 0.04 is 0.01 %), up to the average's ripple: y^2 = (1 - cos 2 w t) / 2 through
+    # the first-order average of 10 s leaves 1 / (2 sqrt(1 + (20 w)^2)); the two bands beside it pass |H|^2
+    est = LoadFrequencyEstimator(1.0, 8.0, 0.01, 10.0)
+    k = 8
+    w = est.centers[k]
+    est = _bank_on([lambda t: np.array([np.sin(w * t), 0.0, 0.0])], seconds=120.0)
+    assert est.power[0, k] == pytest.approx(0.5, abs=0.5 / np.hypot(1.0, 20.0 * w) + 2e-4)
+    r = est.centers[k + 1] / w  # a neighbour's gain: |H|^2 = 1 / (1 + Q^2 (r - 1/r)^2), the same on either side
+    side = 0.5 / (1.0 + (BAND_Q * (r - 1.0 / r)) ** 2)
+    np.testing.assert_allclose(est.power[0, [k - 1, k + 1]], side, rtol=0.05)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(st.floats(1.1, 7.5), st.floats(-5.0, 5.0), st.floats(0.0, 6.3))
+def test_a_sinusoidal_load_on_a_constant_gives_its_frequency(omega, bias, phase):
+    sig = [lambda t: np.array([bias + 7.5 * np.sin(omega * t + phase), 2.0 * np.cos(omega * t), 0.1])]
+    assert _bank_on(sig).estimate()[0] == pytest.approx(omega, rel=0.015)
+
+
+def test_the_estimate_is_the_stronger_line_and_stays_in_the_range():
+    est = _bank_on(
+        [
+            lambda t: np.array([3.0 * np.sin(5.2 * t) + np.sin(1.0 * t), 0.0, 0.0]),  # the stronger line
+            lambda t: np.array([2.0 + 0.1 * t, np.sin(0.3 * t), 0.0]),  # a slow load: the range's floor
+            lambda t: np.array([np.sin(12.0 * t), 0.0, 0.0]),  # above the range: its ceiling
+        ]
+    )
+    np.testing.assert_allclose(est.estimate(), [5.2, 1.0, 8.0], rtol=0.015)
+
+
+def test_the_split_moves_its_load_model_to_the_loads_frequency_after_the_window():
+    # the paper's experiment with its loads at 3 rad/s: the model starts at 1 rad/s, holds it for the window, then
+    # moves to 3 rad/s within the grid's half step; its feedforward and observer are the game's at that frequency
+    base = load_scenario("paper").config
+    loads = [{**d, "omega": [3.0, 3.0, 3.0]} for d in base["disturbances"]]
+    sc = load_scenario({**base, "disturbances": loads}).without_randomization()
+    ctrl = IRLController(sc, USVIRLConfig.for_split("disturbance", learning=False))
+    ds = ctrl.disturbance
+    rollout(ctrl, sc, seed=0, max_steps=int(round(ds.d.frequency_window / sc.dt)) - 1)
+    assert ds.omega[0] == ds.d.load_frequency
+    rollout(ctrl, sc, seed=0, max_steps=6000)
+    assert ds.omega[0] == pytest.approx(3.0, rel=ds.d.frequency_tolerance)
+    kw = {"discount": 1e-2, "q_scale": 2.0, "follower_weight": 3.0}
+    K = disturbance_game(sc, "stackelberg", omega=float(ds.omega[0]), **kw).K_leader[:, 6:]
+    np.testing.assert_allclose(ds.K_run[0], K, rtol=1e-12)
+    np.testing.assert_allclose(ds.Ao_run[0], load_observer(float(ds.omega[0]), 5.0)[0])
+    fixed = IRLController(
+        sc,
+        USVIRLConfig.for_split("disturbance", learning=False, disturbance=DisturbanceConfig(adaptive_frequency=False)),
+    )
+    rollout(fixed, sc, seed=0, max_steps=6000)
+    assert fixed.disturbance.omega[0] == 1.0
+
+
+def test_a_runs_load_model_moves_as_it_would_alone():
+    # per run its own filter bank and model: a batch of two randomized episodes gives each the frequencies it gets
+    # alone, and its commands to the learner's rounding (as the batch test above), after the models have moved
+    base = load_scenario("paper").config
+    sc = load_scenario({**base, "disturbances": [{**d, "omega": [3.0, 3.0, 3.0]} for d in base["disturbances"]]})
+    ctrl = IRLController(sc, USVIRLConfig.for_split("disturbance"))
+    together = rollouts(ctrl, sc, seeds=[1, 2], max_steps=2000)
+    omegas = ctrl.disturbance.omega.copy()
+    alone = rollouts(ctrl, sc, seeds=[2], max_steps=2000)[0]
+    assert omegas[1] == ctrl.disturbance.omega[0] and abs(omegas[1] / 3.0 - 1) < 0.05
+    np.testing.assert_allclose(together[1]["tau"], alone["tau"], rtol=0, atol=1e-9)
+
+
+def test_the_learned_block_does_not_depend_on_the_load_frequency():
+    # the load states are uncontrollable, so the (theta, J'e) block of either player's value solves the game of that
+    # block alone: a load model moved online leaves the learner's ground truth as it was
+    kw = {"discount": 1e-2, "q_scale": 2.0, "follower_weight": 3.0}
+    a, b = (disturbance_game(EXACT, "stackelberg", omega=w, **kw) for w in (1.0, 5.2))
+    for P in ("P_leader", "P_follower"):
+        np.testing.assert_allclose(getattr(a, P)[:6, :6], getattr(b, P)[:6, :6], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.K_leader[:, :6], b.K_leader[:, :6], rtol=1e-9, atol=1e-12)
+    assert not np.allclose(a.K_leader[:, 6:], b.K_leader[:, 6:], atol=0.1)  # the feedforward does
+
+
+@pytest.mark.parametrize(
+    ("settings", "match"),
+    [
+        ({"load_frequency": 0.5}, "load_frequency 0.5 must lie in frequency_range"),
+        ({"frequency_range": (3.0, 2.0)}, "frequency_range must be"),
+        ({"frequency_range": (1.0,)}, "frequency_range must be a list of 2"),
+        ({"adaptive_frequency": 1}, "adaptive_frequency must be a bool"),
+        ({"frequency_window": 0.0}, "frequency_window"),
+        ({"frequency_tolerance": -1.0}, "frequency_tolerance"),
+        ({"frequency_tolerance": 0.001}, "frequency_tolerance must be in"),
+        ({"frequency_range": (1.0, float("inf"))}, "frequency_range"),
+    ],
+)
+def test_bad_frequency_settings_are_named(settings, match):
+    with pytest.raises(ValueError, match=match):
+        DisturbanceConfig(**settings)
+    DisturbanceConfig(load_frequency=0.5, adaptive_frequency=False)  # a fixed model may lie anywhere
+
+
+@pytest.mark.parametrize(
+    ("settings", "match"),
+    [
+        ({"frequency_window": 0.001}, "frequency_window .0.001 s. must be at least"),
+        ({"frequency_range": (1.0, 400.0)}, "Nyquist"),
+    ],
+)
+def test_frequency_settings_the_scenario_cannot_hold_are_named(settings, match):
+    with pytest.raises(ValueError, match=match):
+        IRLController(EXACT, USVIRLConfig.for_split("disturbance", disturbance=DisturbanceConfig(**settings)))
+    fixed = DisturbanceConfig(adaptive_frequency=False, **settings)  # unused without adaptation: not checked
+    assert IRLController(EXACT, USVIRLConfig.for_split("disturbance", disturbance=fixed)).disturbance.frequency is None
+
+
+def test_a_file_written_before_the_load_model_adapted_runs_as_it_was_trained(tmp_path):
+    ctrl = IRLController("paper", USVIRLConfig.for_split("disturbance"))
+    payload = ctrl.state()
+    for key in ("adaptive_frequency", "frequency_range", "frequency_window", "frequency_tolerance"):
+        del payload["config"]["disturbance"][key]  # the settings of such a file
+    save_sealed_torch(payload, tmp_path / "old.pt")
+    assert IRLController.load(tmp_path / "old.pt").config.disturbance.adaptive_frequency is False
+    ctrl.save(tmp_path / "new.pt")
+    assert IRLController.load(tmp_path / "new.pt").config.disturbance.adaptive_frequency is True
+
+
+def test_a_model_switch_keeps_the_harmonics_phase_and_amplitude_and_each_run_its_own_model():
+    ds = IRLController(EXACT, USVIRLConfig.for_split("disturbance")).disturbance
+    ds.start(3)
+    rng = np.random.default_rng(5)
+    ds._loads(rng.normal(size=(3, 3)))
+    ds.u_in = rng.normal(size=(3, 3))
+    ds._loads(rng.normal(size=(3, 3)))
+    before = ds.z.copy()
+    ds._set_frequency(np.array([1, 2]), np.array([2.0, 5.2]))
+    np.testing.assert_array_equal(ds.z[:, :, :3], before[:, :, :3])
+    np.testing.assert_allclose(ds.z[:, :, 3] / ds.omega[:, None], before[:, :, 3] / 1.0, rtol=1e-15)
+    # one step of the three runs together: each row is the step of its own model (load_observer at its omega)
+    q, z = rng.normal(size=(3, 3)), ds.z.copy()
+    out = ds._loads(q)
+    for i, w in enumerate((1.0, 2.0, 5.2)):
+        Ao, L = load_observer(w, ds.d.observer_bandwidth)
+        row = z[i] + ds.dt * (z[i] @ Ao.T + (q[i] - z[i, :, 0])[:, None] * L)
+        row[:, 0] += ds.dt * ds.u_in[i]
+        np.testing.assert_allclose(out[i], row, rtol=1e-13, atol=1e-15)
+        np.testing.assert_array_equal(ds.K_run[i], ds.model(w)[0])
+    ds.start(2)  # a new episode: every run back at load_frequency, its filter bank at rest
+    assert (ds.omega == ds.d.load_frequency).all() and not ds.frequency.power.any() and not ds.frequency.x.any()
+
+
+def test_estimates_are_snapped_to_the_grid_and_capped_at_the_range():
+    ds = IRLController(EXACT, USVIRLConfig.for_split("disturbance")).disturbance
+    ds.start(3)
+    ds.frequency.estimate = lambda: np.array([8.0, 3.0, 1.02])  # the last within the tolerance of 1 rad/s
+    ds._adapt(np.zeros((3, 3)), np.full(3, ds.d.frequency_window - ds.dt))
+    assert (ds.omega == 1.0).all()  # not before the window
+    ds._adapt(np.zeros((3, 3)), np.full(3, ds.d.frequency_window))
+    step = 1.0 + 0.5 * ds.d.frequency_tolerance  # the grid's ratio, from the range's floor
+    for i, w in enumerate((8.0, 3.0)):
+        k = round(np.log(w) / np.log(step))
+        assert ds.omega[i] == pytest.approx(step**k, rel=1e-12) and abs(np.log(ds.omega[i] / w)) <= 0.5 * np.log(step)
+    assert ds.omega[0] <= 8.0 and ds.omega[2] == 1.0
+
+
+def test_the_interpolated_peak_of_a_line_is_within_one_and_a_half_percent():
+    # the exact steady-state band powers of a unit line at w, 1/2 |H_k(e^{j w dt})|^2 of the discretized filters,
+    # put in the estimator: between the outer bands' crossovers its parabola places the line within 1.5 %; within
+    # half a band of an end of the range the estimate is that end band's centre
+    est = LoadFrequencyEstimator(1.0, 8.0, 0.01, 10.0)
+    est.reset(1)
+    c = est.centers
+    worst = 0.0
+    for w in np.concatenate(
+        [[1.0, 1.08, 7.4, 8.0], np.geomspace(1.001 * np.sqrt(c[0] * c[1]), 0.999 * np.sqrt(c[-2] * c[-1]), 400)]
+    ):
+        zinv = np.exp(-1j * w * 0.01)
+        H = [C @ np.linalg.solve(np.eye(2) / zinv - A, B) + D for A, B, C, D in zip(est.Ad, est.Bd, est.Cd, est.Dd)]
+        est.power[0] = 0.5 * np.abs(np.array(H)) ** 2
+        if w in (1.0, 1.08, 7.4, 8.0):
+            assert est.estimate()[0] == (1.0 if w < 2 else 8.0)
+        else:
+            worst = max(worst, abs(est.estimate()[0] / w - 1))
+    assert 0.001 < worst < 0.015

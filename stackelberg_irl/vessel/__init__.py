@@ -11,6 +11,7 @@
   cancelled but its kinematic part, a harmonic load model), discounted, and its analytic value
   (:func:`disturbance_game`); :mod:`~stackelberg_irl.vessel.disturbance_split`: the value split that plays it
   (``value_split="disturbance"``: the load observer, the switch, the learned (theta, J'e) block);
+  :mod:`~stackelberg_irl.vessel.load_frequency`: its load model's frequency, estimated online (a filter bank);
 - :mod:`~stackelberg_irl.vessel.checkpoint`: the file format (:func:`read_checkpoint`, migrations);
   :mod:`~stackelberg_irl.vessel.upgrade`: ``upgrade-model`` for IRL files.
 """

@@ -43,7 +43,11 @@ class DisturbanceConfig:
     """Settings of the disturbance split (:mod:`stackelberg_irl.vessel.disturbance_split`; its game is
     :func:`~stackelberg_irl.vessel.disturbance_game.disturbance_game`)."""
 
-    load_frequency: float = 1.0  # rad/s: the internal model's harmonic load (the paper's disturbances' frequency)
+    load_frequency: float = 1.0  # rad/s: the internal model's harmonic load (the start, when adaptive_frequency)
+    adaptive_frequency: bool = True  # the internal model follows the load's dominant frequency (load_frequency.py)
+    frequency_range: tuple = (1.0, 8.0)  # rad/s: the frequencies the estimator can return (its filter bank's)
+    frequency_window: float = 10.0  # s: the time constant of its power averages, and how long the model first holds
+    frequency_tolerance: float = 0.05  # the model moves when the estimate differs from it by more than this fraction
     observer_bandwidth: float = 5.0  # rad/s: the load observer's poles are -bandwidth (1, 1.1, 1.2, 1.3)
     q_scale: float = 2.0  # the game's weight on theta is this times the scenario's Q (a design weight)
     follower_weight: float = 3.0  # the game's follower input weight is this times the scenario's G
@@ -61,6 +65,23 @@ class DisturbanceConfig:
             object.__setattr__(self, name, number(f"DisturbanceConfig.{name}", getattr(self, name), nonneg=True))
         scale = vector("DisturbanceConfig.state_scale", self.state_scale, 6, positive=True)
         object.__setattr__(self, "state_scale", scale)
+        if not isinstance(self.adaptive_frequency, bool):
+            raise ValueError(f"DisturbanceConfig.adaptive_frequency must be a bool, got {self.adaptive_frequency!r}")
+        lo, hi = vector("DisturbanceConfig.frequency_range", self.frequency_range, 2, positive=True)
+        if lo >= hi:
+            raise ValueError(f"DisturbanceConfig.frequency_range must be (lo, hi) with lo < hi, got {(lo, hi)}")
+        object.__setattr__(self, "frequency_range", (lo, hi))
+        if self.adaptive_frequency and not lo <= self.load_frequency <= hi:
+            raise ValueError(
+                f"DisturbanceConfig.load_frequency {self.load_frequency} must lie in frequency_range {(lo, hi)} when "
+                "adaptive_frequency is on (it is the model's start)"
+            )
+        for name in ("frequency_window", "frequency_tolerance"):
+            object.__setattr__(self, name, number(f"DisturbanceConfig.{name}", getattr(self, name), positive=True))
+        if not 0.01 <= self.frequency_tolerance <= 1.0:  # below 1 %, a game solved for nearly every estimate
+            raise ValueError(
+                f"DisturbanceConfig.frequency_tolerance must be in [0.01, 1], got {self.frequency_tolerance}"
+            )
 
 
 @dataclass(frozen=True)

@@ -414,7 +414,11 @@ class IRLController:
 
     @classmethod
     def _from_state(cls, payload: dict, learning: bool | None, record: bool, scenario) -> IRLController:
-        cfg = USVIRLConfig.from_dict(payload["config"])
+        config = payload["config"]
+        dist = config.get("disturbance") if isinstance(config, dict) else None
+        if isinstance(dist, dict) and dist and "adaptive_frequency" not in dist:  # written before the load model
+            config = {**config, "disturbance": {**dist, "adaptive_frequency": False}}  # adapted: run as trained
+        cfg = USVIRLConfig.from_dict(config)
         if learning is not None:
             cfg = replace(cfg, learning=learning)
         sc = payload["scenario"] if scenario is None else scenario

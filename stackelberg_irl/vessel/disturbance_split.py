@@ -11,15 +11,24 @@ and its rate. Per run and step:
    load ``h`` of ``load_frequency`` rad/s, fed with the applied force and the nominal model's known drift ``f_known``
    (:func:`~stackelberg_irl.vessel.identifier.known_drift`), poles ``-observer_bandwidth (1, 1.1, 1.2, 1.3)``,
    one Euler step of ``dt`` per control step (from the previous estimate, corrected by the newest measurement).
-   The neural identifier of the other splits is not used (its ``Wf`` stays zero).
+   The neural identifier of the other splits is not used (its ``Wf`` stays zero). **The load's frequency**
+   (``adaptive_frequency``, on by default): each run's model starts at ``load_frequency`` and, from
+   ``frequency_window`` s on, follows the dominant frequency of the observer's load estimate ``c_hat + h``
+   (:class:`~stackelberg_irl.vessel.load_frequency.LoadFrequencyEstimator`) whenever the estimate differs from the
+   model by more than ``frequency_tolerance``; the estimate is snapped to a log grid of ratio
+   ``1 + frequency_tolerance / 2`` (:meth:`DisturbanceSplit._adapt`), and the
+   observer (its ``h_dot`` rescaled to keep the harmonic's phase and amplitude) and the feedforward ``K_ff`` are the
+   game's at the new frequency (:meth:`DisturbanceSplit.model`). The learned block does not depend on the
+   frequency (below), so the learner is not touched.
 2. **Command** ``tau = base + v`` with ``base = -M f_known - c_hat + M (G1 theta - G1^2 J'e)`` (the known drift
    cancelled but its linear kinematic part, which is in the game's dynamics) and
 
        v = K_fb s + K_ff [h_X, h_X_dot, h_Y, h_Y_dot, h_N, h_N_dot],     s = [theta, J'e],
 
    ``K_fb`` the learner's leader (on ``s / state_scale``), ``K_ff`` the load columns of the game's analytic
-   equilibrium leader (the load states are uncontrollable, so the game's (theta, J'e) block, what the learner
-   learns, does not depend on them; the feedforward is the analytic answer to the load its observer estimates).
+   equilibrium leader at the run's load frequency (the load states are uncontrollable, so the game's (theta, J'e)
+   block, what the learner learns, does not depend on them; the feedforward is the analytic answer to the load its
+   observer estimates).
    **Hybrid start**: until the cancelling law ``-M f_known - c_hat - h - M (switch_stiffness theta + J'e)`` has stayed
    inside the actuator limits for ``switch_hold`` s, it acts (the game's linear law through the saturated
    transient costs about twice the optimum there: ``scripts/vessel_game_split.py --switch none``); then the game's
@@ -55,6 +64,7 @@ from usv_envs.info import MEASURED
 from ..laws import matrix_to_weights, weights_to_matrix
 from .disturbance_game import disturbance_game, disturbance_game_matrices, follower_state_weight
 from .identifier import known_drift
+from .load_frequency import LoadFrequencyEstimator
 
 __all__ = ["N_LEARNED", "DisturbanceSplit", "analytic_leader", "load_observer"]
 
@@ -90,10 +100,12 @@ class DisturbanceSplit:
         self.M, self.G1 = M, np.asarray(scenario.gamma1, float)
         self.limits, self.dt = np.asarray(scenario.actuator_limits, float), scenario.dt
         kw = {"omega": d.load_frequency, "discount": cfg.learner.discount, "follower_weight": d.follower_weight}
-        leader = cfg.learner.leader
+        leader, self._game_kw = cfg.learner.leader, {**kw, "q_scale": d.q_scale}
+        self.game_leader = leader
         self.game = disturbance_game(scenario, leader, q_scale=d.q_scale, **kw)
         prior = disturbance_game(scenario, leader, q_scale=d.prior_q_scale, **kw)
-        self.K_ff = self.game.K_leader[:, N_LEARNED:]
+        K_ff = self.game.K_leader[:, N_LEARNED:]  # at load_frequency; other frequencies' by model()
+        self._models = {d.load_frequency: (K_ff, *load_observer(d.load_frequency, d.observer_bandwidth))}
         A, B, Q = disturbance_game_matrices(scenario, d.load_frequency, d.q_scale)
         self.scale = np.asarray(d.state_scale, float)
         S, n = np.diag(self.scale), N_LEARNED
@@ -107,7 +119,15 @@ class DisturbanceSplit:
             "leader_weights": matrix_to_weights(S @ prior.P_leader[:n, :n] @ S),
             "follower_weights": matrix_to_weights(S @ prior.P_follower[:n, :n] @ S),
         }
-        self.Ao, self.L = load_observer(d.load_frequency, d.observer_bandwidth)
+        self.frequency = None
+        if d.adaptive_frequency:
+            if d.frequency_window < self.dt or d.frequency_range[1] >= np.pi / self.dt:
+                raise ValueError(
+                    f"IRLController: DisturbanceConfig.frequency_window ({d.frequency_window} s) must be at least the "
+                    f"scenario's dt ({self.dt} s) and frequency_range's upper end ({d.frequency_range[1]} rad/s) "
+                    f"below its Nyquist rate ({np.pi / self.dt:.6g} rad/s)"
+                )
+            self.frequency = LoadFrequencyEstimator(*d.frequency_range, self.dt, d.frequency_window)
         self.start(0)
 
     def exact_value(self) -> np.ndarray:
@@ -128,9 +148,46 @@ class DisturbanceSplit:
         rates[ok] = np.linalg.eigvals(self.A_s + self.B_s @ K[ok]).real.max(axis=1)
         return rates <= -self.d.stability_margin
 
+    def model(self, omega: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(K_ff, Ao, L)`` of a load model of ``omega`` rad/s: the game's load feedforward (3, 6) and the
+        observer (:func:`load_observer`), solved once per frequency."""
+        if omega not in self._models:
+            kw = {**self._game_kw, "omega": omega}
+            K = disturbance_game(self.sc, self.game_leader, **kw).K_leader[:, N_LEARNED:]
+            self._models[omega] = (K, *load_observer(omega, self.d.observer_bandwidth))
+        return self._models[omega]
+
+    def _set_frequency(self, rows: np.ndarray, omegas: np.ndarray) -> None:
+        """Runs ``rows`` take load models of ``omegas``; their observers keep the harmonic's phase and amplitude
+        (``h_dot`` scaled by the ratio of the frequencies: ``h = a sin(phi)``, ``h_dot = a omega cos(phi)``)."""
+        for i, w in zip(rows, omegas, strict=True):
+            if self.z is not None:
+                self.z[i, :, 3] *= w / self.omega[i]
+            self.omega[i] = w
+            self.K_run[i], self.Ao_run[i], self.L_run[i] = self.model(float(w))
+
+    def _adapt(self, load: np.ndarray, t: np.ndarray) -> None:
+        """The filter bank's step on the observer's load estimate; a run whose estimate has moved more than
+        ``frequency_tolerance`` from its model (from ``frequency_window`` s on) takes the estimate snapped to the
+        log grid ``frequency_range[0] (1 + frequency_tolerance / 2)^k``, capped at ``frequency_range[1]`` (each grid
+        frequency's game is solved once, when a run first needs it)."""
+        self.frequency.update(load)
+        est = self.frequency.estimate()
+        moved = (t >= self.d.frequency_window) & (np.abs(est - self.omega) > self.d.frequency_tolerance * self.omega)
+        if moved.any():
+            lo, step = self.d.frequency_range[0], np.log1p(0.5 * self.d.frequency_tolerance)
+            snapped = lo * np.exp(np.round(np.log(est[moved] / lo) / step) * step)
+            self._set_frequency(np.nonzero(moved)[0], np.minimum(snapped, self.d.frequency_range[1]))
+
     def start(self, n: int) -> None:
-        """A new episode of ``n`` runs: observers unset, every run on the cancelling law."""
+        """A new episode of ``n`` runs: observers unset, every run on the cancelling law and its load model at
+        ``load_frequency``."""
         self.z = None
+        self.omega = np.full(n, self.d.load_frequency)
+        K, Ao, L = self.model(self.d.load_frequency)
+        self.K_run, self.Ao_run, self.L_run = (np.repeat(a[None], n, axis=0) for a in (K, Ao, L))
+        if self.frequency is not None:
+            self.frequency.reset(n)
         self.u_in = np.zeros((n, 3))
         self.game_on = np.zeros(n, dtype=bool)
         self.inside_since = np.full(n, np.nan)
@@ -142,7 +199,9 @@ class DisturbanceSplit:
             self.z = np.zeros((q.shape[0], 3, 4))
             self.z[:, :, 0] = q
         else:
-            dz = self.z @ self.Ao.T + (q - self.z[:, :, 0])[:, :, None] * self.L
+            # per run its own model; elementwise products and sums keep each run's numbers those it has alone
+            dz = (self.z[:, :, None, :] * self.Ao_run[:, None]).sum(axis=-1)
+            dz += (q - self.z[:, :, 0])[:, :, None] * self.L_run[:, None]
             dz[:, :, 0] += self.u_in
             self.z = self.z + self.dt * dz
         return self.z
@@ -157,6 +216,8 @@ class DisturbanceSplit:
         jte = np.stack([c * e[:, 0] + s * e[:, 1], -s * e[:, 0] + c * e[:, 1], e[:, 2]], axis=1)
         z = self._loads(theta @ self.M.T)
         c_hat, h = z[:, :, 1], z[:, :, 2]
+        if self.d.adaptive_frequency:
+            self._adapt(c_hat + h, t)
         drift = known_drift(meas, ref, self.sc.nominal, self.G1) @ self.M.T  # M f_known
         base = -drift - c_hat + (theta @ self.G1.T - jte @ (self.G1 @ self.G1).T) @ self.M.T
         cancel = -drift - c_hat - h - (self.d.switch_stiffness * theta + jte) @ self.M.T
@@ -175,7 +236,7 @@ class DisturbanceSplit:
     def command(self, st: dict, v_fb: np.ndarray, probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(tau, applied, learner_input)`` from the learner's feedback ``v_fb`` (B, 3) and ``probe`` ((B, 3) or
         None: added to the game's law only); records the observer's input for the next step."""
-        v = v_fb + st["x_load"] @ self.K_ff.T
+        v = v_fb + (self.K_run * st["x_load"][:, None, :]).sum(axis=-1)
         if probe is not None:
             v = v + np.where(self.game_on[:, None], probe, 0.0)
         on = self.game_on[:, None]
