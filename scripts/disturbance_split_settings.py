@@ -8,7 +8,14 @@ learned-feedback split, learning online from its prior) and the disturbance spli
 ``load_frequency,observer_bandwidth,q_scale``: the load model fixed at that frequency, or with ``,adaptive``
 appended starting there and following the load's frequency (``adaptive_frequency``, the split's default).
 Evaluated on the randomized scenario (``--seeds``) or, with ``--exact``, on its exact experiment (seed 0). Writes
-JSON (the mean J2 and position RMSE after 30 s of each).
+JSON (the mean J2 and position RMSE after 30 s of each). ``--window`` sets the adaptive settings'
+``frequency_window``; ``--oracle W`` replaces their estimate by ``W`` rad/s (what the hold alone costs). The
+window was chosen on the tuning seeds 100-104, not the evaluation seeds 0-9:
+
+    python scripts/disturbance_split_settings.py --scenarios waves paper current gusts --seeds 100-104 \\
+        --settings 1,5,2,adaptive 1,5,2 5.2,5,2 --window W --json F          # W = 2, 4, 10
+    python scripts/disturbance_split_settings.py --scenarios waves --seeds 100-104 --settings 1,5,2,adaptive \\
+        --oracle 5.2 --window W --json F                                     # W = 3, 10
 
     python scripts/disturbance_split_settings.py --scenarios waves current gusts --seeds 0-4 --json F
     python scripts/disturbance_split_settings.py --scenarios realistic paper --exact \\
@@ -51,6 +58,8 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", default="0-4")
     p.add_argument("--exact", action="store_true", help="each scenario's exact experiment, seed 0")
     p.add_argument("--settings", nargs="+", default=DEFAULT_SETTINGS, help="frequency,bandwidth,q_scale[,adaptive]")
+    p.add_argument("--window", type=float, help="frequency_window (s) of the adaptive settings (default: the split's)")
+    p.add_argument("--oracle", type=float, help="the adaptive settings' estimate held at this frequency (rad/s)")
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
     seeds = [0] if args.exact else parse_seeds(args.seeds)
@@ -68,11 +77,15 @@ def main(argv=None) -> int:
             cfg = USVIRLConfig.for_split("disturbance", learning=False)
             d = replace(cfg.disturbance, load_frequency=omega, observer_bandwidth=bw, q_scale=qs,
                         adaptive_frequency=len(fields) == 4)  # fmt: skip
+            if d.adaptive_frequency and args.window is not None:
+                d = replace(d, frequency_window=args.window)
             cfg = replace(cfg, disturbance=d)
-            row[setting] = {
-                "prior": _score(IRLController(sc, cfg), sc, seeds),
-                "analytic": _score(analytic_leader(IRLController(sc, cfg)), sc, seeds),
-            }
+            prior, analytic = IRLController(sc, cfg), analytic_leader(IRLController(sc, cfg))
+            for ctrl in (prior, analytic):
+                if d.adaptive_frequency and args.oracle is not None:  # the hold alone: the estimate is known
+                    bank = ctrl.disturbance.frequency
+                    bank.estimate = lambda bank=bank: np.full(bank.power.shape[0], args.oracle)
+            row[setting] = {"prior": _score(prior, sc, seeds), "analytic": _score(analytic, sc, seeds)}
         report[name] = row
         print(name, json.dumps(row), flush=True)
     atomic_write_text(Path(args.json), json.dumps(report, indent=2) + "\n")
