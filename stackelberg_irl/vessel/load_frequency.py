@@ -4,9 +4,9 @@ The disturbance split's internal model is a harmonic load of one frequency per r
 (:mod:`~stackelberg_irl.vessel.disturbance_split`); its game's feedforward depends on that frequency strongly
 (a 1 rad/s load is rejected nearly whole, a 5 rad/s one nearly not at all: the vessel's mass filters it, and
 fighting it costs force). A fixed frequency fits one sea: the paper's 1 rad/s model costs 55 % more J2 than
-``irl`` on ``waves`` (energy near 5.2 rad/s), the waves' frequency 11 % less (docs/findings.md). This estimator
-finds the frequency from the data, as marine observers with adaptive wave filtering estimate the waves' peak
-frequency online rather than assume it (Strand and Fossen, 1999, in *New Directions in Nonlinear Observer
+``irl`` on ``waves`` (energy near 5.2 rad/s), the waves' peak frequency about 10 % less (docs/findings.md). This
+estimator finds the frequency from the data, as marine observers with adaptive wave filtering estimate the waves'
+peak frequency online rather than assume it (Strand and Fossen, 1999, in *New Directions in Nonlinear Observer
 Design*, LNCIS 244; Belleter, Galeazzi and Fossen, Ocean Engineering 97, 2015).
 
 It is a running spectrum analyzer: per run and axis, ``N_BANDS`` second-order band-pass filters
