@@ -8,7 +8,7 @@ from usv_envs.validation import check_keys, choice, number, vector
 
 from ..learner import IRLConfig
 
-__all__ = ["DISTURBANCE_LEARNER", "VALUE_SPLITS", "DisturbanceConfig", "USVIRLConfig"]
+__all__ = ["DISTURBANCE_ADDED", "DISTURBANCE_LEARNER", "VALUE_SPLITS", "DisturbanceConfig", "USVIRLConfig"]
 
 VALUE_SPLITS = ("learned-feedback", "backstepping", "disturbance")  # the leader's value split (controller docstring)
 # the disturbance split's learner (stackelberg_irl.vessel.disturbance_split): discounted policy iteration over
@@ -56,6 +56,7 @@ class DisturbanceConfig:
     switch_stiffness: float = 0.3  # 1/s: the cancelling law's gain on theta
     settle: float = 10.0  # s after the switch before a run's data enter the learner
     stability_margin: float = 0.1  # 1/s: a learned leader whose nominal (theta, J'e) loop decays slower is refused
+    noise_gate: float = 0.001  # a window is left out while the sensor noise's power in its state passes this fraction
     state_scale: tuple = _SCALE  # the learner's units for (theta, J'e): its state is (theta, J'e) / state_scale
 
     def __post_init__(self) -> None:
@@ -78,10 +79,18 @@ class DisturbanceConfig:
             )
         for name in ("frequency_window", "frequency_tolerance"):
             object.__setattr__(self, name, number(f"DisturbanceConfig.{name}", getattr(self, name), positive=True))
+        object.__setattr__(self, "noise_gate", number("DisturbanceConfig.noise_gate", self.noise_gate, nonneg=True))
+        if not self.noise_gate < 1.0:  # a ratio of powers (disturbance_split, step 3); 0: off
+            raise ValueError(f"DisturbanceConfig.noise_gate must be in [0, 1), got {self.noise_gate}")
         if not 0.01 <= self.frequency_tolerance <= 1.0:  # below 1 %, a game solved for nearly every estimate
             raise ValueError(
                 f"DisturbanceConfig.frequency_tolerance must be in [0.01, 1], got {self.frequency_tolerance}"
             )
+
+
+# DisturbanceConfig settings added after its first release, at the values that make a file written before them run
+# as it was trained (IRLController.load): the load model fixed, no noise gate
+DISTURBANCE_ADDED = {"adaptive_frequency": False, "noise_gate": 0.0}
 
 
 @dataclass(frozen=True)

@@ -98,7 +98,7 @@ from .._fast.vessel import COMPOSE, FIRST_STEP, MEASURED, NEXT_STEP, NO_PREVIOUS
 from ..laws import matrix_to_weights
 from ..learner import StackelbergIRL
 from .checkpoint import FORMAT, FORMAT_VERSION, read_checkpoint, read_weights
-from .config import USVIRLConfig
+from .config import DISTURBANCE_ADDED, USVIRLConfig
 from .disturbance_split import N_LEARNED, DisturbanceSplit
 from .game import canceled_gain_value, canceled_game
 from .identifier import N_FEATURES
@@ -336,7 +336,8 @@ class IRLController:
         sampled, learned = None, False
         if cfg.learning and self._prev is not None:
             p, solves, before = self._prev, self.learner.iterations, self.learner.state_dict()
-            self.learner.exclude(~p["settled"])
+            self.learner.exclude(~(p["settled"] & p["quiet"]))
+            ds.noisy += int((p["settled"] & ~p["quiet"]).sum())
             self.learner.observe(p["s"], p["tau_learner"], st["s"], ds.g, dt=self.dt)
             learned = self.learner.iterations != solves
             if learned:  # a solved run whose new leader is not admissible keeps the weights it had before the solve
@@ -349,7 +350,7 @@ class IRLController:
         tau, applied, tau_learner = ds.command(st, v, self._probe(info, n) if self._probing else None)
         follower = np.clip(w + (tau_learner - v) @ self.learner.T.T, -self.follower_limits, self.follower_limits)
         self.updates += int(learned or not cfg.learning)
-        self._prev = {"s": st["s"], "settled": st["settled"], "tau_learner": tau_learner}
+        self._prev = {"s": st["s"], "settled": st["settled"], "quiet": st["quiet"], "tau_learner": tau_learner}
         self._record(info, applied, tau_learner, follower, single)
         return tau[0] if single else tau
 
@@ -416,8 +417,8 @@ class IRLController:
     def _from_state(cls, payload: dict, learning: bool | None, record: bool, scenario) -> IRLController:
         config = payload["config"]
         dist = config.get("disturbance") if isinstance(config, dict) else None
-        if isinstance(dist, dict) and dist and "adaptive_frequency" not in dist:  # written before the load model
-            config = {**config, "disturbance": {**dist, "adaptive_frequency": False}}  # adapted: run as trained
+        if isinstance(dist, dict) and dist:  # settings added since a file was written: off, so it runs as trained
+            config = {**config, "disturbance": {**DISTURBANCE_ADDED, **dist}}
         cfg = USVIRLConfig.from_dict(config)
         if learning is not None:
             cfg = replace(cfg, learning=learning)

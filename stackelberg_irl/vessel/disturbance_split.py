@@ -41,7 +41,13 @@ and its rate. Per run and step:
    game's r1). Its off-policy correction removes the feedforward's and the probing's part of the input. A run's
    data enter only from ``settle`` s after its switch (:meth:`StackelbergIRL.exclude` leaves the windows before out:
    the transient is far from the linear game). Probing (``USVIRLConfig.probing``) acts on the game's law while
-   learning, from the switch on.
+   learning, from the switch on. **Noise gate** (``noise_gate``): sensor noise in the learner's state biases its
+   least squares (errors in variables: on ``realistic`` learning online raised J2 and doubled the tracking error,
+   ``scripts/noise_gate.py``), so a run's data are left out of a window while the noise's power in any component of
+   its state exceeds ``noise_gate`` times that component's power (:meth:`DisturbanceSplit._quiet`), and a run the
+   gate has closed on stops probing for the rest of the episode. The default 1e-3 lies between the noise-free
+   scenarios' largest ratio at a settled step (6e-6) and ``realistic``'s median (3e-3); a window is left out when
+   any of its steps passes the gate, which on ``realistic`` leaves out every window.
 4. **Admissible updates**: a solve whose new leader would not stabilize the game's nominal (theta, J'e) loop with a
    decay rate of at least ``stability_margin`` (the real parts of ``A_ss + B_s K`` below ``-stability_margin``;
    the nominal model only refuses, it computes nothing) leaves that run's weights as they were before the solve
@@ -119,6 +125,8 @@ class DisturbanceSplit:
             "leader_weights": matrix_to_weights(S @ prior.P_leader[:n, :n] @ S),
             "follower_weights": matrix_to_weights(S @ prior.P_follower[:n, :n] @ S),
         }
+        self._noise_alpha = 1.0 / (cfg.learner.ls_intervals * cfg.learner.interval_steps)  # averages over a window
+        self.noisy = 0  # settled steps whose window the noise gate left out (summed over runs)
         self.frequency = None
         if d.adaptive_frequency:
             if d.frequency_window < self.dt or d.frequency_range[1] >= np.pi / self.dt:
@@ -189,7 +197,10 @@ class DisturbanceSplit:
         if self.frequency is not None:
             self.frequency.reset(n)
         self.u_in = np.zeros((n, 3))
+        self._s1 = self._s2 = None  # the learner's state one and two steps back (the noise gate)
+        self.noise_power, self.state_power = np.zeros((n, N_LEARNED)), np.zeros((n, N_LEARNED))
         self.game_on = np.zeros(n, dtype=bool)
+        self.gated = np.zeros(n, dtype=bool)  # the noise gate has left out some of the run's settled data
         self.inside_since = np.full(n, np.nan)
         self.t_switch = np.full(n, np.nan)
 
@@ -205,6 +216,19 @@ class DisturbanceSplit:
             dz[:, :, 0] += self.u_in
             self.z = self.z + self.dt * dz
         return self.z
+
+    def _quiet(self, s: np.ndarray) -> np.ndarray:
+        """Per run, whether the sensor noise's power in each component of the learner's state ``s`` (B, 6) is at
+        most ``noise_gate`` times that component's power, both averaged over a least-squares window (first-order
+        averages). The noise's power is estimated from second differences: white noise ``n`` has
+        ``var(n_k - 2 n_(k-1) + n_(k-2)) = 6 var(n)``, a smooth signal's second differences are ``O(dt^2)``
+        (the difference-based variance estimate, Gasser, Sroka and Jennen-Steinmetz, Biometrika 73(3), 1986)."""
+        a = self._noise_alpha
+        self.state_power += a * (s**2 - self.state_power)
+        if self._s2 is not None:
+            self.noise_power += a * ((s - 2.0 * self._s1 + self._s2) ** 2 / 6.0 - self.noise_power)
+        self._s2, self._s1 = self._s1, s
+        return np.all(self.noise_power <= self.d.noise_gate * self.state_power, axis=1)
 
     def state(self, meas: np.ndarray, ref: np.ndarray, t: np.ndarray) -> dict:
         """The step's quantities per run: ``s`` (B, 6) in the learner's units, the load state ``x_load`` (B, 6), the
@@ -230,15 +254,17 @@ class DisturbanceSplit:
         settled = self.game_on & (t >= self.t_switch + self.d.settle)
         s_state = np.concatenate([theta, jte], axis=1) / self.scale
         x_load = z[:, :, 2:].reshape(-1, 6)  # (h_X, h_X_dot, h_Y, h_Y_dot, h_N, h_N_dot)
+        quiet = self._quiet(s_state) if self.d.noise_gate > 0 else np.ones(len(s_state), dtype=bool)
+        self.gated |= settled & ~quiet
         return {"s": s_state, "x_load": x_load, "base": base, "drift": drift, "cancel": cancel, "h": h,
-                "settled": settled}  # fmt: skip
+                "settled": settled, "quiet": quiet}  # fmt: skip
 
     def command(self, st: dict, v_fb: np.ndarray, probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(tau, applied, learner_input)`` from the learner's feedback ``v_fb`` (B, 3) and ``probe`` ((B, 3) or
         None: added to the game's law only); records the observer's input for the next step."""
         v = v_fb + (self.K_run * st["x_load"][:, None, :]).sum(axis=-1)
-        if probe is not None:
-            v = v + np.where(self.game_on[:, None], probe, 0.0)
+        if probe is not None:  # on the game's law, until the noise gate has closed on a run (it learns no more)
+            v = v + np.where((self.game_on & ~self.gated)[:, None], probe, 0.0)
         on = self.game_on[:, None]
         tau = np.where(on, st["base"] + v, st["cancel"])
         applied = np.clip(tau, -self.limits, self.limits)
