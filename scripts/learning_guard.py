@@ -10,10 +10,12 @@ episode the guard does not act: ``irl-monotone`` is the untrained ``irl`` with `
 update its own next evaluation finds worse is reverted), the check of whether the learner's own evidence catches
 the harm there. ``--value-split disturbance`` runs the same for the disturbance split (``irl-disturbance``; its
 frozen prior in place of ``irl-no-learning``; each trained model also evaluated frozen, ``trained_*_frozen``;
-no ``irl-monotone``). Writes JSON.
+no ``irl-monotone``). ``--guard on`` (``off``) trains with the guard (without it) only. Writes JSON.
 
     python scripts/learning_guard.py --scenarios paper realistic --episodes 30 20 --json results/learning_guard.json
     python scripts/learning_guard.py --value-split disturbance --json results/learning_guard_disturbance.json
+    python scripts/learning_guard.py --value-split disturbance --scenarios realistic --episodes 20 --guard on \
+        --json results/learning_guard_disturbance_realistic.json
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ def main(argv=None) -> int:
     p.add_argument("--average", action="store_true", help="train with --average")
     p.add_argument("--prior-gain", type=float)
     p.add_argument("--value-split", choices=("learned-feedback", "disturbance"), default="learned-feedback")
+    p.add_argument("--guard", choices=("both", "on", "off"), default="both", help="train with it, without, or both")
     p.add_argument("--out", default="runs/learning_guard", help="training folders")
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
@@ -74,7 +77,7 @@ def main(argv=None) -> int:
             mono = IRLController(test, replace(base, learner=replace(base.learner, ls_monotone=True)))
             row["irl-monotone"] = _summary(evaluate(mono, test, seeds, compute="off"))
             row["irl-monotone"]["reverted"] = mono.learner.reverted
-        for guard in (True, False):
+        for guard in {"both": (True, False), "on": (True,), "off": (False,)}[args.guard]:
             out = Path(args.out) / f"{name}_{split}_{'guard' if guard else 'no-guard'}"
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")

@@ -48,8 +48,8 @@ def scenario(name: str):
 
 
 def ratios(sc, seeds) -> np.ndarray:
-    """The gate's noise ratio at every settled step of the frozen split's runs (its prior, gate off: the ratio
-    is measured, not acted on)."""
+    """The gate's noise ratio at every settled step of the frozen split's runs (its prior; a frozen controller
+    neither learns nor probes, so the gate, set to 1e-12 to compute the ratio, acts on nothing)."""
     cfg = USVIRLConfig.for_split("disturbance", learning=False)
     ctrl = IRLController(sc, replace(cfg, disturbance=replace(cfg.disturbance, noise_gate=1e-12)))
     ds, seen = ctrl.disturbance, []
@@ -77,7 +77,7 @@ def online(sc, seeds, gate: float) -> dict:
             "J2": float(np.mean([r["J2"] for r in runs])),
             "rmse_position_after_30s": float(np.mean([r["rmse_position_after_30s"] for r in runs])),
             "value_error": float(np.mean(value_error(ctrl))),
-            "windows_solved": int(ctrl.learner.iterations * len(seeds) - ctrl.learner.excluded),
+            "windows_solved": int(ctrl.learner.iterations * len(seeds) - ctrl.learner.excluded),  # or refused
             "steps_gated": int(ctrl.disturbance.noisy),
         }
     return out

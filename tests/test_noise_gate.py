@@ -67,7 +67,7 @@ def test_a_runs_gate_is_the_one_it_has_alone():
 
 
 def test_on_a_noisy_vessel_every_window_is_left_out_and_on_a_noise_free_one_none():
-    sc = load_scenario("realistic")  # sensor noise: the learner's state has 0.005-0.018 of its power in noise
+    sc = load_scenario("realistic")  # sensor noise: 4e-4 to 2e-2 of the learner's state's power at settled steps
     ctrl = IRLController(sc, USVIRLConfig.for_split("disturbance"))
     prior = np.repeat(ctrl.learner.W2c, 2, axis=0)
     rollouts(ctrl, sc, seeds=[0, 1])
@@ -109,3 +109,13 @@ def test_a_file_written_before_the_noise_gate_runs_as_it_was_trained(tmp_path):
     assert IRLController.load(tmp_path / "old.pt").config.disturbance.noise_gate == 0.0
     ctrl.save(tmp_path / "new.pt")
     assert IRLController.load(tmp_path / "new.pt").config.disturbance.noise_gate == DisturbanceConfig().noise_gate > 0
+
+
+@pytest.mark.parametrize("split", ["learned-feedback", "backstepping"])
+def test_a_file_of_another_split_written_before_the_gate_loads(tmp_path, split):
+    ctrl = IRLController("paper", USVIRLConfig.for_split(split))
+    payload = ctrl.state()
+    for key in ("noise_gate", "adaptive_frequency"):
+        del payload["config"]["disturbance"][key]  # its (unused) disturbance settings, as an older version wrote them
+    save_sealed_torch(payload, tmp_path / "old.pt")
+    assert IRLController.load(tmp_path / "old.pt").config == ctrl.config

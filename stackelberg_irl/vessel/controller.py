@@ -336,7 +336,7 @@ class IRLController:
         sampled, learned = None, False
         if cfg.learning and self._prev is not None:
             p, solves, before = self._prev, self.learner.iterations, self.learner.state_dict()
-            self.learner.exclude(~(p["settled"] & p["quiet"]))
+            self.learner.exclude(~(p["settled"] & p["quiet"] & ~ds.gated))
             ds.noisy += int((p["settled"] & ~p["quiet"]).sum())
             self.learner.observe(p["s"], p["tau_learner"], st["s"], ds.g, dt=self.dt)
             learned = self.learner.iterations != solves
@@ -417,8 +417,8 @@ class IRLController:
     def _from_state(cls, payload: dict, learning: bool | None, record: bool, scenario) -> IRLController:
         config = payload["config"]
         dist = config.get("disturbance") if isinstance(config, dict) else None
-        if isinstance(dist, dict) and dist:  # settings added since a file was written: off, so it runs as trained
-            config = {**config, "disturbance": {**DISTURBANCE_ADDED, **dist}}
+        if isinstance(dist, dict) and dist and config.get("value_split") == "disturbance":  # settings added since a
+            config = {**config, "disturbance": {**DISTURBANCE_ADDED, **dist}}  # file was written: off, as trained
         cfg = USVIRLConfig.from_dict(config)
         if learning is not None:
             cfg = replace(cfg, learning=learning)

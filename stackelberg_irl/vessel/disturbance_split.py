@@ -42,12 +42,13 @@ and its rate. Per run and step:
    data enter only from ``settle`` s after its switch (:meth:`StackelbergIRL.exclude` leaves the windows before out:
    the transient is far from the linear game). Probing (``USVIRLConfig.probing``) acts on the game's law while
    learning, from the switch on. **Noise gate** (``noise_gate``): sensor noise in the learner's state biases its
-   least squares (errors in variables: on ``realistic`` learning online raised J2 and doubled the tracking error,
-   ``scripts/noise_gate.py``), so a run's data are left out of a window while the noise's power in any component of
-   its state exceeds ``noise_gate`` times that component's power (:meth:`DisturbanceSplit._quiet`), and a run the
-   gate has closed on stops probing for the rest of the episode. The default 1e-3 lies between the noise-free
-   scenarios' largest ratio at a settled step (6e-6) and ``realistic``'s median (3e-3); a window is left out when
-   any of its steps passes the gate, which on ``realistic`` leaves out every window.
+   least squares (errors in variables: on ``realistic`` learning online cost 1.8 % J2 and 9 % position RMSE after
+   30 s over the frozen prior, and without its thruster lag doubled that RMSE; ``scripts/noise_gate.py``), so a
+   run's data are left out of a window while the noise's power in any component of its state exceeds
+   ``noise_gate`` times that component's power (:meth:`DisturbanceSplit._quiet`), and a run the gate has closed on
+   at a settled step learns no more and stops probing for the rest of the episode. The default 1e-3 lies between
+   the noise-free scenarios' largest ratio at a settled step (6e-6) and ``realistic``'s median (3e-3); a window is
+   left out when any of its steps passes the gate, which on ``realistic`` leaves out every window.
 4. **Admissible updates**: a solve whose new leader would not stabilize the game's nominal (theta, J'e) loop with a
    decay rate of at least ``stability_margin`` (the real parts of ``A_ss + B_s K`` below ``-stability_margin``;
    the nominal model only refuses, it computes nothing) leaves that run's weights as they were before the solve
@@ -126,7 +127,7 @@ class DisturbanceSplit:
             "follower_weights": matrix_to_weights(S @ prior.P_follower[:n, :n] @ S),
         }
         self._noise_alpha = 1.0 / (cfg.learner.ls_intervals * cfg.learner.interval_steps)  # averages over a window
-        self.noisy = 0  # settled steps whose window the noise gate left out (summed over runs)
+        self.noisy = 0  # settled steps at which the noise gate was closed (summed over runs)
         self.frequency = None
         if d.adaptive_frequency:
             if d.frequency_window < self.dt or d.frequency_range[1] >= np.pi / self.dt:
@@ -200,7 +201,7 @@ class DisturbanceSplit:
         self._s1 = self._s2 = None  # the learner's state one and two steps back (the noise gate)
         self.noise_power, self.state_power = np.zeros((n, N_LEARNED)), np.zeros((n, N_LEARNED))
         self.game_on = np.zeros(n, dtype=bool)
-        self.gated = np.zeros(n, dtype=bool)  # the noise gate has left out some of the run's settled data
+        self.gated = np.zeros(n, dtype=bool)  # the noise gate has closed at one of the run's settled steps
         self.inside_since = np.full(n, np.nan)
         self.t_switch = np.full(n, np.nan)
 
@@ -219,8 +220,9 @@ class DisturbanceSplit:
 
     def _quiet(self, s: np.ndarray) -> np.ndarray:
         """Per run, whether the sensor noise's power in each component of the learner's state ``s`` (B, 6) is at
-        most ``noise_gate`` times that component's power, both averaged over a least-squares window (first-order
-        averages). The noise's power is estimated from second differences: white noise ``n`` has
+        most ``noise_gate`` times that component's power, both first-order averages with a least-squares window's
+        time constant, from the episode's start (so the first settled windows' state power still holds some of the
+        start's transient). The noise's power is estimated from second differences: white noise ``n`` has
         ``var(n_k - 2 n_(k-1) + n_(k-2)) = 6 var(n)``, a smooth signal's second differences are ``O(dt^2)``
         (the difference-based variance estimate, Gasser, Sroka and Jennen-Steinmetz, Biometrika 73(3), 1986)."""
         a = self._noise_alpha
