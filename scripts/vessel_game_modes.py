@@ -13,8 +13,8 @@ For each mode (``stackelberg``, ``nash``, ``commitment``) the analytic leader of
   paper's (its input weight ``G`` unscaled, a follower three times as strong).
 
 The commitment is the leader's best against a best-responding follower by construction (it starts from the other
-two gains and keeps the best: ``stackelberg_irl.lq``). The PPO adversary is not run here (``usv-stackelberg
-benchmark --adversary-steps``).
+two gains and keeps the best: ``stackelberg_irl.lq``). The same laws against a trained PPO adversary:
+``scripts/vessel_game_adversary.py``.
 
     python scripts/vessel_game_modes.py --json results/vessel_game_modes.json
 """
