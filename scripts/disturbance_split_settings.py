@@ -8,8 +8,9 @@ learned-feedback split, learning online from its prior) and the disturbance spli
 ``load_frequency,observer_bandwidth,q_scale``: the load model fixed at that frequency, or with ``,adaptive``
 appended starting there and following the load's frequency (``adaptive_frequency``, the split's default).
 Evaluated on the randomized scenario (``--seeds``) or, with ``--exact``, on its exact experiment (seed 0). Writes
-JSON (the mean J2 and position RMSE after 30 s of each). ``--window`` sets the adaptive settings'
-``frequency_window``; ``--oracle W`` replaces their estimate by ``W`` rad/s (what the hold alone costs). The
+JSON (the mean J2, its parts in 0-10 s, 10-30 s and 30-100 s, and the position RMSE after 30 s of each).
+``--window`` sets the adaptive settings' ``frequency_window``; ``--oracle W`` replaces their estimate by ``W`` rad/s
+(what the hold alone costs); ``--stiffness K`` every setting's ``switch_stiffness`` (the cancelling start's). The
 window was chosen on the tuning seeds 100-104, not the evaluation seeds 0-9:
 
     python scripts/disturbance_split_settings.py --scenarios waves paper current gusts --seeds 100-104 \\
@@ -20,6 +21,8 @@ window was chosen on the tuning seeds 100-104, not the evaluation seeds 0-9:
     python scripts/disturbance_split_settings.py --scenarios waves current gusts --seeds 0-4 --json F
     python scripts/disturbance_split_settings.py --scenarios realistic paper --exact \\
         --settings 1,5,2 1,3,2 1,1.5,2 1,1,2 1,0.7,2 --json F
+    python scripts/disturbance_split_settings.py --scenarios current gusts paper --seeds 100-104 \
+        --settings 1,5,2,adaptive --stiffness K --json F                      # K = 0.3 (the default), 0.6
 """
 
 from __future__ import annotations
@@ -44,11 +47,20 @@ from usv_envs.scenario import load_scenario
 DEFAULT_SETTINGS = ["1,5,2,adaptive", "1,5,2", "5.2,5,2", "1,5,1", "1,2,2"]
 
 
+WINDOWS = ((0.0, 10.0), (10.0, 30.0), (30.0, 100.0))  # s: the saturated start, the settling, the steady state
+
+
 def _score(ctrl, sc, seeds) -> dict:
-    runs = [run_metrics(t) for t in rollouts(ctrl, sc, seeds)]
+    trajectories = rollouts(ctrl, sc, seeds)
+    runs = [run_metrics(t) for t in trajectories]
+    windows = {}
+    for a, b in WINDOWS:  # J2's part in (a, b] s
+        part = [np.sum(t["r2"][(t["t"] > a) & (t["t"] <= b)]) * sc.dt for t in trajectories]
+        windows[f"J2_{a:g}_{b:g}s"] = float(np.mean(part))
     return {
         "J2": float(np.mean([r["J2"] for r in runs])),
         "rmse_position_after_30s": float(np.mean([r["rmse_position_after_30s"] for r in runs])),
+        **windows,
     }
 
 
@@ -60,6 +72,7 @@ def main(argv=None) -> int:
     p.add_argument("--settings", nargs="+", default=DEFAULT_SETTINGS, help="frequency,bandwidth,q_scale[,adaptive]")
     p.add_argument("--window", type=float, help="frequency_window (s) of the adaptive settings (default: the split's)")
     p.add_argument("--oracle", type=float, help="the adaptive settings' estimate held at this frequency (rad/s)")
+    p.add_argument("--stiffness", type=float, help="every setting's switch_stiffness (1/s; default: the split's)")
     p.add_argument("--json", required=True)
     args = p.parse_args(argv)
     seeds = [0] if args.exact else parse_seeds(args.seeds)
@@ -79,6 +92,8 @@ def main(argv=None) -> int:
                         adaptive_frequency=len(fields) == 4)  # fmt: skip
             if d.adaptive_frequency and args.window is not None:
                 d = replace(d, frequency_window=args.window)
+            if args.stiffness is not None:
+                d = replace(d, switch_stiffness=args.stiffness)
             cfg = replace(cfg, disturbance=d)
             prior, analytic = IRLController(sc, cfg), analytic_leader(IRLController(sc, cfg))
             for ctrl in (prior, analytic):
