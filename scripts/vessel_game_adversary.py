@@ -30,6 +30,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+from vessel_game_modes import LAW
 from vessel_game_split import SplitLaw
 
 from stackelberg_irl.experiments.adversarial import adversarial_robustness
@@ -42,7 +43,6 @@ from usv_envs.scenario import load_scenario
 MODES = ("stackelberg", "nash", "commitment")
 LEARNED = ("stackelberg", "nash")  # the modes the split learns (it refuses a commitment leader)
 LABELS = {"split": "irl-disturbance ({})", "analytic": "analytic ({})", "registry": "{}"}  # a job's leader
-LAW = {"omega": 1.0, "bandwidth": 5.0, "kin": True, "perfect": False, "switch": "sat", "hold": 1.0, "stiff": 0.3}
 
 
 def split_leader(scenario: str, mode: str) -> IRLController:

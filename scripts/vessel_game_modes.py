@@ -35,6 +35,9 @@ from stackelberg_irl.vessel.disturbance_game import N_STATE, disturbance_game_ma
 from stackelberg_irl.vessel.disturbance_game import disturbance_game as game
 from usv_envs.scenario import load_scenario
 
+# the law of scripts/vessel_game_split.py as the split runs it: its observer, start and switch (also the adversary's)
+LAW = {"omega": 1.0, "bandwidth": 5.0, "kin": True, "perfect": False, "switch": "sat", "hold": 1.0, "stiff": 0.3}
+
 
 def worst_case(sc, K, q_scale: float, follower_weight: float, discount: float, scale) -> float:
     """``trace(S P2 S)`` of the leader's gain ``K`` (3, 12) against the best response of a follower of weight
@@ -59,11 +62,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     sc = load_scenario("paper").without_randomization()
     discount = 1e-2
-    law = {"omega": 1.0, "bandwidth": 5.0, "kin": True, "perfect": False, "switch": "sat", "hold": 1.0, "stiff": 0.3}
     rows = []
     for mode in ("stackelberg", "nash", "commitment"):
         sol = game(sc, mode, discount=discount, q_scale=args.q_scale, follower_weight=args.follower_weight)
-        run = windows(SplitLaw(sc, -sol.K_leader, **law), sc)
+        run = windows(SplitLaw(sc, -sol.K_leader, **LAW), sc)
         row = {"mode": mode, "J2": run["J2"], "rmse_position_after_30s": run["rmse_position_after_30s"]}
         for name, weight in (("game_follower", args.follower_weight), ("paper_follower", 1.0)):
             row[f"worst_case_{name}"] = worst_case(sc, sol.K_leader, args.q_scale, weight, discount, d.state_scale)

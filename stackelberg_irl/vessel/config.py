@@ -56,7 +56,7 @@ class DisturbanceConfig:
     switch_stiffness: float = 0.3  # 1/s: the cancelling law's gain on theta
     settle: float = 10.0  # s after the switch before a run's data enter the learner
     stability_margin: float = 0.1  # 1/s: a learned leader whose nominal (theta, J'e) loop decays slower is refused
-    noise_gate: float = 0.001  # a window is left out while the sensor noise's power in its state passes this fraction
+    noise_gate: float = 0.001  # a window is left out while the noise's power in a state component passes this fraction
     state_scale: tuple = _SCALE  # the learner's units for (theta, J'e): its state is (theta, J'e) / state_scale
 
     def __post_init__(self) -> None:
